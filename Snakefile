@@ -1,0 +1,16 @@
+# pfnav workflow: data -> operators -> solves -> simulations -> figures/tables -> notebooks.
+# Every parameter lives in config/config.yaml; rules are named after what they produce.
+# Run everything:  snakemake --cores 2
+
+configfile: "config/config.yaml"
+
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/single_integrator.smk"
+
+
+rule all:
+    input:
+        "results/single_integrator/summary.json",
+        "figures/fig1_single_integrator.png",
+        "results/notebooks/01_single_integrator.ipynb",

@@ -1,0 +1,26 @@
+# The paper's Example 1 (Fig. 1): single integrator on b1 with obstacle Xu1.
+
+import pfnav.plotting as plotting
+
+
+rule fig1_single_integrator:
+    input:
+        summary="results/single_integrator/summary.json",
+        trajectories="results/single_integrator/trajectories.npz",
+    output:
+        "figures/fig1_single_integrator.png",
+    params:
+        cfg=config["single_integrator"],
+    run:
+        plotting.save_fig1(params.cfg, "results/single_integrator", output[0])
+
+
+rule notebook_single_integrator:
+    input:
+        "results/single_integrator/summary.json",
+        "figures/fig1_single_integrator.png",
+        "notebooks/01_single_integrator.ipynb",
+    output:
+        "results/notebooks/01_single_integrator.ipynb",
+    shell:
+        executed_notebook("01_single_integrator")
