@@ -124,9 +124,7 @@ class GaussianRBFGrid:
         cols = flat.reshape(n_points, -1)
         stencil = cols.shape[1]
         indptr = np.arange(0, n_points * stencil + 1, stencil)
-        psi = sp.csr_matrix(
-            (values.ravel(), cols.ravel(), indptr), shape=(n_points, self.size)
-        )
+        psi = sp.csr_matrix((values.ravel(), cols.ravel(), indptr), shape=(n_points, self.size))
         psi.eliminate_zeros()
         if any(2 * self._half[i] + 1 > self.shape[i] for i in self.periodic):
             psi.sum_duplicates()  # the stencil wraps onto itself on a short periodic axis

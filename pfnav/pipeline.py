@@ -113,6 +113,7 @@ def problem_for(cfg: dict, sc: Scenario, operators: TransferOperators, gamma="co
         unit_cost_weights=bool(p.get("unit_cost_weights", False)),
         dynamics=sc.dynamics,
         boundary_layers=int(p.get("boundary_layers", 1)),
+        initial_fit=p.get("initial_fit", "projection"),
     )
 
 
@@ -178,8 +179,15 @@ def run_closed_loop(cfg: dict, sc: Scenario, v, w, progress=False) -> ClosedLoop
 
 
 def stage_simulation(
-    cfg: dict, snapshots, operators, solution_npz, solution_json, out_traj, out_metrics,
-    out_summary, name: str = "experiment",
+    cfg: dict,
+    snapshots,
+    operators,
+    solution_npz,
+    solution_json,
+    out_traj,
+    out_metrics,
+    out_summary,
+    name: str = "experiment",
 ) -> dict:
     sc = Scenario.from_config(cfg, name)
     rec = read_json(solution_json)
@@ -250,8 +258,15 @@ def run_experiment(cfg: dict, results_dir, name: str = "experiment") -> dict:
         stage_solution(cfg, a["operators"], a["solution"], a["solution_json"], name)
     if not a["summary"].exists():
         stage_simulation(
-            cfg, a["snapshots"], a["operators"], a["solution"], a["solution_json"],
-            a["trajectories"], a["metrics"], a["summary"], name,
+            cfg,
+            a["snapshots"],
+            a["operators"],
+            a["solution"],
+            a["solution_json"],
+            a["trajectories"],
+            a["metrics"],
+            a["summary"],
+            name,
         )
     return read_json(a["summary"])
 

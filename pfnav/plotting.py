@@ -33,25 +33,44 @@ def draw_terrain(ax, b, extent, resolution: int = 241, cmap: str = "YlOrBr", lab
 def draw_sets(ax, sc: Scenario, initial_label="initial sets $X_0$"):
     for i, s in enumerate(sc.initial):
         ax.add_patch(
-            Circle(s.centre, s.radius, fill=False, ls="--", lw=1.5, color="tab:blue",
-                   label=initial_label if i == 0 else None)
+            Circle(
+                s.centre,
+                s.radius,
+                fill=False,
+                ls="--",
+                lw=1.5,
+                color="tab:blue",
+                label=initial_label if i == 0 else None,
+            )
         )
     ax.add_patch(
-        Circle(sc.target.centre, sc.target.radius, fill=False, lw=2, color="tab:green",
-               label="target $X_T$")
+        Circle(
+            sc.target.centre,
+            sc.target.radius,
+            fill=False,
+            lw=2,
+            color="tab:green",
+            label="target $X_T$",
+        )
     )
     for i, o in enumerate(sc.obstacles):
         ax.add_patch(
-            Circle(o.centre, o.radius, color="0.25", alpha=0.85,
-                   label="obstacle $X_u$" if i == 0 else None)
+            Circle(
+                o.centre,
+                o.radius,
+                color="0.25",
+                alpha=0.85,
+                label="obstacle $X_u$" if i == 0 else None,
+            )
         )
 
 
 def draw_trajectories(ax, states, color="tab:purple", label="closed loop", lw=0.8, alpha=0.8):
     """Position traces of ``states`` (shape ``(N, K, n)``, NaN after a stop)."""
     for i, traj in enumerate(states):
-        ax.plot(traj[:, 0], traj[:, 1], color=color, lw=lw, alpha=alpha,
-                label=label if i == 0 else None)
+        ax.plot(
+            traj[:, 0], traj[:, 1], color=color, lw=lw, alpha=alpha, label=label if i == 0 else None
+        )
         ax.plot(traj[0, 0], traj[0, 1], ".", color=color, ms=3)
 
 
@@ -72,7 +91,7 @@ def fig1_single_integrator(cfg: dict, results_dir, n_show: int = 60):
     if "states_unconstrained" in traj:
         panels.append(("states_unconstrained", summ["unconstrained"], "without $\\gamma$"))
     fig, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 5.6), squeeze=False)
-    for ax, (key, s, title) in zip(axes[0], panels):
+    for ax, (key, s, title) in zip(axes[0], panels, strict=True):
         draw_terrain(ax, sc.traversability, extent)
         draw_sets(ax, sc)
         draw_trajectories(ax, traj[key][:n_show])

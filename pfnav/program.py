@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 import cvxpy as cp
 import numpy as np
 import scipy.sparse.linalg as spla
+from scipy.optimize import lsq_linear
 
 from pfnav.basis import GaussianRBFGrid
 from pfnav.errors import InfeasibleProblemError, InputError
@@ -117,7 +118,9 @@ class NavigationSolution:
         """Raise :class:`InfeasibleProblemError` unless the solve succeeded."""
         if self.success:
             return
-        msg = f"the navigation program was not solved: solver {self.solver} returned '{self.status}'"
+        msg = (
+            f"the navigation program was not solved: solver {self.solver} returned '{self.status}'"
+        )
         if gamma is not None and self.status.startswith("infeasible"):
             msg += f" with gamma={gamma:g}"
             if min_gamma is not None:
@@ -178,11 +181,13 @@ def build_problem(
     unit_cost_weights: bool = False,
     dynamics=None,
     boundary_layers: int = 1,
+    initial_fit: str = "projection",
 ) -> NavigationProblem:
     """Assemble the program's data by quadrature over ``X1``.
 
     ``initial`` is an (unnormalised) density ``h0(x)``; it is normalised to unit mass on
-    ``X1``. ``unit_cost_weights=True`` uses ``c_k = 1`` as the authors' code does.
+    ``X1``; its coefficients ``m`` are fitted as :func:`initial_coefficients` says.
+    ``unit_cost_weights=True`` uses ``c_k = 1`` as the authors' code does.
     With ``dynamics`` given, the no-outflow condition is imposed on the centres of the
     ``boundary_layers`` outermost grid layers at each face (0: none; see
     :class:`NavigationProblem`).
@@ -195,14 +200,18 @@ def build_problem(
         )
     if gamma is not None and not (np.isfinite(gamma) and gamma > 0):
         raise InputError(f"gamma={gamma!r}; expected a positive finite number or None")
-    bound = None if control_bound is None else np.broadcast_to(
-        np.asarray(control_bound, dtype=float), (m_ctrl,)
-    ).copy()
+    bound = (
+        None
+        if control_bound is None
+        else np.broadcast_to(np.asarray(control_bound, dtype=float), (m_ctrl,)).copy()
+    )
     if bound is not None and not np.all(bound > 0):
         raise InputError(f"control_bound={bound.tolist()}; expected positive bounds")
-    weight = np.ones(m_ctrl) if control_weight is None else np.broadcast_to(
-        np.asarray(control_weight, dtype=float), (m_ctrl,)
-    ).copy()
+    weight = (
+        np.ones(m_ctrl)
+        if control_weight is None
+        else np.broadcast_to(np.asarray(control_weight, dtype=float), (m_ctrl,)).copy()
+    )
     if not np.all(weight > 0):
         raise InputError(f"control_weight={weight.tolist()}; expected positive weights (R > 0)")
     if curvature is not None and not curvature > 0:
@@ -220,7 +229,7 @@ def build_problem(
     b = traversability(nodes)
     if not np.all(np.isfinite(b)) or np.any(b < 0):
         bad = b[~(np.isfinite(b) & (b >= 0))][0]
-        raise InputError(f"traversability value {bad!r} on X1; expected finite values >= 0")
+        raise InputError(f"traversability value {float(bad):g} on X1; expected finite values >= 0")
     h = initial(nodes)
     if not np.any(h > 0):
         raise InputError("the initial density has no mass in X1; expected X0 outside the target")
@@ -235,8 +244,7 @@ def build_problem(
     d1 = volume * (psi.T @ in_obstacle.astype(float))
     d2 = volume * (psi.T @ b)
     q_moment = volume * (psi.T @ q)
-    gram = (volume * (psi.T @ psi)).tocsc()
-    m = spla.spsolve(gram, volume * (psi.T @ h))
+    m = initial_coefficients(psi, h, volume, initial_fit)
     gens = tuple(g[free][:, free].tocsr() for g in operators.generators)
     if unit_cost_weights:
         c = np.ones_like(c)
@@ -261,6 +269,26 @@ def build_problem(
         timings={"assemble": time.perf_counter() - t0},
         **boundary,
     )
+
+
+def initial_coefficients(psi, h: np.ndarray, volume: float, fit: str = "nonnegative"):
+    """Coefficients ``m`` of h0 in the basis, from quadrature nodes ``psi`` (N_q, n_free).
+
+    ``"projection"`` (default): the L2 projection ``Lambda m = int Psi h0`` (FORMULATION.md 4).
+    ``"nonnegative"``: the same least-squares fit with ``m >= 0``. The projection
+    of a discontinuous h0 (an indicator of X0) rings: it has negative coefficients next
+    to the set, which ask the Liouville equation for a sink there and make the program
+    infeasible under one-signed controls (the curvature constraint's forward motion).
+    Where the projection is non-negative both fits agree.
+    """
+    if fit == "projection":
+        gram = (volume * (psi.T @ psi)).tocsc()
+        return np.asarray(spla.spsolve(gram, volume * (psi.T @ h)))
+    if fit == "nonnegative":
+        scale = np.sqrt(volume)
+        res = lsq_linear(psi * scale, h * scale, bounds=(0.0, np.inf), lsmr_tol="auto", tol=1e-10)
+        return res.x
+    raise InputError(f"initial_fit={fit!r}; expected 'nonnegative' or 'projection'")
 
 
 def _boundary_rows(basis: GaussianRBFGrid, dynamics, centres: np.ndarray, layers: int) -> dict:
@@ -411,7 +439,9 @@ def solve_reference(problem: NavigationProblem, solver: str = "CLARABEL") -> Nav
     c = problem.c[act]
     cost = problem.q_weight * sum(problem.q_moment[act][k] * v[k] for k in range(na))
     for k in range(na):
-        scaled = cp.hstack([np.sqrt(problem.control_weight[j]) * w_rows[j][k] for j in range(mctrl)])
+        scaled = cp.hstack(
+            [np.sqrt(problem.control_weight[j]) * w_rows[j][k] for j in range(mctrl)]
+        )
         cost = cost + c[k] * cp.quad_over_lin(scaled, v[k])
     prob = cp.Problem(cp.Minimize(cost), cons)
     timings = _run(prob, solver, False)
@@ -443,4 +473,3 @@ def solve_checked(problem: NavigationProblem, solver: str = "CLARABEL", verbose:
             min_gamma = minimum_gamma(problem, solver)
         result.check(problem.gamma, min_gamma)
     return result
-

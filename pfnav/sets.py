@@ -22,7 +22,9 @@ def as_points(x, n: int, name: str = "x") -> np.ndarray:
         raise InputError(f"{name} has shape {np.shape(x)}; expected (N, {n}) or ({n},)")
     if not np.all(np.isfinite(arr)):
         bad = arr[~np.all(np.isfinite(arr), axis=1)][0]
-        raise InputError(f"{name} contains a non-finite point {bad.tolist()}; expected finite values")
+        raise InputError(
+            f"{name} contains a non-finite point {bad.tolist()}; expected finite values"
+        )
     return arr
 
 
@@ -91,7 +93,7 @@ class Box:
             bad = x[outside][0]
             raise InputError(
                 f"{name} {np.round(bad, 6).tolist()} lies outside the domain "
-                f"[{', '.join(f'{lo:g}..{hi:g}' for lo, hi in zip(self.lower, self.upper))}]"
+                f"[{', '.join(f'{lo:g}..{hi:g}' for lo, hi in zip(self.lower, self.upper, strict=True))}]"
             )
         return x
 

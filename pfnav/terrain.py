@@ -27,7 +27,7 @@ def check_traversability_values(values, name: str = "traversability") -> np.ndar
     if np.any(bad):
         idx = tuple(int(i) for i in np.argwhere(bad)[0])
         raise InputError(
-            f"{name} has a non-finite value {values[idx]!r} at index {idx}; "
+            f"{name} has a non-finite value {float(values[idx])} at index {idx}; "
             "expected finite values >= 0"
         )
     if np.any(values < 0):
@@ -100,7 +100,7 @@ class GaussianHills:
         x = np.atleast_2d(np.asarray(x, dtype=float))
         p = x[:, :2]
         out = np.zeros(p.shape[0])
-        for c, a, s in zip(self.centres, self.heights, self.widths):
+        for c, a, s in zip(self.centres, self.heights, self.widths, strict=True):
             out += a * np.exp(-np.sum((p - np.asarray(c)) ** 2, axis=1) / (2 * s**2))
         return out
 

@@ -1,0 +1,83 @@
+"""End to end: Example 1 (small) reaches the target, avoids the obstacle, respects the
+bound, and what the density predicts matches what simulation measures."""
+
+import numpy as np
+import pytest
+
+from pfnav.errors import InputError
+from pfnav.feedback import DensityFeedback
+from pfnav.simulate import simulate
+
+
+def test_reach_avoid_and_bound(example1, example1_closed_loop):
+    s = example1_closed_loop.summary()
+    assert s["n_reached"] == s["n_trajectories"] == 24
+    assert s["n_collided"] == 0 and s["n_left_domain"] == 0
+    assert s["max_abs_u"] <= 1.0
+
+
+def test_predicted_traversability_matches_simulation(example1, example1_closed_loop):
+    predicted = example1["solution"].traversability
+    simulated = example1_closed_loop.summary()["traversability_simulated"]
+    assert simulated == pytest.approx(predicted, rel=0.15)
+
+
+def test_trajectories_stay_out_of_the_obstacle(example1, example1_closed_loop):
+    obstacle = example1["scenario"].obstacles[0]
+    pos = example1_closed_loop.states.reshape(-1, 2)
+    pos = pos[~np.isnan(pos[:, 0])]
+    assert np.all(obstacle.signed_distance(pos) > 0)
+
+
+def _simulate(example1, x0):
+    e = example1
+    sc = e["scenario"]
+    fb = DensityFeedback(sc.basis, e["solution"].v, e["solution"].w)
+    return simulate(
+        sc.dynamics,
+        fb,
+        x0,
+        domain=sc.domain,
+        target=sc.target,
+        obstacles=sc.obstacles,
+        traversability=sc.traversability,
+        t_max=1.0,
+    )
+
+
+def test_start_inside_obstacle_is_rejected(example1):
+    with pytest.raises(InputError, match=r"start \[0.1, -0.2\] lies inside the obstacle"):
+        _simulate(example1, [[0.1, -0.2]])
+
+
+def test_start_outside_domain_is_rejected(example1):
+    with pytest.raises(InputError, match=r"start \[4.0, 0.0\] lies outside the domain"):
+        _simulate(example1, [[4.0, 0.0]])
+
+
+def test_nonfinite_start_is_rejected(example1):
+    with pytest.raises(InputError, match="non-finite point"):
+        _simulate(example1, [[np.nan, 0.0]])
+
+
+def test_simulation_on_a_known_field_is_exact():
+    """u = const on a single integrator: straight lines, time = distance / speed."""
+    from pfnav.dynamics import SingleIntegrator
+    from pfnav.sets import Box, Disc
+
+    res = simulate(
+        SingleIntegrator(),
+        lambda x: np.tile([0.5, 0.0], (len(x), 1)),
+        np.array([[-2.0, 0.0], [-2.0, 1.0]]),
+        domain=Box([-3, -3], [3, 3]),
+        target=Disc((2.0, 0.0), 0.5),
+        traversability=lambda x: np.full(len(x), 2.0),
+        dt=0.01,
+        t_max=20.0,
+    )
+    m = res.metrics
+    assert bool(m.reached[0]) and not bool(m.reached[1])
+    assert m.time[0] == pytest.approx(3.5 / 0.5, abs=0.011)
+    assert m.int_b_dt[0] == pytest.approx(2.0 * m.time[0])
+    assert m.int_b_ds[0] == pytest.approx(2.0 * m.path_length[0])
+    assert m.energy[0] == pytest.approx(0.25 * m.time[0])

@@ -1,0 +1,113 @@
+"""Operators against analytic cases: translation and rotation flows, whose P-F generators
+are known in closed form, and the structural properties of A-NSDMD."""
+
+import numpy as np
+import pytest
+
+from pfnav.basis import GaussianRBFGrid
+from pfnav.dynamics import LinearSystem, SingleIntegrator, generate_snapshots
+from pfnav.errors import InputError
+from pfnav.operators import TransferOperatorEstimator, edmd
+from pfnav.sets import Box
+
+DOMAIN = Box([-3, -3], [3, 3])
+
+
+def bump(x, centre=(0.3, -0.4), s=0.6):
+    """A smooth density and its gradient, shape (N,) and (N, 2)."""
+    d = x - np.asarray(centre)
+    val = np.exp(-np.sum(d**2, axis=1) / (2 * s**2))
+    return val, -d / s**2 * val[:, None]
+
+
+@pytest.fixture(scope="module")
+def basis():
+    return GaussianRBFGrid(DOMAIN, (25, 25))
+
+
+@pytest.fixture(scope="module")
+def interior():
+    g = np.linspace(-1.5, 1.5, 13)
+    return np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
+
+
+def coefficients(basis, f):
+    """L2 projection of f onto the basis (least squares on a fine grid)."""
+    nodes, _ = basis.quadrature(3)
+    psi = basis(nodes)
+    return np.linalg.lstsq(psi, f(nodes)[0], rcond=None)[0]
+
+
+@pytest.fixture(scope="module")
+def integrator_ops(basis):
+    data = generate_snapshots(SingleIntegrator(), DOMAIN, 40000, 0.01, seed=3)
+    return TransferOperatorEstimator(basis, drop_tolerance=0.0).fit(data).model_
+
+
+def test_translation_generator_is_minus_derivative(basis, integrator_ops, interior):
+    """u = e_j translates density: M_j acts on coefficients as -d/dx_j."""
+    v = coefficients(basis, bump)
+    _, grad = bump(interior)
+    psi = basis(interior)
+    for j in (1, 2):
+        predicted = psi @ (integrator_ops.generators[j] @ v)
+        exact = -grad[:, j - 1]
+        err = np.abs(predicted - exact).max() / np.abs(exact).max()
+        assert err < 0.05, f"M{j}: relative error {err:.3f}"
+
+
+def test_driftless_system_has_zero_drift_generator(integrator_ops):
+    assert np.abs(integrator_ops.generators[0].toarray()).max() < 1e-9
+
+
+def test_ansdmd_conserves_mass(integrator_ops):
+    """Row-normalised U, so P = U^T has unit column sums and 1^T M_j = 0."""
+    pf = integrator_ops.pf
+    assert np.allclose(pf.sum(axis=1), 1.0, atol=1e-10)
+    for mat in integrator_ops.generators:
+        assert np.abs(np.asarray(mat.sum(axis=0))).max() < 1e-6
+
+
+def test_rotation_drift_generator(basis, interior):
+    """xdot = (-x2, x1) is divergence-free: the P-F generator is -f . grad rho."""
+    system = LinearSystem([[0.0, -1.0], [1.0, 0.0]], np.eye(2))
+    data = generate_snapshots(system, DOMAIN, 40000, 0.01, seed=4)
+    ops = TransferOperatorEstimator(basis, drop_tolerance=0.0).fit(data).model_
+    v = coefficients(basis, bump)
+    _, grad = bump(interior)
+    f = system.drift(interior)
+    exact = -np.sum(f * grad, axis=1)
+    predicted = basis(interior) @ (ops.generators[0] @ v)
+    err = np.abs(predicted - exact).max() / np.abs(exact).max()
+    assert err < 0.05
+
+
+def test_edmd_recovers_a_linear_map_in_the_span():
+    """If Psi(Y) = Psi(X) B exactly, EDMD returns U = B."""
+    rng = np.random.default_rng(0)
+    psi_x = rng.random((500, 6))
+    b = rng.random((6, 6))
+    g, a = psi_x.T @ psi_x / 500, psi_x.T @ (psi_x @ b) / 500
+    assert np.allclose(edmd(g, a), b, atol=1e-9)
+
+
+def test_singular_gram_raises_with_advice():
+    g = np.zeros((3, 3))
+    with pytest.raises(InputError, match="not positive definite"):
+        edmd(g, g)
+
+
+def test_unknown_method_is_rejected(basis):
+    data = generate_snapshots(SingleIntegrator(), DOMAIN, 1000, 0.01, seed=0)
+    with pytest.raises(InputError, match="method='dmd'"):
+        TransferOperatorEstimator(basis, method="dmd").fit(data)
+
+
+def test_same_seed_same_operators(basis):
+    fits = [
+        TransferOperatorEstimator(basis)
+        .fit(generate_snapshots(SingleIntegrator(), DOMAIN, 5000, 0.01, seed=7))
+        .model_
+        for _ in range(2)
+    ]
+    assert np.array_equal(fits[0].pf, fits[1].pf)
