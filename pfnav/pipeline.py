@@ -18,15 +18,49 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pfnav.dynamics import SnapshotData, generate_snapshots
+from pfnav.dynamics import SnapshotData, generate_snapshots, make_dynamics
 from pfnav.feedback import DensityFeedback
 from pfnav.io import atomic_path, read_json, save_npz_atomic, write_json_atomic
 from pfnav.operators import TransferOperatorEstimator, TransferOperators
 from pfnav.program import build_problem, initial_density, sample_initial, solve_checked
-from pfnav.scenario import Scenario
+from pfnav.scenario import Scenario, basis_from_config, domain_from_config
 from pfnav.simulate import ClosedLoopResult, simulate
 
 STAGES = ("snapshots", "operators", "solution", "simulation")
+
+#: config keys each stage reads (cumulative): the workflow reruns a stage only when these change
+STAGE_KEYS = {
+    "snapshots": ("seed", "dynamics", "domain", "data"),
+    "operators": ("seed", "dynamics", "domain", "data", "basis", "operators"),
+    "solution": (
+        "seed",
+        "dynamics",
+        "domain",
+        "data",
+        "basis",
+        "operators",
+        "sets",
+        "terrain",
+        "program",
+    ),
+    "simulation": (
+        "seed",
+        "dynamics",
+        "domain",
+        "data",
+        "basis",
+        "operators",
+        "sets",
+        "terrain",
+        "program",
+        "simulation",
+    ),
+}
+
+
+def stage_config(cfg: dict, stage: str) -> dict:
+    """The part of an experiment's config that ``stage`` depends on."""
+    return {k: cfg[k] for k in STAGE_KEYS[stage] if k in cfg}
 
 
 def log(experiment: str, message: str) -> None:
@@ -48,11 +82,11 @@ def artefacts(results_dir) -> dict[str, Path]:
 
 # -- stage 1: data ---------------------------------------------------------------------------
 def stage_snapshots(cfg: dict, out, name: str = "experiment") -> SnapshotData:
-    sc = Scenario.from_config(cfg, name)
+    dyn = make_dynamics(cfg["dynamics"])
     t0 = time.perf_counter()
     data = generate_snapshots(
-        sc.dynamics,
-        sc.domain,
+        dyn,
+        domain_from_config(cfg, dyn),
         int(cfg["data"]["n_samples"]),
         float(cfg["data"]["dt"]),
         seed=int(cfg["seed"]),
@@ -71,11 +105,11 @@ def load_snapshots(path) -> SnapshotData:
 
 # -- stage 2: operators ----------------------------------------------------------------------
 def stage_operators(cfg: dict, snapshots, out, name: str = "experiment") -> TransferOperators:
-    sc = Scenario.from_config(cfg, name)
+    basis = basis_from_config(cfg, domain_from_config(cfg, make_dynamics(cfg["dynamics"])))
     data = load_snapshots(snapshots)
     ocfg = cfg.get("operators", {})
     est = TransferOperatorEstimator(
-        sc.basis,
+        basis,
         method=ocfg.get("method", "ansdmd"),
         regularization=float(ocfg.get("regularization", 0.0)),
         drop_tolerance=float(ocfg.get("drop_tolerance", 1e-3)),

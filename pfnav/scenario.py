@@ -108,23 +108,30 @@ class Scenario:
     @classmethod
     def from_config(cls, cfg: dict, name: str = "experiment") -> Scenario:
         dyn = make_dynamics(cfg["dynamics"])
-        dom_spec = cfg["domain"]
-        periodic = tuple(dom_spec.get("periodic", dyn.periodic))
-        lower = np.array(dom_spec["lower"], dtype=float)
-        upper = np.array(dom_spec["upper"], dtype=float)
-        if lower.size != dyn.state_dim:
-            raise InputError(
-                f"domain has {lower.size} coordinates; expected {dyn.state_dim} for "
-                f"{cfg['dynamics']['kind']}"
-            )
-        domain = Box(lower, upper, periodic)
-        bspec = cfg["basis"]
-        basis = GaussianRBFGrid(
-            domain, bspec["shape"], bspec.get("sigma_factor", 0.5), bspec.get("cutoff", 4.0)
-        )
+        domain = domain_from_config(cfg, dyn)
+        basis = basis_from_config(cfg, domain)
         sets = cfg["sets"]
         target = Disc.from_config(sets["target"])
         obstacles = tuple(Disc.from_config(o) for o in sets.get("obstacles", []))
         initial = tuple(Disc.from_config(s) for s in sets["initial"])
         b = make_traversability(cfg["terrain"], domain, target)
         return cls(name, domain, dyn, basis, initial, target, obstacles, b, cfg)
+
+
+def domain_from_config(cfg: dict, dyn: ControlAffine) -> Box:
+    spec = cfg["domain"]
+    lower = np.array(spec["lower"], dtype=float)
+    upper = np.array(spec["upper"], dtype=float)
+    if lower.size != dyn.state_dim:
+        raise InputError(
+            f"domain has {lower.size} coordinates; expected {dyn.state_dim} for "
+            f"{cfg['dynamics']['kind']}"
+        )
+    return Box(lower, upper, tuple(spec.get("periodic", dyn.periodic)))
+
+
+def basis_from_config(cfg: dict, domain: Box) -> GaussianRBFGrid:
+    spec = cfg["basis"]
+    return GaussianRBFGrid(
+        domain, spec["shape"], spec.get("sigma_factor", 0.5), spec.get("cutoff", 4.0)
+    )

@@ -1,6 +1,8 @@
 # Rules shared by every experiment that follows the generic pipeline
 # (pfnav.pipeline): snapshots -> operators -> solution -> simulation.
-# {experiment} is a top-level key of config/config.yaml.
+# {experiment} is a top-level key of config/config.yaml. Each rule's params hold only the
+# config keys its stage reads (pipeline.STAGE_KEYS), so that Snakemake reruns a stage
+# exactly when one of them changes.
 
 import pfnav.pipeline as pipeline
 
@@ -9,7 +11,7 @@ rule snapshots:
     output:
         "results/{experiment}/snapshots.npz",
     params:
-        cfg=lambda wc: config[wc.experiment],
+        cfg=lambda wc: pipeline.stage_config(config[wc.experiment], "snapshots"),
     run:
         pipeline.stage_snapshots(params.cfg, output[0], wildcards.experiment)
 
@@ -20,7 +22,7 @@ rule operators:
     output:
         "results/{experiment}/operators.npz",
     params:
-        cfg=lambda wc: config[wc.experiment],
+        cfg=lambda wc: pipeline.stage_config(config[wc.experiment], "operators"),
     run:
         pipeline.stage_operators(params.cfg, input[0], output[0], wildcards.experiment)
 
@@ -32,7 +34,7 @@ rule solution:
         npz="results/{experiment}/solution.npz",
         json="results/{experiment}/solution.json",
     params:
-        cfg=lambda wc: config[wc.experiment],
+        cfg=lambda wc: pipeline.stage_config(config[wc.experiment], "solution"),
     run:
         pipeline.stage_solution(
             params.cfg, input[0], output.npz, output.json, wildcards.experiment
@@ -50,7 +52,7 @@ rule simulation:
         metrics="results/{experiment}/metrics.csv",
         summary="results/{experiment}/summary.json",
     params:
-        cfg=lambda wc: config[wc.experiment],
+        cfg=lambda wc: pipeline.stage_config(config[wc.experiment], "simulation"),
     run:
         pipeline.stage_simulation(
             params.cfg,
