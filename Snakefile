@@ -7,6 +7,7 @@ configfile: "config/config.yaml"
 
 include: "workflow/rules/common.smk"
 include: "workflow/rules/single_integrator.smk"
+include: "workflow/rules/astar.smk"
 
 
 rule all:
@@ -14,3 +15,7 @@ rule all:
         "results/single_integrator/summary.json",
         "figures/fig1_single_integrator.png",
         "results/notebooks/01_single_integrator.ipynb",
+        "figures/fig2_astar_comparison.png",
+        "figures/table2_astar_comparison.csv",
+        "figures/table2_astar_comparison.md",
+        "results/notebooks/03_astar_comparison.ipynb",

@@ -3,3 +3,7 @@ single_integrator:
   data: {n_samples: 20000}
   program: {compare_unconstrained: false}
   simulation: {n_trajectories: 20}
+astar:
+  data: {n_samples: 20000}
+  simulation: {n_trajectories: 10}
+  comparison: {grid_spacing: 0.1, resolution_sweep: [0.2]}

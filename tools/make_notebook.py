@@ -1,7 +1,9 @@
-"""Write a thin notebook from a list of (kind, source) cells: ``python tools/make_notebook.py``.
+"""Write a thin notebook from a list of cells.
 
-Notebooks are generated so that their code stays reviewable as text; outputs are not
-committed (the workflow's executed copies live in results/notebooks/).
+Cells are ``("md", text)``, ``("code", source)`` or ``("check", source, expected_stdout)``.
+Outputs are not committed (the workflow's executed copies live in results/notebooks/),
+except the expected output of ``check`` cells: nbval (``--nbval-lax``) compares a cell
+marked ``# NBVAL_CHECK_OUTPUT`` against its *stored* output, so that output must be there.
 """
 
 from __future__ import annotations
@@ -19,10 +21,19 @@ def write_notebook(path, cells) -> None:
         "language": "python",
         "name": "python3",
     }
-    nb.cells = [
-        nbformat.v4.new_markdown_cell(src) if kind == "md" else nbformat.v4.new_code_cell(src)
-        for kind, src in cells
-    ]
+    nb.cells = []
+    for kind, src, *expected in cells:
+        if kind == "md":
+            nb.cells.append(nbformat.v4.new_markdown_cell(src))
+        elif kind == "code":
+            nb.cells.append(nbformat.v4.new_code_cell(src))
+        elif kind == "check":
+            cell = nbformat.v4.new_code_cell("# NBVAL_CHECK_OUTPUT\n" + src)
+            cell.execution_count = 1
+            cell.outputs = [nbformat.v4.new_output("stream", name="stdout", text=expected[0])]
+            nb.cells.append(cell)
+        else:
+            raise ValueError(f"cell kind {kind!r}; expected 'md', 'code' or 'check'")
     nbformat.write(nb, Path(path))
 
 

@@ -1,0 +1,1 @@
+"""Experiments beyond the generic pipeline (one module per experiment)."""

@@ -1,0 +1,517 @@
+"""Baseline path planners on a traversability grid (the paper's A* comparison, Sec. V).
+
+All three planners read the same grid of values ``b`` of shape ``(n1, n2)`` over
+``extent = (x1_min, x1_max, x2_min, x2_max)`` (axis 0 along x1, centres on the extent's
+edges; see :mod:`pfnav.terrain`), a start point and a goal disc in metres, and return a
+:class:`PlannedPath` whose ``path`` is a polyline in metres, shape ``(K, 2)``, from the
+start to the first point inside the goal disc.
+
+``astar_paper``
+    A* as the paper configures it: 8-connected cells, ``g`` = accumulated ``b`` of the
+    cells entered (a diagonal move costs the same as an axial one), ``h`` = Euclidean
+    distance in metres to the goal centre. It optimises a different objective from
+    ``∫ b ds`` and its heuristic is not admissible in general (see its docstring).
+``grid_optimum``
+    The exact minimum of ``∫ b ds`` over 8-connected paths on the same grid graph
+    (Dijkstra via :class:`skimage.graph.MCP_Geometric`): an edge costs the mean ``b`` of
+    its two cells times its length.
+``fast_marching``
+    The continuous optimum of ``∫ b ds`` (eikonal equation ``|grad T| = b`` solved by
+    scikit-fmm), back-traced by RK4 steps down the interpolated gradient of ``T``.
+
+Cells may be blocked with a boolean mask ``blocked`` of shape ``(n1, n2)``: the grid
+planners never enter a blocked cell; the fast-marching path may cut a blocked corner by
+less than half a cell (the wall lies somewhere between a blocked and a free centre).
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import skfmm
+from scipy.ndimage import distance_transform_edt
+from skimage.graph import MCP_Geometric
+
+from pfnav.errors import InputError
+from pfnav.terrain import check_traversability_values, grid_axes
+
+#: The 8 moves of the grid graph, as (di, dj) index offsets.
+MOVES_8 = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
+
+
+@dataclass(frozen=True)
+class PlannedPath:
+    """Result of one planner.
+
+    Attributes
+    ----------
+    planner : str
+        ``"astar_paper"``, ``"grid_optimum"`` or ``"fast_marching"``.
+    path : ndarray, shape (K, 2)
+        Polyline in metres from the start point to the first point inside the goal disc.
+    reached : bool
+        Whether the last point of ``path`` lies in the goal disc.
+    seconds : float
+        Wall-clock time of the search (and back-trace), excluding input checks.
+    objective : float
+        The value the planner minimised, in its own units: ``g`` of the goal cell for
+        ``astar_paper`` (sum of ``b`` over entered cells), the graph path cost for
+        ``grid_optimum`` (metres x b), the travel time ``T(start)`` for
+        ``fast_marching`` (metres x b). Compare planners with
+        :func:`pfnav.path_metrics.score_path`, not with this.
+    n_expanded : int
+        Nodes expanded by the search (cells popped from the queue; for
+        ``fast_marching`` the number of back-trace steps).
+    message : str
+        How the search ended.
+    """
+
+    planner: str
+    path: np.ndarray
+    reached: bool
+    seconds: float
+    objective: float
+    n_expanded: int
+    message: str = field(default="")
+
+    def __post_init__(self):
+        path = np.array(self.path, dtype=float)
+        path.setflags(write=False)
+        object.__setattr__(self, "path", path)
+
+
+@dataclass(frozen=True)
+class _Problem:
+    """Checked inputs shared by the planners."""
+
+    values: np.ndarray
+    extent: tuple[float, float, float, float]
+    axes: tuple[np.ndarray, np.ndarray]
+    spacing: tuple[float, float]
+    start: np.ndarray
+    goal: np.ndarray
+    goal_radius: float
+    blocked: np.ndarray
+    start_cell: tuple[int, int]
+    goal_cells: np.ndarray  # (G, 2) integer indices of cells whose centres lie in the disc
+    goal_tolerance: float  # > 0 only when the disc holds no centre and the goal's cell stands in
+
+
+class _BilinearField:
+    """Bilinear interpolation of grid fields at one point (scalar Python, for tight loops).
+
+    Points outside the grid are clamped to its edge.
+    """
+
+    def __init__(self, axes, *fields):
+        self.x0 = (float(axes[0][0]), float(axes[1][0]))
+        self.d = (float(axes[0][1] - axes[0][0]), float(axes[1][1] - axes[1][0]))
+        self.n = (axes[0].size, axes[1].size)
+        self.fields = [np.asarray(f, dtype=float) for f in fields]
+
+    def __call__(self, x) -> np.ndarray:
+        out = np.empty(len(self.fields))
+        idx = []
+        for k in range(2):
+            u = (float(x[k]) - self.x0[k]) / self.d[k]
+            u = min(max(u, 0.0), self.n[k] - 1.0)
+            i = min(int(u), self.n[k] - 2)
+            idx.append((i, u - i))
+        (i, s), (j, t) = idx
+        for m, f in enumerate(self.fields):
+            out[m] = (
+                (1 - s) * (1 - t) * f[i, j]
+                + s * (1 - t) * f[i + 1, j]
+                + (1 - s) * t * f[i, j + 1]
+                + s * t * f[i + 1, j + 1]
+            )
+        return out
+
+
+def _check_point(p, name: str, extent) -> np.ndarray:
+    arr = np.asarray(p, dtype=float)
+    if arr.shape != (2,) or not np.all(np.isfinite(arr)):
+        raise InputError(f"{name} {np.asarray(p).tolist()!r}; expected two finite coordinates")
+    x1min, x1max, x2min, x2max = extent
+    if not (x1min <= arr[0] <= x1max and x2min <= arr[1] <= x2max):
+        raise InputError(
+            f"{name} {arr.tolist()} lies outside the grid extent "
+            f"[{x1min:g}, {x1max:g}] x [{x2min:g}, {x2max:g}]"
+        )
+    return arr
+
+
+def _nearest_cell(p: np.ndarray, axes) -> tuple[int, int]:
+    return (int(np.argmin(np.abs(axes[0] - p[0]))), int(np.argmin(np.abs(axes[1] - p[1]))))
+
+
+def _prepare(values, extent, start, goal, goal_radius, blocked) -> _Problem:
+    values = check_traversability_values(values, "traversability grid")
+    if values.ndim != 2 or min(values.shape) < 2:
+        raise InputError(
+            f"traversability grid has shape {values.shape}; expected (n1, n2) with n1, n2 >= 2"
+        )
+    extent = tuple(float(e) for e in extent)
+    if len(extent) != 4:
+        raise InputError(f"extent {extent}; expected (x1_min, x1_max, x2_min, x2_max)")
+    axes = grid_axes(values.shape, extent)
+    spacing = (float(axes[0][1] - axes[0][0]), float(axes[1][1] - axes[1][0]))
+    start = _check_point(start, "start", extent)
+    goal = _check_point(goal, "goal", extent)
+    if not (np.isfinite(goal_radius) and goal_radius >= 0):
+        raise InputError(f"goal_radius {goal_radius!r}; expected a finite number >= 0")
+    goal_radius = float(goal_radius)
+    if np.linalg.norm(start - goal) <= goal_radius:
+        raise InputError(
+            f"start {start.tolist()} lies inside the goal disc (centre {goal.tolist()}, "
+            f"radius {goal_radius:g}); expected a start outside it"
+        )
+    if blocked is None:
+        blocked = np.zeros(values.shape, dtype=bool)
+    else:
+        blocked = np.asarray(blocked)
+        if blocked.shape != values.shape or blocked.dtype != bool:
+            raise InputError(
+                f"blocked mask has shape {blocked.shape} and dtype {blocked.dtype}; "
+                f"expected a boolean array of shape {values.shape}"
+            )
+    start_cell = _nearest_cell(start, axes)
+    if blocked[start_cell]:
+        raise InputError(f"start {start.tolist()} lies in blocked cell {start_cell}")
+    g1, g2 = np.meshgrid(axes[0], axes[1], indexing="ij")
+    in_disc = np.hypot(g1 - goal[0], g2 - goal[1]) <= goal_radius
+    goal_tolerance = 0.0
+    if not np.any(in_disc):  # disc smaller than a cell: the goal's own cell is the target
+        in_disc[_nearest_cell(goal, axes)] = True
+        goal_tolerance = 0.5 * math.hypot(*spacing)
+    goal_cells = np.argwhere(in_disc & ~blocked)
+    if goal_cells.size == 0:
+        raise InputError(f"every cell of the goal disc at {goal.tolist()} is blocked")
+    return _Problem(
+        values,
+        extent,
+        axes,
+        spacing,
+        start,
+        goal,
+        goal_radius,
+        blocked,
+        start_cell,
+        goal_cells,
+        goal_tolerance,
+    )
+
+
+def _cells_to_path(prob: _Problem, cells) -> np.ndarray:
+    """Polyline in metres: the exact start point, then the cell centres of ``cells``."""
+    cells = np.asarray(cells, dtype=int)
+    centres = np.column_stack([prob.axes[0][cells[:, 0]], prob.axes[1][cells[:, 1]]])
+    if np.allclose(centres[0], prob.start):
+        return centres if len(centres) >= 2 else np.vstack([prob.start, centres])
+    return np.vstack([prob.start, centres])
+
+
+def _reached(prob: _Problem, point: np.ndarray) -> bool:
+    tol = prob.goal_tolerance + 1e-9 * max(prob.spacing)
+    return bool(np.linalg.norm(point - prob.goal) <= prob.goal_radius + tol)
+
+
+def _unreachable(prob: _Problem) -> InputError:
+    return InputError(
+        f"goal disc (centre {prob.goal.tolist()}, radius {prob.goal_radius:g}) cannot be "
+        f"reached from start {prob.start.tolist()}: blocked cells separate them; "
+        "expected a connected free region"
+    )
+
+
+def astar_paper(
+    values, extent, start, goal, goal_radius: float = 0.0, *, heuristic_weight=1.0, blocked=None
+) -> PlannedPath:
+    """A* as configured in the paper (Sec. V): g = sum of b entered, h = Euclidean distance.
+
+    Parameters
+    ----------
+    values : array_like, shape (n1, n2)
+        Traversability of each cell (finite, ``>= 0``), axis 0 along x1.
+    extent : (x1_min, x1_max, x2_min, x2_max)
+        Coordinates of the first and last cell centres, metres.
+    start, goal : array_like, shape (2,)
+        Points in metres inside the extent. The search starts at the start's nearest cell.
+    goal_radius : float
+        Radius of the goal disc, metres. The search ends when a cell whose centre lies in
+        the disc is expanded (if no centre does, the goal's nearest cell).
+    heuristic_weight : float
+        ``h(x) = heuristic_weight * |x - goal|`` in metres. ``1.0`` is the paper's choice.
+    blocked : ndarray of bool, shape (n1, n2), optional
+        Cells that may not be entered.
+
+    Returns
+    -------
+    PlannedPath
+        ``objective`` is ``g`` of the reached goal cell.
+
+    Notes
+    -----
+    A move to any of the 8 neighbours costs ``b`` of the cell entered, whatever its length,
+    so ``g`` counts cells, not metres: it is the paper's "sum of b over the path" on a path
+    sampled once per cell. The heuristic is in metres. It is consistent (and so A* is
+    optimal for ``g``) only if every move costs at least the distance it covers times
+    ``heuristic_weight``, i.e. ``b >= heuristic_weight * sqrt(d1**2 + d2**2)`` for the cell
+    spacings ``d1, d2``. On a normalised map with ``b`` near 0 in valleys and on the target,
+    that fails, the search turns greedy there and the result is not optimal even for its
+    own ``g``. This is the paper's configuration and is kept on purpose; compare it with
+    :func:`grid_optimum` and :func:`fast_marching` under one metric.
+
+    The search is the textbook one: a binary heap ordered by ``(f, g, insertion order)``
+    (deterministic ties), a closed set, and no re-opening of closed cells.
+    """
+    prob = _prepare(values, extent, start, goal, goal_radius, blocked)
+    if not (np.isfinite(heuristic_weight) and heuristic_weight >= 0):
+        raise InputError(f"heuristic_weight {heuristic_weight!r}; expected a finite number >= 0")
+    t0 = time.perf_counter()
+    n1, n2 = prob.values.shape
+    b = prob.values.tolist()  # Python floats: the inner loop is scalar work
+    free = (~prob.blocked).tolist()
+    x1, x2 = prob.axes[0].tolist(), prob.axes[1].tolist()
+    gx, gy = float(prob.goal[0]), float(prob.goal[1])
+    w = float(heuristic_weight)
+    is_goal = np.zeros((n1, n2), dtype=bool)
+    is_goal[prob.goal_cells[:, 0], prob.goal_cells[:, 1]] = True
+    is_goal = is_goal.tolist()
+
+    g_best = [[math.inf] * n2 for _ in range(n1)]
+    parent = {}
+    closed = [[False] * n2 for _ in range(n1)]
+    si, sj = prob.start_cell
+    g_best[si][sj] = 0.0
+    counter = 0
+    heap = [(w * math.hypot(x1[si] - gx, x2[sj] - gy), 0.0, counter, si, sj)]
+    n_expanded = 0
+    found = None
+    while heap:
+        _, g, _, i, j = heapq.heappop(heap)
+        if closed[i][j]:
+            continue
+        closed[i][j] = True
+        n_expanded += 1
+        if is_goal[i][j]:
+            found = (i, j)
+            break
+        for di, dj in MOVES_8:
+            a, c = i + di, j + dj
+            if 0 <= a < n1 and 0 <= c < n2 and free[a][c] and not closed[a][c]:
+                ng = g + b[a][c]
+                if ng < g_best[a][c]:
+                    g_best[a][c] = ng
+                    parent[(a, c)] = (i, j)
+                    counter += 1
+                    h = w * math.hypot(x1[a] - gx, x2[c] - gy)
+                    heapq.heappush(heap, (ng + h, ng, counter, a, c))
+    if found is None:
+        raise _unreachable(prob)
+    cells = [found]
+    while cells[-1] != prob.start_cell:
+        cells.append(parent[cells[-1]])
+    path = _cells_to_path(prob, cells[::-1])
+    seconds = time.perf_counter() - t0
+    return PlannedPath(
+        "astar_paper",
+        path,
+        _reached(prob, path[-1]),
+        seconds,
+        float(g_best[found[0]][found[1]]),
+        n_expanded,
+        f"goal cell {found} expanded",
+    )
+
+
+def grid_optimum(values, extent, start, goal, goal_radius: float = 0.0, *, blocked=None):
+    """Exact minimum of ``∫ b ds`` over 8-connected paths on the grid graph.
+
+    Parameters are those of :func:`astar_paper` (without the heuristic).
+
+    Returns
+    -------
+    PlannedPath
+        ``objective`` is the graph cost of the path: the sum over its moves of
+        ``(b_from + b_to) / 2 * move length`` (metres), as
+        :class:`skimage.graph.MCP_Geometric` with ``fully_connected=True`` and the grid
+        spacing as ``sampling`` computes it. The path ends at the cheapest cell of the
+        goal disc.
+
+    Notes
+    -----
+    This is Dijkstra's algorithm: no heuristic, so it is optimal on the graph. It is the
+    trapezoid rule of ``∫ b ds`` along the cell-centre polyline, so it approaches the
+    line integral of the bilinear map as the cells shrink.
+    """
+    prob = _prepare(values, extent, start, goal, goal_radius, blocked)
+    t0 = time.perf_counter()
+    costs = np.where(prob.blocked, np.inf, prob.values)
+    mcp = MCP_Geometric(costs, fully_connected=True, sampling=prob.spacing)
+    goal_cells = [tuple(int(v) for v in c) for c in prob.goal_cells]
+    cumulative, _ = mcp.find_costs([prob.start_cell], goal_cells, find_all_ends=False)
+    at_goal = cumulative[prob.goal_cells[:, 0], prob.goal_cells[:, 1]]
+    if not np.any(np.isfinite(at_goal)):
+        raise _unreachable(prob)
+    best = tuple(int(v) for v in prob.goal_cells[int(np.argmin(at_goal))])
+    cells = mcp.traceback(best)
+    path = _cells_to_path(prob, cells)
+    seconds = time.perf_counter() - t0
+    return PlannedPath(
+        "grid_optimum",
+        path,
+        _reached(prob, path[-1]),
+        seconds,
+        float(cumulative[best]),
+        int(np.count_nonzero(np.isfinite(cumulative))),
+        f"cheapest goal cell {best}",
+    )
+
+
+#: Floor of ``b`` for fast marching, relative to ``max b`` (see :func:`fast_marching`).
+FMM_B_FLOOR = 1e-3
+
+
+def fast_marching(
+    values,
+    extent,
+    start,
+    goal,
+    goal_radius: float,
+    *,
+    blocked=None,
+    b_floor: float = FMM_B_FLOOR,
+    step: float | None = None,
+    max_steps: int | None = None,
+    order: int = 2,
+) -> PlannedPath:
+    """Continuous optimum of ``∫ b ds`` by fast marching, with a gradient back-trace.
+
+    Parameters
+    ----------
+    values, extent, start, goal, blocked
+        As in :func:`astar_paper`; ``values`` is read as samples of a map on the cell
+        centres.
+    goal_radius : float
+        Radius of the goal disc, metres; at least the largest cell spacing, so that the
+        disc's boundary (the zero level set the front starts from) is resolved.
+    b_floor : float
+        ``b`` is raised to at least ``b_floor * max(b)`` before the speed ``1 / b`` is
+        formed. Why: the paper's maps are zero on the target and may be zero elsewhere,
+        where the speed would be infinite. The floor raises the true cost of any path of
+        length ``L`` by at most ``b_floor * max(b) * L``.
+    step : float, optional
+        Back-trace step, metres (default: a quarter of the smallest cell spacing).
+    max_steps : int, optional
+        Back-trace step limit (default: enough steps for a path four times the
+        perimeter of the extent; an optimal path is far shorter).
+    order : {1, 2}
+        Order of the fast-marching stencil.
+
+    Returns
+    -------
+    PlannedPath
+        ``objective`` is the travel time ``T`` at the start (the optimal ``∫ b ds`` of
+        the discretised eikonal equation). ``reached`` is False when the back-trace
+        stalls (a flat or inverted gradient) or runs out of steps.
+
+    Notes
+    -----
+    ``T`` solves ``|grad T| = max(b, floor)`` with ``T = 0`` on the goal disc's boundary.
+    The optimal path follows ``dx/ds = -grad T / |grad T|``; it is integrated by classical
+    RK4 with fixed step ``step`` on the bilinear interpolant of ``numpy.gradient(T)``,
+    until it enters the goal disc; the last step is cut at the disc's boundary.
+    """
+    prob = _prepare(values, extent, start, goal, goal_radius, blocked)
+    if goal_radius < max(prob.spacing):
+        raise InputError(
+            f"goal_radius {goal_radius:g} for fast marching; expected at least the cell "
+            f"spacing {max(prob.spacing):g} so the goal disc is resolved on the grid"
+        )
+    if not (np.isfinite(b_floor) and 0 < b_floor <= 1):
+        raise InputError(f"b_floor {b_floor!r}; expected a number in (0, 1]")
+    if order not in (1, 2):
+        raise InputError(f"order {order!r}; expected 1 or 2")
+    h = 0.25 * min(prob.spacing) if step is None else float(step)
+    if not (np.isfinite(h) and h > 0):
+        raise InputError(f"step {step!r}; expected a positive finite length (metres)")
+    if max_steps is None:
+        x1min, x1max, x2min, x2max = prob.extent
+        max_steps = int(math.ceil(8 * ((x1max - x1min) + (x2max - x2min)) / h))
+    max_steps = int(max_steps)
+
+    t0 = time.perf_counter()
+    vmax = float(prob.values.max())
+    floor = b_floor * vmax if vmax > 0 else 1.0  # b = 0 everywhere: any speed-1 field will do
+    speed = 1.0 / np.maximum(prob.values, floor)
+    g1, g2 = np.meshgrid(prob.axes[0], prob.axes[1], indexing="ij")
+    phi = np.hypot(g1 - prob.goal[0], g2 - prob.goal[1]) - prob.goal_radius
+    if np.any(prob.blocked):
+        phi = np.ma.MaskedArray(phi, mask=prob.blocked)
+    travel = skfmm.travel_time(phi, speed, dx=list(prob.spacing), order=order)
+    travel_masked = np.ma.getmaskarray(travel)
+    travel = np.ma.filled(np.ma.asarray(travel, dtype=float), np.nan)
+    reach = np.isfinite(travel) & ~travel_masked
+    if not reach[prob.start_cell]:
+        raise _unreachable(prob)
+    # Blocked or unreached cells take the travel time of their nearest reached cell, so
+    # the gradient next to a wall runs along it (a large fill would push the path off
+    # the wall and lengthen it).
+    _, nearest = distance_transform_edt(~reach, sampling=prob.spacing, return_indices=True)
+    t_fill = travel[nearest[0], nearest[1]]
+    t_fill = np.where(phi < 0, 0.0, t_fill)  # inside the disc: the target, T = 0
+    grad1, grad2 = np.gradient(t_fill, *prob.spacing)
+    descent = _BilinearField(prob.axes, -grad1, -grad2)
+
+    def direction(x: np.ndarray) -> np.ndarray:
+        d = descent(x)
+        norm = math.hypot(d[0], d[1])
+        return d / norm if norm > 1e-12 else np.zeros(2)
+
+    lo = np.array([prob.axes[0][0], prob.axes[1][0]])
+    hi = np.array([prob.axes[0][-1], prob.axes[1][-1]])
+    points = [prob.start.copy()]
+    x = prob.start.copy()
+    message = f"stopped after max_steps={max_steps}"
+    reached = False
+    for _ in range(max_steps):
+        k1 = direction(x)
+        k2 = direction(x + 0.5 * h * k1)
+        k3 = direction(x + 0.5 * h * k2)
+        k4 = direction(x + h * k3)
+        dx = h * (k1 + 2 * k2 + 2 * k3 + k4) / 6
+        if np.linalg.norm(dx) < 1e-6 * h:
+            message = f"gradient vanished at {np.round(x, 4).tolist()}"
+            break
+        x_new = np.clip(x + dx, lo, hi)
+        r_new = np.linalg.norm(x_new - prob.goal)
+        if r_new <= prob.goal_radius:
+            # cut the last step at the disc's boundary: |x + s (x_new - x) - goal| = R
+            d = x_new - x
+            f = x - prob.goal
+            a, bq, c = d @ d, 2 * f @ d, f @ f - prob.goal_radius**2
+            s = (-bq - math.sqrt(max(bq * bq - 4 * a * c, 0.0))) / (2 * a)
+            points.append(x + min(max(s, 0.0), 1.0) * d)
+            reached = True
+            message = "entered the goal disc"
+            break
+        points.append(x_new)
+        x = x_new
+    path = np.array(points)
+    if path.shape[0] < 2:
+        path = np.vstack([path, path])
+    seconds = time.perf_counter() - t0
+    return PlannedPath(
+        "fast_marching",
+        path,
+        reached,
+        seconds,
+        float(_BilinearField(prob.axes, t_fill)(prob.start)[0]),
+        len(points) - 1,
+        message,
+    )

@@ -1,0 +1,312 @@
+"""Tests of the baseline planners (pfnav.planners) against analytic optima and references."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from pfnav.errors import InputError
+from pfnav.path_metrics import line_integral, score_path
+from pfnav.planners import MOVES_8, PlannedPath, astar_paper, fast_marching, grid_optimum
+from pfnav.terrain import GaussianHills, GridTraversability, grid_axes, sample_on_grid
+
+PLANNERS = (astar_paper, grid_optimum, fast_marching)
+
+
+def ones(x):
+    return np.ones(np.atleast_2d(x).shape[0])
+
+
+# --- slow reference: Dijkstra on the explicit cell graph (scipy.sparse.csgraph) -------
+
+
+def reference_graph_cost(values, spacing, start, goals, kind):
+    """Minimum path cost from cell ``start`` to any cell of ``goals`` on the 8-connected grid.
+
+    ``kind="entered"``: an edge costs b of the cell entered (the paper's A* g).
+    ``kind="geometric"``: (b_from + b_to) / 2 times the move's length in metres.
+    """
+    n1, n2 = values.shape
+    rows, cols, w = [], [], []
+    for i in range(n1):
+        for j in range(n2):
+            for di, dj in MOVES_8:
+                a, c = i + di, j + dj
+                if 0 <= a < n1 and 0 <= c < n2:
+                    if kind == "entered":
+                        cost = values[a, c]
+                    else:
+                        step = math.hypot(di * spacing[0], dj * spacing[1])
+                        cost = 0.5 * (values[i, j] + values[a, c]) * step
+                    rows.append(i * n2 + j)
+                    cols.append(a * n2 + c)
+                    w.append(cost)
+    graph = coo_matrix((w, (rows, cols)), shape=(n1 * n2, n1 * n2)).tocsr()
+    dist = dijkstra(graph, indices=start[0] * n2 + start[1])
+    return min(dist[a * n2 + c] for a, c in goals)
+
+
+# --- a known optimum: a cheap corridor around a costly block --------------------------
+# 9 x 9 cells of 0.5 m over [0, 4]^2; b = 1 except a block of b = 50 over cells
+# i = 0..6, j = 3..5 (x1 <= 3, 1.5 <= x2 <= 2.5), open only at i = 7, 8. From (1, 0.5)
+# to (1, 3.5) every path must pass a cell with i >= 7 in rows j = 3, 4, 5:
+#   fewest cells entered: 5 (to (7, 3)) + 2 (to (7, 5)) + 5 (back to (2, 7)) = 12;
+#   shortest geometric length: octile(5, 2) + 2 + octile(5, 2) = 8 + 4 sqrt 2 cells.
+CORRIDOR_EXTENT = (0.0, 4.0, 0.0, 4.0)
+CORRIDOR_START, CORRIDOR_GOAL = (1.0, 0.5), (1.0, 3.5)
+
+
+def corridor_map():
+    values = np.ones((9, 9))
+    values[:7, 3:6] = 50.0
+    return values
+
+
+def crosses_block_row(path):
+    """True if the polyline visits the block's rows only through the opening x1 >= 3.5."""
+    in_rows = (path[:, 1] >= 1.5) & (path[:, 1] <= 2.5)
+    return bool(np.all(path[in_rows, 0] >= 3.5 - 1e-9)) and in_rows.any()
+
+
+def test_astar_paper_finds_the_corridor_optimum():
+    # b >= 1 per cell entered while h drops by at most sqrt(2) * 0.5 m per move: the
+    # paper's heuristic is consistent here, so A* must be optimal for its g.
+    r = astar_paper(corridor_map(), CORRIDOR_EXTENT, CORRIDOR_START, CORRIDOR_GOAL)
+    assert isinstance(r, PlannedPath) and r.reached
+    assert r.objective == pytest.approx(12.0)
+    assert r.path.shape == (13, 2)  # 12 cells entered after the start cell
+    assert crosses_block_row(r.path)
+    np.testing.assert_array_equal(r.path[0], CORRIDOR_START)
+    np.testing.assert_array_equal(r.path[-1], CORRIDOR_GOAL)
+
+
+def test_grid_optimum_finds_the_corridor_optimum():
+    r = grid_optimum(corridor_map(), CORRIDOR_EXTENT, CORRIDOR_START, CORRIDOR_GOAL)
+    expected = 0.5 * (8 + 4 * math.sqrt(2))  # b = 1 along the whole path, cells of 0.5 m
+    assert r.reached and r.objective == pytest.approx(expected, rel=1e-12)
+    assert crosses_block_row(r.path)
+    # on b = 1 the path's line integral is its length
+    grid = GridTraversability(corridor_map(), CORRIDOR_EXTENT)
+    assert score_path(r.path, grid).length == pytest.approx(expected, rel=1e-12)
+
+
+def test_fast_marching_finds_the_corridor_optimum():
+    # Finer grid (81 x 81, 0.05 m), b = 1, the block as blocked cells (x1 <= 3,
+    # 1.5 <= x2 <= 2.5): the continuous optimum is the taut string around the block's
+    # corners. The wall's surface lies between the last blocked centre (x1 = 3.0) and the
+    # first free one (3.05), so the analytic length is bracketed by these two walls.
+    n = 81
+    x1, x2 = np.meshgrid(*grid_axes((n, n), CORRIDOR_EXTENT), indexing="ij")
+    blocked = (x1 <= 3.0 + 1e-9) & (x2 >= 1.5 - 1e-9) & (x2 <= 2.5 + 1e-9)
+    radius = 0.25
+
+    def taut(wall, margin):
+        leg = math.hypot(wall - 1.0, 1.0 + margin)
+        return 2 * leg + 1.0 + 2 * margin - radius
+
+    lo, hi = taut(3.0, 0.0), taut(3.05, 0.05)
+    r = fast_marching(
+        np.ones((n, n)), CORRIDOR_EXTENT, CORRIDOR_START, CORRIDOR_GOAL, radius, blocked=blocked
+    )
+    assert r.reached, r.message
+    length = score_path(r.path, ones).length
+    assert lo - 0.02 <= length <= hi + 0.02
+    assert lo - 0.02 <= r.objective <= hi + 0.02
+    # it goes round through the opening: no vertex deeper than half a cell in the block
+    deep = (r.path[:, 0] < 3.0 - 0.025) & (r.path[:, 1] > 1.525) & (r.path[:, 1] < 2.475)
+    assert not deep.any()
+    assert np.linalg.norm(r.path[-1] - CORRIDOR_GOAL) == pytest.approx(radius, abs=1e-9)
+
+
+# --- A* against the slow reference ------------------------------------------------------
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_admissible_astar_and_grid_optimum_match_reference_dijkstra(seed):
+    rng = np.random.default_rng(seed)
+    values = 1.0 + 4.0 * rng.random((12, 10))  # b >= 1: h (metres, 0.1 m cells) consistent
+    extent = (0.0, 1.1, 0.0, 0.9)
+    axes = grid_axes(values.shape, extent)
+    start, goal = (0.0, 0.9), (1.0, 0.1)
+    si = (0, 9)
+    gi = [(10, 1)]
+    r = astar_paper(values, extent, start, goal)
+    assert r.objective == pytest.approx(
+        reference_graph_cost(values, (0.1, 0.1), si, gi, "entered"), rel=1e-12
+    )
+    # the returned path's own g matches its objective
+    cells = [
+        (int(np.argmin(abs(axes[0] - p[0]))), int(np.argmin(abs(axes[1] - p[1])))) for p in r.path
+    ]
+    assert sum(values[c] for c in cells[1:]) == pytest.approx(r.objective)
+    m = grid_optimum(values, extent, start, goal)
+    assert m.objective == pytest.approx(
+        reference_graph_cost(values, (0.1, 0.1), si, gi, "geometric"), rel=1e-12
+    )
+
+
+def test_paper_heuristic_is_not_admissible_on_a_low_b_map():
+    # b = 0.02 per cell with a b = 0.5 ridge between start and goal, cells of 1 m: each
+    # move lowers h by ~1 m but costs at most 0.5, so A* with the paper's h runs straight
+    # through the ridge while the optimum of its own g (h = 0, Dijkstra) walks around it.
+    values = np.full((21, 21), 0.02)
+    values[3:18, 10] = 0.5
+    extent = (0.0, 20.0, 0.0, 20.0)
+    paper = astar_paper(values, extent, (10.0, 2.0), (10.0, 18.0))
+    dijkstra_g = astar_paper(values, extent, (10.0, 2.0), (10.0, 18.0), heuristic_weight=0.0)
+    reference = reference_graph_cost(values, (1.0, 1.0), (10, 2), [(10, 18)], "entered")
+    assert dijkstra_g.objective == pytest.approx(reference, rel=1e-12)
+    assert paper.objective > 1.5 * reference
+    assert paper.n_expanded < dijkstra_g.n_expanded
+
+
+# --- straight lines and the continuous optimum ------------------------------------------
+
+
+def test_constant_map_paths_are_straight_with_cost_b_times_length():
+    values = np.full((41, 41), 0.3)
+    extent = (0.0, 4.0, 0.0, 4.0)
+    b = GridTraversability(values, extent)
+    start, goal, radius = (0.2, 0.2), (3.8, 3.8), 0.3
+    straight = math.dist(start, goal) - radius
+    # the diagonal is a grid line: both grid planners walk it exactly
+    for planner in (astar_paper, grid_optimum):
+        r = planner(values, extent, start, goal, radius)
+        dist_to_end = math.dist(start, r.path[-1])
+        assert score_path(r.path, b).cost == pytest.approx(0.3 * dist_to_end, rel=1e-9)
+        assert score_path(r.path, b).length == pytest.approx(dist_to_end, rel=1e-12)
+    r = fast_marching(values, extent, start, goal, radius)
+    s = score_path(r.path, b)
+    assert s.cost == pytest.approx(0.3 * straight, rel=2e-3)
+    assert r.objective == pytest.approx(0.3 * straight, rel=1e-2)
+    # every vertex on the line x2 = x1
+    assert np.max(np.abs(r.path[:, 0] - r.path[:, 1])) < 1e-6
+
+
+def test_fast_marching_is_no_worse_than_grid_optimum_on_a_smooth_map():
+    extent = (0.0, 5.0, 0.0, 5.0)
+    hills = GaussianHills(
+        centres=((2.5, 2.5), (1.0, 3.5), (3.8, 1.2)),
+        heights=(1.0, 0.7, -0.5),
+        widths=(0.8, 0.6, 0.7),
+        extent=extent,
+    )
+    values = sample_on_grid(hills, extent, (51, 51))
+    b = GridTraversability(values, extent)
+    for start in ((4.5, 4.5), (0.5, 4.8)):
+        fmm = fast_marching(values, extent, start, (0.7, 0.5), 0.3)
+        grid = grid_optimum(values, extent, start, (0.7, 0.5), 0.3)
+        astar = astar_paper(values, extent, start, (0.7, 0.5), 0.3)
+        assert fmm.reached and grid.reached and astar.reached
+        c_fmm, c_grid, c_astar = (score_path(r.path, b).cost for r in (fmm, grid, astar))
+        assert c_fmm <= c_grid + 1e-3
+        assert c_grid <= c_astar + 1e-9
+        # the back-trace follows the field: its cost is the travel time it started from
+        assert c_fmm == pytest.approx(fmm.objective, rel=2e-2)
+
+
+def test_fast_marching_floors_zero_b():
+    # b = 0 on a disc around the goal would make the speed infinite
+    values = np.full((31, 31), 0.5)
+    values[:8, :8] = 0.0
+    extent = (0.0, 3.0, 0.0, 3.0)
+    r = fast_marching(values, extent, (2.5, 2.5), (0.3, 0.3), 0.2)
+    assert r.reached
+    assert np.isfinite(r.objective) and r.objective > 0
+    line = line_integral(r.path, GridTraversability(values, extent))
+    assert line <= r.objective + 1e-2
+
+
+def test_result_is_frozen():
+    r = grid_optimum(corridor_map(), CORRIDOR_EXTENT, CORRIDOR_START, CORRIDOR_GOAL)
+    with pytest.raises(AttributeError):
+        r.reached = False
+    with pytest.raises(ValueError):
+        r.path[0, 0] = 9.0
+
+
+# --- bad input --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("planner", PLANNERS)
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"start": (5.0, 1.0)}, r"start \[5.0, 1.0\] lies outside the grid extent"),
+        ({"goal": (1.0, -0.1)}, r"goal \[1.0, -0.1\] lies outside"),
+        ({"start": (np.nan, 1.0)}, "start .* expected two finite coordinates"),
+        ({"start": (1.0, 3.4)}, "inside the goal disc"),
+        ({"goal_radius": -1.0}, "goal_radius"),
+    ],
+)
+def test_bad_points_raise(planner, kwargs, match):
+    args = {"start": CORRIDOR_START, "goal": CORRIDOR_GOAL, "goal_radius": 0.5}
+    args.update(kwargs)
+    with pytest.raises(InputError, match=match):
+        planner(corridor_map(), CORRIDOR_EXTENT, **args)
+
+
+@pytest.mark.parametrize("planner", PLANNERS)
+def test_bad_values_raise(planner):
+    for bad, match in (
+        (np.nan, r"non-finite value .*nan.* at index \(4, 4\)"),
+        (np.inf, r"non-finite value .*inf.* at index \(4, 4\)"),
+        (-0.5, r"negative value -0.5 at index \(4, 4\)"),
+    ):
+        values = corridor_map()
+        values[4, 4] = bad
+        with pytest.raises(InputError, match=match):
+            planner(values, CORRIDOR_EXTENT, CORRIDOR_START, CORRIDOR_GOAL, 0.5)
+    with pytest.raises(InputError, match=r"shape \(9,\)"):
+        planner(np.ones(9), CORRIDOR_EXTENT, CORRIDOR_START, CORRIDOR_GOAL, 0.5)
+    with pytest.raises(InputError, match="blocked mask"):
+        planner(
+            corridor_map(),
+            CORRIDOR_EXTENT,
+            CORRIDOR_START,
+            CORRIDOR_GOAL,
+            0.5,
+            blocked=np.zeros((9, 9)),
+        )
+
+
+@pytest.mark.parametrize("planner", PLANNERS)
+def test_walled_off_goal_raises(planner):
+    blocked = np.zeros((9, 9), dtype=bool)
+    blocked[:, 4] = True  # a full wall across x2 = 2
+    with pytest.raises(InputError, match="cannot be reached"):
+        planner(
+            corridor_map(), CORRIDOR_EXTENT, CORRIDOR_START, CORRIDOR_GOAL, 0.5, blocked=blocked
+        )
+
+
+def test_planner_specific_bad_input():
+    args = (corridor_map(), CORRIDOR_EXTENT, CORRIDOR_START, CORRIDOR_GOAL)
+    with pytest.raises(InputError, match="heuristic_weight -1"):
+        astar_paper(*args, heuristic_weight=-1.0)
+    with pytest.raises(InputError, match="at least the cell spacing 0.5"):
+        fast_marching(*args, 0.2)
+    with pytest.raises(InputError, match="b_floor"):
+        fast_marching(*args, 0.5, b_floor=0.0)
+
+
+# --- the experiment's planning grid ------------------------------------------------------
+
+
+def test_planning_grid_of_the_astar_experiment():
+    from pfnav.experiments.astar import planning_grid
+    from pfnav.scenario import Scenario, load_config
+
+    sc = Scenario.from_config(load_config(experiment="astar"), "astar")
+    values = planning_grid(sc, 0.5)  # domain [-0.5, 5.5]^2: 13 x 13 centres
+    assert values.shape == (13, 13)
+    np.testing.assert_allclose(values[0, 0], sc.traversability(np.array([[-0.5, -0.5]]))[0])
+    assert values[2, 2] == 0.0  # (0.5, 0.5) lies in the target, where b2 is zero
+    # axis 0 along x1: values[4, 2] is b(1.5, 0.5), values[2, 4] is b(0.5, 1.5)
+    b_pts = sc.traversability(np.array([[1.5, 0.5], [0.5, 1.5]]))
+    np.testing.assert_allclose([values[4, 2], values[2, 4]], b_pts)
+    assert abs(b_pts[0] - b_pts[1]) > 0.05
+    with pytest.raises(InputError, match="does not divide the domain side 6"):
+        planning_grid(sc, 0.7)
