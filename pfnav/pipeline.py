@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import sys
 import time
+from itertools import accumulate
 from pathlib import Path
 
 import numpy as np
@@ -29,33 +30,20 @@ from pfnav.simulate import ClosedLoopResult, simulate
 STAGES = ("snapshots", "operators", "solution", "simulation")
 
 #: config keys each stage reads (cumulative): the workflow reruns a stage only when these change
-STAGE_KEYS = {
-    "snapshots": ("seed", "dynamics", "domain", "data"),
-    "operators": ("seed", "dynamics", "domain", "data", "basis", "operators"),
-    "solution": (
-        "seed",
-        "dynamics",
-        "domain",
-        "data",
-        "basis",
-        "operators",
-        "sets",
-        "terrain",
-        "program",
-    ),
-    "simulation": (
-        "seed",
-        "dynamics",
-        "domain",
-        "data",
-        "basis",
-        "operators",
-        "sets",
-        "terrain",
-        "program",
-        "simulation",
-    ),
-}
+STAGE_KEYS = dict(
+    zip(
+        STAGES,
+        accumulate(
+            [
+                ("seed", "dynamics", "domain", "data"),
+                ("basis", "operators"),
+                ("sets", "terrain", "program"),
+                ("simulation",),
+            ]
+        ),
+        strict=True,
+    )
+)
 
 
 def stage_config(cfg: dict, stage: str) -> dict:

@@ -86,7 +86,7 @@ def fig1_single_integrator(cfg: dict, results_dir, n_show: int = 60):
     res = load_results(results_dir)
     summ = res["summary"]
     traj = res["trajectories"]
-    extent = (sc.domain.lower[0], sc.domain.upper[0], sc.domain.lower[1], sc.domain.upper[1])
+    extent = sc.extent
     panels = [("states", summ, f"with $\\gamma$ = {cfg['program']['gamma']:g}")]
     if "states_unconstrained" in traj:
         panels.append(("states_unconstrained", summ["unconstrained"], "without $\\gamma$"))

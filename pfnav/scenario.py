@@ -105,6 +105,12 @@ class Scenario:
     traversability: Callable
     config: dict
 
+    @property
+    def extent(self) -> tuple[float, float, float, float]:
+        """``(x1_min, x1_max, x2_min, x2_max)`` of the position plane."""
+        lo, hi = self.domain.lower, self.domain.upper
+        return (float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]))
+
     @classmethod
     def from_config(cls, cfg: dict, name: str = "experiment") -> Scenario:
         dyn = make_dynamics(cfg["dynamics"])

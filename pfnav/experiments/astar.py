@@ -92,14 +92,9 @@ def comparison_files(results_dir) -> dict[str, Path]:
     }
 
 
-def extent_of(sc: Scenario) -> tuple[float, float, float, float]:
-    lo, hi = sc.domain.lower, sc.domain.upper
-    return (float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]))
-
-
 def planning_grid(sc: Scenario, spacing: float) -> np.ndarray:
     """b2 sampled on cell centres ``spacing`` apart over the domain, shape ``(n1, n2)``."""
-    ext = extent_of(sc)
+    ext = sc.extent
     if not (np.isfinite(spacing) and spacing > 0):
         raise InputError(f"grid_spacing {spacing!r}; expected a positive length (metres)")
     shape = []
@@ -190,7 +185,7 @@ def stage_comparison(cfg: dict, operators, out_npz, out_csv, out_json, name: str
             f"comparison.start_names has {len(names)} names for {len(sc.initial)} initial "
             "sets; expected one name per set"
         )
-    extent = extent_of(sc)
+    extent = sc.extent
     values = planning_grid(sc, float(c["grid_spacing"]))
     b_grid = GridTraversability(values, extent)
     step = float(c["metric_step"])
@@ -293,7 +288,7 @@ def resolution_sweep(cfg: dict, sc: Scenario, b_score, names) -> list[dict]:
         values = planning_grid(sc, float(spacing))
         for i, label in enumerate(names):
             start = sc.initial[i].centre
-            for key, r in _baselines(cfg, values, extent_of(sc), start, sc.target).items():
+            for key, r in _baselines(cfg, values, sc.extent, start, sc.target).items():
                 s = score_path(r.path, b_score, float(c["metric_step"]))
                 out.append(
                     {
@@ -419,7 +414,7 @@ def fig2_astar_comparison(cfg: dict, results_dir):
     record = read_json(files["json"])
     with np.load(files["npz"]) as f:
         paths = {k: f[k] for k in f.files if "__" in k}
-    extent = extent_of(sc)
+    extent = sc.extent
     fig, (ax, bar) = plt.subplots(
         1, 2, figsize=(13.5, 5.8), gridspec_kw={"width_ratios": [1.25, 1]}
     )
