@@ -8,6 +8,7 @@ configfile: "config/config.yaml"
 include: "workflow/rules/common.smk"
 include: "workflow/rules/single_integrator.smk"
 include: "workflow/rules/astar.smk"
+include: "workflow/rules/terrains.smk"
 
 
 rule all:
@@ -19,3 +20,7 @@ rule all:
         "figures/table2_astar_comparison.csv",
         "figures/table2_astar_comparison.md",
         "results/notebooks/03_astar_comparison.ipynb",
+        expand("figures/fig_terrain_{t}.png", t=["hill_and_pit", "c_shaped", "dem"]),
+        "figures/table_terrains.csv",
+        "figures/table_terrains.md",
+        "results/notebooks/05_terrains.ipynb",

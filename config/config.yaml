@@ -130,3 +130,166 @@ astar:                        # the paper's A* comparison (Sec. V, Fig. 2, Table
     fmm_order: 2
     tight_gamma_factor: 1.05  # extra P-F row with gamma = 1.05 x the smallest feasible gamma (null: none)
     resolution_sweep: [0.025, 0.05, 0.1, 0.2]   # m; A* and grid optimum re-run on these grids
+
+nsdmd_timing:                 # the paper's Table I (Sec. IV-A): exact NSDMD beside A-NSDMD, timed
+  seed: 4                     # snapshot sampling per size; held-out data use seed + 1
+  dynamics: {kind: single_integrator}
+  domain: {lower: [-3.0, -3.0], upper: [3.0, 3.0]}   # Example 1's box
+  basis:
+    sigma_factor: 0.5         # sigma = 0.5 d, as everywhere
+    cutoff: 4.0
+  data:
+    samples_per_rbf: 40       # Q = 40 P snapshot pairs (Example 1 has 64 per RBF)
+    dt: 0.01
+    sampling: sobol
+    holdout_samples: 20000    # fresh samples for the one-step prediction error
+  repeats: 3                  # every timing is the median of this many runs on the same data
+  table:
+    shapes: [[20, 25], [25, 40], [30, 50]]        # 500, 1000, 1500 RBFs (the paper's rows)
+    paper_nsdmd_seconds: [18.7, 99.88, 400.2]     # paper Table I, MATLAB on an i7-10700K
+    paper_ansdmd_seconds: [10.2, 53.86, 162.97]
+  cvxpy:
+    solver: CLARABEL
+    time_limit: 60            # s; the reference's child process is stopped after this
+    memory_limit_gb: 8
+    scaling_sides: [6, 8, 10, 12]                 # n x n grids (36 ... 144 RBFs) for its own series
+  scaling:
+    ansdmd_sides: [20, 30, 40, 50, 71]   # n x n grids, up to 71^2 = 5041 RBFs
+    nsdmd_sides: [20, 30, 40, 45]        # up to 45^2 = 2025 RBFs
+  example1:
+    experiment: single_integrator   # Example 1 rerun with each operator method
+    methods: [edmd, ansdmd, nsdmd]
+    overrides: {}                   # merged into that experiment's config (tests: smaller)
+
+terrains:                     # real terrain: the authors' two maps and a real DEM (issue 6)
+  # One start point per scenario. (a) pfnav's program (the paper's formulation) through
+  # pfnav.experiments.terrains.plan_to_goal -- the same function as `pfnav plan`; (b) the
+  # authors' public MATLAB code (penalty objective, c_k = 1, coefficient-wise feedback,
+  # bound 0.3); the grid optimum of int b ds (Dijkstra on the cells). Maps: data/terrains/
+  # (authors' sheets, MIT, see the README there); orientation "lower": the sheet's column
+  # index runs along x1 and row 0 is at x2_min (their code flattens A'(:) against
+  # ndgrid(x1, x2) centres).
+  hill_and_pit:
+    file: data/terrains/hill_and_pit.csv
+    orientation: lower
+    extent: [-3.5, 3.5, -3.5, 3.5]   # authors' domain, m
+    normalise_max: true              # their code divides the sheet by its max (1.5)
+    start: [-3.0, -3.0]
+    goal: [3.0, 3.0]
+    paper:
+      n_rbf: 28                 # 28 x 28 = one RBF per cell, centres on the cell centres (as theirs)
+      sigma_factor: 0.5         # sigma = 0.5 spacing (paper)
+      samples_per_rbf: 40       # 31360 Sobol samples
+      seed: 0
+      dt: 0.01
+      # EDMD with Tikhonov weight 1e-3 (relative to trace(G)/P). Measured on this map with
+      # b replaced by a constant: unregularised, the predicted time to the sink was 28-36 s
+      # (3 seeds) against a 7.7 s straight line and 100 samples per RBF made it worse (65 s,
+      # goal not reached); with 1e-3 it was 15.5-16.5 s and the closed loop went straight.
+      regularization: 1.0e-3
+      drop_tolerance: 1.0e-3
+      gamma: auto               # gamma = gamma_factor x the smallest feasible gamma (an LP)
+      gamma_factor: 1.2
+      speed: 0.3                # |u_j| <= 0.3 m/s, the authors' bound, so times compare
+      goal_radius: 0.65         # m, 2.5 spacings; sink: centres more than one spacing inside
+      start_radius: null        # h0 uniform on a disc of one spacing (0.26 m) around the start
+      sink_margin_spacings: 1.0
+      obstacle_margin_spacings: 1.0
+      boundary_layers: 2
+      t_max_factor: 3.0         # closed loop stops after 3 x (w1 + w2) / speed = 140 s
+      quadrature_per_spacing: null   # auto: enough nodes per spacing to see every cell (3..8)
+      q_weight: 1.0             # cost q'v: q = distance to the sink
+      control_weight: 1.0       # R = I in the perspective cost
+      cutoff: 4.0               # RBFs truncated beyond 4 sigma
+      frame_size: 7.0           # planning frame: longer side mapped to 7, speed to 1
+      solver: CLARABEL
+    authors:
+      dis: 10.5                 # their s = 0.49 * 10.5 / 27 = 0.19 m (sigma = 0.135 m)
+      n_samples: 20000          # uniform, one step of dt = 0.01 with u = 0, e1, e2
+      sampling: uniform
+      dt: 0.01
+      seed: 0
+      control_bound: 0.3
+      h_value: 1000.0           # h = 1e3 on the centres in a 1 x 1 box around the start
+      h_box: 1.0
+      weights: [0.001, 0.999, 0.01]   # q'v, b'v, sum (w1^2 + w2^2) / v
+      regularization: 0.0       # their code: plain EDMD. Measured: with a's 1e-3 their density
+                                # piles on the x1 = -3.5 face and the feedback stalls by the start
+      drop_tolerance: 1.0e-3
+      sim_dt: 0.01
+      t_max: 140.0
+  c_shaped:
+    file: data/terrains/c_shaped.csv
+    orientation: lower
+    extent: [-2.5, 2.5, -2.5, 2.5]
+    normalise_max: true              # max is 1 already
+    start: [-0.875, 0.125]           # inside the C's pocket
+    goal: [1.625, 0.125]             # behind the C's back
+    paper:
+      n_rbf: 20                 # one RBF per cell
+      sigma_factor: 0.5
+      samples_per_rbf: 40
+      seed: 0
+      dt: 0.01
+      regularization: 1.0e-3
+      drop_tolerance: 1.0e-3
+      gamma: auto
+      gamma_factor: 1.2
+      speed: 0.3
+      goal_radius: 0.55         # m, 2.1 spacings
+      start_radius: null
+      sink_margin_spacings: 1.0
+      obstacle_margin_spacings: 1.0
+      boundary_layers: 2
+      t_max_factor: 3.0
+      quadrature_per_spacing: null
+      q_weight: 1.0
+      control_weight: 1.0
+      cutoff: 4.0
+      frame_size: 7.0
+      solver: CLARABEL
+    authors:
+      dis: 6.0                  # s = 0.49 * 6 / 19 = 0.155 m
+      n_samples: 20000
+      sampling: uniform
+      dt: 0.01
+      seed: 0
+      control_bound: 0.3
+      h_value: 1000.0
+      h_box: 1.0
+      weights: [0.001, 0.999, 0.01]
+      regularization: 0.0       # their code: plain EDMD
+      drop_tolerance: 1.0e-3
+      sim_dt: 0.01
+      t_max: 100.0
+  dem:
+    # matplotlib's sample DEM jacksboro_fault_dem.npz (344 x 403, 3 arc-second, Tennessee),
+    # projected to km east/north of its south-west corner (30.0 x 31.9 km).
+    source: jacksboro
+    weights: [0.4, 0.4, 0.2]    # b = 0.4 N(elevation) + 0.4 N(slope) + 0.2 N(roughness)
+    window: 3                   # roughness: std of elevation over 3 x 3 cells
+    start: [15.0, 2.0]          # km: south edge, in the dissected high plateau
+    goal: [15.0, 30.0]          # km: north edge; the straight line crosses the plateau
+    paper:
+      n_rbf: 30                 # 30 x 28 RBFs, spacing about 1.1 km
+      sigma_factor: 0.5
+      samples_per_rbf: 40
+      seed: 0
+      dt: 0.01
+      regularization: 1.0e-3
+      drop_tolerance: 1.0e-3
+      gamma: auto
+      gamma_factor: 1.2
+      speed: 0.005              # km/s (18 km/h per axis)
+      goal_radius: 2.0          # km
+      start_radius: null
+      sink_margin_spacings: 1.0
+      obstacle_margin_spacings: 1.0
+      boundary_layers: 2
+      t_max_factor: 3.0
+      quadrature_per_spacing: null
+      q_weight: 1.0
+      control_weight: 1.0
+      cutoff: 4.0
+      frame_size: 7.0
+      solver: CLARABEL

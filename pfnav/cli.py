@@ -1,0 +1,463 @@
+"""The ``pfnav`` command line: ``pfnav plan`` plans a path on a terrain file.
+
+``pfnav plan --terrain FILE --start X Y --goal X Y [...] --out DIR`` reads a
+traversability or elevation grid (:mod:`pfnav.terrain_io`), plans with pfnav's convex
+program from a small disc around the start to the goal disc, runs the closed loop from
+the start point (:func:`pfnav.experiments.terrains.plan_to_goal`) and writes
+
+``DIR/path.csv``      t, x1, x2, u1, u2 (seconds, file units, file units per second)
+``DIR/summary.json``  reached, collided, traversability (∫ b ds), length, time, seconds,
+                      solver_status, gamma, ... and the grid optimum for comparison
+``DIR/plan.png``      the map with the path
+
+Exit status: 0 when the closed loop reached the goal, 1 when it did not (the outputs are
+written) or the solver failed, 2 on bad input (one line on stderr naming the value and
+what was expected; nothing is written). ``DIR`` is written in a temporary directory
+beside it and renamed at the end, so a failed run never leaves half an output.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import os
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pfnav.errors import InfeasibleProblemError, InputError
+
+DEFAULT_OUT = "pfnav-plan"
+
+
+class _Parser(argparse.ArgumentParser):
+    """Argument errors as one line (and exit status 2), not the usage block."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from pfnav.experiments.terrains import PlanSettings
+
+    d = PlanSettings()
+    parser = _Parser(
+        prog="pfnav",
+        description=(
+            "Data-driven convex off-road navigation with Perron-Frobenius transfer operators "
+            "(a reproduction of Moyalan, Chen, Vaidya)."
+        ),
+        epilog=(
+            "example: pfnav plan --terrain data/terrains/hill_and_pit.csv --extent -3.5 3.5 "
+            "-3.5 3.5 --normalise-max --start -3 -3 --goal 3 3 --out out/hill"
+        ),
+    )
+    parser.add_argument("--version", action="version", version="%(prog)s " + _version())
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    plan = sub.add_parser(
+        "plan",
+        help="plan a path on a terrain grid from a start point to a goal disc",
+        description=(
+            "Plan with pfnav's convex program (the paper's formulation: sink, obstacles as "
+            "v = 0, control bounds, perspective cost, traversability budget gamma, ratio "
+            "feedback) on a traversability or elevation grid, run the closed loop from the "
+            "start and write DIR/path.csv, DIR/summary.json and DIR/plan.png. Exit status: "
+            "0 reached, 1 not reached or solver failure, 2 bad input."
+        ),
+    )
+    g = plan.add_argument_group("terrain")
+    g.add_argument(
+        "--terrain",
+        required=True,
+        metavar="FILE",
+        help="grid file: .csv (comma-separated rows), .npy (2-D array) or .npz (one array "
+        "'traversability' or 'elevation'; optional 'extent', or matplotlib's 'xmin, xmax, "
+        "ymin, ymax'; optional boolean 'obstacle_mask'). Required.",
+    )
+    g.add_argument(
+        "--kind",
+        choices=("traversability", "elevation"),
+        default=None,
+        help="what the values are (default: the NPZ array's name; traversability for CSV/NPY)",
+    )
+    g.add_argument(
+        "--extent",
+        nargs=4,
+        type=float,
+        metavar=("XMIN", "XMAX", "YMIN", "YMAX"),
+        default=None,
+        help="coordinates of the first and last cell centres (default: the NPZ's own; "
+        "required for CSV and NPY)",
+    )
+    g.add_argument(
+        "--orientation",
+        choices=("lower", "upper", "ij"),
+        default="lower",
+        help="file layout: 'lower' rows along x2 from x2_min, columns along x1 (the authors' "
+        "sheets); 'upper' rows from x2_max (north-up rasters); 'ij' axis 0 along x1 "
+        "(default: lower)",
+    )
+    g.add_argument(
+        "--lonlat",
+        action="store_true",
+        help="the extent is longitude/latitude in degrees: plan in km east/north of the "
+        "south-west corner (default: off)",
+    )
+    g.add_argument(
+        "--normalise-max",
+        action="store_true",
+        help="divide traversability values by their maximum, as the authors' code does "
+        "(default: off)",
+    )
+    g.add_argument(
+        "--weights",
+        nargs=3,
+        type=float,
+        metavar=("WE", "WS", "WR"),
+        default=[0.4, 0.4, 0.2],
+        help="elevation only: b = WE N(elevation) + WS N(slope) + WR N(roughness), N = "
+        "min-max normalisation, weights normalised to sum 1 (default: 0.4 0.4 0.2)",
+    )
+    g.add_argument(
+        "--window",
+        type=int,
+        default=3,
+        metavar="K",
+        help="elevation only: roughness = std of elevation over K x K cells (default: 3)",
+    )
+    g = plan.add_argument_group("task")
+    g.add_argument(
+        "--start",
+        nargs=2,
+        type=float,
+        required=True,
+        metavar=("X", "Y"),
+        help="start point in the file's units. Required.",
+    )
+    g.add_argument(
+        "--goal",
+        nargs=2,
+        type=float,
+        required=True,
+        metavar=("X", "Y"),
+        help="centre of the goal disc in the file's units. Required.",
+    )
+    g.add_argument(
+        "--goal-radius",
+        type=float,
+        default=None,
+        metavar="R",
+        help="radius of the goal disc (default: 2.5 RBF spacings)",
+    )
+    g.add_argument(
+        "--obstacle",
+        nargs="+",
+        type=float,
+        action="extend",
+        default=[],
+        metavar="X Y R",
+        help="hard obstacle disc(s), as triples X Y R; repeatable (default: none)",
+    )
+    g.add_argument(
+        "--start-radius",
+        type=float,
+        default=None,
+        metavar="R",
+        help="h0 is uniform on a disc of this radius around the start (default: one RBF spacing)",
+    )
+    g = plan.add_argument_group("planner")
+    g.add_argument(
+        "--gamma",
+        default="auto",
+        metavar="G",
+        help="budget of the expected accumulated traversability E[∫ b dt] (b x seconds), or "
+        "'auto' = gamma factor x the smallest feasible value (default: auto)",
+    )
+    g.add_argument(
+        "--gamma-factor",
+        type=float,
+        default=d.gamma_factor,
+        metavar="F",
+        help=f"factor of --gamma auto (default: {d.gamma_factor:g})",
+    )
+    g.add_argument(
+        "--rbf",
+        type=int,
+        default=d.n_rbf,
+        metavar="N",
+        help=f"RBF centres along the extent's longer side, the other side in proportion "
+        f"(default: {d.n_rbf})",
+    )
+    g.add_argument(
+        "--samples-per-rbf",
+        type=int,
+        default=d.samples_per_rbf,
+        metavar="Q",
+        help=f"snapshot samples per RBF (default: {d.samples_per_rbf})",
+    )
+    g.add_argument(
+        "--speed",
+        type=float,
+        default=d.speed,
+        metavar="V",
+        help=f"speed bound |u_j| <= V per axis, file units per second (default: {d.speed:g})",
+    )
+    g.add_argument(
+        "--seed",
+        type=int,
+        default=d.seed,
+        metavar="S",
+        help=f"seed of the snapshot samples (default: {d.seed})",
+    )
+    g = plan.add_argument_group("output")
+    g.add_argument(
+        "--out",
+        default=DEFAULT_OUT,
+        metavar="DIR",
+        help=f"output directory, replaced if it holds an earlier pfnav plan (default: "
+        f"{DEFAULT_OUT})",
+    )
+    g.add_argument(
+        "--quiet", action="store_true", help="no progress lines on stderr (default: off)"
+    )
+    return parser
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("pfnav")
+    except Exception:  # not installed (running from a checkout)
+        return "0+unknown"
+
+
+# -- the plan command ---------------------------------------------------------------------------
+def _check_out(out: Path) -> None:
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {str(out)!r} is a file; expected a directory path")
+    if out.is_dir() and any(out.iterdir()) and not (out / "summary.json").exists():
+        raise InputError(
+            f"--out {str(out)!r} exists and is not an earlier pfnav plan; expected a new or "
+            "empty directory"
+        )
+
+
+def _gamma(text: str):
+    if text == "auto":
+        return "auto"
+    try:
+        value = float(text)
+    except ValueError:
+        raise InputError(f"--gamma {text!r}; expected a positive number or 'auto'") from None
+    if not (np.isfinite(value) and value > 0):
+        raise InputError(f"--gamma {text!r}; expected a positive number or 'auto'")
+    return value
+
+
+def run_plan(args, log) -> int:
+    from pfnav.experiments.terrains import PlanSettings, plan_to_goal
+    from pfnav.terrain_io import discs_from_triples, load_grid, traversability_grid
+
+    t_start = time.perf_counter()
+    out = Path(args.out)
+    _check_out(out)
+    settings = PlanSettings(
+        n_rbf=args.rbf,
+        samples_per_rbf=args.samples_per_rbf,
+        seed=args.seed,
+        gamma=_gamma(args.gamma),
+        gamma_factor=args.gamma_factor,
+        speed=args.speed,
+        goal_radius=args.goal_radius,
+        start_radius=args.start_radius,
+    )
+    settings.check()
+    obstacles = discs_from_triples(args.obstacle)
+    log(f"reading terrain {args.terrain}")
+    grid = load_grid(
+        args.terrain,
+        kind=args.kind,
+        extent=args.extent,
+        orientation=args.orientation,
+        lonlat=args.lonlat,
+    )
+    values = traversability_grid(grid, args.weights, args.window, args.normalise_max)
+    log(
+        f"terrain: {grid.kind} grid {values.shape[0]} x {values.shape[1]} over "
+        f"[{grid.extent[0]:g}, {grid.extent[1]:g}] x [{grid.extent[2]:g}, {grid.extent[3]:g}]"
+        + (f" {grid.units}" if grid.units else "")
+    )
+    plan, grid_path = plan_to_goal(
+        values,
+        grid.extent,
+        args.start,
+        args.goal,
+        obstacles=obstacles,
+        obstacle_mask=grid.obstacle_mask,
+        settings=settings,
+        log=log,
+    )
+    from pfnav.path_metrics import line_integral, path_length
+    from pfnav.terrain import GridTraversability
+
+    b_map = GridTraversability(values, grid.extent)
+    summary = {
+        **{k: v for k, v in plan.record().items() if k != "planner"},
+        "seconds": time.perf_counter() - t_start,
+        "seconds_per_stage": plan.seconds,
+        "terrain": {
+            "file": str(args.terrain),
+            "kind": grid.kind,
+            "shape": list(values.shape),
+            "extent": list(grid.extent),
+            "units": grid.units or "file units",
+            "orientation": args.orientation,
+            "weights": list(args.weights) if grid.kind == "elevation" else None,
+            "normalise_max": bool(args.normalise_max),
+            "obstacle_mask_cells": int(grid.obstacle_mask.sum())
+            if grid.obstacle_mask is not None
+            else 0,
+        },
+        "start": list(map(float, args.start)),
+        "goal": list(map(float, args.goal)),
+        "obstacles": [[*o.centre.tolist(), o.radius] for o in obstacles],
+        "speed": settings.speed,
+        "grid_optimum": {
+            "traversability": line_integral(grid_path.path, b_map),
+            "length": path_length(grid_path.path),
+        },
+    }
+    log(f"writing {out}/path.csv, summary.json, plan.png")
+    _write_outputs(out, plan, summary, values, grid, obstacles, grid_path)
+    log(
+        f"done: {'reached' if plan.reached else 'did NOT reach'} the goal; int b ds "
+        f"{plan.traversability:.4g}, length {plan.length:.4g}, time {plan.time:.4g} s, "
+        f"{summary['seconds']:.1f} s in all"
+    )
+    return 0 if plan.reached else 1
+
+
+def _write_outputs(out: Path, plan, summary, values, grid, obstacles, grid_path) -> None:
+    from pfnav.io import write_json_atomic
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        with open(tmp / "path.csv", "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["t", "x1", "x2", "u1", "u2"])
+            for t, x, u in zip(plan.t, plan.path, plan.controls, strict=True):
+                w.writerow([f"{t:.6g}", f"{x[0]:.9g}", f"{x[1]:.9g}", f"{u[0]:.6g}", f"{u[1]:.6g}"])
+        write_json_atomic(tmp / "summary.json", summary)
+        _plot(tmp / "plan.png", plan, summary, values, grid, obstacles, grid_path)
+        if out.exists():
+            old = out.with_name(f".{out.name}.old-{os.getpid()}")
+            out.rename(old)
+            tmp.rename(out)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            tmp.rename(out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def _plot(path, plan, summary, values, grid, obstacles, grid_path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle
+
+    from pfnav.experiments.terrains import cell_edges
+
+    ext = grid.extent
+    fig, ax = plt.subplots(figsize=(7, 6.2), layout="constrained")
+    im = ax.imshow(
+        values.T,
+        origin="lower",
+        extent=cell_edges(values, ext),
+        cmap="YlOrBr",
+        vmin=0,
+        interpolation="nearest",
+    )
+    fig.colorbar(im, ax=ax, fraction=0.046, pad=0.04, label="traversability b")
+    if grid.obstacle_mask is not None and grid.obstacle_mask.any():
+        ax.contourf(
+            *np.meshgrid(*grid.axes, indexing="ij"),
+            grid.obstacle_mask.astype(float),
+            levels=[0.5, 1.5],
+            colors=["0.25"],
+            alpha=0.8,
+        )
+    for i, o in enumerate(obstacles):
+        ax.add_patch(
+            Circle(
+                o.centre, o.radius, color="0.25", alpha=0.85, label="obstacle" if i == 0 else None
+            )
+        )
+    ax.plot(
+        *grid_path.path.T,
+        "k--",
+        lw=1.2,
+        label=f"grid optimum: ∫b ds {summary['grid_optimum']['traversability']:.3g}",
+    )
+    ax.plot(
+        *plan.path.T,
+        color="tab:blue",
+        lw=1.8,
+        label=f"pfnav: ∫b ds {plan.traversability:.3g}, {plan.time:.3g} s",
+    )
+    ax.plot(*summary["start"], "o", color="tab:green", label="start")
+    ax.add_patch(
+        Circle(summary["goal"], plan.goal_radius, fill=False, lw=2, color="tab:green", label="goal")
+    )
+    ax.set_xlim(ext[0], ext[1])
+    ax.set_ylim(ext[2], ext[3])
+    ax.set_aspect("equal")
+    unit = grid.units or "file units"
+    ax.set_xlabel(f"$x_1$ [{unit}]")
+    ax.set_ylabel(f"$x_2$ [{unit}]")
+    ax.set_title(
+        f"{Path(grid.source).name}: {'reached' if plan.reached else 'NOT reached'}, "
+        f"{plan.basis_shape[0]} x {plan.basis_shape[1]} RBFs, gamma {plan.gamma:.3g}",
+        fontsize=10,
+    )
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), fontsize=8, frameon=False, ncol=2)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+# -- entry point ----------------------------------------------------------------------------------
+def main(argv=None) -> int:
+    """Run the command line with ``argv`` (default ``sys.argv[1:]``); return the exit status."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version, argument errors
+        return int(exc.code or 0)
+    if args.command is None:
+        parser.print_help()
+        return 0
+
+    def log(message: str) -> None:
+        if not args.quiet:
+            print(f"[pfnav] {message}", file=sys.stderr, flush=True)
+
+    try:
+        return run_plan(args, log)
+    except InputError as exc:
+        print(f"pfnav: error: {exc}", file=sys.stderr)
+        return 2
+    except InfeasibleProblemError as exc:
+        print(f"pfnav: solver failure: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

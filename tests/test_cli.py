@@ -1,0 +1,374 @@
+"""The ``pfnav`` command line, in-process (``pfnav.cli.main``) and once as a subprocess."""
+
+import csv
+import json
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from pfnav.cli import build_parser, main
+
+EXTENT = ["0", "6", "0", "6"]
+FAST = ["--rbf", "10", "--samples-per-rbf", "40"]
+
+
+def _terrain(n=16):
+    """A hill across the diagonal with a low pass near (4.5, 1.5): values in [0.05, 1]."""
+    a = np.linspace(0, 6, n)
+    x1, x2 = np.meshgrid(a, a, indexing="ij")
+    hill = np.exp(-((x1 - x2) ** 2) / 0.8) * (
+        1 - 0.8 * np.exp(-((x1 - 4.5) ** 2 + (x2 - 1.5) ** 2) / 0.8)
+    )
+    return 0.05 + 0.95 * hill
+
+
+@pytest.fixture
+def terrain_csv(tmp_path):
+    # file layout "lower": rows along x2, so write the transpose of the (x1, x2) grid
+    path = tmp_path / "terrain.csv"
+    np.savetxt(path, _terrain().T, delimiter=",")
+    return path
+
+
+def _run(argv, capsys):
+    code = main([str(a) for a in argv])
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def _plan(terrain, out, *extra):
+    return [
+        "plan",
+        "--terrain",
+        terrain,
+        "--extent",
+        *EXTENT,
+        "--start",
+        "1",
+        "5",
+        "--goal",
+        "5",
+        "1",
+        "--goal-radius",
+        "1.2",
+        *FAST,
+        "--out",
+        out,
+        *extra,
+    ]
+
+
+def _assert_bad_input(code, err, out_dir, pattern):
+    assert code == 2
+    # progress lines ("[pfnav] ...") may precede it; the error itself is one line
+    lines = [ln for ln in err.strip().splitlines() if not ln.startswith("[pfnav] ")]
+    assert len(lines) == 1, err  # no traceback
+    assert lines[0].startswith("pfnav")
+    assert re.search(pattern, lines[0]), lines[0]
+    assert not out_dir.exists()
+    assert not [p for p in out_dir.parent.iterdir() if p.name.startswith(f".{out_dir.name}.")]
+
+
+# -- help -------------------------------------------------------------------------------------
+def test_python_m_pfnav_help_subprocess():
+    res = subprocess.run(
+        [sys.executable, "-m", "pfnav", "--help"], capture_output=True, text=True, timeout=120
+    )
+    assert res.returncode == 0
+    assert "plan" in res.stdout and "usage: pfnav" in res.stdout
+
+
+def test_plan_help_documents_every_option_with_its_default(capsys):
+    code, out, _ = _run(["plan", "--help"], capsys)
+    assert code == 0
+    plan = next(a for a in build_parser()._subparsers._group_actions[0].choices.values())
+    for action in plan._actions:
+        if action.dest == "help":
+            continue
+        assert action.option_strings[0] in out
+        assert "default" in action.help or "Required" in action.help, action.option_strings
+    code, out, _ = _run(["--help"], capsys)
+    assert code == 0 and "plan" in out
+
+
+# -- success ----------------------------------------------------------------------------------
+def test_plan_on_a_csv_reaches_the_goal_and_writes_outputs(terrain_csv, tmp_path, capsys):
+    out = tmp_path / "run"
+    code, _, err = _run(_plan(terrain_csv, out), capsys)
+    assert code == 0, err
+    assert sorted(p.name for p in out.iterdir()) == ["path.csv", "plan.png", "summary.json"]
+    summary = json.loads((out / "summary.json").read_text())
+    for key in ("reached", "collided", "traversability", "length", "seconds", "solver_status"):
+        assert key in summary
+    assert summary["reached"] and not summary["collided"]
+    assert summary["solver_status"] == "optimal"
+    with open(out / "path.csv") as f:
+        rows = list(csv.reader(f))
+    assert rows[0] == ["t", "x1", "x2", "u1", "u2"]
+    data = np.array(rows[1:], dtype=float)
+    assert np.allclose(data[0, 1:3], [1, 5])
+    assert np.all(np.diff(data[:, 0]) > 0)
+    assert np.hypot(data[-1, 1] - 5, data[-1, 2] - 1) <= 1.2 + 1e-9
+    assert np.abs(data[:, 3:]).max() <= 1.0 + 1e-9  # --speed 1
+    # the line integral is the path's: recompute it from path.csv
+    from pfnav.path_metrics import line_integral
+    from pfnav.terrain import GridTraversability
+
+    b = GridTraversability(_terrain(), (0, 6, 0, 6))
+    assert summary["traversability"] == pytest.approx(line_integral(data[:, 1:3], b), rel=1e-3)
+    # one progress line per stage
+    for stage in (
+        "reading terrain",
+        "grid optimum",
+        "snapshots",
+        "operators",
+        "smallest feasible gamma",
+        "solution",
+        "closed loop",
+        "writing",
+    ):
+        assert f"[pfnav] {stage}" in err
+    # a second run replaces an earlier plan in the same directory
+    code, _, _ = _run(_plan(terrain_csv, out, "--quiet"), capsys)
+    assert code == 0
+
+
+def test_npz_elevation_with_its_own_extent(tmp_path, capsys):
+    a = np.linspace(0, 6, 16)
+    x1, x2 = np.meshgrid(a, a, indexing="ij")
+    elevation = 300 + 80 * np.exp(-((x1 - 3) ** 2 + (x2 - 3) ** 2) / 1.5)
+    np.savez(tmp_path / "dem.npz", elevation=elevation.T, extent=np.array([0.0, 6.0, 0.0, 6.0]))
+    out = tmp_path / "dem"
+    code, _, err = _run(
+        [
+            "plan",
+            "--terrain",
+            tmp_path / "dem.npz",
+            "--start",
+            "1",
+            "1",
+            "--goal",
+            "5",
+            "5",
+            "--goal-radius",
+            "1.2",
+            *FAST,
+            "--out",
+            out,
+        ],
+        capsys,
+    )
+    assert code == 0, err
+    s = json.loads((out / "summary.json").read_text())
+    assert s["terrain"]["kind"] == "elevation" and s["terrain"]["extent"] == [0, 6, 0, 6]
+    assert s["reached"]
+
+
+# -- bad input --------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "cell, pattern",
+    [
+        (np.nan, "non-finite value nan at index \\(2, 3\\)"),
+        (-0.5, "negative value -0.5 at index \\(2, 3\\)"),
+    ],
+)
+def test_bad_cells(tmp_path, capsys, cell, pattern):
+    a = _terrain().T
+    a[2, 3] = cell
+    np.savetxt(tmp_path / "bad.csv", a, delimiter=",")
+    out = tmp_path / "out"
+    code, _, err = _run(_plan(tmp_path / "bad.csv", out), capsys)
+    _assert_bad_input(code, err, out, pattern)
+
+
+def test_wrong_files_and_shapes(tmp_path, capsys):
+    out = tmp_path / "out"
+    code, _, err = _run(_plan(tmp_path / "missing.csv", out), capsys)
+    _assert_bad_input(code, err, out, "missing.csv' does not exist")
+    (tmp_path / "map.tif").write_bytes(b"\x00\x01")
+    code, _, err = _run(_plan(tmp_path / "map.tif", out), capsys)
+    _assert_bad_input(code, err, out, "suffix '.tif'; expected .csv, .npy or .npz")
+    np.save(tmp_path / "line.npy", np.ones(9))
+    code, _, err = _run(_plan(tmp_path / "line.npy", out), capsys)
+    _assert_bad_input(code, err, out, "shape \\(9,\\); expected a 2-D grid")
+    np.save(tmp_path / "cube.npy", np.ones((4, 4, 2)))
+    code, _, err = _run(_plan(tmp_path / "cube.npy", out), capsys)
+    _assert_bad_input(code, err, out, "shape \\(4, 4, 2\\); expected a 2-D grid")
+    np.savez(tmp_path / "noext.npz", traversability=np.ones((5, 5)))
+    code, _, err = _run(
+        [
+            "plan",
+            "--terrain",
+            tmp_path / "noext.npz",
+            "--start",
+            "1",
+            "1",
+            "--goal",
+            "4",
+            "4",
+            "--out",
+            out,
+        ],
+        capsys,
+    )
+    _assert_bad_input(code, err, out, "carries no extent; expected --extent")
+    (tmp_path / "text.csv").write_text("a,b\nc,d\n")
+    code, _, err = _run(_plan(tmp_path / "text.csv", out), capsys)
+    _assert_bad_input(code, err, out, "cannot read .* as a numeric CSV grid")
+
+
+@pytest.mark.parametrize(
+    "start, goal, pattern",
+    [
+        (
+            ("7", "1"),
+            ("5", "1"),
+            "start \\(7, 1\\) lies outside the terrain's extent \\[0, 6\\] x \\[0, 6\\]",
+        ),
+        (("1", "5"), ("5", "-0.5"), "goal \\(5, -0.5\\) lies outside the terrain's extent"),
+    ],
+)
+def test_start_or_goal_outside_the_extent(terrain_csv, tmp_path, capsys, start, goal, pattern):
+    out = tmp_path / "out"
+    argv = [
+        "plan",
+        "--terrain",
+        terrain_csv,
+        "--extent",
+        *EXTENT,
+        "--start",
+        *start,
+        "--goal",
+        *goal,
+        *FAST,
+        "--out",
+        out,
+    ]
+    code, _, err = _run(argv, capsys)
+    _assert_bad_input(code, err, out, pattern)
+
+
+def test_start_or_goal_inside_an_obstacle(terrain_csv, tmp_path, capsys):
+    out = tmp_path / "out"
+    code, _, err = _run(_plan(terrain_csv, out, "--obstacle", "1.2", "4.8", "0.5"), capsys)
+    _assert_bad_input(
+        code, err, out, "start \\(1, 5\\) lies inside the obstacle centred at \\(1.2, 4.8\\)"
+    )
+    code, _, err = _run(
+        _plan(terrain_csv, out, "--obstacle", "3", "3", "0.3", "5", "1.2", "0.4"), capsys
+    )
+    _assert_bad_input(
+        code, err, out, "goal \\(5, 1\\) lies inside the obstacle centred at \\(5, 1.2\\)"
+    )
+    code, _, err = _run(_plan(terrain_csv, out, "--obstacle", "3", "3"), capsys)
+    _assert_bad_input(code, err, out, "--obstacle got 2 numbers .* expected triples X Y R")
+
+
+def test_goal_that_cannot_be_reached(terrain_csv, tmp_path, capsys):
+    out = tmp_path / "out"
+    wall = [
+        "--obstacle",
+        "3",
+        "-0.5",
+        "1.4",
+        "--obstacle",
+        "3",
+        "2",
+        "1.4",
+        "--obstacle",
+        "3",
+        "4.5",
+        "1.4",
+        "--obstacle",
+        "3",
+        "6.5",
+        "1.4",
+    ]
+    code, _, err = _run(_plan(terrain_csv, out, *wall), capsys)
+    _assert_bad_input(code, err, out, "goal disc .* cannot be reached from start")
+
+
+def test_infeasible_gamma(terrain_csv, tmp_path, capsys):
+    out = tmp_path / "out"
+    code, _, err = _run(_plan(terrain_csv, out, "--gamma", "0.001"), capsys)
+    _assert_bad_input(
+        code, err, out, "gamma=0.001 is infeasible: the smallest feasible gamma .* is about [0-9.]+"
+    )
+    code, _, err = _run(_plan(terrain_csv, out, "--gamma", "-1"), capsys)
+    _assert_bad_input(code, err, out, "--gamma '-1'; expected a positive number or 'auto'")
+
+
+def test_bad_options_are_one_line_errors(terrain_csv, tmp_path, capsys):
+    out = tmp_path / "out"
+    code, _, err = _run(
+        ["plan", "--terrain", terrain_csv, "--goal", "1", "1", "--out", out], capsys
+    )
+    _assert_bad_input(code, err, out, "the following arguments are required: --start")
+    code, _, err = _run(_plan(terrain_csv, out, "--rbf", "two"), capsys)
+    _assert_bad_input(code, err, out, "argument --rbf: invalid int value: 'two'")
+    code, _, err = _run(_plan(terrain_csv, out, "--goal-radius", "0.2"), capsys)
+    _assert_bad_input(code, err, out, "goal radius 0.2 leaves no RBF centre")
+    code, _, err = _run(_plan(terrain_csv, out, "--extent", "0", "6", "6", "0"), capsys)
+    _assert_bad_input(code, err, out, "extent \\[0.0, 6.0, 6.0, 0.0\\]; expected XMIN < XMAX")
+
+
+def test_out_that_is_not_an_earlier_plan_is_refused(terrain_csv, tmp_path, capsys):
+    out = tmp_path / "precious"
+    out.mkdir()
+    (out / "thesis.tex").write_text("keep me")
+    code, _, err = _run(_plan(terrain_csv, out), capsys)
+    assert code == 2 and "exists and is not an earlier pfnav plan" in err
+    assert (out / "thesis.tex").read_text() == "keep me"
+
+
+def test_obstacle_mask_from_npz_is_avoided_and_can_block(tmp_path, capsys):
+    from pfnav.terrain_io import MaskObstacle
+
+    a = np.linspace(0, 6, 25)
+    x1, x2 = np.meshgrid(a, a, indexing="ij")
+    wall = (np.abs(x1 - 3) < 0.3) & (x2 < 3.5)  # a wall with a gap above x2 = 3.5
+    ext = np.array([0.0, 6.0, 0.0, 6.0])
+    np.savez(
+        tmp_path / "gap.npz",
+        traversability=np.full((25, 25), 0.1),
+        obstacle_mask=wall.T,
+        extent=ext,
+    )
+    out = tmp_path / "gap"
+    argv = [
+        "plan",
+        "--terrain",
+        tmp_path / "gap.npz",
+        "--start",
+        "1",
+        "1",
+        "--goal",
+        "5",
+        "1",
+        "--goal-radius",
+        "1.2",
+        *FAST,
+        "--out",
+        out,
+    ]
+    code, _, err = _run(argv, capsys)
+    assert code == 0, err
+    s = json.loads((out / "summary.json").read_text())
+    assert s["reached"] and not s["collided"] and s["terrain"]["obstacle_mask_cells"] == 42
+    path = np.loadtxt(out / "path.csv", delimiter=",", skiprows=1)[:, 1:3]
+    assert not MaskObstacle(wall, ext).contains(path).any()
+    assert path[:, 1].max() > 3.5  # it went through the gap
+    full = np.abs(x1 - 3) < 0.3
+    np.savez(
+        tmp_path / "wall.npz",
+        traversability=np.full((25, 25), 0.1),
+        obstacle_mask=full.T,
+        extent=ext,
+    )
+    out2 = tmp_path / "wall"
+    argv[2], argv[-1] = tmp_path / "wall.npz", out2
+    code, _, err = _run(argv, capsys)
+    _assert_bad_input(code, err, out2, "cannot be reached from start")
