@@ -9,6 +9,7 @@ include: "workflow/rules/common.smk"
 include: "workflow/rules/single_integrator.smk"
 include: "workflow/rules/astar.smk"
 include: "workflow/rules/terrains.smk"
+include: "workflow/rules/nsdmd_timing.smk"
 
 
 rule all:
@@ -24,3 +25,8 @@ rule all:
         "figures/table_terrains.csv",
         "figures/table_terrains.md",
         "results/notebooks/05_terrains.ipynb",
+        "figures/table1_nsdmd_timing.csv",
+        "figures/table1_nsdmd_timing.md",
+        "figures/table1_nsdmd_example1.csv",
+        "figures/fig_operator_scaling.png",
+        "results/notebooks/04_nsdmd_timing.ipynb",

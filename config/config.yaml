@@ -293,3 +293,122 @@ terrains:                     # real terrain: the authors' two maps and a real D
       cutoff: 4.0
       frame_size: 7.0
       solver: CLARABEL
+
+dubins:                       # the paper's Example 2 (Figs. 3 and 4): Dubins car, no curvature limit
+  seed: 0                     # snapshot sampling
+  dynamics: {kind: dubins}    # x1' = u1 cos th, x2' = u1 sin th, th' = u2
+  domain:                     # X = [-3, 9]^2 x heading; the heading is an angle in [-pi, pi)
+    lower: [-3.0, -3.0, -3.141592653589793]
+    upper: [9.0, 9.0, 3.141592653589793]
+    periodic: [2]
+  basis:
+    # 18 x 18 x 8 = 2592 RBFs (paper: about 2500). 8 headings, spaced 45 degrees, are the 8
+    # directions of the chain's move stencil (operators.stencil), so mass at a centre's
+    # heading moves straight along it; 18 per position axis gives a spacing of 0.706 m,
+    # below the 1 m radius of every set. Periodic in the heading (no duplicate end centre).
+    shape: [18, 18, 8]
+    sigma_factor: 0.5         # sigma = 0.5 d (paper Sec. V): 0.353 m, 0.393 rad
+    cutoff: 4.0
+  data:
+    n_samples: 100000
+    dt: 0.01
+    sampling: sobol
+  operators:
+    # Upwind Markov chain on the RBF centres (pfnav.markov), not the paper's A-NSDMD: the
+    # A-NSDMD generators are central-difference-like (half their off-diagonal mass is
+    # negative) and the program exploits that; measured on this example: at best 27 of 40
+    # starts reached XT3 with A-NSDMD (2-4 collided; 400k samples changed nothing), 40 of
+    # 40 with the chain. The velocities at the centres are still learned from the snapshots.
+    method: upwind
+    bandwidth: 0.5            # velocity kernel width / sigma: the chain runs 2 % (not 7.5 %) slow
+    stencil: diagonal         # 8-neighbour moves in the position plane (less sideways spread)
+  sets:
+    initial:                  # X03; headings uniform on the circle
+      - {centre: [5.5, 7.5], radius: 1.0}
+    target: {centre: [0.0, 0.0], radius: 1.0}       # XT3, any heading
+    obstacles:
+      - {centre: [3.0, 4.0], radius: 1.0}           # Xu5
+  terrain:
+    # b3: normalised elevation of a synthetic terrain. Xu5 sits on the straight line from
+    # X03 to XT3; a ridge south-east of it makes the short eastern way round expensive, a
+    # low knoll north-west of it lies beside the western way, and ground rising beyond the
+    # west, south, east and north edges keeps the cheap routes off the domain's edges.
+    kind: gaussian_hills
+    hills:
+      - {centre: [5.0, 3.0], height: 1.0, width: 1.2}
+      - {centre: [1.0, 6.5], height: 0.5, width: 1.0}
+      - {centre: [-5.0, 3.0], height: 1.2, width: 1.5}
+      - {centre: [3.0, -5.0], height: 1.2, width: 1.5}
+      - {centre: [11.0, 3.0], height: 1.2, width: 1.5}
+      - {centre: [2.0, 11.0], height: 1.2, width: 1.5}
+    zero_on_target_blend: 0.5 # b3 rises smoothly from 0 on XT3 to the terrain 0.5 m out
+  program:
+    gamma: 0.7
+    control_bound: [3.0, 3.0] # |u1| <= 3 m/s, |u2| <= 3 rad/s
+    control_weight: [1.0, 1.0]
+    q_weight: 1.0
+    obstacle_margin: 0.706    # centres within Xu5 inflated by one spacing carry no mass
+    sink_margin: -0.5         # sink: the centres within 0.5 m of XT3's centre
+    quadrature_per_spacing: 2
+    curvature: null
+    collision_budget: 0.0     # chain mass allowed into the inflated obstacle (fraction)
+    leak_budget: 0.0          # chain mass allowed out through the faces of X (fraction)
+    loss_penalty: 0.0
+    compare_unconstrained: true # also solve without gamma, to show what it changes
+    solver: CLARABEL
+  simulation:
+    n_trajectories: 200       # starts uniform on X03 x [-pi, pi)
+    seed: 1
+    dt: 0.01
+    t_max: 20.0
+    feedback: ratio
+
+dubins_curvature:             # Example 2 with the curvature constraint (paper Sec. III-C)
+  seed: 0
+  dynamics: {kind: dubins}
+  domain:
+    lower: [-3.0, -3.0, -3.141592653589793]
+    upper: [9.0, 9.0, 3.141592653589793]
+    periodic: [2]
+  basis: {shape: [18, 18, 8], sigma_factor: 0.5, cutoff: 4.0}
+  data: {n_samples: 100000, dt: 0.01, sampling: sobol}
+  operators: {method: upwind, bandwidth: 0.5, stencil: diagonal}
+  sets:
+    initial:
+      - {centre: [5.5, 7.5], radius: 1.0}
+    target: {centre: [0.0, 0.0], radius: 1.0}
+    obstacles:
+      - {centre: [3.0, 4.0], radius: 1.0}
+  terrain:                    # b3, as for dubins
+    kind: gaussian_hills
+    hills:
+      - {centre: [5.0, 3.0], height: 1.0, width: 1.2}
+      - {centre: [1.0, 6.5], height: 0.5, width: 1.0}
+      - {centre: [-5.0, 3.0], height: 1.2, width: 1.5}
+      - {centre: [3.0, -5.0], height: 1.2, width: 1.5}
+      - {centre: [11.0, 3.0], height: 1.2, width: 1.5}
+      - {centre: [2.0, 11.0], height: 1.2, width: 1.5}
+    zero_on_target_blend: 0.5
+  program:
+    gamma: 0.7
+    control_bound: [3.0, 3.0]
+    control_weight: [1.0, 1.0]
+    q_weight: 1.0
+    # Curvature C |u2| <= u1 (forward motion, turning radius >= C = 0.25 m, curvature
+    # <= 4 /m). X03 reaches within 0.5 m of the top edge and a car may start heading
+    # straight at it, so with forward motion only C must stay below 0.5 m; 0.25 m leaves
+    # half of that as margin.
+    curvature: 0.25
+    obstacle_margin: 1.0      # 1.4 spacings: a car that cannot swerve needs a wider berth
+    sink_margin: -0.5
+    quadrature_per_spacing: 2
+    # The chain moves in jumps of one spacing (0.7 m), so a forward-only chain cannot turn
+    # inside a tighter radius and loses a little mass at the top edge and past Xu5 however
+    # it steers (measured minimum 0.5 %). Allow a little, and charge lost mass 10 units of
+    # int b dt and of cost so that losing it never pays.
+    collision_budget: 0.01
+    leak_budget: 0.02
+    loss_penalty: 10.0
+    compare_unconstrained: false
+    solver: CLARABEL
+  simulation: {n_trajectories: 200, seed: 1, dt: 0.01, t_max: 20.0, feedback: ratio}

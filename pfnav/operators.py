@@ -11,6 +11,7 @@ sum to one, so ``sum(v)`` is conserved. Generators: ``M0 = (P^0 - I)/dt`` and
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,8 +21,9 @@ import scipy.sparse as sp
 from pfnav.basis import GaussianRBFGrid
 from pfnav.dynamics import SnapshotData
 from pfnav.errors import InputError
+from pfnav.nsdmd import nsdmd
 
-METHODS = ("edmd", "ansdmd")
+METHODS = ("edmd", "ansdmd", "nsdmd")
 
 
 def gram_matrices(psi_x: sp.spmatrix, psi_y: sp.spmatrix) -> tuple[np.ndarray, np.ndarray]:
@@ -32,21 +34,31 @@ def gram_matrices(psi_x: sp.spmatrix, psi_y: sp.spmatrix) -> tuple[np.ndarray, n
     return g, a
 
 
-def edmd(g: np.ndarray, a: np.ndarray, regularization: float = 0.0) -> np.ndarray:
-    """Koopman matrix ``U = (G + lam I)^{-1} A`` by a Cholesky solve, shape ``(P, P)``.
+def factor_gram(g: np.ndarray, regularization: float = 0.0):
+    """Cholesky factor of ``G + lam I``, ``lam = regularization * trace(G) / P``.
 
-    ``lam = regularization * trace(G) / P``. A Gram matrix that is not positive definite
-    (too few samples for the basis) raises rather than being silently pseudo-inverted.
+    A Gram matrix that is not positive definite (too few samples for the basis) raises
+    rather than being silently pseudo-inverted.
     """
     p = g.shape[0]
     lam = regularization * np.trace(g) / p
     try:
-        factor = sla.cho_factor(g + lam * np.eye(p), lower=False, check_finite=False)
+        return sla.cho_factor(g + lam * np.eye(p), lower=False, check_finite=False)
     except np.linalg.LinAlgError as exc:
         raise InputError(
             f"Gram matrix G ({p} x {p}) is not positive definite with regularization="
             f"{regularization:g}; expected more samples per basis function or regularization > 0"
         ) from exc
+
+
+def edmd(g: np.ndarray, a: np.ndarray, regularization: float = 0.0, factor=None) -> np.ndarray:
+    """Koopman matrix ``U = (G + lam I)^{-1} A`` by a Cholesky solve, shape ``(P, P)``.
+
+    ``factor`` (from :func:`factor_gram`) is reused when given: every flow of one data set
+    shares ``G``, so it is factorised once.
+    """
+    if factor is None:
+        factor = factor_gram(g, regularization)
     return sla.cho_solve(factor, a, check_finite=False)
 
 
@@ -128,8 +140,10 @@ class TransferOperatorEstimator:
     Parameters
     ----------
     basis : GaussianRBFGrid
-    method : {"ansdmd", "edmd"}
+    method : {"ansdmd", "edmd", "nsdmd"}
         ``"ansdmd"`` row-normalises the EDMD Koopman matrix (the paper's A-NSDMD);
+        ``"nsdmd"`` solves the exact NSDMD problem (:func:`pfnav.nsdmd.nsdmd`, started from
+        A-NSDMD's matrix; the fitted ``nsdmd_results_`` hold one result per matrix);
         ``"edmd"`` keeps it as it is.
     regularization : float
         Tikhonov weight relative to ``trace(G)/P`` (0: none).
@@ -156,20 +170,37 @@ class TransferOperatorEstimator:
             raise InputError(f"drop_tolerance={self.drop_tolerance!r}; expected 0 <= tol < 1")
         t0 = time.perf_counter()
         psi_x = self.basis.evaluate(data.x)
-        timings = {"basis": 0.0, "fit": 0.0}
-        pfs = []
+        g = (psi_x.T @ psi_x).toarray() / data.n_samples
+        timings = {"basis": time.perf_counter() - t0, "fit": 0.0}
+        t = time.perf_counter()
+        factor = factor_gram(g, self.regularization)  # G is shared by every flow
+        timings["fit"] += time.perf_counter() - t
+        pfs, nsdmd_results = [], []
         for y in data.y:
             t = time.perf_counter()
-            psi_y = self.basis.evaluate(y)
-            g, a = gram_matrices(psi_x, psi_y)
+            a = (psi_x.T @ self.basis.evaluate(y)).toarray() / data.n_samples
             timings["basis"] += time.perf_counter() - t
             t = time.perf_counter()
-            u = edmd(g, a, self.regularization)
+            u = edmd(g, a, factor=factor)
             if self.method == "ansdmd":
                 u = row_normalise(u)
+            elif self.method == "nsdmd":
+                fitted = nsdmd(g, a, k0=row_normalise(u))
+                if not fitted.success:
+                    warnings.warn(
+                        f"NSDMD for input {len(pfs)} stopped at status {fitted.status!r} with "
+                        f"optimality gap {fitted.gap:.3g}; the operator is feasible but not "
+                        "certified optimal",
+                        RuntimeWarning,
+                        stacklevel=2,
+                    )
+                nsdmd_results.append(fitted)
+                u = fitted.K
             pfs.append(u.T)
             timings["fit"] += time.perf_counter() - t
         self.model_ = build_model(np.stack(pfs), data.dt, self.method, self.drop_tolerance)
+        if self.method == "nsdmd":
+            self.nsdmd_results_ = tuple(nsdmd_results)
         self.timings_ = {**timings, "total": time.perf_counter() - t0}
         return self
 
