@@ -7,6 +7,7 @@ configfile: "config/config.yaml"
 
 include: "workflow/rules/common.smk"
 include: "workflow/rules/single_integrator.smk"
+include: "workflow/rules/dubins.smk"
 include: "workflow/rules/astar.smk"
 include: "workflow/rules/terrains.smk"
 include: "workflow/rules/nsdmd_timing.smk"
@@ -17,6 +18,11 @@ rule all:
         "results/single_integrator/summary.json",
         "figures/fig1_single_integrator.png",
         "results/notebooks/01_single_integrator.ipynb",
+        "results/dubins/summary.json",
+        "results/dubins_curvature/summary.json",
+        "figures/fig3_dubins.png",
+        "figures/fig4_dubins_controls.png",
+        "results/notebooks/02_dubins.ipynb",
         "figures/fig2_astar_comparison.png",
         "figures/table2_astar_comparison.csv",
         "figures/table2_astar_comparison.md",

@@ -353,9 +353,15 @@ dubins:                       # the paper's Example 2 (Figs. 3 and 4): Dubins ca
     curvature: null
     collision_budget: 0.0     # chain mass allowed into the inflated obstacle (fraction)
     leak_budget: 0.0          # chain mass allowed out through the faces of X (fraction)
-    loss_penalty: 0.0
+    loss_penalty: 0.0         # objective charge per unit of lost mass (none can be lost here)
+    # No-approach rows: centres on the 2 outer layers at each face / within 2 spacings of
+    # the inflated Xu5 carry no flux towards it. Without them 1-3 % of the cars backed out
+    # of the top edge next to X03 or cut the corner of Xu5 (4 simulation seeds x 200).
+    boundary_layers: 2
+    obstacle_layers: 2
     compare_unconstrained: true # also solve without gamma, to show what it changes
     solver: CLARABEL
+    solver_options: {tol_feas: 1.0e-7} # the residual stalls near Clarabel's default 1e-8
   simulation:
     n_trajectories: 200       # starts uniform on X03 x [-pi, pi)
     seed: 1
@@ -404,11 +410,17 @@ dubins_curvature:             # Example 2 with the curvature constraint (paper S
     quadrature_per_spacing: 2
     # The chain moves in jumps of one spacing (0.7 m), so a forward-only chain cannot turn
     # inside a tighter radius and loses a little mass at the top edge and past Xu5 however
-    # it steers (measured minimum 0.5 %). Allow a little, and charge lost mass 10 units of
-    # int b dt and of cost so that losing it never pays.
-    collision_budget: 0.01
-    leak_budget: 0.02
-    loss_penalty: 10.0
+    # it steers (measured minimum 0.5 %). Allow at most 5 %, and charge lost mass 300 in
+    # the objective (a whole trip costs about 65) so that losing it does not pay: the
+    # optimum then loses about 1 %.
+    collision_budget: 0.05
+    leak_budget: 0.05
+    loss_penalty: 300.0
+    # no no-approach rows: with forward motion only, a centre heading at a face or at Xu5
+    # cannot meet them (the program is infeasible); the curvature bound does the steering
+    boundary_layers: 0
+    obstacle_layers: 0
     compare_unconstrained: false
     solver: CLARABEL
+    solver_options: {tol_feas: 1.0e-7} # the residual stalls near Clarabel's default 1e-8
   simulation: {n_trajectories: 200, seed: 1, dt: 0.01, t_max: 20.0, feedback: ratio}

@@ -93,6 +93,10 @@ def load_snapshots(path) -> SnapshotData:
 
 # -- stage 2: operators ----------------------------------------------------------------------
 def stage_operators(cfg: dict, snapshots, out, name: str = "experiment") -> TransferOperators:
+    if cfg.get("operators", {}).get("method") == "upwind":  # Markov chain, pfnav.markov
+        from pfnav.markov import stage_upwind_operators
+
+        return stage_upwind_operators(cfg, snapshots, out, name)
     basis = basis_from_config(cfg, domain_from_config(cfg, make_dynamics(cfg["dynamics"])))
     data = load_snapshots(snapshots)
     ocfg = cfg.get("operators", {})
@@ -155,6 +159,10 @@ def _solution_record(sol) -> dict:
 
 def stage_solution(cfg: dict, operators, out_npz, out_json, name: str = "experiment") -> dict:
     """Solve the program (and, if ``compare_unconstrained``, the one without gamma)."""
+    if cfg.get("operators", {}).get("method") == "upwind":  # Markov chain, pfnav.markov
+        from pfnav.markov import stage_upwind_solution
+
+        return stage_upwind_solution(cfg, operators, out_npz, out_json, name)
     sc = Scenario.from_config(cfg, name)
     ops = TransferOperators.load(operators)
     solver = cfg["program"].get("solver", "CLARABEL")

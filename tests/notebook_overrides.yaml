@@ -18,3 +18,36 @@ nsdmd_timing:
   cvxpy: {time_limit: 30, scaling_sides: [5]}
   scaling: {ansdmd_sides: [6, 8, 10], nsdmd_sides: [6, 8]}
   example1: {overrides: {data: {n_samples: 10000}, program: {compare_unconstrained: false}, simulation: {n_trajectories: 10}}}
+# the TINY scene of tests/test_dubins.py (a half-size scene on a 13 x 13 x 8 grid)
+dubins:
+  domain: {lower: [-2.0, -2.0, -3.141592653589793], upper: [4.0, 4.0, 3.141592653589793]}
+  basis: {shape: [13, 13, 8]}
+  data: {n_samples: 20000}
+  sets:
+    initial: [{centre: [2.5, 2.5], radius: 0.5}]
+    target: {centre: [-0.5, -0.5], radius: 0.5}
+    obstacles: [{centre: [1.0, 1.0], radius: 0.5}]
+  terrain:
+    kind: gaussian_hills
+    hills:
+      - {centre: [2.5, 0.5], height: 1.0, width: 0.6}
+      - {centre: [-3.0, 1.0], height: 1.0, width: 0.8}
+    zero_on_target_blend: 0.25
+  program: {gamma: 1.0, obstacle_margin: 0.6, sink_margin: -0.25, compare_unconstrained: false}
+  simulation: {n_trajectories: 40, t_max: 15.0}
+dubins_curvature:
+  domain: {lower: [-2.0, -2.0, -3.141592653589793], upper: [4.0, 4.0, 3.141592653589793]}
+  basis: {shape: [13, 13, 8]}
+  data: {n_samples: 20000}
+  sets:
+    initial: [{centre: [2.5, 2.5], radius: 0.5}]
+    target: {centre: [-0.5, -0.5], radius: 0.5}
+    obstacles: [{centre: [1.0, 1.0], radius: 0.5}]
+  terrain:
+    kind: gaussian_hills
+    hills:
+      - {centre: [2.5, 0.5], height: 1.0, width: 0.6}
+      - {centre: [-3.0, 1.0], height: 1.0, width: 0.8}
+    zero_on_target_blend: 0.25
+  program: {gamma: 1.0, obstacle_margin: 0.6, sink_margin: -0.25, compare_unconstrained: false}
+  simulation: {n_trajectories: 40, t_max: 15.0}
