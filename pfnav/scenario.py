@@ -133,7 +133,15 @@ def domain_from_config(cfg: dict, dyn: ControlAffine) -> Box:
             f"domain has {lower.size} coordinates; expected {dyn.state_dim} for "
             f"{cfg['dynamics']['kind']}"
         )
-    return Box(lower, upper, tuple(spec.get("periodic", dyn.periodic)))
+    box = Box(lower, upper, tuple(spec.get("periodic", dyn.periodic)))
+    for i in dyn.periodic:  # angles of the model (the Dubins heading) must wrap a full turn
+        if i not in box.periodic or not np.isclose(box.widths[i], 2 * np.pi, rtol=0, atol=1e-9):
+            raise InputError(
+                f"coordinate {i} of {cfg['dynamics']['kind']} is an angle; the domain has it "
+                f"{'periodic' if i in box.periodic else 'not periodic'} over width "
+                f"{box.widths[i]:.6g}; expected a periodic coordinate spanning 2 pi"
+            )
+    return box
 
 
 def basis_from_config(cfg: dict, domain: Box) -> GaussianRBFGrid:

@@ -80,3 +80,19 @@ def test_snapshot_seed_comes_from_config(tmp_path, fast_cfg):
     d1 = stage_snapshots(fast_cfg, tmp_path / "a.npz")
     d2 = stage_snapshots(merge(fast_cfg, {"seed": 1}), tmp_path / "b.npz")
     assert not np.array_equal(d1.x, d2.x)
+
+
+@pytest.mark.parametrize(
+    "domain",
+    [
+        {"lower": [-3, -3, -3], "upper": [9, 9, 3]},  # the paper's [-3, 3] heading box
+        {"lower": [-3, -3, -3.14159], "upper": [9, 9, 3.14159], "periodic": []},
+    ],
+)
+def test_dubins_heading_must_wrap_a_full_turn(domain):
+    from pfnav.dynamics import DubinsCar
+    from pfnav.errors import InputError
+    from pfnav.scenario import domain_from_config
+
+    with pytest.raises(InputError, match="coordinate 2 of dubins is an angle"):
+        domain_from_config({"dynamics": {"kind": "dubins"}, "domain": domain}, DubinsCar())
