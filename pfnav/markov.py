@@ -71,7 +71,7 @@ import scipy.sparse as sp
 from pfnav.basis import GaussianRBFGrid
 from pfnav.dynamics import SnapshotData
 from pfnav.errors import InfeasibleProblemError, InputError
-from pfnav.program import NavigationProblem, NavigationSolution, build_problem
+from pfnav.program import GAMMA_SLACK, NavigationProblem, NavigationSolution, build_problem
 from pfnav.sets import Disc
 
 METHOD = "upwind"
@@ -607,7 +607,7 @@ def solve_markov(
     # (objective units per unit of initial mass; a car's whole trip costs ~65 here)
     lost = problem.loss_penalty * (collision + leak) / mass
     if base.gamma is not None:
-        cons.append(base.d2[act] @ v <= base.gamma)
+        cons.append(base.d2[act] @ v <= base.gamma * (1 - GAMMA_SLACK))
     scaled = cp.vstack([2.0 * np.sqrt(base.control_weight[j]) * speed[j] for j in range(mctrl)])
     cons.append(cp.SOC(t + v, cp.vstack([scaled, cp.reshape(t - v, (1, na), order="C")]), axis=0))
     objective = base.q_weight * (base.q_moment[act] @ v) + base.c[act] @ t + lost

@@ -374,6 +374,9 @@ def _solution(problem, prob, v, w_rows, act, solver, timings) -> NavigationSolut
 
 #: relative slack that absorbs floating-point rounding in the feedback's ratio
 _ROUNDING = 1e-9
+#: relative slack on gamma: the solver meets ``d2 v <= gamma`` only to its tolerance (~1e-8
+#: relative), so the program asks for ``gamma (1 - 1e-7)`` and the solution never exceeds gamma
+GAMMA_SLACK = 1e-7
 
 
 def _enforce_pointwise(problem: NavigationProblem, v: np.ndarray, w: np.ndarray) -> np.ndarray:
@@ -416,7 +419,7 @@ def solve(problem: NavigationProblem, solver: str = "CLARABEL", verbose: bool = 
     w_rows = [w[j] for j in range(mctrl)]
     cons = _constraints(problem, v, w_rows, blocks, act, dense=False)
     if problem.gamma is not None:
-        cons.append(problem.d2[act] @ v <= problem.gamma)
+        cons.append(problem.d2[act] @ v <= problem.gamma * (1 - GAMMA_SLACK))
     scaled = cp.vstack([2.0 * np.sqrt(problem.control_weight[j]) * w[j] for j in range(mctrl)])
     cons.append(cp.SOC(t + v, cp.vstack([scaled, cp.reshape(t - v, (1, na), order="C")]), axis=0))
     objective = problem.q_weight * (problem.q_moment[act] @ v) + problem.c[act] @ t
@@ -435,7 +438,9 @@ def solve_reference(problem: NavigationProblem, solver: str = "CLARABEL") -> Nav
     w_rows = [cp.Variable(na) for _ in range(mctrl)]
     cons = _constraints(problem, v, w_rows, blocks, act, dense=True)
     if problem.gamma is not None:
-        cons.append(sum(problem.d2[act][k] * v[k] for k in range(na)) <= problem.gamma)
+        cons.append(
+            sum(problem.d2[act][k] * v[k] for k in range(na)) <= problem.gamma * (1 - GAMMA_SLACK)
+        )
     c = problem.c[act]
     cost = problem.q_weight * sum(problem.q_moment[act][k] * v[k] for k in range(na))
     for k in range(na):

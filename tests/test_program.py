@@ -64,7 +64,7 @@ def test_constraints_hold_at_the_solution(example1):
     problem, sol = example1["problem"], example1["solution"]
     assert sol.success
     assert sol.liouville_residual < 1e-6 * max(1.0, np.abs(problem.m).max())
-    assert sol.traversability <= problem.gamma * (1 + 1e-6)
+    assert sol.traversability <= problem.gamma
     assert np.all(sol.v >= 0)
     blocked = problem.free[~problem.active_mask]
     assert np.all(sol.v[blocked] == 0) and np.all(sol.w[:, blocked] == 0)
@@ -80,6 +80,7 @@ def test_gamma_is_active_in_example1(example1):
     free = solve(problem_for(e["cfg"], e["scenario"], e["operators"], gamma=None))
     assert free.traversability > 1.3 * e["problem"].gamma
     assert e["solution"].traversability == pytest.approx(e["problem"].gamma, rel=1e-4)
+    assert e["solution"].traversability <= e["problem"].gamma  # never above, not even by 1e-10
 
 
 def test_control_bound_holds_pointwise(example1):
