@@ -318,7 +318,7 @@ def _active_blocks(problem: NavigationProblem):
     return [g[:, act] for g in problem.generators], act
 
 
-def _constraints(problem, v, w_rows, blocks, act, dense: bool):
+def _constraints(problem, v, w_rows, blocks, dense: bool):
     """Constraints shared by the fast and the reference program (and the gamma LP)."""
     mats = [b.toarray() if dense else b for b in blocks]
     flow = mats[0] @ v
@@ -417,7 +417,7 @@ def solve(problem: NavigationProblem, solver: str = "CLARABEL", verbose: bool = 
     w = cp.Variable((mctrl, na), name="w")
     t = cp.Variable(na, name="t")
     w_rows = [w[j] for j in range(mctrl)]
-    cons = _constraints(problem, v, w_rows, blocks, act, dense=False)
+    cons = _constraints(problem, v, w_rows, blocks, dense=False)
     if problem.gamma is not None:
         cons.append(problem.d2[act] @ v <= problem.gamma * (1 - GAMMA_SLACK))
     scaled = cp.vstack([2.0 * np.sqrt(problem.control_weight[j]) * w[j] for j in range(mctrl)])
@@ -436,7 +436,7 @@ def solve_reference(problem: NavigationProblem, solver: str = "CLARABEL") -> Nav
     na, mctrl = int(act.sum()), problem.n_controls
     v = cp.Variable(na)
     w_rows = [cp.Variable(na) for _ in range(mctrl)]
-    cons = _constraints(problem, v, w_rows, blocks, act, dense=True)
+    cons = _constraints(problem, v, w_rows, blocks, dense=True)
     if problem.gamma is not None:
         cons.append(
             sum(problem.d2[act][k] * v[k] for k in range(na)) <= problem.gamma * (1 - GAMMA_SLACK)
@@ -462,7 +462,7 @@ def minimum_gamma(problem: NavigationProblem, solver: str = "CLARABEL") -> float
     v = cp.Variable(na)
     w_rows = [cp.Variable(na) for _ in range(mctrl)]
     prob = cp.Problem(
-        cp.Minimize(problem.d2[act] @ v), _constraints(problem, v, w_rows, blocks, act, False)
+        cp.Minimize(problem.d2[act] @ v), _constraints(problem, v, w_rows, blocks, False)
     )
     _run(prob, solver, False)
     return float(prob.value) if prob.status in SUCCESS else None
