@@ -715,23 +715,12 @@ def markov_problem_for(cfg: dict, sc, model: MarkovGenerators, gamma="config") -
                 f"program.{key}={p[key]!r} has no effect with operators.method='upwind' (the "
                 "chain budgets face outflow itself and uses centre masses); expected it unset"
             )
-    from pfnav.program import initial_density
+    from pfnav.pipeline import program_kwargs
 
     return build_markov_problem(
         sc.basis,
         model,
-        initial=initial_density(sc.initial),
-        target=sc.target,
-        obstacles=sc.obstacles,
-        traversability=sc.traversability,
-        gamma=p.get("gamma") if gamma == "config" else gamma,
-        control_bound=p.get("control_bound"),
-        control_weight=p.get("control_weight"),
-        q_weight=float(p.get("q_weight", 1.0)),
-        obstacle_margin=float(p.get("obstacle_margin", 0.0)),
-        sink_margin=float(p.get("sink_margin", 0.0)),
-        quadrature_per_spacing=int(p.get("quadrature_per_spacing", 3)),
-        curvature=p.get("curvature"),
+        **program_kwargs(cfg, sc, gamma),
         collision_budget=float(p.get("collision_budget", 0.0)),
         leak_budget=float(p.get("leak_budget", 0.0)),
         loss_penalty=float(p.get("loss_penalty", 0.0)),

@@ -119,23 +119,32 @@ def stage_operators(cfg: dict, snapshots, out, name: str = "experiment") -> Tran
 
 
 # -- stage 3: the convex program -------------------------------------------------------------
+def program_kwargs(cfg: dict, sc: Scenario, gamma="config") -> dict:
+    """Keyword arguments every program builder shares, read from ``cfg["program"]``
+    (``gamma="config"`` takes the config's gamma; pass a number or None to override)."""
+    p = cfg["program"]
+    return {
+        "initial": initial_density(sc.initial),
+        "target": sc.target,
+        "obstacles": sc.obstacles,
+        "traversability": sc.traversability,
+        "gamma": p.get("gamma") if gamma == "config" else gamma,
+        "control_bound": p.get("control_bound"),
+        "control_weight": p.get("control_weight"),
+        "q_weight": float(p.get("q_weight", 1.0)),
+        "obstacle_margin": float(p.get("obstacle_margin", 0.0)),
+        "sink_margin": float(p.get("sink_margin", 0.0)),
+        "quadrature_per_spacing": int(p.get("quadrature_per_spacing", 3)),
+        "curvature": p.get("curvature"),
+    }
+
+
 def problem_for(cfg: dict, sc: Scenario, operators: TransferOperators, gamma="config"):
     p = cfg["program"]
     return build_problem(
         sc.basis,
         operators,
-        initial=initial_density(sc.initial),
-        target=sc.target,
-        obstacles=sc.obstacles,
-        traversability=sc.traversability,
-        gamma=p.get("gamma") if gamma == "config" else gamma,
-        control_bound=p.get("control_bound"),
-        control_weight=p.get("control_weight"),
-        q_weight=float(p.get("q_weight", 1.0)),
-        obstacle_margin=float(p.get("obstacle_margin", 0.0)),
-        sink_margin=float(p.get("sink_margin", 0.0)),
-        quadrature_per_spacing=int(p.get("quadrature_per_spacing", 3)),
-        curvature=p.get("curvature"),
+        **program_kwargs(cfg, sc, gamma),
         unit_cost_weights=bool(p.get("unit_cost_weights", False)),
         dynamics=sc.dynamics,
         boundary_layers=int(p.get("boundary_layers", 1)),
