@@ -9,6 +9,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
+import scipy.sparse as sp
 
 
 @contextmanager
@@ -56,3 +57,27 @@ def write_json_atomic(path, payload) -> None:
 
 def read_json(path):
     return json.loads(Path(path).read_text())
+
+
+def save_model_npz(path, arrays: dict, matrices: dict, diagnostics: dict) -> None:
+    """Atomically save dense ``arrays``, sparse ``matrices`` (as CSR parts ``<key>_data``,
+    ``<key>_indices``, ``<key>_indptr``) and scalar ``diagnostics`` (as ``diag_<key>``)."""
+    out = dict(arrays)
+    for key, mat in matrices.items():
+        mat = mat.tocsr()
+        out[f"{key}_data"], out[f"{key}_indices"], out[f"{key}_indptr"] = (
+            mat.data,
+            mat.indices,
+            mat.indptr,
+        )
+    out.update({f"diag_{key}": val for key, val in diagnostics.items()})
+    save_npz_atomic(path, **out)
+
+
+def load_sparse(f, key: str, shape) -> sp.csr_matrix:
+    """The CSR matrix ``key`` of an open npz written by :func:`save_model_npz`."""
+    return sp.csr_matrix((f[f"{key}_data"], f[f"{key}_indices"], f[f"{key}_indptr"]), shape=shape)
+
+
+def load_diagnostics(f) -> dict:
+    return {k[5:]: f[k].item() for k in f.files if k.startswith("diag_")}

@@ -71,6 +71,7 @@ import scipy.sparse as sp
 from pfnav.basis import GaussianRBFGrid
 from pfnav.dynamics import SnapshotData
 from pfnav.errors import InfeasibleProblemError, InputError
+from pfnav.io import load_diagnostics, load_sparse, save_model_npz
 from pfnav.program import GAMMA_SLACK, NavigationProblem, NavigationSolution, build_problem
 from pfnav.sets import Disc
 
@@ -248,19 +249,15 @@ class MarkovGenerators:
         return (self.drift, *self.forward)
 
     def save(self, path) -> None:
-        from pfnav.io import save_npz_atomic
-
-        arrays = {"velocities": self.velocities, "dt": self.dt, "method": self.method}
         mats = {"drift": self.drift}
         mats.update({f"forward{j}": g for j, g in enumerate(self.forward)})
         mats.update({f"backward{j}": g for j, g in enumerate(self.backward)})
-        for key, mat in mats.items():
-            mat = mat.tocsr()
-            arrays[f"{key}_data"], arrays[f"{key}_indices"] = mat.data, mat.indices
-            arrays[f"{key}_indptr"] = mat.indptr
-        for key, val in self.diagnostics.items():
-            arrays[f"diag_{key}"] = val
-        save_npz_atomic(path, **arrays)
+        save_model_npz(
+            path,
+            {"velocities": self.velocities, "dt": self.dt, "method": self.method},
+            mats,
+            self.diagnostics,
+        )
 
     @classmethod
     def load(cls, path) -> MarkovGenerators:
@@ -274,12 +271,10 @@ class MarkovGenerators:
             p = vel.shape[1]
 
             def mat(key):
-                return sp.csr_matrix(
-                    (f[f"{key}_data"], f[f"{key}_indices"], f[f"{key}_indptr"]), shape=(p, p)
-                )
+                return load_sparse(f, key, (p, p))
 
             m = vel.shape[0] - 1
-            diag = {k[5:]: f[k].item() for k in f.files if k.startswith("diag_")}
+            diag = load_diagnostics(f)
             return cls(
                 vel,
                 mat("drift"),

@@ -21,6 +21,7 @@ import scipy.sparse as sp
 from pfnav.basis import GaussianRBFGrid
 from pfnav.dynamics import SnapshotData
 from pfnav.errors import InputError
+from pfnav.io import load_diagnostics, load_sparse, save_model_npz
 from pfnav.nsdmd import nsdmd
 
 METHODS = ("edmd", "ansdmd", "nsdmd")
@@ -108,30 +109,20 @@ class TransferOperators:
         return self.pf.shape[1]
 
     def save(self, path) -> None:
-        from pfnav.io import save_npz_atomic
-
-        arrays = {"pf": self.pf, "dt": self.dt, "method": self.method}
-        for k, mat in enumerate(self.generators):
-            mat = mat.tocsr()
-            arrays[f"M{k}_data"], arrays[f"M{k}_indices"] = mat.data, mat.indices
-            arrays[f"M{k}_indptr"] = mat.indptr
-        for key, val in self.diagnostics.items():
-            arrays[f"diag_{key}"] = val
-        save_npz_atomic(path, **arrays)
+        save_model_npz(
+            path,
+            {"pf": self.pf, "dt": self.dt, "method": self.method},
+            {f"M{k}": mat for k, mat in enumerate(self.generators)},
+            self.diagnostics,
+        )
 
     @classmethod
     def load(cls, path) -> TransferOperators:
         with np.load(path) as f:
             pf = f["pf"]
             p = pf.shape[1]
-            gens = tuple(
-                sp.csr_matrix(
-                    (f[f"M{k}_data"], f[f"M{k}_indices"], f[f"M{k}_indptr"]), shape=(p, p)
-                )
-                for k in range(pf.shape[0])
-            )
-            diag = {k[5:]: f[k].item() for k in f.files if k.startswith("diag_")}
-            return cls(pf, gens, float(f["dt"]), str(f["method"]), diag)
+            gens = tuple(load_sparse(f, f"M{k}", (p, p)) for k in range(pf.shape[0]))
+            return cls(pf, gens, float(f["dt"]), str(f["method"]), load_diagnostics(f))
 
 
 class TransferOperatorEstimator:
