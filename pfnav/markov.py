@@ -746,18 +746,13 @@ def stage_upwind_operators(cfg: dict, snapshots, out, name: str = "experiment") 
 
 
 def _record(sol: MarkovSolution) -> dict:
+    """The Galerkin solution's record plus the chain's lost-mass figures."""
+    from pfnav.pipeline import _solution_record
+
     return {
-        "status": sol.status,
-        "success": sol.success,
-        "solver": sol.solver,
-        "objective": sol.objective,
-        "traversability": sol.traversability,
-        "obstacle_mass": sol.obstacle_mass,
-        "expected_time": sol.expected_time,
-        "liouville_residual": sol.liouville_residual,
+        **_solution_record(sol),
         "collision_mass": sol.collision_mass,
         "leak_mass": sol.leak_mass,
-        "timings": sol.timings,
     }
 
 
