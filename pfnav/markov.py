@@ -36,12 +36,12 @@ cheapest generator with that structure from the same snapshot data:
    from ``-V_j`` (for the Galerkin generator they would be each other's negative; for
    upwind rates they are not).
 
-The program (:func:`build_markov_problem`, :func:`solve_markov`) is the one of
-:mod:`pfnav.program` written on this chain: ``v`` are the centre masses (occupation
-times), the source ``m`` is h0 sampled at the centres (non-negative, see
-:func:`nodal_source`), and where mass can leave ``X`` or enter an obstacle it is counted:
+The model implements :class:`pfnav.flow_terms.OperatorModel`; the program is the one of
+:mod:`pfnav.program` for every backend. On the chain ``v`` are the expected times spent in
+the centres' cells (:mod:`pfnav.discretisation`, ``cells``), the source ``m`` is the mass of
+h0 in each cell, and where mass can leave ``X`` or enter an obstacle it is counted:
 
-    min   q_weight * q v + sum_k c_k (sum_j R_j (w_jk+ + w_jk-)^2) / v_k
+    min   q_weight * q v + sum_k (sum_j R_j (w_jk+ + w_jk-)^2) / v_k
           + loss_penalty * (lost mass)
     s.t.  -(M0 v + sum_j Mj+ wj+ + Mj- wj-) = m        (rows of active centres)
           inflow into obstacle centres  <= collision_budget     (fraction of the mass)
@@ -61,65 +61,22 @@ of 200 reached, 1 collision in 800 runs (0.67-0.74 vs 0.70).
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
-import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
 
 from pfnav.basis import GaussianRBFGrid
 from pfnav.dynamics import SnapshotData
-from pfnav.errors import InfeasibleProblemError, InputError
+from pfnav.errors import InputError
+from pfnav.flow_terms import Backend, FlowTerms, FluxBlock
 from pfnav.io import load_diagnostics, load_sparse, save_model_npz
-from pfnav.program import GAMMA_SLACK, NavigationProblem, NavigationSolution, build_problem
-from pfnav.sets import Disc
+from pfnav.velocities import centre_velocities
 
 METHOD = "upwind"
-SUCCESS = ("optimal",)
-#: relative slack that absorbs floating-point rounding in the feedback's ratio
-_ROUNDING = 1e-9
 
 
 # -- the chain -------------------------------------------------------------------------------
-def centre_velocities(
-    basis: GaussianRBFGrid, data: SnapshotData, bandwidth: float = 1.0
-) -> np.ndarray:
-    """Kernel-weighted mean velocity of every flow at every centre, shape ``(m+1, P, n)``.
-
-    ``out[j, k] = sum_i K_k(x_i) (y_ji - x_i) / dt / sum_i K_k(x_i)`` with the kernel
-    ``K_k = psi_k ** (1 / bandwidth**2)``, a Gaussian of width ``bandwidth * sigma``
-    (1: the basis function itself). A window of width s averages the velocity over it and
-    so biases it: for the Dubins heading, ``E[cos(th - th_k)] = exp(-s^2 / 2)``, i.e. the
-    chain runs 7.5 % slow at s = sigma = 0.39 rad and 2 % slow at s = sigma / 2.
-    Differences along periodic coordinates are taken on the circle.
-    """
-    if data.x.shape[1] != basis.dim:
-        raise InputError(
-            f"snapshots have {data.x.shape[1]} coordinates; expected {basis.dim} for this basis"
-        )
-    if not (np.isfinite(bandwidth) and 0 < bandwidth <= 1):
-        raise InputError(f"bandwidth={bandwidth!r}; expected 0 < bandwidth <= 1 (units of sigma)")
-    psi_t = basis.evaluate(data.x).T.tocsr()  # (P, Q)
-    if bandwidth != 1.0:
-        psi_t.data **= 1.0 / bandwidth**2
-    weight = np.asarray(psi_t.sum(axis=1)).ravel()
-    empty = np.flatnonzero(weight <= 0)
-    if empty.size:
-        raise InputError(
-            f"{empty.size} basis functions (first centre {basis.centres[empty[0]].tolist()}) "
-            "see no snapshot; expected samples covering the whole domain"
-        )
-    out = np.empty((data.y.shape[0], basis.size, basis.dim))
-    for j, y in enumerate(data.y):
-        step = y - data.x
-        for i in basis.periodic:
-            period = basis.domain.widths[i]
-            step[:, i] = (step[:, i] + period / 2) % period - period / 2
-        out[j] = (psi_t @ (step / data.dt)) / weight[:, None]
-    return out
-
-
 STENCILS = ("axis", "diagonal")
 
 
@@ -234,6 +191,8 @@ class MarkovGenerators:
     dt: float
     method: str = METHOD
     diagnostics: dict = field(default_factory=dict)
+    #: v and w are the expected times / fluxes of the centres' cells (pfnav.discretisation)
+    discretisation: str = "cells"
 
     @property
     def n_basis(self) -> int:
@@ -243,10 +202,20 @@ class MarkovGenerators:
     def n_controls(self) -> int:
         return len(self.forward)
 
-    @property
-    def generators(self) -> tuple:
-        """``(M0, M1+, ..., Mm+)``: the forward chain (the shape :mod:`pfnav.program` reads)."""
-        return (self.drift, *self.forward)
+    def mass_weights(self) -> np.ndarray:
+        """Cell masses: the chain conserves their sum up to the face outflow."""
+        return np.ones(self.n_basis)
+
+    def flow_terms(self, forward_only: tuple[int, ...] = ()) -> FlowTerms:
+        """Non-negative fluxes along ``+g_j`` and ``-g_j`` (none along ``-g_j`` for the
+        controls in ``forward_only``); mass sent across a face or into a blocked centre is
+        counted by the program, not kept."""
+        blocks = []
+        for j in range(self.n_controls):
+            blocks.append(FluxBlock(j, +1, self.forward[j], face_outflow(self.forward[j])))
+            if j not in forward_only:
+                blocks.append(FluxBlock(j, -1, self.backward[j], face_outflow(self.backward[j])))
+        return FlowTerms(self.drift, face_outflow(self.drift), tuple(blocks), self.velocities, True)
 
     def save(self, path) -> None:
         mats = {"drift": self.drift}
@@ -299,7 +268,7 @@ class UpwindMarkovEstimator:
         Moves of the chain (:func:`upwind_generator`).
     """
 
-    def __init__(self, basis: GaussianRBFGrid, bandwidth: float = 1.0, stencil: str = "diagonal"):
+    def __init__(self, basis: GaussianRBFGrid, bandwidth: float = 0.5, stencil: str = "diagonal"):
         self.basis = basis
         self.bandwidth = bandwidth
         self.stencil = stencil
@@ -333,458 +302,10 @@ class UpwindMarkovEstimator:
         return self.model_
 
 
-# -- the program -----------------------------------------------------------------------------
-def nodal_source(
-    basis: GaussianRBFGrid, initial: Callable, free: np.ndarray, c: np.ndarray
-) -> np.ndarray:
-    """Initial centre masses: ``m_k = h0(c_k) / sum_l psi_l(c_k)``, scaled to ``c . m = 1``.
-
-    Non-negative and zero off X0 (unlike the L2 projection, whose ringing puts positive
-    and negative sources next to obstacles and faces, which a chain that cannot move
-    mass "through" centres cannot absorb). ``sum_l psi_l(c_k) m_k`` reproduces h0 at the
-    centres; ``c . m = int Psi^T m = 1`` makes ``v`` the density of unit mass.
-    """
-    centres = basis.centres[free]
-    h = np.asarray(initial(centres), dtype=float)
-    if not np.any(h > 0):
-        raise InputError(
-            "no basis centre outside the sink lies in the initial set; expected a finer basis "
-            "(spacing below the radius of X0) or a larger X0"
-        )
-    partition = np.asarray(basis.evaluate(centres).sum(axis=1)).ravel()
-    m = h / partition
-    return m / float(c @ m)
-
-
-@dataclass(frozen=True)
-class MarkovProblem:
-    """The program of the module docstring; vectors over the ``n_active`` active centres.
-
-    Attributes
-    ----------
-    base : NavigationProblem
-        Index sets, quadrature moments (``d1, d2, q_moment, c``), bounds and weights.
-    m : ndarray (n_active,)                source (centre masses of h0)
-    flux_blocks : tuple of (j, sign, csr (n_active, n_active))
-        Generator of control ``j`` in direction ``sign`` restricted to the active centres;
-        a curvature run has no backward block for ``u1``.
-    drift_block : csr (n_active, n_active)
-    collision_rows, outflow : dict (j, sign) or "drift" -> ndarray (n_active,)
-        Inflow into obstacle centres and outflow through the faces per unit flux.
-    collision_budget, leak_budget : float   fractions of the initial mass
-    loss_penalty : float                    objective charge per unit of lost mass
-    no_approach : tuple of (index (n_c,), coefficients dict)
-        Rows ``sum_b a_b[k] x_b[index[k]] <= 0`` (``b`` = "drift" with ``x = v``, or a flux
-        block ``(j, sign)``): at centres next to a face or an obstacle the velocity of
-        the centre's flux has no component towards it (see :func:`build_markov_problem`).
-    """
-
-    base: NavigationProblem
-    m: np.ndarray
-    flux_blocks: tuple
-    drift_block: sp.csr_matrix
-    collision_rows: dict
-    outflow: dict
-    collision_budget: float
-    leak_budget: float
-    loss_penalty: float = 0.0
-    no_approach: tuple = ()
-    timings: dict = field(default_factory=dict)
-
-
-def build_markov_problem(
-    basis: GaussianRBFGrid,
-    model: MarkovGenerators,
-    *,
-    initial: Callable[[np.ndarray], np.ndarray],
-    target: Disc,
-    obstacles: Sequence[Disc] = (),
-    traversability: Callable[[np.ndarray], np.ndarray],
-    gamma: float | None,
-    control_bound=None,
-    control_weight=None,
-    q_weight: float = 1.0,
-    obstacle_margin: float = 0.0,
-    sink_margin: float = 0.0,
-    quadrature_per_spacing: int = 3,
-    curvature: float | None = None,
-    collision_budget: float = 0.0,
-    leak_budget: float = 0.0,
-    loss_penalty: float = 0.0,
-    boundary_layers: int = 0,
-    obstacle_layers: int = 0,
-) -> MarkovProblem:
-    """Assemble the upwind program (arguments as :func:`pfnav.program.build_problem`).
-
-    ``collision_budget`` / ``leak_budget``: the largest fraction of the initial mass the
-    chain may send into the (inflated) obstacles / out through the domain's faces;
-    ``loss_penalty`` charges lost mass in the objective.
-
-    ``boundary_layers`` / ``obstacle_layers``: no-approach rows (as
-    :func:`pfnav.program.build_problem`'s no-outflow rows) on the active centres of the
-    outermost ``boundary_layers`` grid layers at each face (normal: the face's outward
-    normal) and on those within ``obstacle_layers`` spacings of an inflated obstacle
-    (normal: from the centre towards the obstacle's centre): ``nu . V(c_k) u_k <= 0`` for
-    the centre's velocity ``V`` and gain ``u_k``. The chain itself only counts mass that
-    crosses; these rows keep the *feedback* near a face or an obstacle from pointing at it
-    (by the convex-combination argument, exactly where only such centres carry mass and
-    the car's heading is a centre's). With forward motion only (curvature) a centre
-    heading at a face cannot meet them, so leave them at 0 there.
-    """
-    t0 = time.perf_counter()
-    for name, val in (("collision_budget", collision_budget), ("leak_budget", leak_budget)):
-        if not (np.isfinite(val) and 0 <= val < 1):
-            raise InputError(f"{name}={val!r}; expected a fraction 0 <= value < 1")
-    if not (np.isfinite(loss_penalty) and loss_penalty >= 0):
-        raise InputError(f"loss_penalty={loss_penalty!r}; expected a number >= 0")
-    for name, val in (("boundary_layers", boundary_layers), ("obstacle_layers", obstacle_layers)):
-        if int(val) != val or val < 0:
-            raise InputError(f"{name}={val!r}; expected a non-negative integer")
-    if control_bound is None:
-        raise InputError(
-            "control_bound=None; the upwind program needs bounds L_j (its rates scale with "
-            "them and the ratio feedback is bounded by them)"
-        )
-    base = build_problem(
-        basis,
-        model,
-        initial=initial,
-        target=target,
-        obstacles=obstacles,
-        traversability=traversability,
-        gamma=gamma,
-        control_bound=control_bound,
-        control_weight=control_weight,
-        q_weight=q_weight,
-        obstacle_margin=obstacle_margin,
-        sink_margin=sink_margin,
-        quadrature_per_spacing=quadrature_per_spacing,
-        curvature=curvature,
-        dynamics=None,  # the chain accounts for the faces itself (outflow, leak_budget)
-    )
-    if curvature is not None and model.n_controls != 2:
-        raise InputError(
-            f"curvature needs a car with 2 controls (speed, turn rate); got {model.n_controls}"
-        )
-    free, act = base.free, base.active_mask
-    act_idx = free[act]
-    blocked_idx = free[~act]
-
-    def restrict(gen):
-        return gen[act_idx][:, act_idx].tocsr()
-
-    def collision(gen):
-        if blocked_idx.size == 0:
-            return np.zeros(act_idx.size)
-        return np.asarray(gen[blocked_idx][:, act_idx].sum(axis=0)).ravel()
-
-    blocks, coll, out = [], {}, {}
-    for j in range(model.n_controls):
-        for sign, gen in ((1, model.forward[j]), (-1, model.backward[j])):
-            if curvature is not None and j == 0 and sign < 0:
-                continue  # forward motion only
-            blocks.append((j, sign, restrict(gen)))
-            coll[(j, sign)] = collision(gen)
-            out[(j, sign)] = face_outflow(gen)[act_idx]
-    coll["drift"] = collision(model.drift)
-    out["drift"] = face_outflow(model.drift)[act_idx]
-    m_all = nodal_source(basis, initial, free, base.c)
-    rows = _no_approach_rows(
-        basis, model, act_idx, blocks, obstacles, obstacle_margin, boundary_layers, obstacle_layers
-    )
-    return MarkovProblem(
-        base=base,
-        m=m_all[act],
-        flux_blocks=tuple(blocks),
-        drift_block=restrict(model.drift),
-        collision_rows=coll,
-        outflow=out,
-        collision_budget=float(collision_budget),
-        leak_budget=float(leak_budget),
-        loss_penalty=float(loss_penalty),
-        no_approach=rows,
-        timings={**base.timings, "assemble": time.perf_counter() - t0},
+def _make_chain(basis, options) -> UpwindMarkovEstimator:
+    return UpwindMarkovEstimator(
+        basis, float(options.get("bandwidth", 0.5)), options.get("stencil", "diagonal")
     )
 
 
-def _no_approach_rows(
-    basis, model, act_idx, blocks, obstacles, obstacle_margin, boundary_layers, obstacle_layers
-) -> tuple:
-    """Index sets and coefficients of the no-approach rows (see build_markov_problem)."""
-    centres = basis.centres[act_idx]
-    pos_dims = [i for i in range(basis.dim) if i not in basis.periodic][:2]
-    sets = []  # (index into active centres, unit normals (n_c, n))
-    dom = basis.domain
-    tol = (boundary_layers - 1 + 1e-9) * basis.spacing
-    for i in pos_dims if boundary_layers > 0 else ():
-        for bound, sign in ((dom.lower[i], -1.0), (dom.upper[i], 1.0)):
-            k = np.flatnonzero(np.abs(centres[:, i] - bound) <= tol[i])
-            normal = np.zeros((k.size, basis.dim))
-            normal[:, i] = sign
-            sets.append((k, normal))
-    reach = obstacle_layers * float(np.max(basis.spacing[pos_dims]))
-    for obs in obstacles if obstacle_layers > 0 else ():
-        near = obs.contains(centres, margin=obstacle_margin + reach + 1e-9)
-        k = np.flatnonzero(near)
-        toward = np.zeros((k.size, basis.dim))
-        diff = obs.centre - centres[k][:, list(obs.dims)]
-        toward[:, list(obs.dims)] = diff / np.linalg.norm(diff, axis=1, keepdims=True)
-        sets.append((k, toward))
-    vel = model.velocities[:, act_idx]  # (m+1, n_active, n)
-    rows = []
-    for k, normal in sets:
-        if k.size == 0:
-            continue
-        coef = {"drift": np.einsum("kn,kn->k", normal, vel[0, k])}
-        for j, s, _ in blocks:
-            coef[(j, s)] = s * np.einsum("kn,kn->k", normal, vel[j + 1, k] - vel[0, k])
-        rows.append((k, coef))
-    return tuple(rows)
-
-
-@dataclass(frozen=True)
-class MarkovSolution(NavigationSolution):
-    """:class:`pfnav.program.NavigationSolution` plus the chain's predicted losses.
-
-    collision_mass, leak_mass : float
-        Predicted fraction of the initial mass entering the obstacles / leaving ``X``.
-    """
-
-    collision_mass: float = float("nan")
-    leak_mass: float = float("nan")
-
-
-def solve_markov(
-    problem: MarkovProblem,
-    solver: str = "CLARABEL",
-    verbose: bool = False,
-    solver_options: dict | None = None,
-):
-    """Solve the upwind program; returns a :class:`MarkovSolution`.
-
-    ``solver_options`` go to the solver (e.g. Clarabel's ``tol_feas``: on coarse chains the
-    primal residual can stall just above Clarabel's default 1e-8, which cvxpy reports as
-    ``optimal_inaccurate``; the residual reached is recorded as ``liouville_residual``).
-    """
-    base = problem.base
-    act = base.active_mask
-    na, mctrl = int(act.sum()), base.n_controls
-    v = cp.Variable(na, name="v")
-    t = cp.Variable(na, name="t")
-    fluxes = [
-        cp.Variable(na, name=f"w{j}{'+' if s > 0 else '-'}") for j, s, _ in problem.flux_blocks
-    ]
-    flow = problem.drift_block @ v
-    collision = problem.collision_rows["drift"] @ v
-    leak = problem.outflow["drift"] @ v
-    speed = [0] * mctrl  # w_j+ + w_j- (the magnitude the bounds and the cost see)
-    for (j, s, block), w in zip(problem.flux_blocks, fluxes, strict=True):
-        flow = flow + block @ w
-        collision = collision + problem.collision_rows[(j, s)] @ w
-        leak = leak + problem.outflow[(j, s)] @ w
-        speed[j] = speed[j] + w
-    mass = float(problem.m.sum())
-    cons = [v >= 0, -flow == problem.m]
-    cons += [w >= 0 for w in fluxes]
-    cons += [speed[j] <= base.control_bound[j] * v for j in range(mctrl)]
-    block_vars = dict(zip([(j, s) for j, s, _ in problem.flux_blocks], fluxes, strict=True))
-    for index, coef in problem.no_approach:
-        normal = cp.multiply(coef["drift"], v[index])
-        for key, a in coef.items():
-            if key != "drift":
-                normal = normal + cp.multiply(a, block_vars[key][index])
-        cons.append(normal <= 0)
-    cons += [collision <= problem.collision_budget * mass, leak <= problem.leak_budget * mass]
-    if base.curvature is not None:
-        cons.append(base.curvature * speed[1] <= speed[0])
-    # lost mass (collided or left X) stops costing anything, so without a charge losing
-    # it is a cheap way to lower the cost and the budgets fill up: charge loss_penalty
-    # (objective units per unit of initial mass; a car's whole trip costs ~65 here)
-    lost = problem.loss_penalty * (collision + leak) / mass
-    if base.gamma is not None:
-        cons.append(base.d2[act] @ v <= base.gamma * (1 - GAMMA_SLACK))
-    scaled = cp.vstack([2.0 * np.sqrt(base.control_weight[j]) * speed[j] for j in range(mctrl)])
-    cons.append(cp.SOC(t + v, cp.vstack([scaled, cp.reshape(t - v, (1, na), order="C")]), axis=0))
-    objective = base.q_weight * (base.q_moment[act] @ v) + base.c[act] @ t + lost
-    prob = cp.Problem(cp.Minimize(objective), cons)
-    t0 = time.perf_counter()
-    try:
-        prob.solve(solver=solver, verbose=verbose, **(solver_options or {}))
-    except cp.error.SolverError:
-        pass  # reported through the status below
-    total = time.perf_counter() - t0
-    status = prob.status or "solver_error"
-    stats = prob.solver_stats
-    solve_seconds = stats.solve_time if (stats is not None and stats.solve_time) else total
-    return _markov_solution(
-        problem, prob, status, v, fluxes, solver, {"solve": solve_seconds, "cvxpy_total": total}
-    )
-
-
-def _markov_solution(problem, prob, status, v, fluxes, solver, timings) -> MarkovSolution:
-    base = problem.base
-    act = base.active_mask
-    idx = base.free[act]
-    p, mctrl = base.n_basis, base.n_controls
-    v_full, w_full = np.zeros(p), np.zeros((mctrl, p))
-    resid = coll = leak = float("nan")
-    ok = status in SUCCESS and v.value is not None
-    if v.value is not None:
-        vv = np.maximum(v.value, 0.0)
-        flux_vals = [np.maximum(w.value, 0.0) for w in fluxes]
-        v_full[idx] = vv
-        for (j, s, _), w in zip(problem.flux_blocks, flux_vals, strict=True):
-            w_full[j, idx] += s * w
-        w_full = _clip_pointwise(base, v_full, w_full)
-        flow = problem.drift_block @ vv
-        coll_val = problem.collision_rows["drift"] @ vv
-        leak_val = problem.outflow["drift"] @ vv
-        for (j, s, block), w in zip(problem.flux_blocks, flux_vals, strict=True):
-            flow = flow + block @ w
-            coll_val += problem.collision_rows[(j, s)] @ w
-            leak_val += problem.outflow[(j, s)] @ w
-        resid = float(np.abs(-flow - problem.m).max())
-        mass = float(problem.m.sum())
-        coll, leak = float(coll_val / mass), float(leak_val / mass)
-    vf = v_full[base.free]
-    return MarkovSolution(
-        v=v_full,
-        w=w_full,
-        status=status,
-        success=bool(ok),
-        solver=solver,
-        objective=float(prob.value) if prob.value is not None else float("nan"),
-        traversability=float(base.d2 @ vf),
-        obstacle_mass=float(base.d1 @ vf),
-        expected_time=float(base.c @ vf),
-        liouville_residual=resid,
-        timings={**problem.timings, **timings},
-        collision_mass=coll,
-        leak_mass=leak,
-    )
-
-
-def _clip_pointwise(base: NavigationProblem, v: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """Clip ``w`` onto ``|w_j| <= L_j v`` and the curvature cone exactly (solver tolerance
-    would otherwise let the ratio feedback exceed its bounds by ~1e-8)."""
-    w = w.copy()
-    if base.curvature is not None:
-        w[0] = np.maximum(w[0], 0.0)
-        lim = (1 - _ROUNDING) * w[0] / base.curvature
-        w[1] = np.clip(w[1], -lim, lim)
-    lim = (1 - _ROUNDING) * base.control_bound[:, None] * v[None, :]
-    return np.clip(w, -lim, lim)
-
-
-def solve_markov_checked(
-    problem: MarkovProblem,
-    solver: str = "CLARABEL",
-    verbose: bool = False,
-    solver_options: dict | None = None,
-):
-    """:func:`solve_markov`, raising :class:`InfeasibleProblemError` on failure."""
-    sol = solve_markov(problem, solver=solver, verbose=verbose, solver_options=solver_options)
-    if not sol.success:
-        raise InfeasibleProblemError(
-            f"the upwind navigation program was not solved: solver {solver} returned "
-            f"'{sol.status}' (gamma={problem.base.gamma}, collision_budget="
-            f"{problem.collision_budget:g}, leak_budget={problem.leak_budget:g}); expected a "
-            "larger gamma or budget, looser bounds, or a smaller curvature C",
-            sol.status,
-        )
-    return sol
-
-
-# -- pipeline stages (called by pfnav.pipeline when operators.method is "upwind") -------------
-#: program keys of the A-NSDMD program that have no meaning on the chain
-_NOT_APPLICABLE = ("initial_fit", "unit_cost_weights")
-
-
-def markov_problem_for(cfg: dict, sc, model: MarkovGenerators, gamma="config") -> MarkovProblem:
-    """The upwind program of an experiment's config (``program`` keys as for A-NSDMD, plus
-    ``collision_budget`` and ``leak_budget``)."""
-    p = cfg["program"]
-    for key in _NOT_APPLICABLE:
-        if p.get(key) not in (None, False, 0):
-            raise InputError(
-                f"program.{key}={p[key]!r} has no effect with operators.method='upwind' (the "
-                "chain budgets face outflow itself and uses centre masses); expected it unset"
-            )
-    from pfnav.pipeline import program_kwargs
-
-    return build_markov_problem(
-        sc.basis,
-        model,
-        **program_kwargs(cfg, sc, gamma),
-        collision_budget=float(p.get("collision_budget", 0.0)),
-        leak_budget=float(p.get("leak_budget", 0.0)),
-        loss_penalty=float(p.get("loss_penalty", 0.0)),
-        boundary_layers=int(p.get("boundary_layers", 0)),
-        obstacle_layers=int(p.get("obstacle_layers", 0)),
-    )
-
-
-def stage_upwind_operators(cfg: dict, snapshots, out, name: str = "experiment") -> MarkovGenerators:
-    from pfnav.dynamics import make_dynamics
-    from pfnav.pipeline import load_snapshots, log
-    from pfnav.scenario import basis_from_config, domain_from_config
-
-    basis = basis_from_config(cfg, domain_from_config(cfg, make_dynamics(cfg["dynamics"])))
-    ocfg = cfg.get("operators", {})
-    est = UpwindMarkovEstimator(
-        basis, float(ocfg.get("bandwidth", 1.0)), ocfg.get("stencil", "diagonal")
-    )
-    model = est.fit(load_snapshots(snapshots)).fetch_model()
-    model.save(out)
-    d = model.diagnostics
-    log(
-        name,
-        f"operators: upwind Markov chain, {model.n_basis} centres, max speed "
-        f"{d['max_speed']:.3g}, min off-diagonal {d['min_offdiagonal']:.3g} ({d['seconds']:.2f} s)",
-    )
-    return model
-
-
-def _record(sol: MarkovSolution) -> dict:
-    """The Galerkin solution's record plus the chain's lost-mass figures."""
-    from pfnav.pipeline import _solution_record
-
-    return {
-        **_solution_record(sol),
-        "collision_mass": sol.collision_mass,
-        "leak_mass": sol.leak_mass,
-    }
-
-
-def stage_upwind_solution(
-    cfg: dict, operators, out_npz, out_json, name: str = "experiment"
-) -> dict:
-    """As :func:`pfnav.pipeline.stage_solution`, on the upwind chain."""
-    from pfnav.io import save_npz_atomic, write_json_atomic
-    from pfnav.pipeline import log
-    from pfnav.scenario import Scenario
-
-    sc = Scenario.from_config(cfg, name)
-    model = MarkovGenerators.load(operators)
-    solver = cfg["program"].get("solver", "CLARABEL")
-    options = dict(cfg["program"].get("solver_options") or {})
-    t0 = time.perf_counter()
-    sol = solve_markov_checked(markov_problem_for(cfg, sc, model), solver, solver_options=options)
-    arrays = {"v": sol.v, "w": sol.w}
-    record = {"solution": _record(sol)}
-    if cfg["program"].get("compare_unconstrained", False):
-        free = solve_markov_checked(
-            markov_problem_for(cfg, sc, model, gamma=None), solver, solver_options=options
-        )
-        arrays.update(v_unconstrained=free.v, w_unconstrained=free.w)
-        record["unconstrained"] = _record(free)
-    record["seconds"] = time.perf_counter() - t0
-    save_npz_atomic(out_npz, **arrays)
-    write_json_atomic(out_json, record)
-    log(
-        name,
-        f"solution (upwind): {sol.status}, d2 v = {sol.traversability:.4f} (gamma "
-        f"{cfg['program'].get('gamma')}), collision {sol.collision_mass:.2g}, leak "
-        f"{sol.leak_mass:.2g}, solver {sol.timings['solve']:.2f} s",
-    )
-    return record
+CHAIN_BACKENDS = (Backend(METHOD, _make_chain, MarkovGenerators.load, ("bandwidth", "stencil")),)

@@ -11,6 +11,8 @@ Artefacts in ``results/<experiment>/``: ``snapshots.npz``, ``operators.npz``,
 
 from __future__ import annotations
 
+import dataclasses
+import inspect
 import sys
 import time
 from itertools import accumulate
@@ -19,10 +21,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from pfnav.backends import estimator_from_config, load_model
 from pfnav.dynamics import SnapshotData, generate_snapshots, make_dynamics
+from pfnav.errors import InputError
 from pfnav.feedback import DensityFeedback
+from pfnav.flow_terms import OperatorModel
 from pfnav.io import atomic_path, read_json, save_npz_atomic, write_json_atomic
-from pfnav.operators import TransferOperatorEstimator, TransferOperators
 from pfnav.program import build_problem, initial_density, sample_initial, solve_checked
 from pfnav.scenario import Scenario, basis_from_config, domain_from_config
 from pfnav.simulate import ClosedLoopResult, simulate
@@ -92,67 +96,63 @@ def load_snapshots(path) -> SnapshotData:
 
 
 # -- stage 2: operators ----------------------------------------------------------------------
-def stage_operators(cfg: dict, snapshots, out, name: str = "experiment") -> TransferOperators:
-    if cfg.get("operators", {}).get("method") == "upwind":  # Markov chain, pfnav.markov
-        from pfnav.markov import stage_upwind_operators
-
-        return stage_upwind_operators(cfg, snapshots, out, name)
+def stage_operators(cfg: dict, snapshots, out, name: str = "experiment") -> OperatorModel:
+    """Fit the backend ``cfg["operators"]["method"]`` names (:mod:`pfnav.backends`)."""
     basis = basis_from_config(cfg, domain_from_config(cfg, make_dynamics(cfg["dynamics"])))
-    data = load_snapshots(snapshots)
-    ocfg = cfg.get("operators", {})
-    est = TransferOperatorEstimator(
-        basis,
-        method=ocfg.get("method", "ansdmd"),
-        regularization=float(ocfg.get("regularization", 0.0)),
-        drop_tolerance=float(ocfg.get("drop_tolerance", 1e-3)),
-    ).fit(data)
-    model = est.fetch_model()
-    diag = {**model.diagnostics, "seconds": est.timings_["total"]}
-    model = TransferOperators(model.pf, model.generators, model.dt, model.method, diag)
+    est = estimator_from_config(cfg.get("operators"), basis)
+    t0 = time.perf_counter()
+    model = est.fit(load_snapshots(snapshots)).fetch_model()
+    seconds = time.perf_counter() - t0
+    model = dataclasses.replace(model, diagnostics={**model.diagnostics, "seconds": seconds})
     model.save(out)
+    d = model.diagnostics
     log(
         name,
-        f"operators: {model.method}, {model.n_basis} RBFs, min entry {diag['min_entry']:.3g}, "
-        f"kept {100 * diag['kept_fraction']:.1f} % ({diag['seconds']:.2f} s)",
+        f"operators: {model.method}, {model.n_basis} basis functions, min off-diagonal "
+        f"generator entry {d['min_offdiagonal']:.3g} ({seconds:.2f} s)",
     )
     return model
 
 
 # -- stage 3: the convex program -------------------------------------------------------------
+#: program keys and their defaults: the keyword arguments of build_problem (one place)
+PROGRAM_DEFAULTS = {
+    name: (None if par.default is par.empty else par.default)
+    for name, par in inspect.signature(build_problem).parameters.items()
+    if par.kind is inspect.Parameter.KEYWORD_ONLY
+    and name not in ("initial", "target", "obstacles", "traversability")
+}
+#: program keys that configure the solve, not the problem
+SOLVE_KEYS = ("solver", "solver_options", "compare_unconstrained")
+
+
 def program_kwargs(cfg: dict, sc: Scenario, gamma="config") -> dict:
-    """Keyword arguments every program builder shares, read from ``cfg["program"]``
+    """Keyword arguments of :func:`pfnav.program.build_problem` from ``cfg["program"]``
     (``gamma="config"`` takes the config's gamma; pass a number or None to override)."""
     p = cfg["program"]
+    unknown = sorted(set(p) - set(PROGRAM_DEFAULTS) - set(SOLVE_KEYS))
+    if unknown:
+        raise InputError(
+            f"program.{unknown[0]} is not a program setting; expected some of "
+            f"{sorted([*PROGRAM_DEFAULTS, *SOLVE_KEYS])}"
+        )
+    kw = {key: p.get(key, default) for key, default in PROGRAM_DEFAULTS.items()}
+    if gamma != "config":
+        kw["gamma"] = gamma
     return {
+        **kw,
         "initial": initial_density(sc.initial),
         "target": sc.target,
         "obstacles": sc.obstacles,
         "traversability": sc.traversability,
-        "gamma": p.get("gamma") if gamma == "config" else gamma,
-        "control_bound": p.get("control_bound"),
-        "control_weight": p.get("control_weight"),
-        "q_weight": float(p.get("q_weight", 1.0)),
-        "obstacle_margin": float(p.get("obstacle_margin", 0.0)),
-        "sink_margin": float(p.get("sink_margin", 0.0)),
-        "quadrature_per_spacing": int(p.get("quadrature_per_spacing", 3)),
-        "curvature": p.get("curvature"),
     }
 
 
-def problem_for(cfg: dict, sc: Scenario, operators: TransferOperators, gamma="config"):
-    p = cfg["program"]
-    return build_problem(
-        sc.basis,
-        operators,
-        **program_kwargs(cfg, sc, gamma),
-        unit_cost_weights=bool(p.get("unit_cost_weights", False)),
-        dynamics=sc.dynamics,
-        boundary_layers=int(p.get("boundary_layers", 1)),
-        initial_fit=p.get("initial_fit", "projection"),
-    )
+def problem_for(cfg: dict, sc: Scenario, model: OperatorModel, gamma="config"):
+    return build_problem(sc.basis, model, **program_kwargs(cfg, sc, gamma))
 
 
-def _solution_record(sol) -> dict:
+def solution_record(sol) -> dict:
     return {
         "status": sol.status,
         "success": sol.success,
@@ -162,34 +162,34 @@ def _solution_record(sol) -> dict:
         "obstacle_mass": sol.obstacle_mass,
         "expected_time": sol.expected_time,
         "liouville_residual": sol.liouville_residual,
+        "collision_mass": sol.collision_mass,
+        "leak_mass": sol.leak_mass,
         "timings": sol.timings,
     }
 
 
 def stage_solution(cfg: dict, operators, out_npz, out_json, name: str = "experiment") -> dict:
     """Solve the program (and, if ``compare_unconstrained``, the one without gamma)."""
-    if cfg.get("operators", {}).get("method") == "upwind":  # Markov chain, pfnav.markov
-        from pfnav.markov import stage_upwind_solution
-
-        return stage_upwind_solution(cfg, operators, out_npz, out_json, name)
     sc = Scenario.from_config(cfg, name)
-    ops = TransferOperators.load(operators)
-    solver = cfg["program"].get("solver", "CLARABEL")
+    model = load_model(operators)
+    p = cfg["program"]
+    solve_kw = {"solver": p.get("solver", "CLARABEL"), "solver_options": p.get("solver_options")}
     t0 = time.perf_counter()
-    sol = solve_checked(problem_for(cfg, sc, ops), solver=solver)
+    sol = solve_checked(problem_for(cfg, sc, model), **solve_kw)
     arrays = {"v": sol.v, "w": sol.w}
-    record = {"solution": _solution_record(sol)}
-    if cfg["program"].get("compare_unconstrained", False):
-        free = solve_checked(problem_for(cfg, sc, ops, gamma=None), solver=solver)
+    record = {"solution": solution_record(sol), "method": model.method}
+    if p.get("compare_unconstrained", False):
+        free = solve_checked(problem_for(cfg, sc, model, gamma=None), **solve_kw)
         arrays.update(v_unconstrained=free.v, w_unconstrained=free.w)
-        record["unconstrained"] = _solution_record(free)
+        record["unconstrained"] = solution_record(free)
     record["seconds"] = time.perf_counter() - t0
     save_npz_atomic(out_npz, **arrays)
     write_json_atomic(out_json, record)
     log(
         name,
-        f"solution: {sol.status}, d2 v = {sol.traversability:.4f} (gamma "
-        f"{cfg['program'].get('gamma')}), solver {sol.timings['solve']:.2f} s",
+        f"solution ({model.method}): {sol.status}, d2 v = {sol.traversability:.4f} (gamma "
+        f"{p.get('gamma')}), collided {sol.collision_mass:.2g}, left {sol.leak_mass:.2g}, "
+        f"solver {sol.timings['solve']:.2f} s",
     )
     return record
 

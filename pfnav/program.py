@@ -1,17 +1,28 @@
-"""The finite-dimensional convex navigation program (paper Thm. 1, Sec. IV-B).
+"""The finite-dimensional convex navigation program (paper Thm. 1, Sec. IV-B), for every
+operator backend.
 
-Unknowns (FORMULATION.md section 4): density coefficients ``v`` (``rho = Psi^T v``) and
-flux coefficients ``w_j`` (``rho_bar_j = Psi^T w_j``) on the basis functions of
-``X1 = X \\ N_eps(XT)``. With ``c_k = int_X1 psi_k``::
+Unknowns (FORMULATION.md section 4): ``v`` and one flux variable per
+:class:`pfnav.flow_terms.FluxBlock` of the model, on the active basis functions (in
+``X1 = X \\ N_eps(XT)`` and outside the inflated obstacles). ``u_j v = sum_b dir_b w_b``
+over the blocks of control ``j`` (a signed Galerkin flux, or the chain's ``w_j+ - w_j-``)
+and ``s_j = sum_b |w_b|`` is its magnitude. With the weights of the model's
+discretisation (:mod:`pfnav.discretisation`: quadrature moments for Galerkin coefficients,
+cell averages for the chain's cell times)::
 
-    min   q_weight * D1 v + sum_k c_k (sum_j R_j w_jk^2) / v_k
-    s.t.  -M0 v - sum_j Mj w_j = m              (Liouville, rows of X1)
-          d2 v <= gamma                          (expected accumulated traversability)
-          |w_jk| <= L_j v_k                      (so |u_j(x)| <= L_j everywhere)
-          w_1 >= 0,  C |w_2k| <= w_1k            (optional curvature, forward motion)
-          v_k = w_jk = 0 for centres in the inflated obstacles,   v >= 0.
+    min   q_weight * q v + sum_k c_k (sum_j R_j s_jk^2) / v_k + loss_penalty * lost / mass
+    s.t.  -(M0 v + sum_b M_b w_b) = m           (Liouville rows)
+          d2 v <= gamma                         (expected accumulated traversability)
+          s_j <= L_j v                          (so |u_j(x)| <= L_j everywhere)
+          u_1 v >= 0,  C s_2 <= u_1 v           (optional curvature, forward motion)
+          nu . V(c_k) u_k <= 0                  (no-approach rows next to faces/obstacles)
+          v_k = w_bk = 0 for centres in the inflated obstacles,  v >= 0,  w_b >= 0 (b split)
 
-The cost is one vectorised second-order cone ``t_k v_k >= sum_j R_j w_jk^2``.
+Galerkin models keep the Liouville rows of the blocked centres (their density is zero and
+so is its net inflow); the chain drops them and *counts* what flows into them
+(``collision <= collision_budget * mass``) and out through the faces
+(``leak <= leak_budget * mass``), charging the lost mass ``loss_penalty`` per unit.
+
+The cost is one vectorised second-order cone ``t_k v_k >= sum_j R_j s_jk^2``.
 :func:`solve_reference` states the same program term by term (dense, a Python loop of
 ``quad_over_lin``) and is the test oracle of :func:`solve`.
 """
@@ -24,44 +35,85 @@ from dataclasses import dataclass, field
 
 import cvxpy as cp
 import numpy as np
-import scipy.sparse.linalg as spla
-from scipy.optimize import lsq_linear
+import scipy.sparse as sp
 
 from pfnav.basis import GaussianRBFGrid
+from pfnav.discretisation import discretisation, initial_coefficients
 from pfnav.errors import InfeasibleProblemError, InputError
-from pfnav.operators import TransferOperators
+from pfnav.flow_terms import FluxBlock, OperatorModel
 from pfnav.sets import Box, Disc
 
 SUCCESS = ("optimal",)
+#: relative slack that absorbs floating-point rounding in the feedback's ratio
+ROUNDING = 1e-9
+#: relative slack on gamma: the solver meets ``d2 v <= gamma`` only to its tolerance (~1e-8
+#: relative), so the program asks for ``gamma (1 - 1e-7)`` and the solution never exceeds gamma
+GAMMA_SLACK = 1e-7
+
+__all__ = [
+    "GAMMA_SLACK",
+    "NavigationProblem",
+    "NavigationSolution",
+    "build_problem",
+    "initial_coefficients",
+    "initial_density",
+    "minimum_gamma",
+    "sample_initial",
+    "solve",
+    "solve_checked",
+    "solve_reference",
+]
+
+
+@dataclass(frozen=True)
+class NoApproachRows:
+    """Rows ``a_0 v[index] + sum_b a_b w_b[index] <= 0`` at centres next to a face or an
+    obstacle: the velocity of the centre's flux has no component towards it.
+
+    index : ndarray (n_c,)     into the active variables
+    drift : ndarray (n_c,)     ``nu . V_0(c_k)``
+    blocks : ndarray (n_blocks, n_c)   ``dir_b nu . (V_j - V_0)(c_k)`` per flux block
+    """
+
+    index: np.ndarray
+    drift: np.ndarray
+    blocks: np.ndarray
 
 
 @dataclass(frozen=True)
 class NavigationProblem:
-    """All data of the convex program, restricted to the basis functions of ``X1``.
+    """All data of the convex program.
 
     Index sets refer to the full basis of ``P`` functions: ``free`` (in ``X1``, shape
-    ``(n_free,)``) and ``active`` (free and outside the inflated obstacles). Vectors below
-    are over ``free``.
+    ``(n_free,)``), ``active_mask`` (free and outside the inflated obstacles) and ``rows``
+    (into ``free``: the Liouville rows; all free rows for a Galerkin model, the active ones
+    for the chain). Vectors ``d1, d2, q_moment, c`` are over ``free``; the matrices are
+    restricted to ``rows x active``.
 
     Attributes
     ----------
-    generators : tuple of csr_matrix, each (n_free, n_free)
-    m : ndarray (n_free,)        coefficients of h0 (``Lambda m = int_X1 Psi h0``)
+    drift : csr_matrix (n_rows, n_active)
+    blocks : tuple of FluxBlock
+        Restricted generators ``(n_rows, n_active)`` and outflow ``(n_active,)``.
+    drift_outflow : ndarray (n_active,)
+    collision : ndarray (n_blocks + 1, n_active) or None
+        Inflow into blocked centres per unit of ``v`` (row 0) and of each flux; None when
+        the model keeps those rows (Galerkin).
+    m : ndarray (n_rows,)
+        Source: coefficients of h0 (Galerkin) or its cell masses (chain).
     d1, d2, q_moment, c : ndarray (n_free,)
-        ``int 1_Xu psi``, ``int b psi``, ``int q psi``, ``int psi`` over ``X1``.
-    active_mask : ndarray of bool (n_free,)
-    boundary_index, boundary_drift, boundary_input : ndarrays (n_b,), (n_b,), (n_b, m)
-        No outward flux through the domain's faces: for each active centre on a face
-        (index into the active variables) with outward normal ``nu``,
-        ``nu.f(c) v_k + sum_j nu.g_j(c) w_jk <= 0``. By the convex-combination argument of
-        the feedback this makes the velocity near a face point inwards, so that mass the
-        learned operator keeps on the edge functions is not driven out of ``X``.
+        Weights of ``1_Xu``, ``b``, the distance-to-sink ``q`` and ``1`` (time).
+    no_approach : tuple of NoApproachRows
     """
 
     n_basis: int
     free: np.ndarray
     active_mask: np.ndarray
-    generators: tuple
+    rows: np.ndarray
+    drift: sp.csr_matrix
+    blocks: tuple
+    drift_outflow: np.ndarray
+    collision: np.ndarray | None
     m: np.ndarray
     d1: np.ndarray
     d2: np.ndarray
@@ -70,20 +122,27 @@ class NavigationProblem:
     gamma: float | None
     control_bound: np.ndarray | None
     control_weight: np.ndarray
+    n_controls: int
     q_weight: float = 1.0
     curvature: float | None = None
-    boundary_index: np.ndarray | None = None
-    boundary_drift: np.ndarray | None = None
-    boundary_input: np.ndarray | None = None
+    no_approach: tuple = ()
+    collision_budget: float = 0.0
+    leak_budget: float = 0.0
+    loss_penalty: float = 0.0
+    discretisation: str = "coefficients"
     timings: dict = field(default_factory=dict)
-
-    @property
-    def n_controls(self) -> int:
-        return len(self.generators) - 1
 
     @property
     def active(self) -> np.ndarray:
         return self.free[self.active_mask]
+
+    @property
+    def counts_losses(self) -> bool:
+        return self.collision is not None
+
+    @property
+    def forward_only(self) -> tuple[int, ...]:
+        return (0,) if self.curvature is not None else ()
 
 
 @dataclass(frozen=True)
@@ -92,14 +151,18 @@ class NavigationSolution:
 
     Attributes
     ----------
-    v : ndarray (P,)          density coefficients on the full basis (0 off ``active``)
-    w : ndarray (m, P)        flux coefficients
+    v : ndarray (P,)          density coefficients / cell times on the full basis (0 off
+                              ``active``)
+    w : ndarray (m, P)        net flux ``u_j v`` per control
     status, success, solver, objective
     traversability : float    ``d2 v`` = predicted E[int b dt] for unit-mass h0
     obstacle_mass : float     ``d1 v`` (mass of rho in the obstacles; ideally 0)
     expected_time : float     ``c v`` = predicted mean time to reach N_eps(XT)
-    liouville_residual : float  ``max |-M0 v - sum Mj wj - m|``
-    timings : dict            seconds: ``build`` (cvxpy canonicalisation), ``solve``
+    liouville_residual : float  ``max |-(M0 v + sum M_b w_b) - m|``
+    timings : dict            seconds: ``assemble``, ``solve``, ``cvxpy_total``
+    collision_mass, leak_mass : float
+        Predicted fraction of the initial mass entering the obstacles / leaving ``X``
+        (counted by the chain; 0 for a Galerkin model, which keeps that mass).
     """
 
     v: np.ndarray
@@ -113,6 +176,8 @@ class NavigationSolution:
     expected_time: float
     liouville_residual: float
     timings: dict
+    collision_mass: float = 0.0
+    leak_mass: float = 0.0
 
     def check(self, gamma: float | None = None, min_gamma: float | None = None) -> None:
         """Raise :class:`InfeasibleProblemError` unless the solve succeeded."""
@@ -162,9 +227,33 @@ def sample_initial(sets: Sequence[Disc], domain: Box, n_samples: int, seed: int)
     return out[:n_samples]
 
 
+def _vector(value, m_ctrl: int, name: str, default=None):
+    if value is None:
+        return default
+    out = np.broadcast_to(np.asarray(value, dtype=float), (m_ctrl,)).copy()
+    if not np.all(np.isfinite(out) & (out > 0)):
+        raise InputError(f"{name}={out.tolist()}; expected positive finite values")
+    return out
+
+
+def _check_settings(gamma, curvature, collision_budget, leak_budget, loss_penalty, layers):
+    if gamma is not None and not (np.isfinite(gamma) and gamma > 0):
+        raise InputError(f"gamma={gamma!r}; expected a positive finite number or None")
+    if curvature is not None and not curvature > 0:
+        raise InputError(f"curvature C={curvature!r}; expected a positive number or None")
+    for name, val in (("collision_budget", collision_budget), ("leak_budget", leak_budget)):
+        if not (np.isfinite(val) and 0 <= val < 1):
+            raise InputError(f"{name}={val!r}; expected a fraction 0 <= value < 1")
+    if not (np.isfinite(loss_penalty) and loss_penalty >= 0):
+        raise InputError(f"loss_penalty={loss_penalty!r}; expected a number >= 0")
+    for name, val in layers.items():
+        if int(val) != val or val < 0:
+            raise InputError(f"{name}={val!r}; expected a non-negative integer")
+
+
 def build_problem(
     basis: GaussianRBFGrid,
-    operators: TransferOperators,
+    model: OperatorModel,
     *,
     initial: Callable[[np.ndarray], np.ndarray],
     target: Disc,
@@ -179,84 +268,105 @@ def build_problem(
     quadrature_per_spacing: int = 3,
     curvature: float | None = None,
     unit_cost_weights: bool = False,
-    dynamics=None,
-    boundary_layers: int = 1,
-    initial_fit: str = "projection",
+    boundary_layers: int = 0,
+    obstacle_layers: int = 0,
+    initial_fit: str | None = None,
+    collision_budget: float = 0.0,
+    leak_budget: float = 0.0,
+    loss_penalty: float = 0.0,
 ) -> NavigationProblem:
-    """Assemble the program's data by quadrature over ``X1``.
+    """Assemble the program's data for any backend's ``model``.
 
-    ``initial`` is an (unnormalised) density ``h0(x)``; it is normalised to unit mass on
-    ``X1``; its coefficients ``m`` are fitted as :func:`initial_coefficients` says.
-    ``unit_cost_weights=True`` uses ``c_k = 1`` as the authors' code does.
-    With ``dynamics`` given, the no-outflow condition is imposed on the centres of the
-    ``boundary_layers`` outermost grid layers at each face (0: none; see
-    :class:`NavigationProblem`).
+    ``initial`` is an (unnormalised) density ``h0(x)``, normalised to unit mass on ``X1``.
+    ``initial_fit`` (Galerkin only): ``"projection"`` (default) or ``"nonnegative"``
+    (:func:`pfnav.discretisation.initial_coefficients`). ``unit_cost_weights=True`` uses
+    ``c_k = 1`` in the cost as the authors' code does. ``boundary_layers`` /
+    ``obstacle_layers``: no-approach rows on the active centres of the outermost
+    ``boundary_layers`` grid layers at each face (normal: the face's outward normal) and on
+    those within ``obstacle_layers`` spacings of an inflated obstacle (normal: towards the
+    obstacle's centre), with the model's *learned* velocities. ``collision_budget``,
+    ``leak_budget``, ``loss_penalty``: the chain's accounting of lost mass (module docstring).
     """
     t0 = time.perf_counter()
-    m_ctrl = len(operators.generators) - 1
-    if operators.n_basis != basis.size:
-        raise InputError(
-            f"operators are on {operators.n_basis} basis functions; expected {basis.size}"
-        )
-    if gamma is not None and not (np.isfinite(gamma) and gamma > 0):
-        raise InputError(f"gamma={gamma!r}; expected a positive finite number or None")
-    bound = (
-        None
-        if control_bound is None
-        else np.broadcast_to(np.asarray(control_bound, dtype=float), (m_ctrl,)).copy()
+    if model.n_basis != basis.size:
+        raise InputError(f"operators are on {model.n_basis} basis functions; expected {basis.size}")
+    m_ctrl = model.n_controls
+    _check_settings(
+        gamma,
+        curvature,
+        collision_budget,
+        leak_budget,
+        loss_penalty,
+        {"boundary_layers": boundary_layers, "obstacle_layers": obstacle_layers},
     )
-    if bound is not None and not np.all(bound > 0):
-        raise InputError(f"control_bound={bound.tolist()}; expected positive bounds")
-    weight = (
-        np.ones(m_ctrl)
-        if control_weight is None
-        else np.broadcast_to(np.asarray(control_weight, dtype=float), (m_ctrl,)).copy()
-    )
-    if not np.all(weight > 0):
-        raise InputError(f"control_weight={weight.tolist()}; expected positive weights (R > 0)")
-    if curvature is not None and not curvature > 0:
-        raise InputError(f"curvature C={curvature!r}; expected a positive number or None")
+    bound = _vector(control_bound, m_ctrl, "control_bound")
+    weight = _vector(control_weight, m_ctrl, "control_weight", np.ones(m_ctrl))
+    if curvature is not None and m_ctrl != 2:
+        raise InputError(f"curvature needs a car with 2 controls (speed, turn rate); got {m_ctrl}")
+    disc = discretisation(model.discretisation)
+    terms = model.flow_terms(forward_only=(0,) if curvature is not None else ())
 
     centres = basis.centres
     free = np.flatnonzero(~target.contains(centres, margin=sink_margin))
     blocked = np.zeros(free.size, dtype=bool)
     for obs in obstacles:
         blocked |= obs.contains(centres[free], margin=obstacle_margin)
+    act = ~blocked
+    act_idx = free[act]
 
     nodes, volume = basis.quadrature(quadrature_per_spacing)
-    nodes = nodes[~target.contains(nodes, margin=sink_margin)]
-    psi = basis.evaluate(nodes)[:, free].tocsc()
-    b = traversability(nodes)
+    in_x1 = ~target.contains(nodes, margin=sink_margin)
+    b = np.asarray(traversability(nodes), dtype=float)
     if not np.all(np.isfinite(b)) or np.any(b < 0):
         bad = b[~(np.isfinite(b) & (b >= 0))][0]
-        raise InputError(f"traversability value {float(bad):g} on X1; expected finite values >= 0")
-    h = initial(nodes)
+        raise InputError(f"traversability value {float(bad):g} on X; expected finite values >= 0")
+    h = np.asarray(initial(nodes), dtype=float) * in_x1
     if not np.any(h > 0):
         raise InputError("the initial density has no mass in X1; expected X0 outside the target")
     h = h / (h.sum() * volume)
-    in_obstacle = np.zeros(nodes.shape[0], dtype=bool)
+    in_obstacle = np.zeros(nodes.shape[0])
     for obs in obstacles:
-        in_obstacle |= obs.contains(nodes)
+        in_obstacle[obs.contains(nodes)] = 1.0
     # distance to the sink N_eps(XT), so that loitering in XT outside the sink still costs
     q = np.maximum(target.signed_distance(nodes) - sink_margin, 0.0)
 
-    c = volume * np.asarray(psi.sum(axis=0)).ravel()
-    d1 = volume * (psi.T @ in_obstacle.astype(float))
-    d2 = volume * (psi.T @ b)
-    q_moment = volume * (psi.T @ q)
-    m = initial_coefficients(psi, h, volume, initial_fit)
-    gens = tuple(g[free][:, free].tocsr() for g in operators.generators)
+    weights = disc.weights(basis, nodes, volume, in_x1)[:, free].tocsc()
+    c = np.asarray(weights.sum(axis=0)).ravel()
+    d1, d2, q_moment = (weights.T @ f for f in (in_obstacle, b, q))
+    m_free = disc.source(basis, nodes, volume, h, in_x1, free, initial_fit)
     if unit_cost_weights:
         c = np.ones_like(c)
-    boundary = {}
-    if dynamics is not None and boundary_layers > 0:
-        boundary = _boundary_rows(basis, dynamics, centres[free][~blocked], boundary_layers)
+
+    rows = np.flatnonzero(act) if terms.counts_losses else np.arange(free.size)
+    row_idx = free[rows]
+
+    def restrict(gen):
+        return gen[row_idx][:, act_idx].tocsr()
+
+    blocks = tuple(
+        FluxBlock(bl.control, bl.sign, restrict(bl.generator), bl.outflow[act_idx])
+        for bl in terms.blocks
+    )
+    collision = None
+    if terms.counts_losses:
+        blocked_idx = free[blocked]
+        gens = [terms.drift] + [bl.generator for bl in terms.blocks]
+        collision = np.array(
+            [np.asarray(g[blocked_idx][:, act_idx].sum(axis=0)).ravel() for g in gens]
+        ).reshape(len(gens), act_idx.size)
+    rows_na = no_approach_rows(
+        basis, terms, act_idx, obstacles, obstacle_margin, boundary_layers, obstacle_layers
+    )
     return NavigationProblem(
         n_basis=basis.size,
         free=free,
-        active_mask=~blocked,
-        generators=gens,
-        m=np.asarray(m),
+        active_mask=act,
+        rows=rows,
+        drift=restrict(terms.drift),
+        blocks=blocks,
+        drift_outflow=terms.drift_outflow[act_idx],
+        collision=collision,
+        m=np.asarray(m_free)[rows],
         d1=d1,
         d2=d2,
         q_moment=q_moment,
@@ -264,98 +374,223 @@ def build_problem(
         gamma=None if gamma is None else float(gamma),
         control_bound=bound,
         control_weight=weight,
+        n_controls=m_ctrl,
         q_weight=float(q_weight),
         curvature=None if curvature is None else float(curvature),
+        no_approach=rows_na,
+        collision_budget=float(collision_budget),
+        leak_budget=float(leak_budget),
+        loss_penalty=float(loss_penalty),
+        discretisation=disc.name,
         timings={"assemble": time.perf_counter() - t0},
-        **boundary,
     )
 
 
-def initial_coefficients(psi, h: np.ndarray, volume: float, fit: str = "nonnegative"):
-    """Coefficients ``m`` of h0 in the basis, from quadrature nodes ``psi`` (N_q, n_free).
-
-    ``"projection"`` (default): the L2 projection ``Lambda m = int Psi h0`` (FORMULATION.md 4).
-    ``"nonnegative"``: the same least-squares fit with ``m >= 0``. The projection
-    of a discontinuous h0 (an indicator of X0) rings: it has negative coefficients next
-    to the set, which ask the Liouville equation for a sink there and make the program
-    infeasible under one-signed controls (the curvature constraint's forward motion).
-    Where the projection is non-negative both fits agree.
-    """
-    if fit == "projection":
-        gram = (volume * (psi.T @ psi)).tocsc()
-        return np.asarray(spla.spsolve(gram, volume * (psi.T @ h)))
-    if fit == "nonnegative":
-        scale = np.sqrt(volume)
-        res = lsq_linear(psi * scale, h * scale, bounds=(0.0, np.inf), lsmr_tol="auto", tol=1e-10)
-        return res.x
-    raise InputError(f"initial_fit={fit!r}; expected 'nonnegative' or 'projection'")
-
-
-def _boundary_rows(basis: GaussianRBFGrid, dynamics, centres: np.ndarray, layers: int) -> dict:
-    """Normal components of ``f`` and ``g_j`` at the active centres near the domain's faces."""
+def no_approach_rows(
+    basis, terms, act_idx, obstacles, obstacle_margin, boundary_layers, obstacle_layers
+) -> tuple:
+    """:class:`NoApproachRows` next to the faces and the (inflated) obstacles."""
+    centres = basis.centres[act_idx]
+    pos_dims = [i for i in range(basis.dim) if i not in basis.periodic][:2]
+    sets = []  # (index into active centres, unit normals (n_c, n))
     dom = basis.domain
-    index, drift, inputs = [], [], []
-    f = dynamics.drift(centres)
-    g = dynamics.input_matrix(centres)
-    tol = (layers - 1 + 1e-9) * basis.spacing
-    for i in range(basis.dim):
-        if i in basis.periodic:
-            continue
+    tol = (boundary_layers - 1 + 1e-9) * basis.spacing
+    for i in pos_dims if boundary_layers > 0 else ():
         for bound, sign in ((dom.lower[i], -1.0), (dom.upper[i], 1.0)):
-            on_face = np.flatnonzero(np.abs(centres[:, i] - bound) <= tol[i])
-            index.append(on_face)
-            drift.append(sign * f[on_face, i])
-            inputs.append(sign * g[on_face, i, :])
-    return {
-        "boundary_index": np.concatenate(index),
-        "boundary_drift": np.concatenate(drift),
-        "boundary_input": np.concatenate(inputs),
-    }
+            k = np.flatnonzero(np.abs(centres[:, i] - bound) <= tol[i])
+            normal = np.zeros((k.size, basis.dim))
+            normal[:, i] = sign
+            sets.append((k, normal))
+    reach = obstacle_layers * float(np.max(basis.spacing[pos_dims]))
+    for obs in obstacles if obstacle_layers > 0 else ():
+        k = np.flatnonzero(obs.contains(centres, margin=obstacle_margin + reach + 1e-9))
+        toward = np.zeros((k.size, basis.dim))
+        diff = obs.centre - centres[k][:, list(obs.dims)]
+        toward[:, list(obs.dims)] = diff / np.linalg.norm(diff, axis=1, keepdims=True)
+        sets.append((k, toward))
+    vel = terms.velocities[:, act_idx]  # (m+1, n_active, n)
+    out = []
+    for k, normal in sets:
+        if k.size == 0:
+            continue
+        drift = np.einsum("kn,kn->k", normal, vel[0, k])
+        coef = np.array(
+            [
+                bl.direction * np.einsum("kn,kn->k", normal, vel[bl.control + 1, k] - vel[0, k])
+                for bl in terms.blocks
+            ]
+        ).reshape(len(terms.blocks), k.size)
+        out.append(NoApproachRows(k, drift, coef))
+    return tuple(out)
 
 
-def _active_blocks(problem: NavigationProblem):
-    act = problem.active_mask
-    return [g[:, act] for g in problem.generators], act
+# -- the program in cvxpy ----------------------------------------------------------------------
+@dataclass(frozen=True)
+class ProgramVariables:
+    """cvxpy variables of a program: ``v`` and one flux per block (active centres)."""
+
+    v: cp.Variable
+    fluxes: tuple
+
+    @classmethod
+    def create(cls, problem: NavigationProblem) -> ProgramVariables:
+        na = int(problem.active_mask.sum())
+        fluxes = tuple(
+            cp.Variable(na, name=f"w{bl.control}{'+-'[bl.sign < 0] if bl.sign else ''}")
+            for bl in problem.blocks
+        )
+        return cls(cp.Variable(na, name="v"), fluxes)
+
+    def net(self, problem: NavigationProblem, j: int):
+        """``u_j v``: the net flux of control ``j``."""
+        terms = [
+            bl.direction * w
+            for bl, w in zip(problem.blocks, self.fluxes, strict=True)
+            if bl.control == j
+        ]
+        return sum(terms[1:], terms[0])
+
+    def speed(self, problem: NavigationProblem, j: int):
+        """``s_j``: the flux magnitude of control ``j`` (the net flux of a signed block)."""
+        terms = [w for bl, w in zip(problem.blocks, self.fluxes, strict=True) if bl.control == j]
+        return sum(terms[1:], terms[0])
 
 
-def _constraints(problem, v, w_rows, blocks, dense: bool):
-    """Constraints shared by the fast and the reference program (and the gamma LP)."""
-    mats = [b.toarray() if dense else b for b in blocks]
-    flow = mats[0] @ v
-    for j, wj in enumerate(w_rows):
-        flow = flow + mats[j + 1] @ wj
-    cons = [v >= 0, -flow == problem.m]
+def flow_expression(problem: NavigationProblem, x: ProgramVariables, dense: bool = False):
+    """``M0 v + sum_b M_b w_b`` on the Liouville rows."""
+
+    def mat(a):
+        return a.toarray() if dense else a
+
+    flow = mat(problem.drift) @ x.v
+    for bl, w in zip(problem.blocks, x.fluxes, strict=True):
+        flow = flow + mat(bl.generator) @ w
+    return flow
+
+
+def lost_mass(problem: NavigationProblem, x: ProgramVariables):
+    """(collided, left X) as cvxpy expressions; None if the model keeps that mass."""
+    if not problem.counts_losses:
+        return None
+    coll = problem.collision[0] @ x.v
+    leak = problem.drift_outflow @ x.v
+    for i, (bl, w) in enumerate(zip(problem.blocks, x.fluxes, strict=True)):
+        coll = coll + problem.collision[i + 1] @ w
+        leak = leak + bl.outflow @ w
+    return coll, leak
+
+
+def constraints(problem: NavigationProblem, x: ProgramVariables, dense: bool = False) -> list:
+    """Every constraint but the cost cone and gamma (shared by solve, the reference and
+    the smallest-gamma LP)."""
+    cons = [x.v >= 0, -flow_expression(problem, x, dense) == problem.m]
+    cons += [w >= 0 for bl, w in zip(problem.blocks, x.fluxes, strict=True) if bl.sign != 0]
+    signed = {bl.control for bl in problem.blocks if bl.sign == 0}
     if problem.control_bound is not None:
-        cons += [cp.abs(wj) <= problem.control_bound[j] * v for j, wj in enumerate(w_rows)]
+        for j in range(problem.n_controls):
+            s = x.speed(problem, j)
+            lim = problem.control_bound[j] * x.v
+            cons += [cp.abs(s) <= lim] if j in signed else [s <= lim]
     if problem.curvature is not None:
-        cons += [w_rows[0] >= 0, problem.curvature * cp.abs(w_rows[1]) <= w_rows[0]]
-    if problem.boundary_index is not None and problem.boundary_index.size:
-        k = problem.boundary_index
-        normal_flux = cp.multiply(problem.boundary_drift, v[k])
-        for j, wj in enumerate(w_rows):
-            normal_flux = normal_flux + cp.multiply(problem.boundary_input[:, j], wj[k])
-        cons.append(normal_flux <= 0)
+        forward = x.net(problem, 0)
+        turn = x.speed(problem, 1)
+        cons += [
+            forward >= 0,
+            problem.curvature * (cp.abs(turn) if 1 in signed else turn) <= forward,
+        ]
+    for rows in problem.no_approach:
+        normal = cp.multiply(rows.drift, x.v[rows.index])
+        for coef, w in zip(rows.blocks, x.fluxes, strict=True):
+            normal = normal + cp.multiply(coef, w[rows.index])
+        cons.append(normal <= 0)
+    lost = lost_mass(problem, x)
+    if lost is not None:
+        mass = float(problem.m.sum())
+        cons += [lost[0] <= problem.collision_budget * mass, lost[1] <= problem.leak_budget * mass]
     return cons
 
 
-def _solution(problem, prob, v, w_rows, act, solver, timings) -> NavigationSolution:
+def _gamma_constraint(problem: NavigationProblem, v):
+    return problem.d2[problem.active_mask] @ v <= problem.gamma * (1 - GAMMA_SLACK)
+
+
+def _loss_charge(problem: NavigationProblem, x: ProgramVariables):
+    # lost mass (collided or left X) stops costing anything, so without a charge losing it
+    # is a cheap way to lower the cost and the budgets fill up
+    lost = lost_mass(problem, x)
+    if lost is None or problem.loss_penalty == 0:
+        return 0.0
+    return problem.loss_penalty * (lost[0] + lost[1]) / float(problem.m.sum())
+
+
+def run_solver(prob: cp.Problem, solver: str, verbose: bool = False, options=None) -> dict:
+    """Solve ``prob``; seconds ``solve`` (the solver's own) and ``cvxpy_total``. A solver
+    error leaves the status ``solver_error`` for the caller to report."""
+    t0 = time.perf_counter()
+    try:
+        prob.solve(solver=solver, verbose=verbose, **(options or {}))
+    except cp.error.SolverError:
+        pass
+    total = time.perf_counter() - t0
+    stats = prob.solver_stats
+    solve_time = stats.solve_time if stats is not None and stats.solve_time else float("nan")
+    if prob.status is None:
+        prob._status = "solver_error"
+    return {"solve": total if np.isnan(solve_time) else solve_time, "cvxpy_total": total}
+
+
+def enforce_pointwise(problem: NavigationProblem, v: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Clip the net fluxes ``w`` onto ``|w_j| <= L_j v`` (and the curvature cone) exactly.
+
+    An interior-point solver meets these constraints only to its tolerance (~1e-8), which
+    would let ``|u_j|`` exceed ``L_j`` by as much. The clip moves ``w`` by no more than
+    that tolerance and makes the pointwise guarantees of the feedback hold exactly.
+    """
+    w = w.copy()
+    if problem.curvature is not None:
+        w[0] = np.maximum(w[0], 0.0)
+        lim = (1 - ROUNDING) * w[0] / problem.curvature
+        w[1] = np.clip(w[1], -lim, lim)
+    if problem.control_bound is not None:
+        lim = (1 - ROUNDING) * problem.control_bound[:, None] * v[None, :]
+        w = np.clip(w, -lim, lim)
+    return w
+
+
+def read_solution(
+    problem: NavigationProblem, prob: cp.Problem, x: ProgramVariables, solver: str, timings
+) -> NavigationSolution:
+    """The frozen result of a solved cvxpy program on ``problem``."""
     status = prob.status
-    ok = status in SUCCESS and v.value is not None
-    p, mctrl = problem.n_basis, problem.n_controls
-    v_full = np.zeros(p)
-    w_full = np.zeros((mctrl, p))
-    resid = np.inf
-    if v.value is not None:
-        idx = problem.free[act]
-        v_full[idx] = np.maximum(v.value, 0.0)
-        for j, wj in enumerate(w_rows):
-            w_full[j, idx] = wj.value
-        w_full = _enforce_pointwise(problem, v_full, w_full)
-        vf = v_full[problem.free]
-        flow = problem.generators[0] @ vf
-        for j in range(mctrl):
-            flow = flow + problem.generators[j + 1] @ w_full[j, problem.free]
+    ok = status in SUCCESS and x.v.value is not None
+    p = problem.n_basis
+    v_full, w_full = np.zeros(p), np.zeros((problem.n_controls, p))
+    resid, coll, leak = np.inf, float("nan"), float("nan")
+    if x.v.value is not None:
+        idx = problem.active
+        vv = np.maximum(x.v.value, 0.0)
+        vals = [
+            w.value if bl.sign == 0 else np.maximum(w.value, 0.0)
+            for bl, w in zip(problem.blocks, x.fluxes, strict=True)
+        ]
+        v_full[idx] = vv
+        for bl, val in zip(problem.blocks, vals, strict=True):
+            w_full[bl.control, idx] += bl.direction * val
+        w_full = enforce_pointwise(problem, v_full, w_full)
+        flow = problem.drift @ vv
+        for bl, val in zip(problem.blocks, vals, strict=True):
+            flow = flow + bl.generator @ val
         resid = float(np.abs(-flow - problem.m).max())
+        coll = leak = 0.0
+        if problem.counts_losses:
+            mass = float(problem.m.sum())
+            coll = problem.collision[0] @ vv + sum(
+                problem.collision[i + 1] @ val for i, val in enumerate(vals)
+            )
+            leak = problem.drift_outflow @ vv + sum(
+                bl.outflow @ val for bl, val in zip(problem.blocks, vals, strict=True)
+            )
+            coll, leak = float(coll / mass), float(leak / mass)
     vf = v_full[problem.free]
     return NavigationSolution(
         v=v_full,
@@ -369,112 +604,92 @@ def _solution(problem, prob, v, w_rows, act, solver, timings) -> NavigationSolut
         expected_time=float(problem.c @ vf),
         liouville_residual=resid,
         timings={**problem.timings, **timings},
+        collision_mass=coll,
+        leak_mass=leak,
     )
 
 
-#: relative slack that absorbs floating-point rounding in the feedback's ratio
-_ROUNDING = 1e-9
-#: relative slack on gamma: the solver meets ``d2 v <= gamma`` only to its tolerance (~1e-8
-#: relative), so the program asks for ``gamma (1 - 1e-7)`` and the solution never exceeds gamma
-GAMMA_SLACK = 1e-7
+def solve(
+    problem: NavigationProblem,
+    solver: str = "CLARABEL",
+    verbose: bool = False,
+    solver_options: dict | None = None,
+) -> NavigationSolution:
+    """Solve the program with sparse generators and one vectorised cone for the cost.
 
-
-def _enforce_pointwise(problem: NavigationProblem, v: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """Clip ``w`` onto ``|w_j| <= L_j v`` (and the curvature cone) exactly.
-
-    An interior-point solver meets these constraints only to its tolerance (~1e-8), which
-    would let ``|u_j|`` exceed ``L_j`` by as much. The clip moves ``w`` by no more than
-    that tolerance and makes the pointwise guarantees of the feedback hold exactly.
+    ``solver_options`` go to the solver (e.g. Clarabel's ``tol_feas``: on coarse chains the
+    primal residual can stall just above Clarabel's default 1e-8, which cvxpy reports as
+    ``optimal_inaccurate``; the residual reached is recorded as ``liouville_residual``).
     """
-    w = w.copy()
-    if problem.curvature is not None:
-        w[0] = np.maximum(w[0], 0.0)
-        lim = (1 - _ROUNDING) * w[0] / problem.curvature
-        w[1] = np.clip(w[1], -lim, lim)
-    if problem.control_bound is not None:
-        lim = (1 - _ROUNDING) * problem.control_bound[:, None] * v[None, :]
-        w = np.clip(w, -lim, lim)
-    return w
-
-
-def _run(prob: cp.Problem, solver: str, verbose: bool) -> dict:
-    t0 = time.perf_counter()
-    try:
-        prob.solve(solver=solver, verbose=verbose)
-    except cp.error.SolverError:
-        pass  # status stays unset; reported as 'solver_error' by the caller
-    total = time.perf_counter() - t0
-    stats = prob.solver_stats
-    solve_time = stats.solve_time if stats is not None and stats.solve_time else float("nan")
-    return {"solve": total if np.isnan(solve_time) else solve_time, "cvxpy_total": total}
-
-
-def solve(problem: NavigationProblem, solver: str = "CLARABEL", verbose: bool = False):
-    """Solve the program with sparse generators and one vectorised cone for the cost."""
-    blocks, act = _active_blocks(problem)
+    x = ProgramVariables.create(problem)
+    act = problem.active_mask
     na, mctrl = int(act.sum()), problem.n_controls
-    v = cp.Variable(na, name="v")
-    w = cp.Variable((mctrl, na), name="w")
     t = cp.Variable(na, name="t")
-    w_rows = [w[j] for j in range(mctrl)]
-    cons = _constraints(problem, v, w_rows, blocks, dense=False)
+    cons = constraints(problem, x, dense=False)
     if problem.gamma is not None:
-        cons.append(problem.d2[act] @ v <= problem.gamma * (1 - GAMMA_SLACK))
-    scaled = cp.vstack([2.0 * np.sqrt(problem.control_weight[j]) * w[j] for j in range(mctrl)])
-    cons.append(cp.SOC(t + v, cp.vstack([scaled, cp.reshape(t - v, (1, na), order="C")]), axis=0))
-    objective = problem.q_weight * (problem.q_moment[act] @ v) + problem.c[act] @ t
+        cons.append(_gamma_constraint(problem, x.v))
+    scaled = cp.vstack(
+        [2.0 * np.sqrt(problem.control_weight[j]) * x.speed(problem, j) for j in range(mctrl)]
+    )
+    cons.append(
+        cp.SOC(t + x.v, cp.vstack([scaled, cp.reshape(t - x.v, (1, na), order="C")]), axis=0)
+    )
+    objective = (
+        problem.q_weight * (problem.q_moment[act] @ x.v)
+        + problem.c[act] @ t
+        + _loss_charge(problem, x)
+    )
     prob = cp.Problem(cp.Minimize(objective), cons)
-    timings = _run(prob, solver, verbose)
-    if prob.status is None:
-        prob._status = "solver_error"
-    return _solution(problem, prob, v, w_rows, act, solver, timings)
+    timings = run_solver(prob, solver, verbose, solver_options)
+    return read_solution(problem, prob, x, solver, timings)
 
 
-def solve_reference(problem: NavigationProblem, solver: str = "CLARABEL") -> NavigationSolution:
+def solve_reference(
+    problem: NavigationProblem, solver: str = "CLARABEL", solver_options: dict | None = None
+) -> NavigationSolution:
     """The same program written term by term (dense, per-basis-function cost): test oracle."""
-    blocks, act = _active_blocks(problem)
+    x = ProgramVariables.create(problem)
+    act = problem.active_mask
     na, mctrl = int(act.sum()), problem.n_controls
-    v = cp.Variable(na)
-    w_rows = [cp.Variable(na) for _ in range(mctrl)]
-    cons = _constraints(problem, v, w_rows, blocks, dense=True)
+    cons = constraints(problem, x, dense=True)
     if problem.gamma is not None:
-        cons.append(
-            sum(problem.d2[act][k] * v[k] for k in range(na)) <= problem.gamma * (1 - GAMMA_SLACK)
-        )
-    c = problem.c[act]
-    cost = problem.q_weight * sum(problem.q_moment[act][k] * v[k] for k in range(na))
+        d2 = problem.d2[act]
+        cons.append(sum(d2[k] * x.v[k] for k in range(na)) <= problem.gamma * (1 - GAMMA_SLACK))
+    c, qm = problem.c[act], problem.q_moment[act]
+    cost = problem.q_weight * sum(qm[k] * x.v[k] for k in range(na)) + _loss_charge(problem, x)
+    speeds = [x.speed(problem, j) for j in range(mctrl)]
     for k in range(na):
         scaled = cp.hstack(
-            [np.sqrt(problem.control_weight[j]) * w_rows[j][k] for j in range(mctrl)]
+            [np.sqrt(problem.control_weight[j]) * speeds[j][k] for j in range(mctrl)]
         )
-        cost = cost + c[k] * cp.quad_over_lin(scaled, v[k])
+        cost = cost + c[k] * cp.quad_over_lin(scaled, x.v[k])
     prob = cp.Problem(cp.Minimize(cost), cons)
-    timings = _run(prob, solver, False)
-    if prob.status is None:
-        prob._status = "solver_error"
-    return _solution(problem, prob, v, w_rows, act, solver, timings)
+    timings = run_solver(prob, solver, False, solver_options)
+    return read_solution(problem, prob, x, solver, timings)
 
 
-def minimum_gamma(problem: NavigationProblem, solver: str = "CLARABEL") -> float | None:
+def minimum_gamma(
+    problem: NavigationProblem, solver: str = "CLARABEL", solver_options: dict | None = None
+) -> float | None:
     """Smallest ``d2 v`` over the program's other constraints (an LP); None if infeasible."""
-    blocks, act = _active_blocks(problem)
-    na, mctrl = int(act.sum()), problem.n_controls
-    v = cp.Variable(na)
-    w_rows = [cp.Variable(na) for _ in range(mctrl)]
-    prob = cp.Problem(
-        cp.Minimize(problem.d2[act] @ v), _constraints(problem, v, w_rows, blocks, False)
-    )
-    _run(prob, solver, False)
+    x = ProgramVariables.create(problem)
+    prob = cp.Problem(cp.Minimize(problem.d2[problem.active_mask] @ x.v), constraints(problem, x))
+    run_solver(prob, solver, False, solver_options)
     return float(prob.value) if prob.status in SUCCESS else None
 
 
-def solve_checked(problem: NavigationProblem, solver: str = "CLARABEL", verbose: bool = False):
+def solve_checked(
+    problem: NavigationProblem,
+    solver: str = "CLARABEL",
+    verbose: bool = False,
+    solver_options: dict | None = None,
+) -> NavigationSolution:
     """:func:`solve`, raising :class:`InfeasibleProblemError` (with the smallest feasible
     gamma when gamma is what makes it infeasible) instead of returning a failed result."""
-    result = solve(problem, solver=solver, verbose=verbose)
+    result = solve(problem, solver=solver, verbose=verbose, solver_options=solver_options)
     if not result.success:
         min_gamma = None
         if problem.gamma is not None and result.status.startswith("infeasible"):
-            min_gamma = minimum_gamma(problem, solver)
+            min_gamma = minimum_gamma(problem, solver, solver_options)
         result.check(problem.gamma, min_gamma)
     return result

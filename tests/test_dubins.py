@@ -8,26 +8,19 @@ import numpy as np
 import pytest
 
 from pfnav.basis import GaussianRBFGrid
+from pfnav.discretisation import Cells, cell_memberships
 from pfnav.dynamics import DubinsCar, SingleIntegrator, generate_snapshots
 from pfnav.errors import InputError
 from pfnav.experiments import dubins
 from pfnav.feedback import DensityFeedback
-from pfnav.markov import (
-    UpwindMarkovEstimator,
-    build_markov_problem,
-    centre_velocities,
-    face_outflow,
-    markov_problem_for,
-    nodal_source,
-    solve_markov,
-    upwind_generator,
-)
+from pfnav.markov import UpwindMarkovEstimator, face_outflow, upwind_generator
 from pfnav.operators import TransferOperatorEstimator
-from pfnav.pipeline import load_results, run_experiment
+from pfnav.pipeline import load_results, problem_for, run_experiment
 from pfnav.program import build_problem, initial_density, solve
 from pfnav.scenario import Scenario, load_config
 from pfnav.sets import Box, Disc
 from pfnav.simulate import simulate
+from pfnav.velocities import centre_velocities
 
 PI = np.pi
 REPO = Path(__file__).resolve().parent.parent
@@ -239,10 +232,11 @@ def test_markov_inputs_are_checked():
     heading_first = Box([-PI, -3, -3], [PI, 9, 9], periodic=(0,))
     with pytest.raises(InputError, match="position"):
         upwind_generator(GaussianRBFGrid(heading_first, (8, 5, 5)), np.zeros((200, 3)))
-    cfg = load_config(experiment="dubins", overrides={"program": {"initial_fit": "nonnegative"}})
-    with pytest.raises(InputError, match="initial_fit"):
-        markov_problem_for(cfg, Scenario.from_config(cfg), None)
     model = UpwindMarkovEstimator(basis).fit(data).model_
+    over = {"program": {"initial_fit": "nonnegative"}, "basis": {"shape": [13, 13, 8]}}
+    cfg = load_config(experiment="dubins", overrides=over)
+    with pytest.raises(InputError, match="initial_fit"):
+        problem_for(cfg, Scenario.from_config(cfg), model)
     args = dict(
         initial=initial_density([Disc((5.5, 7.5), 1.0)]),
         target=Disc((0.0, 0.0), 1.0),
@@ -251,26 +245,43 @@ def test_markov_inputs_are_checked():
         control_bound=3.0,
     )
     with pytest.raises(InputError, match="collision_budget"):
-        build_markov_problem(basis, model, collision_budget=1.5, **args)
-    with pytest.raises(InputError, match="control_bound=None"):
-        build_markov_problem(basis, model, **{**args, "control_bound": None})
+        build_problem(basis, model, collision_budget=1.5, **args)
     with pytest.raises(InputError, match="obstacle_layers"):
-        build_markov_problem(basis, model, obstacle_layers=-1, **args)
+        build_problem(basis, model, obstacle_layers=-1, **args)
     with pytest.raises(InputError, match="loss_penalty"):
-        build_markov_problem(basis, model, loss_penalty=-1.0, **args)
-    tiny_start = {**args, "initial": initial_density([Disc((4.5, 4.5), 0.3)])}
-    with pytest.raises(InputError, match="no basis centre"):
-        build_markov_problem(basis, model, **tiny_start)
+        build_problem(basis, model, loss_penalty=-1.0, **args)
 
 
-def test_nodal_source_is_nonnegative_local_and_unit_mass():
+def test_cell_source_is_nonnegative_local_and_unit_mass():
+    """The chain's source is the mass of h0 in each centre's cell: every cell that X0
+    covers gets its share, and none outside it."""
     basis = GaussianRBFGrid(DUBINS_DOMAIN, (10, 10, 8))
     x0 = Disc((5.5, 7.5), 1.0)
+    nodes, volume = basis.quadrature(4)
+    h = initial_density([x0])(nodes)
+    h = h / (h.sum() * volume)
     free = np.arange(basis.size)
-    c = np.full(basis.size, 0.7)
-    m = nodal_source(basis, initial_density([x0]), free, c)
-    assert m.min() >= 0 and np.isclose(c @ m, 1.0)
-    assert np.all(m[~x0.contains(basis.centres)] == 0)
+    m = Cells().source(basis, nodes, volume, h, np.ones(len(nodes), bool), free, None)
+    assert m.min() >= 0 and np.isclose(m.sum(), 1.0)
+    holds_x0 = np.asarray(cell_memberships(basis, nodes[h > 0]).sum(axis=0)).ravel() > 0
+    assert np.all(m[~holds_x0] == 0) and np.all(m[holds_x0] > 0)
+    # cells of equal size under the disc get equal mass (uniform h0): the heading cells of
+    # one position cell share it equally
+    pos_cells = m.reshape(10, 10, 8)
+    assert np.allclose(pos_cells, pos_cells[..., :1])
+
+
+@pytest.mark.parametrize("per_spacing", [2, 3])
+def test_cell_weights_are_cell_averages_with_unit_time(per_spacing):
+    basis = GaussianRBFGrid(DUBINS_DOMAIN, (10, 10, 8))
+    nodes, volume = basis.quadrature(per_spacing)
+    w = Cells().weights(basis, nodes, volume, np.ones(len(nodes), bool))
+    assert np.allclose(np.asarray(w.sum(axis=0)).ravel(), 1.0)  # c_k = 1: time is time
+    b = nodes[:, 0] + 2.0 * nodes[:, 1]  # linear: the cell average is b at the cell's centroid
+    avg = w.T @ b
+    inner = np.all((basis.centres[:, :2] > -3 + 1e-9) & (basis.centres[:, :2] < 9 - 1e-9), axis=1)
+    expect = basis.centres[:, 0] + 2.0 * basis.centres[:, 1]
+    assert np.allclose(avg[inner], expect[inner], atol=1e-9)
 
 
 # -- the curvature guarantee, pointwise --------------------------------------------------------
@@ -280,7 +291,7 @@ def tiny_curvature():
     sc = Scenario.from_config(cfg, "dubins_curvature")
     data = generate_snapshots(sc.dynamics, sc.domain, 20000, 0.01, seed=0)
     model = UpwindMarkovEstimator(sc.basis, 0.5).fit(data).model_
-    sol = solve_markov(markov_problem_for(cfg, sc, model), solver_options={"tol_feas": 1e-7})
+    sol = solve(problem_for(cfg, sc, model), solver_options={"tol_feas": 1e-7})
     assert sol.success, sol.status
     return cfg, sc, sol
 

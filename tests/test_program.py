@@ -4,11 +4,11 @@ constraints at the solution, and the pointwise guarantees of the feedback."""
 import numpy as np
 import pytest
 
+from pfnav.backends import make_estimator
 from pfnav.basis import GaussianRBFGrid
 from pfnav.dynamics import SingleIntegrator, generate_snapshots
 from pfnav.errors import InfeasibleProblemError, InputError
 from pfnav.feedback import DensityFeedback
-from pfnav.operators import TransferOperatorEstimator
 from pfnav.program import (
     build_problem,
     initial_density,
@@ -24,10 +24,10 @@ DOMAIN = Box([-3, -3], [3, 3])
 TARGET = Disc((2.0, 0.0), 0.8)
 
 
-def small_problem(shape=(9, 9), **kw):
+def small_problem(shape=(9, 9), method="ansdmd", **kw):
     basis = GaussianRBFGrid(DOMAIN, shape)
     data = generate_snapshots(SingleIntegrator(), DOMAIN, 6000, 0.01, seed=1)
-    ops = TransferOperatorEstimator(basis).fit(data).model_
+    ops = make_estimator(method, basis).fit(data).fetch_model()
     b = ZeroOnTarget(GaussianHills(((0.0, 0.5),), (1.0,), (0.8,), (-3, 3, -3, 3)), TARGET, 0.5)
     args = dict(
         initial=initial_density([Disc((-2.0, 0.0), 0.8)]),
@@ -37,7 +37,6 @@ def small_problem(shape=(9, 9), **kw):
         gamma=None,
         control_bound=1.0,
         obstacle_margin=0.3,
-        dynamics=SingleIntegrator(),
     )
     args.update(kw)
     return basis, build_problem(basis, ops, **args)
@@ -48,12 +47,15 @@ def dense_grid(n=150, lo=-3.0, hi=3.0):
     return np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
 
 
+@pytest.mark.parametrize("method", ["ansdmd", "upwind"])
 @pytest.mark.parametrize("kw", [{}, {"curvature": 0.05}, {"gamma": "mid"}])
-def test_fast_formulation_matches_reference(kw):
+def test_fast_formulation_matches_reference(kw, method):
     if kw.get("gamma") == "mid":
-        _, free = small_problem()
+        _, free = small_problem(method=method)
         kw = {"gamma": 0.5 * (solve(free).traversability + minimum_gamma(free))}
-    _, problem = small_problem(**kw)
+    if method == "upwind":  # the chain counts lost mass: budget and charge it
+        kw = {**kw, "leak_budget": 0.05, "collision_budget": 0.05, "loss_penalty": 10.0}
+    _, problem = small_problem(method=method, **kw)
     fast, ref = solve(problem), solve_reference(problem)
     assert fast.status == ref.status == "optimal"
     assert fast.objective == pytest.approx(ref.objective, rel=1e-5)
@@ -120,7 +122,7 @@ def test_infeasible_gamma_raises_with_status_and_the_smallest_gamma(example1):
         ({"gamma": -1.0}, r"gamma=-1.0; expected a positive"),
         ({"control_bound": [1.0, 0.0]}, r"control_bound=\[1.0, 0.0\]; expected positive"),
         ({"curvature": -2.0}, r"curvature C=-2.0"),
-        ({"traversability": lambda x: -np.ones(len(x))}, r"traversability value -1 on X1"),
+        ({"traversability": lambda x: -np.ones(len(x))}, r"traversability value -1 on X"),
         ({"traversability": lambda x: np.full(len(x), np.nan)}, r"traversability value nan"),
     ],
 )

@@ -63,13 +63,14 @@ from pfnav.planners import fast_marching, grid_optimum
 from pfnav.program import (
     NavigationProblem,
     NavigationSolution,
-    _active_blocks,
-    _run,
-    _solution,
+    ProgramVariables,
     build_problem,
+    flow_expression,
     initial_coefficients,
     initial_density,
     minimum_gamma,
+    read_solution,
+    run_solver,
     solve,
 )
 from pfnav.sets import Box, Disc
@@ -486,7 +487,6 @@ def plan_to_goal(
         obstacle_margin=s.obstacle_margin_spacings * spacing,
         sink_margin=sink_margin,
         quadrature_per_spacing=quad,
-        dynamics=dyn,
         boundary_layers=int(s.boundary_layers),
         initial_fit="projection",  # replaced by local_nonnegative_fit below
     )
@@ -702,7 +702,6 @@ def build_penalty_problem(basis, operators, start, goal, b, settings: AuthorsSet
         gamma=None,
         control_bound=settings.control_bound,
         unit_cost_weights=True,
-        dynamics=None,
         boundary_layers=0,
         quadrature_per_spacing=2,
     )
@@ -723,50 +722,41 @@ def build_penalty_problem(basis, operators, start, goal, b, settings: AuthorsSet
     )
 
 
-def _penalty_constraints(pp: PenaltyProblem, v, w_rows, dense: bool):
-    blocks, _ = _active_blocks(pp.base)
-    mats = [bl.toarray() if dense else bl for bl in blocks]
-    flow = mats[0] @ v
-    for j, wj in enumerate(w_rows):
-        flow = flow + mats[j + 1] @ wj
+def _penalty_constraints(pp: PenaltyProblem, x: ProgramVariables, dense: bool):
     bound = pp.base.control_bound
-    return [v >= 0, -pp.dt * flow >= pp.h] + [
-        cp.abs(wj) <= bound[j] * v for j, wj in enumerate(w_rows)
+    return [x.v >= 0, -pp.dt * flow_expression(pp.base, x, dense) >= pp.h] + [
+        cp.abs(w) <= bound[j] * x.v for j, w in enumerate(x.fluxes)
     ]
 
 
 def solve_penalty(pp: PenaltyProblem, solver: str = "CLARABEL") -> NavigationSolution:
     """The authors' objective, one vectorised cone ``t_k v_k >= |w_.k|^2`` for the last term."""
-    na, mctrl = pp.h.size, pp.base.n_controls
-    v = cp.Variable(na)
-    w = cp.Variable((mctrl, na))
+    x = ProgramVariables.create(pp.base)
+    na = pp.h.size
     t = cp.Variable(na)
-    w_rows = [w[j] for j in range(mctrl)]
-    cons = _penalty_constraints(pp, v, w_rows, dense=False)
-    cons.append(cp.SOC(t + v, cp.vstack([2.0 * w, cp.reshape(t - v, (1, na), order="C")]), axis=0))
+    cons = _penalty_constraints(pp, x, dense=False)
+    w = cp.vstack(list(x.fluxes))
+    cons.append(
+        cp.SOC(t + x.v, cp.vstack([2.0 * w, cp.reshape(t - x.v, (1, na), order="C")]), axis=0)
+    )
     wq, wb, we = pp.weights
-    prob = cp.Problem(cp.Minimize(wq * pp.q @ v + wb * pp.b @ v + we * cp.sum(t)), cons)
-    timings = _run(prob, solver, False)
-    if prob.status is None:
-        prob._status = "solver_error"
-    return _solution(pp.base, prob, v, w_rows, pp.base.active_mask, solver, timings)
+    prob = cp.Problem(cp.Minimize(wq * pp.q @ x.v + wb * pp.b @ x.v + we * cp.sum(t)), cons)
+    timings = run_solver(prob, solver)
+    return read_solution(pp.base, prob, x, solver, timings)
 
 
 def solve_penalty_reference(pp: PenaltyProblem, solver: str = "CLARABEL") -> NavigationSolution:
     """The same program term by term (dense, a loop of ``quad_over_lin``): test oracle."""
-    na, mctrl = pp.h.size, pp.base.n_controls
-    v = cp.Variable(na)
-    w_rows = [cp.Variable(na) for _ in range(mctrl)]
-    cons = _penalty_constraints(pp, v, w_rows, dense=True)
+    x = ProgramVariables.create(pp.base)
+    na = pp.h.size
+    cons = _penalty_constraints(pp, x, dense=True)
     wq, wb, we = pp.weights
-    cost = sum(wq * pp.q[k] * v[k] + wb * pp.b[k] * v[k] for k in range(na))
+    cost = sum(wq * pp.q[k] * x.v[k] + wb * pp.b[k] * x.v[k] for k in range(na))
     for k in range(na):
-        cost = cost + we * cp.quad_over_lin(cp.hstack([wj[k] for wj in w_rows]), v[k])
+        cost = cost + we * cp.quad_over_lin(cp.hstack([w[k] for w in x.fluxes]), x.v[k])
     prob = cp.Problem(cp.Minimize(cost), cons)
-    timings = _run(prob, solver, False)
-    if prob.status is None:
-        prob._status = "solver_error"
-    return _solution(pp.base, prob, v, w_rows, pp.base.active_mask, solver, timings)
+    timings = run_solver(prob, solver)
+    return read_solution(pp.base, prob, x, solver, timings)
 
 
 def penalty_objective(pp: PenaltyProblem, sol: NavigationSolution) -> float:
