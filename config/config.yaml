@@ -424,3 +424,14 @@ dubins_curvature:             # Example 2 with the curvature constraint (paper S
     solver: CLARABEL
     solver_options: {tol_feas: 1.0e-7} # the residual stalls near Clarabel's default 1e-8
   simulation: {n_trajectories: 200, seed: 1, dt: 0.01, t_max: 20.0, feedback: ratio}
+
+backend_comparison:           # every operator backend on every pipeline experiment (issue 9)
+  experiments: [single_integrator, astar, dubins, dubins_curvature]
+  backends:                   # each entry replaces the experiment's `operators` and merges `program`
+    ansdmd:                   # the paper's A-NSDMD, moment form P = U^T
+      operators: {method: ansdmd, regularization: 0.0, drop_tolerance: 1.0e-3}
+    ansdmd_coefficient:       # A-NSDMD in coefficient form G^-1 U^T G (FORMULATION.md 3)
+      operators: {method: ansdmd, form: coefficient, regularization: 0.0, drop_tolerance: 1.0e-3}
+    upwind:                   # the upwind Markov chain (pfnav.markov)
+      operators: {method: upwind, bandwidth: 0.5, stencil: diagonal}
+      program: {initial_fit: null}   # the chain's source is h0's cell masses

@@ -1,0 +1,42 @@
+# Every operator backend on every pipeline experiment (issue 9): config key
+# `backend_comparison` (experiments x backends), one run per pair, one table.
+
+import pfnav.experiments.backends as backends_experiment
+
+BACKEND_RUNS = [
+    (e, b)
+    for e in config["backend_comparison"]["experiments"]
+    for b in config["backend_comparison"]["backends"]
+]
+
+
+rule backend_run:
+    output:
+        "results/backends/{experiment}/{backend}/summary.json",
+    params:
+        experiment=lambda wc: config[wc.experiment],
+        entry=lambda wc: config["backend_comparison"]["backends"][wc.backend],
+    resources:
+        mem_mb=4000,
+        runtime=20,
+    run:
+        backends_experiment.run_backend(
+            params.experiment,
+            params.entry,
+            f"results/backends/{wildcards.experiment}/{wildcards.backend}",
+            f"{wildcards.experiment}/{wildcards.backend}",
+        )
+
+
+rule table_backends:
+    input:
+        [f"results/backends/{e}/{b}/summary.json" for e, b in BACKEND_RUNS],
+    output:
+        "figures/table_backends.csv",
+    resources:
+        mem_mb=500,
+        runtime=2,
+    run:
+        backends_experiment.stage_table(
+            [(e, b, f"results/backends/{e}/{b}") for e, b in BACKEND_RUNS], output[0]
+        )
