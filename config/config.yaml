@@ -424,3 +424,73 @@ dubins_curvature:             # Example 2 with the curvature constraint (paper S
     solver: CLARABEL
     solver_options: {tol_feas: 1.0e-7} # the residual stalls near Clarabel's default 1e-8
   simulation: {n_trajectories: 200, seed: 1, dt: 0.01, t_max: 20.0, feedback: ratio}
+
+suite:                        # seeded random scenarios (issue 9): pfnav.scenarios, pfnav.experiments.suite
+  # Every scenario runs with these frozen settings; nothing is tuned per seed. Lengths that
+  # depend on the basis are in basis spacings d (the vehicle's largest position spacing).
+  # Dev seeds start at 0; the held-out range starts at 1000 and is only for checking that
+  # settings chosen on the dev seeds carry over.
+  seed_sets:                  # name -> vehicle -> [first seed, count]
+    suite: {single_integrator: [0, 50], dubins: [0, 20]}
+    suite_quick: {single_integrator: [0, 10], dubins: [0, 10]}
+    suite_heldout: {single_integrator: [1000, 20], dubins: [1000, 10]}
+  default_backend: upwind
+  world:
+    extent: [0.0, 10.0, 0.0, 10.0]        # x1_min, x1_max, x2_min, x2_max (m)
+    terrain:                  # gridded_hills: hills sampled on a 60 x 60 grid, normalised to [0, 1]
+      grid_shape: [60, 60]
+      n_hills: [4, 8]         # inclusive range of the number of hills (and pits)
+      height: [-1.0, 1.0]     # amplitude; negative: a pit
+      width: [0.8, 2.5]       # standard deviation of each hill, m
+      centre_margin: 2.0      # hill centres drawn up to 2 m beyond the extent
+      zero_on_target_blend: 0.5   # b rises from 0 on the target to the map 0.5 m out
+    obstacles: {count: [1, 3], radius: [0.4, 0.9]}
+    start_radius: 0.5         # h0 uniform on this disc (m)
+    target_radius: 1.0        # m
+    min_separation: 6.0       # m between the start's and the target's centres
+    clearance_spacings: 1.0   # start and target discs clear obstacles and edges by 1 d
+    max_draws: 1000           # rejection sampling limit (an error beyond it)
+  soundness:
+    cells: 241                # fast-marching nodes per axis (h = 0.042 m)
+    grid_error_spacings: 1.5  # subtracted from the first-order T, in h max(b) (measured error <= 0.9)
+    h0_samples: 4000          # samples of h0 for E[T(x0)]
+  vehicles:
+    single_integrator:
+      basis: {shape: [25, 25], sigma_factor: 0.5, cutoff: 4.0}   # d = 0.417 m
+      data: {samples_per_rbf: 64, dt: 0.01, sampling: sobol}      # as Example 1
+      program:
+        gamma: null           # no traversability budget: the soundness check reads E[int b dt]
+        control_bound: [1.0, 1.0]
+        control_weight: [1.0, 1.0]
+        q_weight: 1.0
+        obstacle_margin_spacings: 1.0
+        sink_margin_spacings: -0.5    # sink: centres within target radius - 0.5 d of its centre
+        quadrature_per_spacing: 3
+        curvature: null
+        compare_unconstrained: false
+        solver: CLARABEL
+      simulation: {n_trajectories: 50, dt: 0.01, t_max: 40.0, feedback: ratio}
+    dubins:
+      basis: {shape: [15, 15, 8], sigma_factor: 0.5, cutoff: 4.0}  # d = 0.714 m, 8 headings
+      data: {samples_per_rbf: 40, dt: 0.01, sampling: sobol}       # Example 2: 39 per RBF
+      program:
+        gamma: null
+        control_bound: [3.0, 3.0]
+        control_weight: [1.0, 1.0]
+        q_weight: 1.0
+        obstacle_margin_spacings: 1.0
+        sink_margin_spacings: -0.5
+        quadrature_per_spacing: 2
+        curvature: null
+        compare_unconstrained: false
+        solver: CLARABEL
+        solver_options: {tol_feas: 1.0e-7}
+      simulation: {n_trajectories: 50, dt: 0.01, t_max: 20.0, feedback: ratio}
+  backends:                   # operators section and the program keys that only it reads
+    upwind:                   # the data-driven upwind Markov chain, Example 2's settings
+      operators: {method: upwind, bandwidth: 0.5, stencil: diagonal}
+      program: {boundary_layers: 2, obstacle_layers: 2, collision_budget: 0.0,
+                leak_budget: 0.0, loss_penalty: 0.0}
+    ansdmd:                   # the paper's operator, Example 1's settings
+      operators: {method: ansdmd, regularization: 0.0, drop_tolerance: 1.0e-3}
+      program: {boundary_layers: 2, initial_fit: nonnegative, unit_cost_weights: false}

@@ -31,6 +31,7 @@ import yaml
 from pfnav.basis import GaussianRBFGrid
 from pfnav.dynamics import ControlAffine, make_dynamics
 from pfnav.errors import InputError
+from pfnav.scenarios import gridded_hills
 from pfnav.sets import Box, Disc
 from pfnav.terrain import GaussianHills, ZeroOnTarget
 
@@ -79,6 +80,9 @@ def terrain_kind(name: str):
 @terrain_kind("gaussian_hills")
 def _gaussian_hills(spec, extent, target):
     return GaussianHills.from_config(spec, extent)
+
+
+terrain_kind("gridded_hills")(gridded_hills)  # the random suite's maps (pfnav.scenarios)
 
 
 def make_traversability(spec: dict, domain: Box, target: Disc):

@@ -1,0 +1,116 @@
+"""Tests of the seeded random-scenario generator (pfnav.scenarios)."""
+
+import numpy as np
+import pytest
+
+from pfnav.errors import InputError
+from pfnav.scenario import Scenario, load_config
+from pfnav.scenarios import gridded_hills, random_scenario, scenario_seeds, spacing_of
+from pfnav.terrain import GaussianHills, grid_axes
+
+SEEDS = range(25)
+
+
+@pytest.fixture(scope="module")
+def settings():
+    return load_config(experiment="suite")
+
+
+@pytest.mark.parametrize("vehicle", ["single_integrator", "dubins"])
+def test_same_seed_same_scenario_and_seeds_differ(settings, vehicle):
+    a = random_scenario(vehicle, 7, settings, "upwind")
+    assert a == random_scenario(vehicle, 7, settings, "upwind")
+    b = random_scenario(vehicle, 8, settings, "upwind")
+    assert a["sets"] != b["sets"] and a["terrain"] != b["terrain"] and a["seed"] != b["seed"]
+
+
+@pytest.mark.parametrize("vehicle", ["single_integrator", "dubins"])
+def test_scenarios_meet_the_world_settings(settings, vehicle):
+    w = settings["world"]
+    d = spacing_of(settings["vehicles"][vehicle], w["extent"])
+    clear = w["clearance_spacings"] * d
+    for seed in SEEDS:
+        cfg = random_scenario(vehicle, seed, settings)
+        sets = cfg["sets"]
+        obstacles = sets["obstacles"]
+        assert 1 <= len(obstacles) <= 3
+        start, goal = np.array(sets["initial"][0]["centre"]), np.array(sets["target"]["centre"])
+        assert np.linalg.norm(start - goal) >= w["min_separation"]
+        for disc, r in ((start, w["start_radius"]), (goal, w["target_radius"])):
+            assert np.all(disc - r - clear >= 0) and np.all(disc + r + clear <= 10)
+            for o in obstacles:
+                assert 0.4 <= o["radius"] <= 0.9
+                gap = np.linalg.norm(disc - o["centre"]) - o["radius"] - r
+                assert gap > clear
+        assert cfg["program"]["obstacle_margin"] == pytest.approx(1.0 * d)
+        assert cfg["program"]["sink_margin"] == pytest.approx(-0.5 * d)
+        n_basis = int(np.prod(cfg["basis"]["shape"]))
+        samples = settings["vehicles"][vehicle]["data"]["samples_per_rbf"]
+        assert cfg["data"]["n_samples"] == samples * n_basis
+
+
+def test_dubins_heading_is_a_periodic_full_turn(settings):
+    cfg = random_scenario("dubins", 0, settings)
+    sc = Scenario.from_config(cfg)
+    assert sc.domain.periodic == (2,)
+    assert sc.domain.widths[2] == pytest.approx(2 * np.pi)
+    assert sc.basis.shape[2] == 8
+
+
+def test_terrain_is_reproducible_from_the_config_and_normalised(settings):
+    cfg = random_scenario("single_integrator", 3, settings)
+    spec = cfg["terrain"]
+    assert spec["kind"] == "gridded_hills" and spec["grid_shape"] == [60, 60]
+    b = gridded_hills(spec, (0, 10, 0, 10))
+    g1, g2 = np.meshgrid(*grid_axes((60, 60), (0, 10, 0, 10)), indexing="ij")
+    nodes = np.column_stack([g1.ravel(), g2.ravel()])
+    values = b(nodes)
+    assert values.min() == pytest.approx(0.0) and values.max() == pytest.approx(1.0)
+    # slow reference: the hills' elevation at the nodes, normalised by hand
+    e = GaussianHills.from_config(spec, (0, 10, 0, 10)).elevation(nodes)
+    assert np.allclose(values, (e - e.min()) / (e.max() - e.min()))
+    # between nodes: bilinear
+    mid = 0.5 * (nodes[0] + nodes[60])  # nodes (0, 0) and (1, 0)
+    assert b(mid[None])[0] == pytest.approx(0.5 * (values[0] + values[60]))
+    # the scenario's map (through the registered kind) is that map, zero on the target
+    sc = Scenario.from_config(cfg)
+    far = nodes[sc.target.signed_distance(nodes) > spec["zero_on_target_blend"]]
+    assert np.allclose(sc.traversability(far), b(far))
+    assert np.all(sc.traversability(sc.target.centre[None]) == 0)
+
+
+def test_backends_change_only_operators_and_their_program_keys(settings):
+    up = random_scenario("single_integrator", 4, settings, "upwind")
+    an = random_scenario("single_integrator", 4, settings, "ansdmd")
+    for key in ("seed", "dynamics", "domain", "basis", "data", "sets", "terrain", "simulation"):
+        assert up[key] == an[key]
+    assert up["operators"]["method"] == "upwind" and an["operators"]["method"] == "ansdmd"
+    assert "initial_fit" not in up["program"] and an["program"]["initial_fit"] == "nonnegative"
+    shared = set(settings["vehicles"]["single_integrator"]["program"]) - {
+        "obstacle_margin_spacings",
+        "sink_margin_spacings",
+    }
+    assert all(up["program"][k] == an["program"][k] for k in shared)
+
+
+def test_seed_sets_and_bad_input(settings):
+    assert scenario_seeds(settings, "suite", "single_integrator") == list(range(50))
+    assert len(scenario_seeds(settings, "suite", "dubins")) == 20
+    assert len(scenario_seeds(settings, "suite_quick", "dubins")) == 10
+    heldout = scenario_seeds(settings, "suite_heldout", "single_integrator")
+    assert min(heldout) >= 1000  # disjoint from the dev seeds
+    with pytest.raises(InputError, match="seed set"):
+        scenario_seeds(settings, "nope", "dubins")
+    with pytest.raises(InputError, match="vehicle"):
+        random_scenario("tank", 0, settings)
+    with pytest.raises(InputError, match="backend"):
+        random_scenario("dubins", 0, settings, "magic")
+    with pytest.raises(InputError, match="seed"):
+        random_scenario("dubins", -1, settings)
+    impossible = {**settings, "world": {**settings["world"], "min_separation": 20.0}}
+    with pytest.raises(InputError, match="max_draws"):
+        random_scenario(
+            "single_integrator", 0, {**impossible, "world": {**impossible["world"], "max_draws": 5}}
+        )
+    with pytest.raises(InputError, match="grid_shape"):
+        gridded_hills({"hills": [], "grid_shape": [60]}, (0, 10, 0, 10))
