@@ -328,16 +328,67 @@ def cost_ratio_fmm(metrics, starts, T: GeodesicField) -> np.ndarray:
     return np.where(np.asarray(metrics["reached"], dtype=bool) & (t0 > 0), ratio, np.nan)
 
 
-def check_scenario(scenario, x0_samples, predicted: float, cells=401) -> tuple[dict, GeodesicField]:
-    """Soundness of one solve of a :class:`pfnav.scenario.Scenario` (config's control bound).
+def check_scenario(
+    scenario,
+    predicted: float | None,
+    metrics=None,
+    starts=None,
+    *,
+    cells=241,
+    grid_error_spacings: float = 1.5,
+    h0_samples: int = 4000,
+    seed: int = 0,
+) -> dict:
+    """The soundness fields of one solve of a :class:`pfnav.scenario.Scenario`, for summaries.
 
-    Returns the :func:`soundness_report` dict (plus ``v_max``) and the field, so that the
-    caller can also compute :func:`cost_ratio_fmm` of its closed loop.
+    Parameters
+    ----------
+    scenario : pfnav.scenario.Scenario
+        Its config's ``dynamics.kind`` and ``program.control_bound`` give ``v_max``.
+    predicted : float or None
+        The program's predicted ``E[∫ b dt]`` (``d2 v``); None (no solution): only the
+        bound is computed, ``relaxation_ratio`` is nan and ``sound`` False.
+    metrics, starts : optional
+        A closed loop's :attr:`~pfnav.simulate.ClosedLoopResult.metrics` and its starts
+        ``(N, n)``: adds the cost ratio to fast marching.
+    cells, grid_error_spacings
+        As in :func:`geodesic_distance`.
+    h0_samples, seed : int
+        ``E_h0[T]`` is the mean over this many seeded samples of ``h0``.
+
+    Returns
+    -------
+    dict
+        ``lower_bound, relaxation_ratio, sound, v_max, grid_error`` and, with a closed
+        loop, ``cost_ratio_fmm`` (median over reached trajectories) and
+        ``cost_ratio_fmm_max``.
     """
+    from pfnav.program import sample_initial  # the program's h0 sampler (cvxpy-heavy module)
+
     cfg = scenario.config
     v_max = max_speed(cfg["dynamics"]["kind"], cfg["program"].get("control_bound"))
     field = geodesic_distance(
-        scenario.traversability, scenario.extent, scenario.target, scenario.obstacles, cells
+        scenario.traversability,
+        scenario.extent,
+        scenario.target,
+        scenario.obstacles,
+        cells,
+        grid_error_spacings=grid_error_spacings,
     )
-    report = soundness_report(predicted, lower_bound(field, x0_samples, v_max))
-    return {**report, "v_max": v_max}, field
+    x0 = sample_initial(scenario.initial, scenario.domain, int(h0_samples), int(seed))
+    bound = lower_bound(field, x0, v_max)
+    if predicted is None:
+        report = {"lower_bound": bound, "relaxation_ratio": math.nan, "sound": False}
+    else:
+        report = soundness_report(predicted, bound)
+    out = {
+        **report,
+        "v_max": v_max,
+        "grid_error": field.grid_error,
+    }
+    if metrics is not None:
+        ratios = cost_ratio_fmm(metrics, starts, field)
+        reached = ratios[np.isfinite(ratios)]
+        out["cost_ratio_fmm"] = float(np.median(reached)) if reached.size else math.nan
+        out["cost_ratio_fmm_max"] = float(np.max(reached)) if reached.size else math.nan
+    return out

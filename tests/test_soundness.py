@@ -13,6 +13,7 @@ from pfnav.planners import grid_optimum
 from pfnav.sets import Box, Disc
 from pfnav.simulate import simulate
 from pfnav.soundness import (
+    check_scenario,
     cost_ratio_fmm,
     geodesic_distance,
     lower_bound,
@@ -197,3 +198,16 @@ def test_bad_grids_are_input_errors():
         geodesic_distance(lambda x: -constant(x), EXTENT, Disc((2, 2), 1.0), (), 51)
     with pytest.raises(InputError, match="v_max"):
         lower_bound(geodesic_distance(constant, EXTENT, Disc((2, 2), 1.0), (), 51), [[5, 5]], 0)
+
+
+def test_check_scenario_fields_for_a_summary(capsys):
+    from pfnav.scenario import Scenario, load_config
+    from pfnav.scenarios import random_scenario
+
+    cfg = random_scenario("dubins", 0, load_config(experiment="suite"))
+    sc = Scenario.from_config(cfg)
+    none = check_scenario(sc, None, cells=81, h0_samples=500)
+    assert none["v_max"] == 3.0 and none["sound"] is False and math.isnan(none["relaxation_ratio"])
+    assert capsys.readouterr().err == ""  # no solution: nothing to warn about
+    low = check_scenario(sc, 0.5 * none["lower_bound"], cells=81, h0_samples=500)
+    assert low["relaxation_ratio"] == pytest.approx(0.5) and "warning" in capsys.readouterr().err

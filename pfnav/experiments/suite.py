@@ -23,15 +23,8 @@ import pandas as pd
 from pfnav.errors import InfeasibleProblemError, InputError
 from pfnav.io import atomic_path, read_json, write_json_atomic
 from pfnav.pipeline import load_results, log, run_experiment
-from pfnav.program import sample_initial
 from pfnav.scenario import Scenario
-from pfnav.soundness import (
-    cost_ratio_fmm,
-    geodesic_distance,
-    lower_bound,
-    max_speed,
-    soundness_report,
-)
+from pfnav.soundness import check_scenario
 
 #: columns of figures/table_suite*.csv, in order
 TABLE_COLUMNS = (
@@ -81,17 +74,12 @@ def run_scenario(
     name = scenario_name(vehicle, backend, seed)
     t0 = time.perf_counter()
     sc = Scenario.from_config(cfg, name)
-    v_max = max_speed(cfg["dynamics"]["kind"], cfg["program"].get("control_bound"))
-    field = geodesic_distance(
-        sc.traversability,
-        sc.extent,
-        sc.target,
-        sc.obstacles,
-        soundness["cells"],
-        grid_error_spacings=float(soundness["grid_error_spacings"]),
-    )
-    x0 = sample_initial(sc.initial, sc.domain, int(soundness["h0_samples"]), int(cfg["seed"]))
-    bound = lower_bound(field, x0, v_max)
+    settings = {
+        "cells": soundness["cells"],
+        "grid_error_spacings": float(soundness["grid_error_spacings"]),
+        "h0_samples": int(soundness["h0_samples"]),
+        "seed": int(cfg["seed"]),
+    }
     row = {"vehicle": vehicle, "backend": backend, "seed": int(seed)}
     run_dir = out_summary.parent / "run"
     if run_dir.exists():  # artefacts of an older config would be reused by run_experiment
@@ -100,6 +88,7 @@ def run_scenario(
         summary = run_experiment(cfg, run_dir, name)
     except InfeasibleProblemError as err:  # a row of the table, not a crash of the suite
         log(name, f"program infeasible: {err}")
+        check = check_scenario(sc, None, **settings)
         n = int(cfg["simulation"]["n_trajectories"])
         row.update(
             solver_status=err.status,
@@ -109,18 +98,24 @@ def run_scenario(
             n_left=0,
             predicted=float("nan"),
             simulated=float("nan"),
-            lower_bound=bound,
+            lower_bound=check["lower_bound"],
             relaxation_ratio=float("nan"),
             cost_ratio_fmm=float("nan"),
             sound=False,
             cost_ratio_fmm_max=float("nan"),
+            v_max=check["v_max"],
+            grid_error=check["grid_error"],
             pipeline=None,
         )
     else:
         res = load_results(run_dir)
-        ratios = cost_ratio_fmm(res["metrics"], res["trajectories"]["states"][:, 0], field)
-        report = soundness_report(summary["traversability_predicted"], bound)
-        reached = ratios[np.isfinite(ratios)]
+        check = check_scenario(
+            sc,
+            summary["traversability_predicted"],
+            res["metrics"],
+            res["trajectories"]["states"][:, 0],
+            **settings,
+        )
         row.update(
             solver_status=summary["solver_status"],
             n_trajectories=summary["n_trajectories"],
@@ -129,16 +124,10 @@ def run_scenario(
             n_left=summary["n_left_domain"],
             predicted=summary["traversability_predicted"],
             simulated=summary["traversability_simulated"],
-            lower_bound=report["lower_bound"],
-            relaxation_ratio=report["relaxation_ratio"],
-            cost_ratio_fmm=float(np.median(reached)) if reached.size else float("nan"),
-            sound=report["sound"],
-            cost_ratio_fmm_max=float(np.max(reached)) if reached.size else float("nan"),
+            **check,
             pipeline=summary,
         )
     row["seconds"] = time.perf_counter() - t0
-    row["v_max"] = v_max
-    row["grid_error"] = field.grid_error
     row["config"] = cfg  # the scenario is reproducible from its summary alone
     write_json_atomic(out_summary, row)
     log(
