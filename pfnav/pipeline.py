@@ -30,6 +30,7 @@ from pfnav.io import atomic_path, read_json, save_npz_atomic, write_json_atomic
 from pfnav.program import build_problem, initial_density, sample_initial, solve_checked
 from pfnav.scenario import Scenario, basis_from_config, domain_from_config
 from pfnav.simulate import ClosedLoopResult, simulate
+from pfnav.soundness import check_scenario
 
 STAGES = ("snapshots", "operators", "solution", "simulation")
 
@@ -234,11 +235,11 @@ def stage_simulation(
         sol = dict(f)
     res = run_closed_loop(cfg, sc, sol["v"], sol["w"], progress=sys.stderr.isatty())
     arrays = {"t": res.t, "states": res.states, "controls": res.controls}
-    summary = _summary(cfg, rec["solution"], res)
+    summary = _summary(cfg, sc, rec["solution"], res, name)
     if "v_unconstrained" in sol:
         free = run_closed_loop(cfg, sc, sol["v_unconstrained"], sol["w_unconstrained"])
         arrays.update(states_unconstrained=free.states, controls_unconstrained=free.controls)
-        summary["unconstrained"] = _summary(cfg, rec["unconstrained"], free, short=True)
+        summary["unconstrained"] = _summary(cfg, sc, rec["unconstrained"], free, name, short=True)
     with np.load(snapshots) as f:
         t_data = float(f["seconds"])
     with np.load(operators) as f:
@@ -263,18 +264,39 @@ def stage_simulation(
     return summary
 
 
-def _summary(cfg: dict, sol_rec: dict, res: ClosedLoopResult, short: bool = False) -> dict:
+def _summary(
+    cfg: dict, sc: Scenario, sol_rec: dict, res: ClosedLoopResult, name: str, short: bool = False
+) -> dict:
     p = cfg["program"]
     out = {**res.summary()}
     out["traversability_predicted"] = sol_rec["traversability"]
     pred, sim = out["traversability_predicted"], out["traversability_simulated"]
     out["traversability_relative_error"] = abs(sim - pred) / pred if pred > 0 else float("nan")
     out["solver_status"] = sol_rec["status"]
+    out["collision_mass_predicted"] = sol_rec.get("collision_mass", 0.0)
+    out["leak_mass_predicted"] = sol_rec.get("leak_mass", 0.0)
+    # soundness: the prediction against what physics allows, the closed loop against the
+    # optimum (pfnav.soundness); the bound needs a control bound
+    if p.get("control_bound") is not None:
+        starts = res.states[:, 0]
+        out.update(check_scenario(sc, pred, res.metrics, starts))
     if short:
         return out
     bound = p.get("control_bound")
     out["control_bound"] = float(np.max(bound)) if bound is not None else None
-    out["gamma"] = p.get("gamma")
+    gamma = p.get("gamma")
+    out["gamma"] = gamma
+    if gamma is not None:
+        # the budget holds for the prediction by construction; whether the vehicles keep it
+        # is a measurement, reported as such
+        out["gamma_exceeded"] = bool(sim > gamma)
+        out["gamma_excess"] = sim / gamma - 1.0
+        if sim > gamma:
+            log(
+                name,
+                f"warning: the closed loop accumulated int b dt = {sim:.4g} > gamma = {gamma:g} "
+                f"(+{100 * (sim / gamma - 1):.1f} %; the program predicted {pred:.4g})",
+            )
     out["obstacle_mass"] = sol_rec["obstacle_mass"]
     out["expected_time_predicted"] = sol_rec["expected_time"]
     out["solver"] = sol_rec["solver"]
