@@ -339,7 +339,8 @@ def test_penalty_program_against_its_reference(small_penalty_problem):
     # constraints: |w| <= 0.3 v and -dt (M0 v + sum Mj wj) >= h
     v, w = fast.v[pp.base.free], fast.w[:, pp.base.free]
     assert np.all(np.abs(w) <= 0.3 * v + 1e-12)
-    flow = pp.base.generators[0] @ v + sum(pp.base.generators[j + 1] @ w[j] for j in range(2))
+    assert pp.base.active_mask.all()  # no obstacles: the matrices' columns are all of free
+    flow = pp.base.drift @ v + sum(bl.generator @ w[bl.control] for bl in pp.base.blocks)
     assert np.min(-pp.dt * flow - pp.h) >= -1e-6 * pp.h.max()
     # their sink: only the centres within s of the goal are dropped
     n_sink = pp.base.n_basis - pp.base.free.size
