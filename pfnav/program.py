@@ -308,6 +308,14 @@ def build_problem(
 
     centres = basis.centres
     free = np.flatnonzero(~target.contains(centres, margin=sink_margin))
+    if free.size == basis.size:
+        # without a sink a conserving operator has no non-negative solution (FORMULATION.md
+        # 4), and one that leaks (dropped entries) would be solved by its leak
+        raise InputError(
+            f"no basis centre lies in the sink (the target disc of radius {target.radius:g} "
+            f"grown by sink_margin={sink_margin:g}); expected a basis spacing below "
+            f"{target.radius + sink_margin:g} or a larger sink"
+        )
     blocked = np.zeros(free.size, dtype=bool)
     for obs in obstacles:
         blocked |= obs.contains(centres[free], margin=obstacle_margin)

@@ -337,7 +337,7 @@ def test_curvature_option_of_the_ansdmd_program_holds_pointwise():
         gamma=None,
         control_bound=3.0,
         curvature=C,
-        sink_margin=-0.5,
+        sink_margin=0.0,  # the 4 x 6 centres inside the target (spacing 1 m)
         initial_fit="nonnegative",
     )
     sol = solve(problem)

@@ -124,6 +124,7 @@ def test_infeasible_gamma_raises_with_status_and_the_smallest_gamma(example1):
         ({"curvature": -2.0}, r"curvature C=-2.0"),
         ({"traversability": lambda x: -np.ones(len(x))}, r"traversability value -1 on X"),
         ({"traversability": lambda x: np.full(len(x), np.nan)}, r"traversability value nan"),
+        ({"sink_margin": -0.79}, r"no basis centre lies in the sink"),
     ],
 )
 def test_bad_program_input_is_named(kw, match):
