@@ -12,6 +12,7 @@ include: "workflow/rules/astar.smk"
 include: "workflow/rules/terrains.smk"
 include: "workflow/rules/nsdmd_timing.smk"
 include: "workflow/rules/suite.smk"
+include: "workflow/rules/backends.smk"
 
 
 rule all:
@@ -37,3 +38,6 @@ rule all:
         "figures/table1_nsdmd_example1.csv",
         "figures/fig_operator_scaling.png",
         "results/notebooks/04_nsdmd_timing.ipynb",
+        "figures/table_backends.csv",
+        "figures/table_suite_quick.csv",
+        "figures/fig_suite_quick.png",

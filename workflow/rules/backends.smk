@@ -10,6 +10,10 @@ BACKEND_RUNS = [
 ]
 
 
+# results/backends/... also matches the generic `simulation` rule's results/{experiment}/
+ruleorder: backend_run > simulation
+
+
 rule backend_run:
     output:
         "results/backends/{experiment}/{backend}/summary.json",
