@@ -3,7 +3,7 @@
 ``pfnav plan --terrain FILE --start X Y --goal X Y [...] --out DIR`` reads a
 traversability or elevation grid (:mod:`pfnav.terrain_io`), plans with pfnav's convex
 program from a small disc around the start to the goal disc, runs the closed loop from
-the start point (:func:`pfnav.experiments.terrains.plan_to_goal`) and writes
+the start point (:func:`pfnav.planning.plan_to_goal`) and writes
 
 ``DIR/path.csv``      t, x1, x2, u1, u2 (seconds, file units, file units per second)
 ``DIR/summary.json``  reached, collided, traversability (∫ b ds), length, time, seconds,
@@ -12,14 +12,24 @@ the start point (:func:`pfnav.experiments.terrains.plan_to_goal`) and writes
 
 Exit status: 0 when the closed loop reached the goal, 1 when it did not (the outputs are
 written) or the solver failed, 2 on bad input (one line on stderr naming the value and
-what was expected; nothing is written). ``DIR`` is written in a temporary directory
-beside it and renamed at the end, so a failed run never leaves half an output.
+what was expected; nothing is written). Outputs are written in a temporary directory
+beside ``DIR`` and moved in at the end, so a failed run never leaves half an output.
+
+No user file is lost: ``DIR`` must be new, empty, or an earlier plan (its summary.json
+says ``"written_by": "pfnav plan"`` and lists its ``"outputs"``); a rerun replaces
+pfnav's own outputs and keeps every other file (:func:`earlier_outputs`). Any other
+non-empty ``DIR`` is refused with exit status 2.
+
+The planner options are built from the fields of :class:`pfnav.planning.PlanSettings`
+(:func:`add_settings_options`): each default and help text is written once, there.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
+import json
 import os
 import shutil
 import sys
@@ -42,9 +52,8 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from pfnav.experiments.terrains import PlanSettings
+    from pfnav.planning import PlanSettings
 
-    d = PlanSettings()
     parser = _Parser(
         prog="pfnav",
         description=(
@@ -147,13 +156,6 @@ def build_parser() -> argparse.ArgumentParser:
         help="centre of the goal disc in the file's units. Required.",
     )
     g.add_argument(
-        "--goal-radius",
-        type=float,
-        default=None,
-        metavar="R",
-        help="radius of the goal disc (default: 2.5 RBF spacings)",
-    )
-    g.add_argument(
         "--obstacle",
         nargs="+",
         type=float,
@@ -162,69 +164,53 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="X Y R",
         help="hard obstacle disc(s), as triples X Y R; repeatable (default: none)",
     )
-    g.add_argument(
-        "--start-radius",
-        type=float,
-        default=None,
-        metavar="R",
-        help="h0 is uniform on a disc of this radius around the start (default: one RBF spacing)",
-    )
-    g = plan.add_argument_group("planner")
-    g.add_argument(
-        "--gamma",
-        default="auto",
-        metavar="G",
-        help="budget of the expected accumulated traversability E[∫ b dt] (b x seconds), or "
-        "'auto' = gamma factor x the smallest feasible value (default: auto)",
-    )
-    g.add_argument(
-        "--gamma-factor",
-        type=float,
-        default=d.gamma_factor,
-        metavar="F",
-        help=f"factor of --gamma auto (default: {d.gamma_factor:g})",
-    )
-    g.add_argument(
-        "--rbf",
-        type=int,
-        default=d.n_rbf,
-        metavar="N",
-        help=f"RBF centres along the extent's longer side, the other side in proportion "
-        f"(default: {d.n_rbf})",
-    )
-    g.add_argument(
-        "--samples-per-rbf",
-        type=int,
-        default=d.samples_per_rbf,
-        metavar="Q",
-        help=f"snapshot samples per RBF (default: {d.samples_per_rbf})",
-    )
-    g.add_argument(
-        "--speed",
-        type=float,
-        default=d.speed,
-        metavar="V",
-        help=f"speed bound |u_j| <= V per axis, file units per second (default: {d.speed:g})",
-    )
-    g.add_argument(
-        "--seed",
-        type=int,
-        default=d.seed,
-        metavar="S",
-        help=f"seed of the snapshot samples (default: {d.seed})",
-    )
+    groups = {"task": g, "planner": plan.add_argument_group("planner")}
+    add_settings_options(groups, PlanSettings)
     g = plan.add_argument_group("output")
     g.add_argument(
         "--out",
         default=DEFAULT_OUT,
         metavar="DIR",
-        help=f"output directory, replaced if it holds an earlier pfnav plan (default: "
-        f"{DEFAULT_OUT})",
+        help="output directory: new, empty, or an earlier pfnav plan, whose outputs are replaced "
+        f"(files pfnav did not write are kept) (default: {DEFAULT_OUT})",
     )
     g.add_argument(
         "--quiet", action="store_true", help="no progress lines on stderr (default: off)"
     )
     return parser
+
+
+def add_settings_options(groups: dict, cls) -> None:
+    """One option per field of the settings dataclass ``cls`` whose metadata names a
+    ``flag`` (:func:`pfnav.planning.setting`): its default and help are the field's."""
+    for f in dataclasses.fields(cls):
+        md = f.metadata
+        if not md.get("flag"):
+            continue
+        shown = md.get("default_text", f.default)
+        if isinstance(shown, bool):
+            shown = "on" if shown else "off"
+        kw = {"dest": f.name, "default": f.default, "help": f"{md['help']} (default: {shown})"}
+        if md.get("action"):
+            kw["action"] = md["action"]
+        else:
+            for key in ("metavar", "choices", "nargs"):
+                if key in md:
+                    kw[key] = md[key]
+            if "parse" not in md:
+                kw["type"] = md.get("type", type(f.default))
+        groups[md.get("group", "planner")].add_argument(md["flag"], **kw)
+
+
+def settings_from_args(cls, args):
+    """``cls`` from the parsed options of :func:`add_settings_options` (``parse`` applied)."""
+    values = {}
+    for f in dataclasses.fields(cls):
+        md = f.metadata
+        if md.get("flag"):
+            value = getattr(args, f.name)
+            values[f.name] = md["parse"](value) if "parse" in md else value
+    return cls(**values)
 
 
 def _version() -> str:
@@ -237,45 +223,47 @@ def _version() -> str:
 
 
 # -- the plan command ---------------------------------------------------------------------------
-def _check_out(out: Path) -> None:
+#: what marks a directory as an earlier ``pfnav plan``: summary.json's "written_by"
+WRITTEN_BY = "pfnav plan"
+#: every file ``pfnav plan`` may write; a rerun replaces (or removes) only these
+OUTPUT_FILES = ("path.csv", "path.geojson", "plan.png", "summary.json")
+
+
+def earlier_outputs(out: Path) -> set[str]:
+    """pfnav's own files in ``out`` (from an earlier plan), or raise :class:`InputError`.
+
+    ``out`` may be missing, empty, or an earlier plan (its ``summary.json`` says
+    ``"written_by": "pfnav plan"``): then the files it lists under ``"outputs"`` are
+    pfnav's and a rerun may replace them. Every other file in ``out`` is the user's and is
+    kept. A non-empty directory that is not an earlier plan is refused.
+    """
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {str(out)!r} is a file; expected a directory path")
-    if out.is_dir() and any(out.iterdir()) and not (out / "summary.json").exists():
-        raise InputError(
-            f"--out {str(out)!r} exists and is not an earlier pfnav plan; expected a new or "
-            "empty directory"
-        )
-
-
-def _gamma(text: str):
-    if text == "auto":
-        return "auto"
+    if not out.is_dir() or not any(out.iterdir()):
+        return set()
+    summary = out / "summary.json"
     try:
-        value = float(text)
-    except ValueError:
-        raise InputError(f"--gamma {text!r}; expected a positive number or 'auto'") from None
-    if not (np.isfinite(value) and value > 0):
-        raise InputError(f"--gamma {text!r}; expected a positive number or 'auto'")
-    return value
+        record = json.loads(summary.read_text())
+        ok = isinstance(record, dict) and record.get("written_by") == WRITTEN_BY
+    except (OSError, ValueError):
+        ok = False
+    if not ok:
+        raise InputError(
+            f"--out {str(out)!r} exists and is not an earlier pfnav plan (no summary.json "
+            f"written by {WRITTEN_BY!r}); expected a new or empty directory"
+        )
+    listed = record.get("outputs", [])
+    return {name for name in listed if name in OUTPUT_FILES and (out / name).is_file()}
 
 
 def run_plan(args, log) -> int:
-    from pfnav.experiments.terrains import PlanSettings, plan_to_goal
+    from pfnav.planning import PlanSettings, plan_to_goal
     from pfnav.terrain_io import discs_from_triples, load_grid, traversability_grid
 
     t_start = time.perf_counter()
     out = Path(args.out)
-    _check_out(out)
-    settings = PlanSettings(
-        n_rbf=args.rbf,
-        samples_per_rbf=args.samples_per_rbf,
-        seed=args.seed,
-        gamma=_gamma(args.gamma),
-        gamma_factor=args.gamma_factor,
-        speed=args.speed,
-        goal_radius=args.goal_radius,
-        start_radius=args.start_radius,
-    )
+    earlier = earlier_outputs(out)
+    settings = settings_from_args(PlanSettings, args)
     settings.check()
     obstacles = discs_from_triples(args.obstacle)
     log(f"reading terrain {args.terrain}")
@@ -333,7 +321,7 @@ def run_plan(args, log) -> int:
         },
     }
     log(f"writing {out}/path.csv, summary.json, plan.png")
-    _write_outputs(out, plan, summary, values, grid, obstacles, grid_path)
+    _write_outputs(out, earlier, plan, summary, values, grid, obstacles, grid_path)
     log(
         f"done: {'reached' if plan.reached else 'did NOT reach'} the goal; int b ds "
         f"{plan.traversability:.4g}, length {plan.length:.4g}, time {plan.time:.4g} s, "
@@ -342,7 +330,13 @@ def run_plan(args, log) -> int:
     return 0 if plan.reached else 1
 
 
-def _write_outputs(out: Path, plan, summary, values, grid, obstacles, grid_path) -> None:
+def _write_outputs(out: Path, earlier: set[str], plan, summary, values, grid, obstacles, grid_path):
+    """Write every output into a temporary directory beside ``out``, then move it in.
+
+    A new ``out`` is the renamed temporary directory (all or nothing). Into an earlier
+    plan each new file is moved with an atomic rename and the earlier plan's outputs that
+    this run does not write are removed; files pfnav did not write are never touched.
+    """
     from pfnav.io import write_json_atomic
 
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -353,18 +347,23 @@ def _write_outputs(out: Path, plan, summary, values, grid, obstacles, grid_path)
             w.writerow(["t", "x1", "x2", "u1", "u2"])
             for t, x, u in zip(plan.t, plan.path, plan.controls, strict=True):
                 w.writerow([f"{t:.6g}", f"{x[0]:.9g}", f"{x[1]:.9g}", f"{u[0]:.6g}", f"{u[1]:.6g}"])
-        write_json_atomic(tmp / "summary.json", summary)
         _plot(tmp / "plan.png", plan, summary, values, grid, obstacles, grid_path)
-        if out.exists():
-            old = out.with_name(f".{out.name}.old-{os.getpid()}")
-            out.rename(old)
+        written = sorted(p.name for p in tmp.iterdir()) + ["summary.json"]
+        write_json_atomic(
+            tmp / "summary.json", {"written_by": WRITTEN_BY, "outputs": written, **summary}
+        )
+        if not out.exists():
             tmp.rename(out)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            tmp.rename(out)
-    except BaseException:
+            return
+        out.mkdir(exist_ok=True)
+        for name in written:  # summary.json last: it marks the directory as a complete plan
+            if name != "summary.json":
+                os.replace(tmp / name, out / name)
+        for name in earlier - set(written):
+            (out / name).unlink(missing_ok=True)
+        os.replace(tmp / "summary.json", out / "summary.json")
+    finally:
         shutil.rmtree(tmp, ignore_errors=True)
-        raise
 
 
 def _plot(path, plan, summary, values, grid, obstacles, grid_path) -> None:
@@ -374,7 +373,7 @@ def _plot(path, plan, summary, values, grid, obstacles, grid_path) -> None:
     import matplotlib.pyplot as plt
     from matplotlib.patches import Circle
 
-    from pfnav.experiments.terrains import cell_edges
+    from pfnav.terrain_io import cell_edges
 
     ext = grid.extent
     fig, ax = plt.subplots(figsize=(7, 6.2), layout="constrained")

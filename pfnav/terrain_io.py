@@ -411,6 +411,14 @@ def traversability_grid(
     return values
 
 
+def cell_edges(values, extent) -> tuple[float, float, float, float]:
+    """``imshow`` extent (outer cell edges) of a grid whose centres span ``extent``."""
+    n1, n2 = np.shape(values)
+    h1 = 0.5 * (extent[1] - extent[0]) / (n1 - 1)
+    h2 = 0.5 * (extent[3] - extent[2]) / (n2 - 1)
+    return (extent[0] - h1, extent[1] + h1, extent[2] - h2, extent[3] + h2)
+
+
 # -- hard obstacles ----------------------------------------------------------------------------
 class MaskObstacle:
     """Hard obstacle given as a boolean mask of grid cells, usable wherever a Disc is.

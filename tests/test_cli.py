@@ -320,8 +320,63 @@ def test_out_that_is_not_an_earlier_plan_is_refused(terrain_csv, tmp_path, capsy
     out.mkdir()
     (out / "thesis.tex").write_text("keep me")
     code, _, err = _run(_plan(terrain_csv, out), capsys)
-    assert code == 2 and "exists and is not an earlier pfnav plan" in err
+    _assert_refused(code, err, "exists and is not an earlier pfnav plan")
+    assert sorted(p.name for p in out.iterdir()) == ["thesis.tex"]
     assert (out / "thesis.tex").read_text() == "keep me"
+    # a summary.json that pfnav did not write does not make it a plan either
+    (out / "summary.json").write_text('{"mine": true}')
+    code, _, err = _run(_plan(terrain_csv, out), capsys)
+    _assert_refused(code, err, "exists and is not an earlier pfnav plan")
+    assert (out / "summary.json").read_text() == '{"mine": true}'
+    (out / "summary.json").write_text("not json")
+    code, _, err = _run(_plan(terrain_csv, out), capsys)
+    _assert_refused(code, err, "exists and is not an earlier pfnav plan")
+    f = tmp_path / "file"
+    f.write_text("x")
+    code, _, err = _run(_plan(terrain_csv, f), capsys)
+    _assert_refused(code, err, "is a file; expected a directory path")
+    assert f.read_text() == "x"
+
+
+def _assert_refused(code, err, pattern):
+    lines = [ln for ln in err.strip().splitlines() if not ln.startswith("[pfnav] ")]
+    assert code == 2 and len(lines) == 1 and re.search(pattern, lines[0]), err
+
+
+def test_rerun_keeps_the_users_files(terrain_csv, tmp_path, capsys):
+    """Issue 11 item 6: a file the user added to DIR survives the next plan into DIR."""
+    out = tmp_path / "run"
+    code, _, err = _run(_plan(terrain_csv, out, "--quiet"), capsys)
+    assert code == 0, err
+    first = json.loads((out / "summary.json").read_text())
+    assert first["written_by"] == "pfnav plan"
+    assert first["outputs"] == ["path.csv", "plan.png", "summary.json"]
+    (out / "notes.txt").write_text("my notes")
+    (out / "sub").mkdir()
+    (out / "sub" / "data.csv").write_text("1,2\n")
+    (out / "path.geojson").write_text("user's own, not listed by the earlier plan")
+    before = (out / "path.csv").read_text()
+    code, _, err = _run(_plan(terrain_csv, out, "--quiet", "--seed", "3"), capsys)
+    assert code == 0, err
+    assert (out / "notes.txt").read_text() == "my notes"
+    assert (out / "sub" / "data.csv").read_text() == "1,2\n"
+    assert (out / "path.geojson").read_text().startswith("user's own")
+    assert (out / "path.csv").read_text() != before  # pfnav's own output was replaced
+    assert sorted(p.name for p in out.iterdir()) == [
+        "notes.txt",
+        "path.csv",
+        "path.geojson",
+        "plan.png",
+        "sub",
+        "summary.json",
+    ]
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".run.")]
+    # a failed rerun (bad input) leaves the earlier plan and the user's files as they were
+    summary = (out / "summary.json").read_text()
+    code, _, _ = _run(_plan(terrain_csv, out, "--gamma", "-1"), capsys)
+    assert code == 2
+    assert (out / "summary.json").read_text() == summary
+    assert (out / "notes.txt").read_text() == "my notes"
 
 
 def test_obstacle_mask_from_npz_is_avoided_and_can_block(tmp_path, capsys):

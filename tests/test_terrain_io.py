@@ -1,10 +1,12 @@
-"""Terrain input (pfnav.terrain_io) and the terrain planners (pfnav.experiments.terrains)."""
+"""Terrain input (pfnav.terrain_io) and the terrain planners (pfnav.planning, pfnav.authors_variant, pfnav.experiments.terrains)."""
 
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from pfnav import authors_variant as A
+from pfnav import planning as P
 from pfnav.errors import InputError
 from pfnav.experiments import terrains as T
 from pfnav.program import build_problem, initial_density
@@ -288,7 +290,7 @@ def test_local_nonnegative_fit_matches_the_full_fit():
     )
     full = build_problem(basis, ops, initial_fit="nonnegative", **kw)
     fast = build_problem(basis, ops, initial_fit="projection", **kw)
-    m = T.local_nonnegative_fit(fast, basis, kw, 3)
+    m = P.local_nonnegative_fit(fast, basis, kw, 3)
     assert np.count_nonzero(m > 1e-6 * m.max()) < 30
     np.testing.assert_allclose(m, full.m, atol=1e-4 * full.m.max())
 
@@ -300,9 +302,9 @@ def small_penalty_problem():
 
     values = np.loadtxt(CSHAPE, delimiter=",").T[::2, ::2]  # 10 x 10 cells
     ext = (-2.5, 2.5, -2.5, 2.5)
-    st = T.AuthorsSettings(dis=6.0, n_samples=4000)
+    st = A.AuthorsSettings(dis=6.0, n_samples=4000)
     dom = Box(np.array([-2.5, -2.5]), np.array([2.5, 2.5]))
-    basis = T.authors_basis(dom, values.shape, st.dis)
+    basis = A.authors_basis(dom, values.shape, st.dis)
     ops = (
         TransferOperatorEstimator(basis, regularization=0.0)
         .fit(
@@ -312,14 +314,14 @@ def small_penalty_problem():
         )
         .model_
     )
-    return T.build_penalty_problem(
+    return A.build_penalty_problem(
         basis, ops, (-0.8, 0.1), (1.6, 0.1), GridTraversability(values, ext), st
     ), basis
 
 
 def test_authors_basis_width():
     dom = Box(np.array([-3.5, -3.5]), np.array([3.5, 3.5]))
-    basis = T.authors_basis(dom, (28, 28), 10.5)
+    basis = A.authors_basis(dom, (28, 28), 10.5)
     s = 0.49 * 10.5 / 27
     x = np.array([[0.1, 0.2]])
     c = basis.centres
@@ -330,10 +332,10 @@ def test_authors_basis_width():
 
 def test_penalty_program_against_its_reference(small_penalty_problem):
     pp, _ = small_penalty_problem
-    fast = T.solve_penalty(pp)
-    ref = T.solve_penalty_reference(pp)
+    fast = A.solve_penalty(pp)
+    ref = A.solve_penalty_reference(pp)
     assert fast.success and ref.success
-    obj_fast, obj_ref = T.penalty_objective(pp, fast), T.penalty_objective(pp, ref)
+    obj_fast, obj_ref = A.penalty_objective(pp, fast), A.penalty_objective(pp, ref)
     assert obj_fast == pytest.approx(fast.objective, rel=1e-5)
     assert obj_fast == pytest.approx(obj_ref, rel=1e-5)
     # constraints: |w| <= 0.3 v and -dt (M0 v + sum Mj wj) >= h
@@ -349,29 +351,29 @@ def test_penalty_program_against_its_reference(small_penalty_problem):
 def test_plan_to_goal_rejects_bad_geometry():
     values = np.full((12, 12), 0.1)
     ext = (0.0, 6.0, 0.0, 6.0)
-    small = T.PlanSettings(n_rbf=8)
+    small = P.PlanSettings(n_rbf=8)
     with pytest.raises(InputError, match="start \\(7, 1\\) lies outside the terrain's extent"):
-        T.plan_to_goal(values, ext, (7, 1), (5, 5), settings=small, log=None)
+        P.plan_to_goal(values, ext, (7, 1), (5, 5), settings=small, log=None)
     with pytest.raises(InputError, match="goal \\(5, 5\\) lies inside the obstacle"):
-        T.plan_to_goal(
+        P.plan_to_goal(
             values, ext, (1, 1), (5, 5), obstacles=[Disc((5, 5), 0.5)], settings=small, log=None
         )
     with pytest.raises(InputError, match="lies inside the goal disc"):
-        T.plan_to_goal(values, ext, (1, 1), (1.2, 1.2), settings=small, log=None)
+        P.plan_to_goal(values, ext, (1, 1), (1.2, 1.2), settings=small, log=None)
     with pytest.raises(InputError, match="leaves no RBF centre"):
-        T.plan_to_goal(
-            values, ext, (1, 1), (5, 5), settings=T.PlanSettings(n_rbf=8, goal_radius=0.3), log=None
+        P.plan_to_goal(
+            values, ext, (1, 1), (5, 5), settings=P.PlanSettings(n_rbf=8, goal_radius=0.3), log=None
         )
     with pytest.raises(InputError, match="--rbf 2; expected an integer >= 4"):
-        T.plan_to_goal(values, ext, (1, 1), (5, 5), settings=T.PlanSettings(n_rbf=2), log=None)
+        P.plan_to_goal(values, ext, (1, 1), (5, 5), settings=P.PlanSettings(n_rbf=2), log=None)
 
 
 def test_planning_frame_round_trip():
-    f = T.PlanningFrame(np.array([10.0, -5.0]), 0.25, 2.0)
+    f = P.PlanningFrame(np.array([10.0, -5.0]), 0.25, 2.0)
     x = np.array([[12.0, -1.0], [10.0, -5.0]])
     np.testing.assert_allclose(f.from_frame(f.to_frame(x)), x)
     assert f.time_factor == 2.0  # tau / (scale * speed)
-    assert T.basis_shape((0, 30, 0, 15), 20) == (20, 10)
+    assert P.basis_shape((0, 30, 0, 15), 20) == (20, 10)
     assert T.grid_time(np.array([[0, 0], [3, 1], [3, 5]]), 2.0) == pytest.approx(3.5)
 
 

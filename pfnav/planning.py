@@ -1,0 +1,649 @@
+"""Planning to a goal on a traversability grid: :func:`plan_to_goal` (the paper's formulation).
+
+:func:`plan_to_goal` (pfnav's program)
+    Sink (centres more than ``sink_margin_spacings`` spacings inside the goal disc dropped),
+    obstacles as ``v_k = 0`` (discs and/or a cell mask, inflated by one spacing), control
+    bounds ``|w_jk| <= L v_k``, perspective cost with ``c_k = int psi_k``, the traversability
+    budget ``d2 v <= gamma``, no outflow through the domain's faces, ratio feedback
+    ``u = Psi^T w / Psi^T v``. ``h0`` is uniform on a disc of ``start_radius`` (default one
+    RBF spacing) around the start, fitted with non-negative coefficients; the closed loop
+    runs from the start point itself.
+
+Planning frame. :func:`plan_to_goal` works in any length unit: it maps the extent to a
+frame whose longer side is ``frame_size`` (7, as the authors' hill_and_pit domain) and
+the speed bound to 1, where the pipeline's ``dt = 0.01`` and sampling density are tuned,
+and maps the result back: positions in the file's units, times in seconds for a vehicle
+with ``|u_j| <= speed`` (file units per second), ``gamma`` and ``∫ b dt`` in b x seconds.
+Because the single integrator is scale-free this changes nothing but the conditioning.
+
+Every path is scored by one metric: ``∫ b ds`` of the bilinear map along the path
+(:func:`pfnav.path_metrics.line_integral`), its length, and its time.
+
+Settings. Each field of :class:`PlanSettings` carries its help text (and, for those the
+command line exposes, its ``--flag``) in ``dataclasses.field(metadata=...)``:
+:mod:`pfnav.cli` builds its options from them, so a default and its help are written once.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pfnav.basis import GaussianRBFGrid
+from pfnav.dynamics import SingleIntegrator, generate_snapshots
+from pfnav.errors import InfeasibleProblemError, InputError
+from pfnav.feedback import DensityFeedback
+from pfnav.operators import TransferOperatorEstimator
+from pfnav.path_metrics import line_integral, path_length
+from pfnav.planners import grid_optimum
+from pfnav.program import (
+    NavigationProblem,
+    NavigationSolution,
+    build_problem,
+    initial_coefficients,
+    initial_density,
+    minimum_gamma,
+    solve,
+)
+from pfnav.sets import Box, Disc
+from pfnav.simulate import simulate
+from pfnav.terrain import GridTraversability, ZeroOnTarget, check_traversability_values
+from pfnav.terrain_io import MaskObstacle, check_extent, obstacle_cells
+
+
+def log_stderr(message: str) -> None:
+    """The default progress sink: one ``[pfnav] ...`` line on stderr."""
+    print(f"[pfnav] {message}", file=sys.stderr, flush=True)
+
+
+def setting(default, help: str, flag: str | None = None, **cli):
+    """A settings field whose ``metadata`` holds its help text and command-line option.
+
+    ``cli`` may give ``metavar``, ``type`` (argparse's, for a ``None`` default),
+    ``choices``, ``parse`` (a converter applied after argparse that raises
+    :class:`InputError`) and ``default_text`` (how the help states a ``None`` default).
+    """
+    return field(default=default, metadata={"help": help, "flag": flag, **cli})
+
+
+def parse_gamma(text):
+    """``"auto"`` or a positive number (the ``--gamma`` option)."""
+    if text == "auto":
+        return "auto"
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        raise InputError(f"--gamma {text!r}; expected a positive number or 'auto'") from None
+    if not (np.isfinite(value) and value > 0):
+        raise InputError(f"--gamma {text!r}; expected a positive number or 'auto'")
+    return value
+
+
+# -- settings ---------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class PlanSettings:
+    """Settings of :func:`plan_to_goal` (every one is a config key / CLI option).
+
+    Lengths marked *file units* are in the terrain's units; the rest are in basis spacings
+    or in the planning frame (module docstring).
+    """
+
+    n_rbf: int = setting(
+        25,
+        "RBF centres along the extent's longer side, the other side in proportion",
+        "--rbf",
+        metavar="N",
+    )
+    sigma_factor: float = setting(0.5, "sigma = factor x spacing (paper Sec. V)")
+    cutoff: float = setting(4.0, "RBFs truncated beyond this many sigma")
+    samples_per_rbf: int = setting(
+        40, "snapshot samples per RBF (Sobol, seeded)", "--samples-per-rbf", metavar="Q"
+    )
+    seed: int = setting(0, "seed of the snapshot samples", "--seed", metavar="S")
+    dt: float = setting(0.01, "frame time step of the snapshots and of the closed loop")
+    regularization: float = setting(
+        1.0e-3, "Tikhonov weight of EDMD (see config comment: essential)"
+    )
+    drop_tolerance: float = setting(1.0e-3, "generator entries below this fraction are dropped")
+    gamma: float | str = setting(
+        "auto",
+        "budget of the expected accumulated traversability E[∫ b dt] (b x seconds), or "
+        "'auto' = gamma factor x the smallest feasible value",
+        "--gamma",
+        metavar="G",
+        parse=parse_gamma,
+    )
+    gamma_factor: float = setting(1.2, "factor of --gamma auto", "--gamma-factor", metavar="F")
+    speed: float = setting(
+        1.0,
+        "speed bound |u_j| <= V per axis, file units per second",
+        "--speed",
+        metavar="V",
+    )
+    goal_radius: float | None = setting(
+        None,
+        "radius of the goal disc, file units",
+        "--goal-radius",
+        metavar="R",
+        type=float,
+        default_text="2.5 RBF spacings",
+        group="task",
+    )
+    start_radius: float | None = setting(
+        None,
+        "h0 is uniform on a disc of this radius around the start, file units",
+        "--start-radius",
+        metavar="R",
+        type=float,
+        default_text="one RBF spacing",
+        group="task",
+    )
+    sink_margin_spacings: float = setting(
+        1.0, "sink: centres more than this many spacings inside the goal disc"
+    )
+    obstacle_margin_spacings: float = setting(1.0, "obstacles inflated by this many spacings")
+    boundary_layers: int = setting(2, "layers of centres at each face with no outward flux")
+    quadrature_per_spacing: int | None = setting(
+        None, "quadrature nodes per spacing (None: fine enough to see every grid cell)"
+    )
+    q_weight: float = setting(1.0, "weight of the distance-to-sink cost")
+    control_weight: float = setting(1.0, "weight of the control cost")
+    t_max_factor: float = setting(
+        3.0, "closed-loop time limit: factor x (w1 + w2) / speed (frame units)"
+    )
+    frame_size: float = setting(7.0, "longer side of the planning frame")
+    solver: str = setting("CLARABEL", "cvxpy solver")
+
+    @classmethod
+    def from_config(cls, spec: dict | None) -> PlanSettings:
+        spec = dict(spec or {})
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(spec) - names)
+        if unknown:
+            raise InputError(
+                f"unknown plan settings {unknown}; expected keys among {sorted(names)}"
+            )
+        return cls(**spec)
+
+    def check(self) -> None:
+        if int(self.n_rbf) < 4:
+            raise InputError(f"--rbf {self.n_rbf!r}; expected an integer >= 4")
+        if not (np.isfinite(self.speed) and self.speed > 0):
+            raise InputError(f"speed {self.speed!r}; expected a positive number")
+        if isinstance(self.gamma, str):
+            if self.gamma != "auto":
+                raise InputError(f"gamma {self.gamma!r}; expected a positive number or 'auto'")
+        elif not (np.isfinite(self.gamma) and self.gamma > 0):
+            raise InputError(f"gamma {self.gamma!r}; expected a positive number or 'auto'")
+        if not self.gamma_factor >= 1:
+            raise InputError(f"gamma factor {self.gamma_factor!r}; expected a number >= 1")
+        for name in ("goal_radius", "start_radius"):
+            val = getattr(self, name)
+            if val is not None and not (np.isfinite(val) and val > 0):
+                raise InputError(f"{name.replace('_', ' ')} {val!r}; expected a positive number")
+        if int(self.samples_per_rbf) < 1:
+            raise InputError(f"samples per RBF {self.samples_per_rbf!r}; expected an integer >= 1")
+
+
+# -- results ----------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class PlanningFrame:
+    """``y = scale (x - centre)``; time ``t = tau / (scale * speed)``; ``u = speed * u_frame``."""
+
+    centre: np.ndarray
+    scale: float
+    speed: float
+
+    @property
+    def time_factor(self) -> float:
+        return 1.0 / (self.scale * self.speed)
+
+    def to_frame(self, x) -> np.ndarray:
+        return (np.asarray(x, dtype=float) - self.centre) * self.scale
+
+    def from_frame(self, y) -> np.ndarray:
+        return self.centre + np.asarray(y, dtype=float) / self.scale
+
+    def extent(self, extent) -> tuple[float, float, float, float]:
+        lo = self.to_frame([extent[0], extent[2]])
+        hi = self.to_frame([extent[1], extent[3]])
+        return (float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]))
+
+
+@dataclass(frozen=True)
+class TerrainPlan:
+    """One planned and simulated path (file units; times in seconds).
+
+    Attributes
+    ----------
+    planner : str                  ``"pfnav"`` (paper) or ``"authors"`` (their code)
+    t : ndarray (K,)               sample times of the closed loop
+    path : ndarray (K, 2)          positions
+    controls : ndarray (K, 2)      velocity at each sample (file units per second)
+    reached, collided, left_domain : bool
+    time, length, traversability : float
+        travel time, arc length and ``∫ b ds`` of the path
+    traversability_dt : float      ``∫ b dt`` along the path (b x seconds)
+    predicted_traversability : float or None  ``d2 v`` (b x seconds; pfnav only)
+    gamma, min_gamma : float or None  budget used and smallest feasible (b x seconds)
+    solver_status : str
+    goal_radius, start_radius : float
+    basis_shape : tuple of int
+    n_samples : int
+    seconds : dict                 wall-clock seconds per stage and ``total``
+    solution : NavigationSolution  in frame coordinates
+    basis : GaussianRBFGrid        in frame coordinates
+    frame : PlanningFrame
+    """
+
+    planner: str
+    t: np.ndarray
+    path: np.ndarray
+    controls: np.ndarray
+    reached: bool
+    collided: bool
+    left_domain: bool
+    time: float
+    length: float
+    traversability: float
+    traversability_dt: float
+    predicted_traversability: float | None
+    gamma: float | None
+    min_gamma: float | None
+    solver_status: str
+    goal_radius: float
+    start_radius: float
+    basis_shape: tuple
+    n_samples: int
+    seconds: dict
+    solution: NavigationSolution = field(repr=False)
+    basis: GaussianRBFGrid = field(repr=False)
+    frame: PlanningFrame = field(repr=False)
+    feedback_form: str = "ratio"
+
+    @property
+    def success(self) -> bool:
+        return bool(self.reached and not self.collided)
+
+    def density(self, points) -> np.ndarray:
+        """The solved density ``rho = Psi^T v`` at points (file units), shape ``(N,)``."""
+        y = self.frame.to_frame(np.atleast_2d(points))
+        return np.asarray(self.basis.evaluate(y) @ self.solution.v)
+
+    def record(self) -> dict:
+        """The scalar results (JSON-ready)."""
+        return {
+            "planner": self.planner,
+            "reached": self.reached,
+            "collided": self.collided,
+            "left_domain": self.left_domain,
+            "success": self.success,
+            "traversability": self.traversability,
+            "length": self.length,
+            "time": self.time,
+            "traversability_dt": self.traversability_dt,
+            "predicted_traversability": self.predicted_traversability,
+            "gamma": self.gamma,
+            "min_gamma": self.min_gamma,
+            "solver_status": self.solver_status,
+            "solver": self.solution.solver,
+            "obstacle_mass": self.solution.obstacle_mass,
+            "max_abs_u": float(np.nanmax(np.abs(self.controls))) if self.controls.size else 0.0,
+            "feedback": self.feedback_form,
+            "goal_radius": self.goal_radius,
+            "start_radius": self.start_radius,
+            "basis_shape": list(self.basis_shape),
+            "n_rbf": int(np.prod(self.basis_shape)),
+            "n_samples": self.n_samples,
+            "frame_scale": self.frame.scale,
+            "seconds": self.seconds,
+        }
+
+
+# -- input checks -----------------------------------------------------------------------------
+def check_point(p, name: str) -> np.ndarray:
+    arr = np.asarray(p, dtype=float).ravel()
+    if arr.size != 2 or not np.all(np.isfinite(arr)):
+        raise InputError(
+            f"{name} {np.asarray(p).ravel().tolist()}; expected two finite numbers X Y"
+        )
+    return arr
+
+
+def check_inside_extent(p: np.ndarray, name: str, extent) -> None:
+    x1min, x1max, x2min, x2max = extent
+    if not (x1min <= p[0] <= x1max and x2min <= p[1] <= x2max):
+        raise InputError(
+            f"{name} ({p[0]:g}, {p[1]:g}) lies outside the terrain's extent "
+            f"[{x1min:g}, {x1max:g}] x [{x2min:g}, {x2max:g}]; expected a point inside it"
+        )
+
+
+def check_not_in_obstacles(p: np.ndarray, name: str, obstacles, mask_obstacle) -> None:
+    for obs in obstacles:
+        if obs.contains(p)[0]:
+            raise InputError(
+                f"{name} ({p[0]:g}, {p[1]:g}) lies inside the obstacle centred at "
+                f"({obs.centre[0]:g}, {obs.centre[1]:g}) with radius {obs.radius:g}; "
+                "expected a point outside every obstacle"
+            )
+    if mask_obstacle is not None and mask_obstacle.contains(p)[0]:
+        raise InputError(
+            f"{name} ({p[0]:g}, {p[1]:g}) lies in a cell of the obstacle mask; expected a free cell"
+        )
+
+
+def basis_shape(extent, n_rbf: int) -> tuple[int, int]:
+    """``n_rbf`` centres along the longer side, the other side in proportion (>= 4)."""
+    w1, w2 = extent[1] - extent[0], extent[3] - extent[2]
+    longer = max(w1, w2)
+    return tuple(max(4, int(round(n_rbf * w / longer))) for w in (w1, w2))
+
+
+# -- the paper's formulation --------------------------------------------------------------------
+def plan_to_goal(
+    values,
+    extent,
+    start,
+    goal,
+    *,
+    obstacles: Sequence[Disc] = (),
+    obstacle_mask=None,
+    settings: PlanSettings | None = None,
+    log: Callable[[str], None] | None = log_stderr,
+) -> tuple[TerrainPlan, object]:
+    """Plan with pfnav's program from ``start`` to the goal disc (module docstring).
+
+    Parameters
+    ----------
+    values : array_like, shape (n1, n2)
+        Traversability cells (finite, >= 0), axis 0 along x1.
+    extent : (x1_min, x1_max, x2_min, x2_max)
+    start, goal : (2,) points in file units
+    obstacles : discs in file units
+    obstacle_mask : bool array (n1, n2) or None
+    settings : PlanSettings
+    log : callable or None
+        Receives one progress line per stage.
+
+    Returns
+    -------
+    plan : TerrainPlan
+    grid_path : pfnav.planners.PlannedPath
+        The grid optimum of ``∫ b ds`` on the same cells (also the reachability check).
+
+    Raises
+    ------
+    InputError
+        Bad values, start or goal outside the extent or inside an obstacle, a goal that
+        cannot be reached, or a gamma below the smallest feasible one.
+    """
+    s = settings or PlanSettings()
+    s.check()
+    say = log or (lambda msg: None)
+    t_all = time.perf_counter()
+    seconds = {}
+    values = check_traversability_values(values, "traversability grid")
+    if values.ndim != 2 or min(values.shape) < 2:
+        raise InputError(
+            f"traversability grid has shape {values.shape}; expected (n1, n2) >= 2 x 2"
+        )
+    extent = check_extent(extent)
+    start, goal = check_point(start, "start"), check_point(goal, "goal")
+    obstacles = tuple(obstacles)
+    mask_obs = None
+    if obstacle_mask is not None:
+        obstacle_mask = np.asarray(obstacle_mask)
+        if obstacle_mask.shape != values.shape or obstacle_mask.dtype != bool:
+            raise InputError(
+                f"obstacle mask has shape {obstacle_mask.shape} and dtype {obstacle_mask.dtype}; "
+                f"expected a boolean array of shape {values.shape}"
+            )
+        mask_obs = MaskObstacle(obstacle_mask, extent)
+    check_inside_extent(start, "start", extent)
+    check_inside_extent(goal, "goal", extent)
+    check_not_in_obstacles(start, "start", obstacles, mask_obs)
+    check_not_in_obstacles(goal, "goal", obstacles, mask_obs)
+
+    widths = (extent[1] - extent[0], extent[3] - extent[2])
+    frame = PlanningFrame(
+        np.array([0.5 * (extent[0] + extent[1]), 0.5 * (extent[2] + extent[3])]),
+        s.frame_size / max(widths),
+        float(s.speed),
+    )
+    fext = frame.extent(extent)
+    domain = Box(np.array([fext[0], fext[2]]), np.array([fext[1], fext[3]]))
+    shape = basis_shape(extent, int(s.n_rbf))
+    basis = GaussianRBFGrid(domain, shape, s.sigma_factor, s.cutoff)
+    spacing = float(basis.spacing.max())  # frame units
+    goal_r = s.goal_radius if s.goal_radius is not None else 2.5 * spacing / frame.scale
+    start_r = s.start_radius if s.start_radius is not None else spacing / frame.scale
+    if np.linalg.norm(start - goal) <= goal_r:
+        raise InputError(
+            f"start ({start[0]:g}, {start[1]:g}) lies inside the goal disc of radius {goal_r:g} "
+            f"around ({goal[0]:g}, {goal[1]:g}); expected a start outside it"
+        )
+    target = Disc(frame.to_frame(goal), goal_r * frame.scale)
+    sink_margin = -s.sink_margin_spacings * spacing
+    if not np.any(target.contains(basis.centres, margin=sink_margin)):
+        raise InputError(
+            f"goal radius {goal_r:g} leaves no RBF centre more than "
+            f"{s.sink_margin_spacings:g} spacing ({s.sink_margin_spacings * spacing / frame.scale:g}) "
+            f"inside the goal disc, so the program has no sink; expected a goal radius of at "
+            f"least {(s.sink_margin_spacings + 0.75) * spacing / frame.scale:.3g} or a larger --rbf"
+        )
+
+    # reachability on the grid graph (and the baseline): fast, before any learning
+    t0 = time.perf_counter()
+    blocked = obstacle_cells(values.shape, extent, obstacles, obstacle_mask)
+    grid_path = grid_optimum(values, extent, start, goal, goal_r, blocked=blocked)
+    seconds["grid_optimum"] = time.perf_counter() - t0
+    say(
+        f"grid optimum: graph cost {grid_path.objective:.4g} on {values.shape[0]} x {values.shape[1]} cells"
+    )
+
+    f_obstacles = [Disc(frame.to_frame(o.centre), o.radius * frame.scale) for o in obstacles]
+    if obstacle_mask is not None:
+        f_obstacles.append(MaskObstacle(obstacle_mask, fext))
+    base = GridTraversability(values, fext)
+    b_frame = ZeroOnTarget(base, target, 0.0)  # b = 0 on XT (the paper's definition)
+
+    dyn = SingleIntegrator()
+    t0 = time.perf_counter()
+    n_samples = int(s.samples_per_rbf) * basis.size
+    data = generate_snapshots(dyn, domain, n_samples, s.dt, seed=int(s.seed), sampling="sobol")
+    seconds["snapshots"] = time.perf_counter() - t0
+    say(f"snapshots: {n_samples} samples ({seconds['snapshots']:.2f} s)")
+    t0 = time.perf_counter()
+    ops = (
+        TransferOperatorEstimator(basis, "ansdmd", s.regularization, s.drop_tolerance)
+        .fit(data)
+        .model_
+    )
+    seconds["operators"] = time.perf_counter() - t0
+    say(f"operators: {shape[0]} x {shape[1]} RBFs, A-NSDMD ({seconds['operators']:.2f} s)")
+
+    cell = min(widths[0] / (values.shape[0] - 1), widths[1] / (values.shape[1] - 1))
+    quad = s.quadrature_per_spacing or int(np.clip(math.ceil(spacing / (cell * frame.scale)), 3, 8))
+    kw = dict(
+        initial=initial_density([Disc(frame.to_frame(start), start_r * frame.scale)]),
+        target=target,
+        obstacles=f_obstacles,
+        traversability=b_frame,
+        control_bound=1.0,
+        control_weight=s.control_weight,
+        q_weight=s.q_weight,
+        obstacle_margin=s.obstacle_margin_spacings * spacing,
+        sink_margin=sink_margin,
+        quadrature_per_spacing=quad,
+        dynamics=dyn,
+        boundary_layers=int(s.boundary_layers),
+        initial_fit="projection",  # replaced by local_nonnegative_fit below
+    )
+    t0 = time.perf_counter()
+    problem = build_problem(basis, ops, gamma=None, **kw)
+    problem = dataclasses.replace(problem, m=local_nonnegative_fit(problem, basis, kw, quad))
+    g_min = minimum_gamma(problem, s.solver)
+    seconds["min_gamma"] = time.perf_counter() - t0
+    tf = frame.time_factor
+    if g_min is None:
+        raise InputError(
+            f"goal ({goal[0]:g}, {goal[1]:g}) cannot be reached from start "
+            f"({start[0]:g}, {start[1]:g}) by the learned dynamics: the program is infeasible "
+            "even without a traversability budget (start or goal too close to an obstacle, or "
+            "a passage narrower than the obstacle margin); expected a reachable goal"
+        )
+    say(f"smallest feasible gamma: {g_min * tf:.4g} b*s ({seconds['min_gamma']:.2f} s)")
+    if s.gamma == "auto":
+        gamma_frame = s.gamma_factor * g_min
+    else:
+        gamma_frame = float(s.gamma) / tf
+        if gamma_frame < g_min * (1 + 1e-6):
+            raise InputError(
+                f"gamma={float(s.gamma):g} is infeasible: the smallest feasible gamma "
+                f"(expected accumulated traversability, b x seconds) is about {g_min * tf:.4g}; "
+                "expected a larger gamma or 'auto'"
+            )
+    problem = dataclasses.replace(problem, gamma=float(gamma_frame))
+    t0 = time.perf_counter()
+    sol = solve(problem, s.solver)
+    seconds["solve"] = time.perf_counter() - t0
+    say(
+        f"solution: {sol.status}, d2 v = {sol.traversability * tf:.4g} b*s ({seconds['solve']:.2f} s)"
+    )
+    if not sol.success:
+        raise InfeasibleProblemError(
+            f"the navigation program was not solved: {s.solver} returned '{sol.status}' with "
+            f"gamma {gamma_frame * tf:g}",
+            sol.status,
+        )
+
+    t0 = time.perf_counter()
+    fb = DensityFeedback(basis, sol.v, sol.w, "ratio")
+    t_max = s.t_max_factor * (fext[1] - fext[0] + fext[3] - fext[2])
+    res = simulate(
+        dyn,
+        fb,
+        frame.to_frame(start)[None],
+        domain=domain,
+        target=target,
+        obstacles=f_obstacles,
+        traversability=b_frame,
+        dt=s.dt,
+        t_max=t_max,
+    )
+    seconds["simulate"] = time.perf_counter() - t0
+    plan = closed_loop_plan(
+        "pfnav",
+        res,
+        fb,
+        frame,
+        values,
+        extent,
+        sol,
+        basis,
+        seconds,
+        t_all,
+        gamma=gamma_frame * tf,
+        min_gamma=g_min * tf,
+        goal_r=goal_r,
+        start_r=start_r,
+        n_samples=n_samples,
+        form="ratio",
+    )
+    say(
+        f"closed loop: {'reached' if plan.reached else 'did not reach'} the goal, "
+        f"int b ds {plan.traversability:.4g}, length {plan.length:.4g}, time {plan.time:.4g} s "
+        f"({seconds['simulate']:.2f} s)"
+    )
+    return plan, grid_path
+
+
+def local_nonnegative_fit(problem: NavigationProblem, basis, kw: dict, quad: int) -> np.ndarray:
+    """Non-negative least-squares coefficients of h0 (``initial_fit="nonnegative"`` of
+    :func:`pfnav.program.initial_coefficients`), computed on the few basis functions whose
+    support meets the small start disc and the quadrature nodes they cover.
+
+    Exact up to the basis cut-off: a function that does not meet ``supp h0`` only adds
+    error where it is positive, so its optimal coefficient is 0. On the DEM (30 x 28 RBFs,
+    54k nodes) this takes milliseconds instead of about 12 s for the fit over every node.
+    """
+    nodes, volume = basis.quadrature(quad)
+    target, sink_margin = kw["target"], kw["sink_margin"]
+    nodes = nodes[~target.contains(nodes, margin=sink_margin)]
+    h = kw["initial"](nodes)
+    reach = basis.cutoff * float(basis.sigma.max())
+    centres = basis.centres[problem.free]
+    support = nodes[h > 0]
+    lo, hi = support.min(axis=0) - reach, support.max(axis=0) + reach
+    near = np.flatnonzero(np.all((centres >= lo) & (centres <= hi), axis=1))
+    lo2, hi2 = lo - reach, hi + reach
+    local = np.all((nodes >= lo2) & (nodes <= hi2), axis=1)
+    h_local = h[local] / (h.sum() * volume)  # unit mass on X1, as build_problem normalises
+    psi = basis.evaluate(nodes[local])[:, problem.free[near]].tocsc()
+    m = np.zeros(problem.free.size)
+    m[near] = initial_coefficients(psi, h_local, volume, "nonnegative")
+    return m
+
+
+def closed_loop_plan(
+    planner,
+    res,
+    fb,
+    frame,
+    values,
+    extent,
+    sol,
+    basis,
+    seconds,
+    t_all,
+    *,
+    gamma,
+    min_gamma,
+    goal_r,
+    start_r,
+    n_samples,
+    form,
+) -> TerrainPlan:
+    m = res.metrics.iloc[0]
+    k = int(np.count_nonzero(np.isfinite(res.states[0, :, 0])))
+    y = res.states[0, :k]
+    u = res.controls[0, :k].copy()
+    u[-1] = fb(y[-1:])[0]  # the control the law gives at the final point
+    path = frame.from_frame(y)
+    b_map = GridTraversability(values, extent)
+    tf = frame.time_factor
+    seconds = {**seconds, "total": time.perf_counter() - t_all}
+    return TerrainPlan(
+        planner=planner,
+        t=res.t[:k] * tf,
+        path=path,
+        controls=u * frame.speed,
+        reached=bool(m["reached"]),
+        collided=bool(m["collided"]),
+        left_domain=bool(m["left_domain"]),
+        time=float(m["time"]) * tf,
+        length=path_length(path) if k > 1 else 0.0,
+        traversability=line_integral(path, b_map) if k > 1 else 0.0,
+        traversability_dt=float(m["int_b_dt"]) * tf,
+        # d2 v predicts E[int b dt] only for pfnav's unit-mass h0 (the authors' h is not)
+        predicted_traversability=float(sol.traversability) * tf if planner == "pfnav" else None,
+        gamma=gamma,
+        min_gamma=min_gamma,
+        solver_status=sol.status,
+        goal_radius=float(goal_r),
+        start_radius=float(start_r),
+        basis_shape=tuple(basis.shape),
+        n_samples=int(n_samples),
+        seconds=seconds,
+        solution=sol,
+        basis=basis,
+        frame=frame,
+        feedback_form=form,
+    )
