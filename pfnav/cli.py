@@ -5,10 +5,13 @@ traversability or elevation grid (:mod:`pfnav.terrain_io`), plans with pfnav's c
 program from a small disc around the start to the goal disc, runs the closed loop from
 the start point (:func:`pfnav.planning.plan_to_goal`) and writes
 
-``DIR/path.csv``      t, x1, x2, u1, u2 (seconds, file units, file units per second)
+``DIR/path.csv``      t, x1, x2, u1, u2 (seconds, file units, file units per second); for
+                      the car t, x1, x2, heading_deg, u1 (speed), u2 (yaw rate, rad/s)
 ``DIR/summary.json``  reached, collided, traversability (∫ b ds), length, time, seconds,
                       solver_status, gamma, ... and the grid optimum for comparison
 ``DIR/plan.png``      the map with the path
+``DIR/path.geojson``  the path as a LineString in the input's CRS, with properties
+                      reached, ∫ b ds, length, time, vehicle (only when the map has a CRS)
 
 Exit status: 0 when the closed loop reached the goal, 1 when it did not (the outputs are
 written) or the solver failed, 2 on bad input (one line on stderr naming the value and
@@ -30,6 +33,7 @@ import argparse
 import csv
 import dataclasses
 import json
+import math
 import os
 import shutil
 import sys
@@ -83,15 +87,19 @@ def build_parser() -> argparse.ArgumentParser:
         "--terrain",
         required=True,
         metavar="FILE",
-        help="grid file: .csv (comma-separated rows), .npy (2-D array) or .npz (one array "
+        help="map file: .csv (comma-separated rows), .npy (2-D array) or .npz (one array "
         "'traversability' or 'elevation'; optional 'extent', or matplotlib's 'xmin, xmax, "
-        "ymin, ymax'; optional boolean 'obstacle_mask'). Required.",
+        "ymin, ymax'; optional boolean 'obstacle_mask'); .tif/.tiff GeoTIFF (extent and CRS "
+        "from the file, nodata cells are obstacles; a geographic CRS is projected to local "
+        "metres); .yaml/.yml ROS map_server map with its PGM (occupied cells are obstacles, "
+        "grey level -> traversability as in pfnav.maps.ros). Required.",
     )
     g.add_argument(
         "--kind",
         choices=("traversability", "elevation"),
         default=None,
-        help="what the values are (default: the NPZ array's name; traversability for CSV/NPY)",
+        help="what the values are (default: the NPZ array's name; traversability for "
+        "CSV/NPY and ROS maps; elevation for GeoTIFF)",
     )
     g.add_argument(
         "--extent",
@@ -113,8 +121,22 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument(
         "--lonlat",
         action="store_true",
-        help="the extent is longitude/latitude in degrees: plan in km east/north of the "
-        "south-west corner (default: off)",
+        help="CSV/NPY/NPZ only: the extent is longitude/latitude in degrees: plan in km "
+        "east/north of the south-west corner (a flat local projection; a GeoTIFF's CRS is "
+        "used instead when known) (default: off)",
+    )
+    g.add_argument(
+        "--band",
+        type=int,
+        default=1,
+        metavar="N",
+        help="GeoTIFF only: the band to read, 1-based (default: 1)",
+    )
+    g.add_argument(
+        "--unknown",
+        choices=("obstacle", "free"),
+        default="obstacle",
+        help="ROS maps only: unknown cells are obstacles or free (default: obstacle)",
     )
     g.add_argument(
         "--normalise-max",
@@ -141,19 +163,28 @@ def build_parser() -> argparse.ArgumentParser:
     g = plan.add_argument_group("task")
     g.add_argument(
         "--start",
-        nargs=2,
+        nargs="+",
         type=float,
         required=True,
-        metavar=("X", "Y"),
-        help="start point in the file's units. Required.",
+        metavar="X Y [HEADING]",
+        help="start point in the map's coordinates (its CRS for a GeoTIFF); dubins: an "
+        "optional heading in degrees counter-clockwise from +x (left out: any heading, the "
+        "start density uniform on the circle). Required.",
     )
     g.add_argument(
         "--goal",
-        nargs=2,
+        nargs="+",
         type=float,
         required=True,
-        metavar=("X", "Y"),
-        help="centre of the goal disc in the file's units. Required.",
+        metavar="X Y [HEADING]",
+        help="centre of the goal disc in the map's coordinates; dubins: an optional goal "
+        "heading in degrees (within half a heading spacing). Required.",
+    )
+    g.add_argument(
+        "--lonlat-points",
+        action="store_true",
+        help="--start and --goal are LON LAT in degrees (WGS84), converted with the "
+        "GeoTIFF's CRS (default: off, they are in the map's CRS)",
     )
     g.add_argument(
         "--obstacle",
@@ -164,7 +195,11 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="X Y R",
         help="hard obstacle disc(s), as triples X Y R; repeatable (default: none)",
     )
-    groups = {"task": g, "planner": plan.add_argument_group("planner")}
+    groups = {
+        "task": g,
+        "vehicle": plan.add_argument_group("vehicle"),
+        "planner": plan.add_argument_group("planner"),
+    }
     add_settings_options(groups, PlanSettings)
     g = plan.add_argument_group("output")
     g.add_argument(
@@ -256,9 +291,38 @@ def earlier_outputs(out: Path) -> set[str]:
     return {name for name in listed if name in OUTPUT_FILES and (out / name).is_file()}
 
 
+def task_points(args, grid):
+    """Start and goal in planning coordinates (``--lonlat-points`` converts from degrees)
+    and the optional headings (degrees): ``(start, goal, start_heading, goal_heading)``."""
+    out = []
+    for name, raw in (("--start", args.start), ("--goal", args.goal)):
+        p = np.asarray(raw, dtype=float)
+        if p.size not in (2, 3):
+            raise InputError(
+                f"{name} {p.tolist()}; expected X Y or X Y HEADING (heading in degrees)"
+            )
+        if not np.all(np.isfinite(p[:2])):
+            raise InputError(f"{name} {p[:2].tolist()}; expected finite coordinates X Y")
+        if p.size == 3 and not np.isfinite(p[2]):
+            raise InputError(f"{name} heading {float(p[2])!r}; expected a finite angle in degrees")
+        out.append((p[:2], float(p[2]) if p.size == 3 else None))
+    (start, start_heading), (goal, goal_heading) = out
+    if args.lonlat_points:
+        if grid.georef is None:
+            raise InputError(
+                f"--lonlat-points but {Path(grid.source).name} has no coordinate reference "
+                "system; expected a GeoTIFF with a CRS, or --start and --goal in the map's "
+                "coordinates"
+            )
+        start = grid.georef.from_lonlat(start, "--start")
+        goal = grid.georef.from_lonlat(goal, "--goal")
+    return start, goal, start_heading, goal_heading
+
+
 def run_plan(args, log) -> int:
+    from pfnav.maps import MapOptions, read_map
     from pfnav.planning import PlanSettings, plan_to_goal
-    from pfnav.terrain_io import discs_from_triples, load_grid, traversability_grid
+    from pfnav.terrain_io import discs_from_triples, traversability_grid
 
     t_start = time.perf_counter()
     out = Path(args.out)
@@ -267,13 +331,18 @@ def run_plan(args, log) -> int:
     settings.check()
     obstacles = discs_from_triples(args.obstacle)
     log(f"reading terrain {args.terrain}")
-    grid = load_grid(
+    grid = read_map(
         args.terrain,
-        kind=args.kind,
-        extent=args.extent,
-        orientation=args.orientation,
-        lonlat=args.lonlat,
+        MapOptions(
+            kind=args.kind,
+            extent=None if args.extent is None else tuple(args.extent),
+            orientation=args.orientation,
+            lonlat=args.lonlat,
+            band=args.band,
+            unknown=args.unknown,
+        ),
     )
+    start, goal, start_heading, goal_heading = task_points(args, grid)
     values = traversability_grid(grid, args.weights, args.window, args.normalise_max)
     log(
         f"terrain: {grid.kind} grid {values.shape[0]} x {values.shape[1]} over "
@@ -283,10 +352,13 @@ def run_plan(args, log) -> int:
     plan, grid_path = plan_to_goal(
         values,
         grid.extent,
-        args.start,
-        args.goal,
+        start,
+        goal,
         obstacles=obstacles,
         obstacle_mask=grid.obstacle_mask,
+        obstacle_mask_label=grid.mask_label,
+        start_heading=start_heading,
+        goal_heading=goal_heading,
         settings=settings,
         log=log,
     )
@@ -310,9 +382,13 @@ def run_plan(args, log) -> int:
             "obstacle_mask_cells": int(grid.obstacle_mask.sum())
             if grid.obstacle_mask is not None
             else 0,
+            "crs": None if grid.georef is None else grid.georef.input_label,
+            "planning_crs": None if grid.georef is None else grid.georef.planning_crs,
         },
-        "start": list(map(float, args.start)),
-        "goal": list(map(float, args.goal)),
+        "start": list(map(float, start)),
+        "goal": list(map(float, goal)),
+        "start_heading": start_heading,
+        "goal_heading": goal_heading,
         "obstacles": [[*o.centre.tolist(), o.radius] for o in obstacles],
         "speed": settings.speed,
         "grid_optimum": {
@@ -344,10 +420,33 @@ def _write_outputs(out: Path, earlier: set[str], plan, summary, values, grid, ob
     try:
         with open(tmp / "path.csv", "w", newline="") as f:
             w = csv.writer(f)
-            w.writerow(["t", "x1", "x2", "u1", "u2"])
-            for t, x, u in zip(plan.t, plan.path, plan.controls, strict=True):
-                w.writerow([f"{t:.6g}", f"{x[0]:.9g}", f"{x[1]:.9g}", f"{u[0]:.6g}", f"{u[1]:.6g}"])
+            car = plan.headings is not None
+            w.writerow(["t", "x1", "x2", *(["heading_deg"] if car else []), "u1", "u2"])
+            for k, (t, x, u) in enumerate(zip(plan.t, plan.path, plan.controls, strict=True)):
+                head = [f"{math.degrees(plan.headings[k]):.9g}"] if car else []
+                w.writerow(
+                    [
+                        f"{t:.6g}",
+                        f"{x[0]:.12g}",
+                        f"{x[1]:.12g}",
+                        *head,
+                        f"{u[0]:.9g}",
+                        f"{u[1]:.9g}",
+                    ]
+                )
         _plot(tmp / "plan.png", plan, summary, values, grid, obstacles, grid_path)
+        if grid.georef is not None:
+            from pfnav.maps.georef import path_geojson
+
+            props = {
+                "reached": bool(plan.reached),
+                "traversability_int_b_ds": float(plan.traversability),
+                "length": float(plan.length),
+                "length_units": grid.units or "map units",
+                "time_s": float(plan.time),
+                "vehicle": summary["vehicle"],
+            }
+            write_json_atomic(tmp / "path.geojson", path_geojson(grid.georef, plan.path, props))
         written = sorted(p.name for p in tmp.iterdir()) + ["summary.json"]
         write_json_atomic(
             tmp / "summary.json", {"written_by": WRITTEN_BY, "outputs": written, **summary}
@@ -424,7 +523,8 @@ def _plot(path, plan, summary, values, grid, obstacles, grid_path) -> None:
     ax.set_ylabel(f"$x_2$ [{unit}]")
     ax.set_title(
         f"{Path(grid.source).name}: {'reached' if plan.reached else 'NOT reached'}, "
-        f"{plan.basis_shape[0]} x {plan.basis_shape[1]} RBFs, gamma {plan.gamma:.3g}",
+        f"{plan.vehicle}, {' x '.join(map(str, plan.basis_shape))} RBFs, {plan.operators}, "
+        f"gamma {'none' if plan.gamma is None else f'{plan.gamma:.3g}'}",
         fontsize=10,
     )
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), fontsize=8, frameon=False, ncol=2)

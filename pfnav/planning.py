@@ -158,6 +158,55 @@ class PlanSettings:
         3.0, "closed-loop time limit: factor x (w1 + w2) / speed (frame units)"
     )
     frame_size: float = setting(7.0, "longer side of the planning frame")
+    vehicle: str = setting(
+        "point",
+        "'point' moves in any direction (single integrator, |u_j| <= --speed per axis); "
+        "'dubins' is a car (x' = u1 (cos th, sin th), th' = u2; |u1| <= --speed, "
+        "|u2| <= --yaw-rate; forward only unless --reverse)",
+        "--vehicle",
+        choices=("point", "dubins"),
+        group="vehicle",
+    )
+    operators: str | None = setting(
+        None,
+        "operator backend: 'ansdmd', 'edmd', 'nsdmd' (the paper's Galerkin generators on "
+        "the RBFs) or 'upwind' (the project's upwind Markov chain; the only one for dubins)",
+        "--operators",
+        choices=("upwind", "ansdmd", "nsdmd", "edmd"),
+        type=str,
+        default_text="ansdmd for point, upwind for dubins",
+    )
+    yaw_rate: float = setting(
+        1.0, "dubins: yaw-rate bound |u2| <= W, rad/s", "--yaw-rate", metavar="W", group="vehicle"
+    )
+    turning_radius: float | None = setting(
+        None,
+        "dubins: smallest turning radius in map units (curvature |u2 / u1| <= 1/R; forward only)",
+        "--turning-radius",
+        metavar="R",
+        type=float,
+        default_text="none",
+        group="vehicle",
+    )
+    reverse: bool = setting(
+        False,
+        "dubins: allow backing up (u1 < 0); not with --turning-radius",
+        "--reverse",
+        action="store_true",
+        group="vehicle",
+    )
+    n_headings: int = setting(8, "dubins: RBF centres on the heading circle (45 degrees apart)")
+    chain_bandwidth: float = setting(0.5, "upwind chain: velocity kernel width / sigma")
+    chain_stencil: str = setting("diagonal", "upwind chain: 8-neighbour moves in position")
+    obstacle_layers: int = setting(
+        2, "upwind chain: layers of centres next to obstacles with no flux towards them"
+    )
+    loss_budget: float = setting(
+        0.05, "upwind chain, forward-only car: fraction of mass allowed into obstacles / out"
+    )
+    loss_penalty: float = setting(
+        300.0, "upwind chain, forward-only car: objective charge per unit of lost mass"
+    )
     solver: str = setting("CLARABEL", "cvxpy solver")
 
     @classmethod
@@ -240,6 +289,17 @@ class TerrainPlan:
     solution : NavigationSolution  in frame coordinates
     basis : GaussianRBFGrid        in frame coordinates
     frame : PlanningFrame
+    feedback_form : str            ``"ratio"`` or ``"coefficient"``
+    vehicle : str                  ``"point"`` or ``"dubins"``
+    operators : str                the operator backend (``"ansdmd"``, ``"upwind"``, ...)
+    headings : ndarray (K,) or None  the car's heading (rad, CCW from +x1); None for a point
+    max_curvature, curvature_bound : float or None
+        ``max |u2 / u1|`` along the path and ``1 / turning radius`` (1 / file units; car only)
+    runs_reached, n_runs : int     closed loops that reached, of those run (one per start
+                                   heading when the heading is free)
+
+    ``controls`` are ``(u1, u2)``: velocities per axis for the point, forward speed (file
+    units per second) and yaw rate (rad/s) for the car.
     """
 
     planner: str
@@ -266,6 +326,13 @@ class TerrainPlan:
     basis: GaussianRBFGrid = field(repr=False)
     frame: PlanningFrame = field(repr=False)
     feedback_form: str = "ratio"
+    vehicle: str = "point"
+    operators: str = "ansdmd"
+    headings: np.ndarray | None = None
+    max_curvature: float | None = None
+    curvature_bound: float | None = None
+    runs_reached: int = 1
+    n_runs: int = 1
 
     @property
     def success(self) -> bool:
@@ -296,6 +363,12 @@ class TerrainPlan:
             "obstacle_mass": self.solution.obstacle_mass,
             "max_abs_u": float(np.nanmax(np.abs(self.controls))) if self.controls.size else 0.0,
             "feedback": self.feedback_form,
+            "vehicle": self.vehicle,
+            "operators": self.operators,
+            "max_curvature": self.max_curvature,
+            "curvature_bound": self.curvature_bound,
+            "runs_reached": self.runs_reached,
+            "n_runs": self.n_runs,
             "goal_radius": self.goal_radius,
             "start_radius": self.start_radius,
             "basis_shape": list(self.basis_shape),
@@ -335,7 +408,8 @@ def check_not_in_obstacles(p: np.ndarray, name: str, obstacles, mask_obstacle) -
             )
     if mask_obstacle is not None and mask_obstacle.contains(p)[0]:
         raise InputError(
-            f"{name} ({p[0]:g}, {p[1]:g}) lies in a cell of the obstacle mask; expected a free cell"
+            f"{name} ({p[0]:g}, {p[1]:g}) lies in a blocked cell ({mask_obstacle.label}); "
+            "expected a free cell"
         )
 
 
@@ -347,6 +421,295 @@ def basis_shape(extent, n_rbf: int) -> tuple[int, int]:
 
 
 # -- the paper's formulation --------------------------------------------------------------------
+# -- vehicles ---------------------------------------------------------------------------------
+#: a turning radius this small (frame units) makes ``C |u2| <= u1`` just ``u1 >= 0``: the
+#: forward-only car without a curvature limit (the program needs ``C > 0``)
+FORWARD_ONLY_RADIUS = 1e-6
+
+
+def wrap_angle(theta) -> np.ndarray:
+    """Angles in ``[-pi, pi)``."""
+    return (np.asarray(theta, dtype=float) + np.pi) % (2 * np.pi) - np.pi
+
+
+@dataclass(frozen=True)
+class HeadingDisc:
+    """A goal disc in position with the heading within ``tolerance`` of ``heading`` (rad).
+
+    ``contains(x, margin)`` shrinks or grows only the disc; the heading window is fixed.
+    """
+
+    disc: Disc
+    heading: float
+    tolerance: float
+
+    def contains(self, x, margin: float = 0.0) -> np.ndarray:
+        x = np.atleast_2d(np.asarray(x, dtype=float))
+        ok = np.abs(wrap_angle(x[:, 2] - self.heading)) <= self.tolerance
+        return self.disc.contains(x, margin) & ok
+
+    def signed_distance(self, x) -> np.ndarray:
+        return self.disc.signed_distance(x)
+
+
+class PointVehicle:
+    """The single integrator ``x' = u``, ``|u_j| <= speed`` per axis (today's behaviour)."""
+
+    name = "point"
+    default_operators = "ansdmd"
+
+    def __init__(self, settings: PlanSettings, frame: PlanningFrame):
+        self.s, self.frame = settings, frame
+
+    def check(self, start_heading, goal_heading) -> None:
+        if start_heading is not None or goal_heading is not None:
+            raise InputError(
+                "a heading was given for --vehicle point; expected X Y only (headings are "
+                "for --vehicle dubins)"
+            )
+
+    def dynamics(self):
+        return SingleIntegrator()
+
+    def domain(self, fext) -> Box:
+        return Box(np.array([fext[0], fext[2]]), np.array([fext[1], fext[3]]))
+
+    def shape(self, shape2) -> tuple:
+        return tuple(shape2)
+
+    def control_bound(self) -> np.ndarray:
+        return np.array([1.0, 1.0])
+
+    def curvature(self) -> float | None:
+        return None
+
+    def initial(self, start_frame, start_r_frame, start_heading, basis) -> Callable:
+        return initial_density([Disc(start_frame, start_r_frame)])
+
+    def target(self, goal_frame, goal_r_frame, goal_heading, basis):
+        return Disc(goal_frame, goal_r_frame)
+
+    def starts(self, start_frame, start_heading) -> np.ndarray:
+        return np.asarray(start_frame, dtype=float)[None]
+
+    def control_scale(self) -> np.ndarray:
+        """Frame controls -> file units per second (per control)."""
+        return np.array([self.frame.speed, self.frame.speed])
+
+
+class DubinsVehicle(PointVehicle):
+    """The Dubins car ``x1' = u1 cos th, x2' = u1 sin th, th' = u2`` (paper Example 2).
+
+    ``|u1| <= speed`` (forward only unless ``reverse``), ``|u2| <= yaw_rate``; with a
+    ``turning_radius`` R the curvature ``|u2 / u1| <= 1 / R`` (``C |u2| <= u1``, forward
+    only). The heading is a periodic coordinate with ``n_headings`` RBF centres. In the
+    planning frame ``u1`` is scaled by ``1 / speed`` and ``u2`` by ``1 / (scale speed)``.
+    """
+
+    name = "dubins"
+    default_operators = "upwind"
+
+    def check(self, start_heading, goal_heading) -> None:
+        s = self.s
+        if not (np.isfinite(s.yaw_rate) and s.yaw_rate > 0):
+            raise InputError(f"--yaw-rate {s.yaw_rate!r}; expected a positive number (rad/s)")
+        if s.turning_radius is not None and not (
+            np.isfinite(s.turning_radius) and s.turning_radius > 0
+        ):
+            raise InputError(
+                f"--turning-radius {s.turning_radius!r}; expected a positive number (map units)"
+            )
+        if s.turning_radius is not None and s.reverse:
+            raise InputError(
+                "--reverse with --turning-radius; expected one of them (the curvature limit "
+                "C |u2| <= u1 is for forward motion only)"
+            )
+        if int(s.n_headings) < 4:
+            raise InputError(f"n_headings {s.n_headings!r}; expected an integer >= 4")
+        for name, h in (("start", start_heading), ("goal", goal_heading)):
+            if h is not None and not np.isfinite(h):
+                raise InputError(f"{name} heading {h!r}; expected a finite angle in degrees")
+
+    def dynamics(self):
+        from pfnav.dynamics import DubinsCar
+
+        return DubinsCar()
+
+    def domain(self, fext) -> Box:
+        return Box(np.array([fext[0], fext[2], -np.pi]), np.array([fext[1], fext[3], np.pi]), (2,))
+
+    def shape(self, shape2) -> tuple:
+        return (*shape2, int(self.s.n_headings))
+
+    def control_bound(self) -> np.ndarray:
+        return np.array([1.0, self.s.yaw_rate / (self.frame.scale * self.frame.speed)])
+
+    def curvature(self) -> float | None:
+        if self.s.turning_radius is not None:
+            return float(self.s.turning_radius) * self.frame.scale
+        return None if self.s.reverse else FORWARD_ONLY_RADIUS
+
+    def _heading_window(self, basis) -> float:
+        return 0.5 * float(basis.spacing[2]) * (1 + 1e-9)
+
+    def initial(self, start_frame, start_r_frame, start_heading, basis) -> Callable:
+        disc = initial_density([Disc(start_frame, start_r_frame)])
+        if start_heading is None:
+            return disc  # headings uniform on the circle
+        th0, half = math.radians(start_heading), self._heading_window(basis)
+
+        def h0(x):
+            x = np.atleast_2d(x)
+            return disc(x) * (np.abs(wrap_angle(x[:, 2] - th0)) <= half)
+
+        return h0
+
+    def target(self, goal_frame, goal_r_frame, goal_heading, basis):
+        disc = Disc(goal_frame, goal_r_frame)
+        if goal_heading is None:
+            return disc
+        return HeadingDisc(disc, math.radians(goal_heading), self._heading_window(basis))
+
+    def starts(self, start_frame, start_heading) -> np.ndarray:
+        if start_heading is not None:
+            headings = np.array([math.radians(start_heading)])
+        else:  # one closed loop per heading centre: the plan is for any heading
+            headings = -np.pi + 2 * np.pi * np.arange(int(self.s.n_headings)) / self.s.n_headings
+        x = np.tile(np.asarray(start_frame, dtype=float), (headings.size, 1))
+        return np.column_stack([x, wrap_angle(headings)])
+
+    def control_scale(self) -> np.ndarray:
+        return np.array([self.frame.speed, self.frame.scale * self.frame.speed])
+
+
+#: --vehicle name -> its class
+VEHICLES = {v.name: v for v in (PointVehicle, DubinsVehicle)}
+
+
+# -- operator backends -------------------------------------------------------------------------
+class GalerkinBackend:
+    """EDMD / A-NSDMD / NSDMD generators on the RBFs (:mod:`pfnav.operators`) and the
+    paper's program (:mod:`pfnav.program`): ``h0`` fitted non-negatively, gamma "auto" =
+    ``gamma_factor`` x the smallest feasible gamma."""
+
+    def __init__(self, method: str, settings: PlanSettings):
+        self.method, self.s = method, settings
+
+    def label(self) -> str:
+        return {"ansdmd": "A-NSDMD", "edmd": "EDMD", "nsdmd": "NSDMD"}[self.method]
+
+    def fit(self, basis, data):
+        s = self.s
+        return (
+            TransferOperatorEstimator(basis, self.method, s.regularization, s.drop_tolerance)
+            .fit(data)
+            .model_
+        )
+
+    def solve(self, basis, ops, kw: dict, quad: int, gamma_of, say, seconds):
+        """Solve; ``gamma_of(g_min)`` turns the smallest feasible gamma (frame units, or
+        None when unknown) into the budget (or raises). Returns ``(solution, gamma,
+        g_min)`` in frame units."""
+        s = self.s
+        t0 = time.perf_counter()
+        kw = {**kw, "initial_fit": "projection"}  # replaced by local_nonnegative_fit below
+        problem = build_problem(basis, ops, gamma=None, **kw)
+        problem = dataclasses.replace(problem, m=local_nonnegative_fit(problem, basis, kw, quad))
+        g_min = minimum_gamma(problem, s.solver)
+        seconds["min_gamma"] = time.perf_counter() - t0
+        if g_min is None:
+            raise InputError(UNREACHABLE)
+        gamma = gamma_of(g_min)
+        problem = dataclasses.replace(problem, gamma=float(gamma))
+        t0 = time.perf_counter()
+        sol = solve(problem, s.solver)
+        seconds["solve"] = time.perf_counter() - t0
+        return sol, gamma, g_min
+
+
+class UpwindBackend:
+    """The project's upwind Markov chain (:mod:`pfnav.markov`): velocities at the centres
+    learned from the snapshots, non-negative rates, lost mass counted. gamma "auto" solves
+    without a budget (the chain has no smallest-feasible-gamma routine).
+
+    Every call into :mod:`pfnav.markov` is in this class (one place to follow its API).
+    """
+
+    method = "upwind"
+
+    def __init__(self, method: str, settings: PlanSettings):
+        self.s = settings
+
+    def label(self) -> str:
+        return "upwind Markov chain"
+
+    def fit(self, basis, data):
+        from pfnav.markov import UpwindMarkovEstimator
+
+        est = UpwindMarkovEstimator(basis, float(self.s.chain_bandwidth), self.s.chain_stencil)
+        return est.fit(data).fetch_model()
+
+    def solve(self, basis, model, kw: dict, quad: int, gamma_of, say, seconds):
+        from pfnav.markov import build_markov_problem, solve_markov
+
+        s = self.s
+        forward_only = kw.get("curvature") is not None
+        kw = {k: v for k, v in kw.items() if k not in ("dynamics", "boundary_layers")}
+        kw["quadrature_per_spacing"] = min(quad, 3)
+        chain = dict(
+            # a forward-only chain cannot meet no-approach rows next to a face it heads at,
+            # and loses a little mass however it steers (config dubins_curvature)
+            collision_budget=s.loss_budget if forward_only else 0.0,
+            leak_budget=s.loss_budget if forward_only else 0.0,
+            loss_penalty=s.loss_penalty if forward_only else 0.0,
+            boundary_layers=0 if forward_only else int(s.boundary_layers),
+            obstacle_layers=0 if forward_only else int(s.obstacle_layers),
+        )
+        gamma = gamma_of(None)
+        t0 = time.perf_counter()
+        problem = build_markov_problem(basis, model, gamma=gamma, **kw, **chain)
+        sol = solve_markov(problem, s.solver, solver_options={"tol_feas": 1e-7})
+        seconds["solve"] = time.perf_counter() - t0
+        if sol.status == "infeasible":
+            if gamma is not None:
+                raise InputError(
+                    f"gamma={s.gamma:g} is infeasible on the upwind chain; expected a larger "
+                    "gamma or 'auto' (no budget)"
+                )
+            raise InputError(UNREACHABLE)
+        say(f"chain: predicted collision mass {sol.collision_mass:.2g}, leak {sol.leak_mass:.2g}")
+        return sol, gamma, None
+
+
+#: --operators name -> backend class
+OPERATOR_BACKENDS = {
+    "ansdmd": GalerkinBackend,
+    "edmd": GalerkinBackend,
+    "nsdmd": GalerkinBackend,
+    "upwind": UpwindBackend,
+}
+
+UNREACHABLE = (
+    "goal cannot be reached from start by the learned dynamics: the program is infeasible "
+    "even without a traversability budget (start or goal too close to an obstacle, or a "
+    "passage narrower than the obstacle margin); expected a reachable goal"
+)
+
+
+def operator_backend(settings: PlanSettings, vehicle) -> GalerkinBackend | UpwindBackend:
+    """The operator path of a plan: ``settings.operators``, or the vehicle's default."""
+    name = settings.operators or vehicle.default_operators
+    if name not in OPERATOR_BACKENDS:
+        raise InputError(f"--operators {name!r}; expected one of {sorted(OPERATOR_BACKENDS)}")
+    if vehicle.name == "dubins" and name != "upwind":
+        raise InputError(
+            f"--operators {name} for --vehicle dubins; expected upwind (with the paper's "
+            "Galerkin generators only 101 of 200 cars reached the target in Example 2)"
+        )
+    return OPERATOR_BACKENDS[name](name, settings)
+
+
+# -- planning ------------------------------------------------------------------------------------
 def plan_to_goal(
     values,
     extent,
@@ -355,10 +718,13 @@ def plan_to_goal(
     *,
     obstacles: Sequence[Disc] = (),
     obstacle_mask=None,
+    obstacle_mask_label: str = "cell of the obstacle mask",
+    start_heading: float | None = None,
+    goal_heading: float | None = None,
     settings: PlanSettings | None = None,
     log: Callable[[str], None] | None = log_stderr,
 ) -> tuple[TerrainPlan, object]:
-    """Plan with pfnav's program from ``start`` to the goal disc (module docstring).
+    """Plan from ``start`` to the goal disc for ``settings.vehicle`` (module docstring).
 
     Parameters
     ----------
@@ -368,6 +734,12 @@ def plan_to_goal(
     start, goal : (2,) points in file units
     obstacles : discs in file units
     obstacle_mask : bool array (n1, n2) or None
+    obstacle_mask_label : str
+        What a masked cell is ("nodata cell", ...), for messages.
+    start_heading, goal_heading : float or None
+        Dubins car only: degrees counter-clockwise from +x1. None: any heading (the start
+        density is uniform on the circle and the closed loop runs from every heading
+        centre; the goal accepts any heading).
     settings : PlanSettings
     log : callable or None
         Receives one progress line per stage.
@@ -386,6 +758,8 @@ def plan_to_goal(
     """
     s = settings or PlanSettings()
     s.check()
+    if s.vehicle not in VEHICLES:
+        raise InputError(f"--vehicle {s.vehicle!r}; expected one of {sorted(VEHICLES)}")
     say = log or (lambda msg: None)
     t_all = time.perf_counter()
     seconds = {}
@@ -405,7 +779,7 @@ def plan_to_goal(
                 f"obstacle mask has shape {obstacle_mask.shape} and dtype {obstacle_mask.dtype}; "
                 f"expected a boolean array of shape {values.shape}"
             )
-        mask_obs = MaskObstacle(obstacle_mask, extent)
+        mask_obs = MaskObstacle(obstacle_mask, extent, obstacle_mask_label)
     check_inside_extent(start, "start", extent)
     check_inside_extent(goal, "goal", extent)
     check_not_in_obstacles(start, "start", obstacles, mask_obs)
@@ -417,11 +791,14 @@ def plan_to_goal(
         s.frame_size / max(widths),
         float(s.speed),
     )
+    vehicle = VEHICLES[s.vehicle](s, frame)
+    vehicle.check(start_heading, goal_heading)
+    backend = operator_backend(s, vehicle)
     fext = frame.extent(extent)
-    domain = Box(np.array([fext[0], fext[2]]), np.array([fext[1], fext[3]]))
+    domain = vehicle.domain(fext)
     shape = basis_shape(extent, int(s.n_rbf))
-    basis = GaussianRBFGrid(domain, shape, s.sigma_factor, s.cutoff)
-    spacing = float(basis.spacing.max())  # frame units
+    basis = GaussianRBFGrid(domain, vehicle.shape(shape), s.sigma_factor, s.cutoff)
+    spacing = float(basis.spacing[:2].max())  # frame units, in position
     goal_r = s.goal_radius if s.goal_radius is not None else 2.5 * spacing / frame.scale
     start_r = s.start_radius if s.start_radius is not None else spacing / frame.scale
     if np.linalg.norm(start - goal) <= goal_r:
@@ -429,7 +806,7 @@ def plan_to_goal(
             f"start ({start[0]:g}, {start[1]:g}) lies inside the goal disc of radius {goal_r:g} "
             f"around ({goal[0]:g}, {goal[1]:g}); expected a start outside it"
         )
-    target = Disc(frame.to_frame(goal), goal_r * frame.scale)
+    target = vehicle.target(frame.to_frame(goal), goal_r * frame.scale, goal_heading, basis)
     sink_margin = -s.sink_margin_spacings * spacing
     if not np.any(target.contains(basis.centres, margin=sink_margin)):
         raise InputError(
@@ -450,33 +827,34 @@ def plan_to_goal(
 
     f_obstacles = [Disc(frame.to_frame(o.centre), o.radius * frame.scale) for o in obstacles]
     if obstacle_mask is not None:
-        f_obstacles.append(MaskObstacle(obstacle_mask, fext))
+        f_obstacles.append(MaskObstacle(obstacle_mask, fext, obstacle_mask_label))
     base = GridTraversability(values, fext)
     b_frame = ZeroOnTarget(base, target, 0.0)  # b = 0 on XT (the paper's definition)
 
-    dyn = SingleIntegrator()
+    dyn = vehicle.dynamics()
     t0 = time.perf_counter()
     n_samples = int(s.samples_per_rbf) * basis.size
     data = generate_snapshots(dyn, domain, n_samples, s.dt, seed=int(s.seed), sampling="sobol")
     seconds["snapshots"] = time.perf_counter() - t0
     say(f"snapshots: {n_samples} samples ({seconds['snapshots']:.2f} s)")
     t0 = time.perf_counter()
-    ops = (
-        TransferOperatorEstimator(basis, "ansdmd", s.regularization, s.drop_tolerance)
-        .fit(data)
-        .model_
-    )
+    ops = backend.fit(basis, data)
     seconds["operators"] = time.perf_counter() - t0
-    say(f"operators: {shape[0]} x {shape[1]} RBFs, A-NSDMD ({seconds['operators']:.2f} s)")
+    say(
+        f"operators: {' x '.join(map(str, basis.shape))} RBFs, {backend.label()} "
+        f"({seconds['operators']:.2f} s)"
+    )
 
     cell = min(widths[0] / (values.shape[0] - 1), widths[1] / (values.shape[1] - 1))
     quad = s.quadrature_per_spacing or int(np.clip(math.ceil(spacing / (cell * frame.scale)), 3, 8))
+    if s.vehicle != "point":
+        quad = min(quad, 3)  # nodes per spacing per coordinate, heading included
     kw = dict(
-        initial=initial_density([Disc(frame.to_frame(start), start_r * frame.scale)]),
+        initial=vehicle.initial(frame.to_frame(start), start_r * frame.scale, start_heading, basis),
         target=target,
         obstacles=f_obstacles,
         traversability=b_frame,
-        control_bound=1.0,
+        control_bound=vehicle.control_bound(),
         control_weight=s.control_weight,
         q_weight=s.q_weight,
         obstacle_margin=s.obstacle_margin_spacings * spacing,
@@ -484,43 +862,43 @@ def plan_to_goal(
         quadrature_per_spacing=quad,
         dynamics=dyn,
         boundary_layers=int(s.boundary_layers),
-        initial_fit="projection",  # replaced by local_nonnegative_fit below
+        curvature=vehicle.curvature(),
     )
-    t0 = time.perf_counter()
-    problem = build_problem(basis, ops, gamma=None, **kw)
-    problem = dataclasses.replace(problem, m=local_nonnegative_fit(problem, basis, kw, quad))
-    g_min = minimum_gamma(problem, s.solver)
-    seconds["min_gamma"] = time.perf_counter() - t0
     tf = frame.time_factor
-    if g_min is None:
-        raise InputError(
-            f"goal ({goal[0]:g}, {goal[1]:g}) cannot be reached from start "
-            f"({start[0]:g}, {start[1]:g}) by the learned dynamics: the program is infeasible "
-            "even without a traversability budget (start or goal too close to an obstacle, or "
-            "a passage narrower than the obstacle margin); expected a reachable goal"
-        )
-    say(f"smallest feasible gamma: {g_min * tf:.4g} b*s ({seconds['min_gamma']:.2f} s)")
-    if s.gamma == "auto":
-        gamma_frame = s.gamma_factor * g_min
-    else:
+
+    def gamma_of(g_min):
+        if g_min is not None:
+            say(f"smallest feasible gamma: {g_min * tf:.4g} b*s ({seconds['min_gamma']:.2f} s)")
+        if s.gamma == "auto":
+            return None if g_min is None else s.gamma_factor * g_min
         gamma_frame = float(s.gamma) / tf
-        if gamma_frame < g_min * (1 + 1e-6):
+        if g_min is not None and gamma_frame < g_min * (1 + 1e-6):
             raise InputError(
                 f"gamma={float(s.gamma):g} is infeasible: the smallest feasible gamma "
                 f"(expected accumulated traversability, b x seconds) is about {g_min * tf:.4g}; "
                 "expected a larger gamma or 'auto'"
             )
-    problem = dataclasses.replace(problem, gamma=float(gamma_frame))
-    t0 = time.perf_counter()
-    sol = solve(problem, s.solver)
-    seconds["solve"] = time.perf_counter() - t0
+        return gamma_frame
+
+    try:
+        sol, gamma_frame, g_min = backend.solve(basis, ops, kw, quad, gamma_of, say, seconds)
+    except InputError as exc:
+        if str(exc) == UNREACHABLE:
+            raise InputError(
+                f"goal ({goal[0]:g}, {goal[1]:g}) cannot be reached from start "
+                f"({start[0]:g}, {start[1]:g}) by the learned dynamics: the program is "
+                "infeasible even without a traversability budget (start or goal too close to "
+                "an obstacle, or a passage narrower than the obstacle margin); expected a "
+                "reachable goal"
+            ) from None
+        raise
     say(
         f"solution: {sol.status}, d2 v = {sol.traversability * tf:.4g} b*s ({seconds['solve']:.2f} s)"
     )
     if not sol.success:
         raise InfeasibleProblemError(
             f"the navigation program was not solved: {s.solver} returned '{sol.status}' with "
-            f"gamma {gamma_frame * tf:g}",
+            f"gamma {'none' if gamma_frame is None else f'{gamma_frame * tf:g}'}",
             sol.status,
         )
 
@@ -530,7 +908,7 @@ def plan_to_goal(
     res = simulate(
         dyn,
         fb,
-        frame.to_frame(start)[None],
+        vehicle.starts(frame.to_frame(start), start_heading),
         domain=domain,
         target=target,
         obstacles=f_obstacles,
@@ -539,6 +917,10 @@ def plan_to_goal(
         t_max=t_max,
     )
     seconds["simulate"] = time.perf_counter() - t0
+    runs = res.metrics
+    ok = runs["reached"].to_numpy(bool) & ~runs["collided"].to_numpy(bool)
+    # the plan's path: the fastest successful run (one run unless the heading is free)
+    run = int(np.argmin(np.where(ok, runs["time"].to_numpy(float), np.inf))) if ok.any() else 0
     plan = closed_loop_plan(
         "pfnav",
         res,
@@ -550,13 +932,20 @@ def plan_to_goal(
         basis,
         seconds,
         t_all,
-        gamma=gamma_frame * tf,
-        min_gamma=g_min * tf,
+        gamma=None if gamma_frame is None else gamma_frame * tf,
+        min_gamma=None if g_min is None else g_min * tf,
         goal_r=goal_r,
         start_r=start_r,
         n_samples=n_samples,
         form="ratio",
+        run=run,
+        control_scale=vehicle.control_scale(),
+        vehicle=vehicle.name,
+        operators=backend.method,
+        turning_radius=s.turning_radius if s.vehicle == "dubins" else None,
     )
+    if len(runs) > 1:
+        say(f"closed loop from {len(runs)} start headings: {int(ok.sum())} reached")
     say(
         f"closed loop: {'reached' if plan.reached else 'did not reach'} the goal, "
         f"int b ds {plan.traversability:.4g}, length {plan.length:.4g}, time {plan.time:.4g} s "
@@ -610,13 +999,31 @@ def closed_loop_plan(
     start_r,
     n_samples,
     form,
+    run: int = 0,
+    control_scale=None,
+    vehicle: str = "point",
+    operators: str = "ansdmd",
+    turning_radius: float | None = None,
 ) -> TerrainPlan:
-    m = res.metrics.iloc[0]
-    k = int(np.count_nonzero(np.isfinite(res.states[0, :, 0])))
-    y = res.states[0, :k]
-    u = res.controls[0, :k].copy()
+    """The :class:`TerrainPlan` of closed-loop run ``run`` of ``res`` (frame -> file units).
+
+    ``control_scale`` (2,) turns frame controls into file units (default: the speed).
+    """
+    m = res.metrics.iloc[run]
+    k = int(np.count_nonzero(np.isfinite(res.states[run, :, 0])))
+    y = res.states[run, :k]
+    u = res.controls[run, :k].copy()
     u[-1] = fb(y[-1:])[0]  # the control the law gives at the final point
-    path = frame.from_frame(y)
+    path = frame.from_frame(y[:, :2])
+    headings = y[:, 2].copy() if y.shape[1] > 2 else None
+    scale = np.full(2, frame.speed) if control_scale is None else np.asarray(control_scale)
+    u = u * scale
+    kappa = None
+    if headings is not None:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            kap = np.where(u[:, 1] == 0, 0.0, np.abs(u[:, 1]) / np.abs(u[:, 0]))
+        kappa = float(np.max(kap)) if kap.size else 0.0
+    ok = res.metrics["reached"].to_numpy(bool) & ~res.metrics["collided"].to_numpy(bool)
     b_map = GridTraversability(values, extent)
     tf = frame.time_factor
     seconds = {**seconds, "total": time.perf_counter() - t_all}
@@ -624,7 +1031,7 @@ def closed_loop_plan(
         planner=planner,
         t=res.t[:k] * tf,
         path=path,
-        controls=u * frame.speed,
+        controls=u,
         reached=bool(m["reached"]),
         collided=bool(m["collided"]),
         left_domain=bool(m["left_domain"]),
@@ -646,4 +1053,11 @@ def closed_loop_plan(
         basis=basis,
         frame=frame,
         feedback_form=form,
+        vehicle=vehicle,
+        operators=operators,
+        headings=headings,
+        max_curvature=kappa,
+        curvature_bound=None if turning_radius is None else 1.0 / float(turning_radius),
+        runs_reached=int(ok.sum()),
+        n_runs=int(len(ok)),
     )

@@ -78,6 +78,11 @@ class TerrainGrid:
         Where the grid came from (file name).
     units : str
         Length unit of the extent when known ("km" after a longitude/latitude projection).
+    georef : pfnav.maps.GeoReference or None
+        The input's coordinate reference system and the metric one planned in, when the
+        file carries a CRS (GeoTIFF); None otherwise.
+    mask_label : str
+        What a blocked cell is, for messages ("nodata cell", "occupied cell", ...).
     """
 
     values: np.ndarray
@@ -86,6 +91,8 @@ class TerrainGrid:
     obstacle_mask: np.ndarray | None = None
     source: str = ""
     units: str = ""
+    georef: object | None = None
+    mask_label: str = "cell of the obstacle mask"
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -433,9 +440,11 @@ class MaskObstacle:
     mask : ndarray of bool, shape (n1, n2)
         Axis 0 along x1.
     extent : (x1_min, x1_max, x2_min, x2_max)
+    label : str
+        What a blocked cell is, for messages.
     """
 
-    def __init__(self, mask, extent):
+    def __init__(self, mask, extent, label: str = "cell of the obstacle mask"):
         mask = np.asarray(mask)
         if mask.ndim != 2 or mask.dtype != bool:
             raise InputError(
@@ -443,6 +452,7 @@ class MaskObstacle:
                 "2-D boolean array"
             )
         self.mask = mask
+        self.label = label
         self.extent = check_extent(extent)
         self.axes = grid_axes(mask.shape, self.extent)
         self.spacing = np.array(

@@ -188,9 +188,12 @@ def test_wrong_files_and_shapes(tmp_path, capsys):
     out = tmp_path / "out"
     code, _, err = _run(_plan(tmp_path / "missing.csv", out), capsys)
     _assert_bad_input(code, err, out, "missing.csv' does not exist")
+    (tmp_path / "map.txt").write_bytes(b"\x00\x01")
+    code, _, err = _run(_plan(tmp_path / "map.txt", out), capsys)
+    _assert_bad_input(code, err, out, "suffix '.txt'; expected one of .csv, .npy, .npz, .tif")
     (tmp_path / "map.tif").write_bytes(b"\x00\x01")
     code, _, err = _run(_plan(tmp_path / "map.tif", out), capsys)
-    _assert_bad_input(code, err, out, "suffix '.tif'; expected .csv, .npy or .npz")
+    _assert_bad_input(code, err, out, "--extent .* does not apply to a .tif file")
     np.save(tmp_path / "line.npy", np.ones(9))
     code, _, err = _run(_plan(tmp_path / "line.npy", out), capsys)
     _assert_bad_input(code, err, out, "shape \\(9,\\); expected a 2-D grid")

@@ -1,0 +1,166 @@
+"""pfnav.planning end to end on real map files: the Jacksboro DEM as NPZ and as GeoTIFF."""
+
+import json
+
+import numpy as np
+import pytest
+import rasterio
+from matplotlib import cbook
+from pyproj import Transformer
+from rasterio.transform import from_origin
+
+from pfnav.cli import main
+from pfnav.terrain_io import load_jacksboro_dem
+
+UTM16 = "EPSG:32616"
+SMALL = ["--rbf", "20", "--samples-per-rbf", "40", "--quiet"]
+
+
+def _run(argv):
+    return main([str(a) for a in argv])
+
+
+@pytest.fixture(scope="module")
+def jacksboro_geotiff(tmp_path_factory):
+    """matplotlib's DEM written as a north-up GeoTIFF in UTM zone 16 N with the cells of
+    pfnav's NPZ reading (same spacing, in metres), its south-west cell centre at the UTM
+    coordinates of the DEM's south-west corner."""
+    g = load_jacksboro_dem()  # km east/north of the south-west cell centre
+    with np.load(cbook.get_sample_data("jacksboro_fault_dem.npz", asfileobj=False)) as f:
+        lon0, lat0 = float(f["xmin"]), float(min(f["ymin"], f["ymax"]))
+    e0, n0 = Transformer.from_crs("EPSG:4326", UTM16, always_xy=True).transform(lon0, lat0)
+    d1, d2 = (1000 * s for s in g.spacing)
+    n1, n2 = g.shape
+    raster = g.values.T[::-1]  # rows from the north, columns from the west
+    path = tmp_path_factory.mktemp("jacksboro") / "jacksboro_utm.tif"
+    with rasterio.open(
+        path,
+        "w",
+        driver="GTiff",
+        height=n2,
+        width=n1,
+        count=1,
+        dtype="float64",
+        crs=UTM16,
+        transform=from_origin(e0 - d1 / 2, n0 + (n2 - 1) * d2 + d2 / 2, d1, d2),
+    ) as ds:
+        ds.write(raster, 1)
+    return path, np.array([e0, n0]), max(g.spacing)
+
+
+def test_jacksboro_geotiff_in_utm_plans_the_npz_path(jacksboro_geotiff, tmp_path):
+    tif, origin, cell_km = jacksboro_geotiff
+    npz = cbook.get_sample_data("jacksboro_fault_dem.npz", asfileobj=False)
+    start, goal = np.array([15.0, 2.0]), np.array([15.0, 30.0])  # km
+    km = tmp_path / "npz"
+    code = _run(
+        ["plan", "--terrain", npz, "--lonlat", "--start", *start, "--goal", *goal]
+        + ["--goal-radius", 3, "--speed", 0.005, *SMALL, "--out", km]
+    )
+    assert code == 0
+    m = tmp_path / "tif"
+    code = _run(
+        ["plan", "--terrain", tif, "--start", *(origin + 1000 * start)]
+        + ["--goal", *(origin + 1000 * goal), "--goal-radius", 3000, "--speed", 5, *SMALL]
+        + ["--out", m]
+    )
+    assert code == 0
+    a = np.loadtxt(km / "path.csv", delimiter=",", skiprows=1)
+    b = np.loadtxt(m / "path.csv", delimiter=",", skiprows=1)
+    b_km = (b[:, 1:3] - origin) / 1000
+    k = min(len(a), len(b))
+    assert abs(len(a) - len(b)) <= 2
+    assert np.max(np.hypot(*(a[:k, 1:3] - b_km[:k]).T)) < cell_km  # within a cell
+    sa = json.loads((km / "summary.json").read_text())
+    sb = json.loads((m / "summary.json").read_text())
+    assert sa["reached"] and sb["reached"]
+    assert sb["traversability"] == pytest.approx(1000 * sa["traversability"], rel=1e-3)
+    assert sb["time"] == pytest.approx(sa["time"], rel=1e-3)
+    assert sb["terrain"]["crs"] == UTM16 and sb["terrain"]["units"] == "m"
+    gj = json.loads((m / "path.geojson").read_text())
+    assert gj["crs"]["properties"]["name"] == "urn:ogc:def:crs:EPSG::32616"
+    assert not (km / "path.geojson").exists()  # the NPZ has no CRS
+
+
+# -- vehicles and operator backends ----------------------------------------------------------------
+def _hill(n=16):
+    a = np.linspace(0, 6, n)
+    x1, x2 = np.meshgrid(a, a, indexing="ij")
+    hill = np.exp(-((x1 - x2) ** 2) / 0.8) * (
+        1 - 0.8 * np.exp(-((x1 - 4.5) ** 2 + (x2 - 1.5) ** 2) / 0.8)
+    )
+    return 0.05 + 0.95 * hill
+
+
+@pytest.fixture
+def hill_csv(tmp_path):
+    path = tmp_path / "hill.csv"
+    np.savetxt(path, _hill().T, delimiter=",")
+    return path
+
+
+def _bad(argv, capsys, out, pattern):
+    import re
+
+    code = _run(argv)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1, err
+    assert re.search(pattern, err[0]), err[0]
+    assert not out.exists()
+
+
+def test_dubins_with_a_turning_radius_reaches_within_its_curvature(hill_csv, tmp_path):
+    out = tmp_path / "car"
+    argv = ["plan", "--terrain", hill_csv, "--extent", 0, 6, 0, 6, "--goal-radius", 1.2]
+    argv += ["--rbf", 10, "--quiet", "--out", out, "--vehicle", "dubins"]
+    argv += ["--start", 1, 5, -90, "--goal", 5, 1, "--yaw-rate", 2, "--turning-radius", 0.5]
+    assert _run(argv) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["vehicle"] == "dubins" and s["operators"] == "upwind"
+    assert s["reached"] and not s["collided"] and s["n_runs"] == 1
+    assert s["curvature_bound"] == 2.0 and s["max_curvature"] <= 2.0
+    with open(out / "path.csv") as f:
+        header = f.readline().strip().split(",")
+    assert header == ["t", "x1", "x2", "heading_deg", "u1", "u2"]
+    data = np.loadtxt(out / "path.csv", delimiter=",", skiprows=1)
+    assert data[0, 3] == pytest.approx(-90.0)  # the start heading
+    assert np.all(data[:, 4] >= 0) and np.abs(data[:, 4]).max() <= 1 + 1e-9  # forward, speed 1
+    assert np.abs(data[:, 5]).max() <= 2 + 1e-9  # yaw rate
+    # the path follows its headings: dx/dt = u1 (cos th, sin th)
+    dt = np.diff(data[:, 0])
+    th = np.radians(data[:-1, 3])
+    step = np.column_stack([np.cos(th), np.sin(th)]) * (data[:-1, 4] * dt)[:, None]
+    np.testing.assert_allclose(np.diff(data[:, 1:3], axis=0), step, atol=2 * dt.max() ** 2 * 2)
+    kappa = np.abs(data[:, 5]) / np.maximum(data[:, 4], 1e-300)
+    assert kappa[data[:, 5] != 0].max() <= 2.0
+
+
+def test_point_vehicle_on_the_upwind_chain(hill_csv, tmp_path):
+    out = tmp_path / "chain"
+    argv = ["plan", "--terrain", hill_csv, "--extent", 0, 6, 0, 6, "--goal-radius", 1.2]
+    argv += ["--rbf", 10, "--quiet", "--out", out, "--start", 1, 5, "--goal", 5, 1]
+    assert _run([*argv, "--operators", "upwind"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["operators"] == "upwind" and s["vehicle"] == "point" and s["reached"]
+    assert s["gamma"] is None  # auto on the chain: no budget
+    assert s["max_abs_u"] <= 1.0 + 1e-9
+
+
+def test_bad_vehicle_input(hill_csv, tmp_path, capsys):
+    out = tmp_path / "out"
+    base = ["plan", "--terrain", hill_csv, "--extent", 0, 6, 0, 6, "--goal-radius", 1.2]
+    base += ["--rbf", 10, "--quiet", "--out", out, "--goal", 5, 1]
+    car = [*base, "--vehicle", "dubins"]
+    _bad([*car, "--start", 1, 5, "nan"], capsys, out, "--start heading nan; expected a finite")
+    _bad([*car, "--start", 1, 5, "--turning-radius", 0], capsys, out, "--turning-radius 0.0;")
+    _bad([*car, "--start", 1, 5, "--turning-radius", -1], capsys, out, "expected a positive")
+    _bad(
+        [*car, "--start", 1, 5, "--turning-radius", 1, "--reverse"],
+        capsys,
+        out,
+        "--reverse with --turning-radius; expected one of them",
+    )
+    _bad([*car, "--start", 1, 5, "--yaw-rate", "inf"], capsys, out, "--yaw-rate inf;")
+    _bad([*car, "--start", 1, 5, "--operators", "ansdmd"], capsys, out, "expected upwind")
+    _bad([*base, "--start", 1, 5, 30], capsys, out, "heading was given for --vehicle point")
+    _bad([*base, "--start", 1, 5, 3, 4], capsys, out, "expected X Y or X Y HEADING")
