@@ -289,7 +289,10 @@ def test_plan_on_a_projected_geotiff_writes_geojson_in_its_crs(tmp_path, capsys)
     argv[-1] = out2
     code, err = _cli(argv, capsys)
     _one_line_error(
-        code, err, out2, "start \\(503000, 3.9974e\\+06\\) lies in a blocked cell \\(nodata cell of dem.tif"
+        code,
+        err,
+        out2,
+        "start \\(503000, 3.9974e\\+06\\) lies in a blocked cell \\(nodata cell of dem.tif",
     )
 
 
@@ -312,7 +315,12 @@ def test_plan_on_a_ros_map(tmp_path, capsys):
     assert path[:, 1].min() < 0.0  # went round the bottom of the wall
     out2 = tmp_path / "ros2"
     code, err = _cli([*argv[:4], 2.5, -2.5, *argv[6:], "--out", out2], capsys)
-    _one_line_error(code, err, out2, "start \\(2.5, -2.5\\) lies in a blocked cell \\(occupied cell or unknown cell of map.pgm")
+    _one_line_error(
+        code,
+        err,
+        out2,
+        "start \\(2.5, -2.5\\) lies in a blocked cell \\(occupied cell or unknown cell of map.pgm",
+    )
 
 
 def test_lonlat_points_on_a_geographic_geotiff(tmp_path, capsys):
