@@ -19,6 +19,22 @@ Because the single integrator is scale-free this changes nothing but the conditi
 Every path is scored by one metric: ``∫ b ds`` of the bilinear map along the path
 (:func:`pfnav.path_metrics.line_integral`), its length, and its time.
 
+Vehicles (:data:`VEHICLES`, ``settings.vehicle``). ``"point"``: the single integrator,
+``|u_j| <= speed`` per axis. ``"dubins"``: the car of the paper's Example 2 with what that
+example needed: the heading a periodic coordinate (``n_headings`` RBF centres, 45 degrees
+apart by default, the chain's 8 move directions), the upwind chain, the sink inside the
+goal disc; ``|u1| <= speed``, ``|u2| <= yaw_rate``; forward only unless ``reverse``
+(implemented as the curvature cone with a negligible radius, :data:`FORWARD_ONLY_RADIUS`);
+``turning_radius`` R adds ``|u2 / u1| <= 1 / R``. A start heading restricts h0 to the
+nearest heading centre(s); without one h0 is uniform on the circle and the closed loop
+runs from every heading centre (the plan's path is the fastest successful run, the record
+counts them). The record reports ``max |u2 / u1|`` along the path.
+
+Operator backends (:data:`OPERATOR_BACKENDS`, ``settings.operators``, chosen by
+:func:`operator_backend`): ``"ansdmd"``, ``"edmd"``, ``"nsdmd"`` (Galerkin generators and
+the paper's program, the point's default) or ``"upwind"`` (:mod:`pfnav.markov`; the car's
+only one). All calls into :mod:`pfnav.markov` are in :class:`UpwindBackend`.
+
 Settings. Each field of :class:`PlanSettings` carries its help text (and, for those the
 command line exposes, its ``--flag``) in ``dataclasses.field(metadata=...)``:
 :mod:`pfnav.cli` builds its options from them, so a default and its help are written once.

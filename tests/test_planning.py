@@ -164,3 +164,39 @@ def test_bad_vehicle_input(hill_csv, tmp_path, capsys):
     _bad([*car, "--start", 1, 5, "--operators", "ansdmd"], capsys, out, "expected upwind")
     _bad([*base, "--start", 1, 5, 30], capsys, out, "heading was given for --vehicle point")
     _bad([*base, "--start", 1, 5, 3, 4], capsys, out, "expected X Y or X Y HEADING")
+
+
+def test_cli_options_are_the_settings_fields():
+    """Each flagged PlanSettings field is one option with the field's default and help."""
+    import dataclasses
+
+    from pfnav.cli import build_parser
+    from pfnav.planning import PlanSettings
+
+    plan = build_parser()._subparsers._group_actions[0].choices["plan"]
+    by_dest = {a.dest: a for a in plan._actions}
+    flagged = [f for f in dataclasses.fields(PlanSettings) if f.metadata.get("flag")]
+    assert {f.name for f in flagged} >= {"n_rbf", "vehicle", "operators", "turning_radius"}
+    for f in flagged:
+        action = by_dest[f.name]
+        assert action.option_strings == [f.metadata["flag"]]
+        assert action.default == f.default
+        assert action.help.startswith(f.metadata["help"]) and "(default: " in action.help
+
+
+def test_heading_disc_and_dubins_starts():
+    from pfnav.planning import DubinsVehicle, HeadingDisc, PlanningFrame, PlanSettings
+    from pfnav.sets import Disc
+
+    goal = HeadingDisc(Disc((0.0, 0.0), 1.0), np.pi, np.radians(22.5))
+    x = np.array([[0.5, 0, -np.pi + 0.1], [0.5, 0, np.pi - 0.3], [0.5, 0, 0.0], [2, 0, np.pi]])
+    np.testing.assert_array_equal(goal.contains(x), [True, True, False, False])
+    assert goal.contains(x[3:], margin=1.5)[0]  # the margin acts on the disc only
+    car = DubinsVehicle(PlanSettings(vehicle="dubins"), PlanningFrame(np.zeros(2), 2.0, 3.0))
+    starts = car.starts(np.array([1.0, 2.0]), None)
+    assert starts.shape == (8, 3)
+    np.testing.assert_allclose(np.diff(starts[:, 2]), np.pi / 4)
+    np.testing.assert_allclose(car.starts(np.array([1.0, 2.0]), 90.0), [[1, 2, np.pi / 2]])
+    # frame: u1 scaled by 1/speed, u2 by 1/(scale speed)
+    np.testing.assert_allclose(car.control_bound(), [1.0, 1.0 / 6.0])
+    np.testing.assert_allclose(car.control_scale(), [3.0, 6.0])
