@@ -200,3 +200,31 @@ def test_heading_disc_and_dubins_starts():
     # frame: u1 scaled by 1/speed, u2 by 1/(scale speed)
     np.testing.assert_allclose(car.control_bound(), [1.0, 1.0 / 6.0])
     np.testing.assert_allclose(car.control_scale(), [3.0, 6.0])
+
+
+def test_operator_backend_choice():
+    from pfnav.errors import InputError
+    from pfnav.planning import (
+        DubinsVehicle,
+        GalerkinBackend,
+        PlanningFrame,
+        PlanSettings,
+        PointVehicle,
+        UpwindBackend,
+        operator_backend,
+    )
+
+    frame = PlanningFrame(np.zeros(2), 1.0, 1.0)
+    point = PointVehicle(PlanSettings(), frame)
+    assert isinstance(operator_backend(PlanSettings(), point), GalerkinBackend)  # default
+    for name in ("ansdmd", "edmd", "nsdmd"):
+        backend = operator_backend(PlanSettings(operators=name), point)
+        assert isinstance(backend, GalerkinBackend) and backend.method == name
+    assert isinstance(operator_backend(PlanSettings(operators="upwind"), point), UpwindBackend)
+    car_settings = PlanSettings(vehicle="dubins")
+    car = DubinsVehicle(car_settings, frame)
+    assert isinstance(operator_backend(car_settings, car), UpwindBackend)
+    with pytest.raises(InputError, match="--operators edmd for --vehicle dubins"):
+        operator_backend(PlanSettings(vehicle="dubins", operators="edmd"), car)
+    with pytest.raises(InputError, match="--operators 'dmd'"):
+        operator_backend(PlanSettings(operators="dmd"), point)
