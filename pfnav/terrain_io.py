@@ -78,6 +78,11 @@ class TerrainGrid:
         Where the grid came from (file name).
     units : str
         Length unit of the extent when known ("km" after a longitude/latitude projection).
+    georef : pfnav.maps.GeoReference or None
+        The input's coordinate reference system and the metric one planned in, when the
+        file carries a CRS (GeoTIFF); None otherwise.
+    mask_label : str
+        What a blocked cell is, for messages ("nodata cell", "occupied cell", ...).
     """
 
     values: np.ndarray
@@ -86,6 +91,8 @@ class TerrainGrid:
     obstacle_mask: np.ndarray | None = None
     source: str = ""
     units: str = ""
+    georef: object | None = None
+    mask_label: str = "cell of the obstacle mask"
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -411,6 +418,14 @@ def traversability_grid(
     return values
 
 
+def cell_edges(values, extent) -> tuple[float, float, float, float]:
+    """``imshow`` extent (outer cell edges) of a grid whose centres span ``extent``."""
+    n1, n2 = np.shape(values)
+    h1 = 0.5 * (extent[1] - extent[0]) / (n1 - 1)
+    h2 = 0.5 * (extent[3] - extent[2]) / (n2 - 1)
+    return (extent[0] - h1, extent[1] + h1, extent[2] - h2, extent[3] + h2)
+
+
 # -- hard obstacles ----------------------------------------------------------------------------
 class MaskObstacle:
     """Hard obstacle given as a boolean mask of grid cells, usable wherever a Disc is.
@@ -425,9 +440,11 @@ class MaskObstacle:
     mask : ndarray of bool, shape (n1, n2)
         Axis 0 along x1.
     extent : (x1_min, x1_max, x2_min, x2_max)
+    label : str
+        What a blocked cell is, for messages.
     """
 
-    def __init__(self, mask, extent):
+    def __init__(self, mask, extent, label: str = "cell of the obstacle mask"):
         mask = np.asarray(mask)
         if mask.ndim != 2 or mask.dtype != bool:
             raise InputError(
@@ -435,6 +452,7 @@ class MaskObstacle:
                 "2-D boolean array"
             )
         self.mask = mask
+        self.label = label
         self.extent = check_extent(extent)
         self.axes = grid_axes(mask.shape, self.extent)
         self.spacing = np.array(

@@ -1,0 +1,1045 @@
+"""Planning to a goal on a traversability grid: :func:`plan_to_goal` (the paper's formulation).
+
+:func:`plan_to_goal` (pfnav's program)
+    Sink (centres more than ``sink_margin_spacings`` spacings inside the goal disc dropped),
+    obstacles as ``v_k = 0`` (discs and/or a cell mask, inflated by one spacing), control
+    bounds ``|w_jk| <= L v_k``, perspective cost with ``c_k = int psi_k``, the traversability
+    budget ``d2 v <= gamma``, no outflow through the domain's faces, ratio feedback
+    ``u = Psi^T w / Psi^T v``. ``h0`` is uniform on a disc of ``start_radius`` (default one
+    RBF spacing) around the start, fitted with non-negative coefficients; the closed loop
+    runs from the start point itself.
+
+Planning frame. :func:`plan_to_goal` works in any length unit: it maps the extent to a
+frame whose longer side is ``frame_size`` (7, as the authors' hill_and_pit domain) and
+the speed bound to 1, where the pipeline's ``dt = 0.01`` and sampling density are tuned,
+and maps the result back: positions in the file's units, times in seconds for a vehicle
+with ``|u_j| <= speed`` (file units per second), ``gamma`` and ``∫ b dt`` in b x seconds.
+Because the single integrator is scale-free this changes nothing but the conditioning.
+
+Every path is scored by one metric: ``∫ b ds`` of the bilinear map along the path
+(:func:`pfnav.path_metrics.line_integral`), its length, and its time.
+
+Vehicles (:data:`VEHICLES`, ``settings.vehicle``). ``"point"``: the single integrator,
+``|u_j| <= speed`` per axis. ``"dubins"``: the car of the paper's Example 2 with what that
+example needed: the heading a periodic coordinate (``n_headings`` RBF centres, 45 degrees
+apart by default, the chain's 8 move directions), the upwind chain, the sink inside the
+goal disc; ``|u1| <= speed``, ``|u2| <= yaw_rate``; forward only unless ``reverse``
+(implemented as the curvature cone with a negligible radius, :data:`FORWARD_ONLY_RADIUS`);
+``turning_radius`` R adds ``|u2 / u1| <= 1 / R``. A start heading restricts h0 to the
+nearest heading centre(s); without one h0 is uniform on the circle and the closed loop
+runs from every heading centre (the plan's path is the fastest successful run, the record
+counts them). The record reports ``max |u2 / u1|`` along the path.
+
+Operator backends (``settings.operators``, any name of :data:`pfnav.backends.BACKENDS`,
+chosen by :func:`operator_backend`): ``"ansdmd"``, ``"edmd"``, ``"nsdmd"`` (Galerkin
+generators) or ``"upwind"`` (the upwind Markov chain, :mod:`pfnav.markov`; the car's only
+one), all through the one program of :mod:`pfnav.program` (:class:`PlanBackend`).
+
+Settings. Each field of :class:`PlanSettings` carries its help text (and, for those the
+command line exposes, its ``--flag``) in ``dataclasses.field(metadata=...)``:
+:mod:`pfnav.cli` builds its options from them, so a default and its help are written once.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pfnav import backends
+from pfnav.basis import GaussianRBFGrid
+from pfnav.dynamics import SingleIntegrator, generate_snapshots
+from pfnav.errors import InfeasibleProblemError, InputError
+from pfnav.feedback import DensityFeedback
+from pfnav.path_metrics import line_integral, path_length
+from pfnav.planners import grid_optimum
+from pfnav.program import (
+    NavigationProblem,
+    NavigationSolution,
+    build_problem,
+    initial_coefficients,
+    initial_density,
+    minimum_gamma,
+    solve,
+)
+from pfnav.sets import Box, Disc
+from pfnav.simulate import simulate
+from pfnav.terrain import GridTraversability, ZeroOnTarget, check_traversability_values
+from pfnav.terrain_io import MaskObstacle, check_extent, obstacle_cells
+
+
+def log_stderr(message: str) -> None:
+    """The default progress sink: one ``[pfnav] ...`` line on stderr."""
+    print(f"[pfnav] {message}", file=sys.stderr, flush=True)
+
+
+def setting(default, help: str, flag: str | None = None, **cli):
+    """A settings field whose ``metadata`` holds its help text and command-line option.
+
+    ``cli`` may give ``metavar``, ``type`` (argparse's, for a ``None`` default),
+    ``choices``, ``parse`` (a converter applied after argparse that raises
+    :class:`InputError`) and ``default_text`` (how the help states a ``None`` default).
+    """
+    return field(default=default, metadata={"help": help, "flag": flag, **cli})
+
+
+def parse_gamma(text):
+    """``"auto"`` or a positive number (the ``--gamma`` option)."""
+    if text == "auto":
+        return "auto"
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        raise InputError(f"--gamma {text!r}; expected a positive number or 'auto'") from None
+    if not (np.isfinite(value) and value > 0):
+        raise InputError(f"--gamma {text!r}; expected a positive number or 'auto'")
+    return value
+
+
+# -- settings ---------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class PlanSettings:
+    """Settings of :func:`plan_to_goal` (every one is a config key / CLI option).
+
+    Lengths marked *file units* are in the terrain's units; the rest are in basis spacings
+    or in the planning frame (module docstring).
+    """
+
+    n_rbf: int = setting(
+        25,
+        "RBF centres along the extent's longer side, the other side in proportion",
+        "--rbf",
+        metavar="N",
+    )
+    sigma_factor: float = setting(0.5, "sigma = factor x spacing (paper Sec. V)")
+    cutoff: float = setting(4.0, "RBFs truncated beyond this many sigma")
+    samples_per_rbf: int = setting(
+        40, "snapshot samples per RBF (Sobol, seeded)", "--samples-per-rbf", metavar="Q"
+    )
+    seed: int = setting(0, "seed of the snapshot samples", "--seed", metavar="S")
+    dt: float = setting(0.01, "frame time step of the snapshots and of the closed loop")
+    regularization: float = setting(
+        1.0e-3, "Tikhonov weight of EDMD (see config comment: essential)"
+    )
+    drop_tolerance: float = setting(1.0e-3, "generator entries below this fraction are dropped")
+    gamma: float | str = setting(
+        "auto",
+        "budget of the expected accumulated traversability E[∫ b dt] (b x seconds), or "
+        "'auto' = gamma factor x the smallest feasible value",
+        "--gamma",
+        metavar="G",
+        parse=parse_gamma,
+    )
+    gamma_factor: float = setting(1.2, "factor of --gamma auto", "--gamma-factor", metavar="F")
+    speed: float = setting(
+        1.0,
+        "speed bound |u_j| <= V per axis, file units per second",
+        "--speed",
+        metavar="V",
+    )
+    goal_radius: float | None = setting(
+        None,
+        "radius of the goal disc, file units",
+        "--goal-radius",
+        metavar="R",
+        type=float,
+        default_text="2.5 RBF spacings",
+        group="task",
+    )
+    start_radius: float | None = setting(
+        None,
+        "h0 is uniform on a disc of this radius around the start, file units",
+        "--start-radius",
+        metavar="R",
+        type=float,
+        default_text="one RBF spacing",
+        group="task",
+    )
+    sink_margin_spacings: float = setting(
+        1.0, "sink: centres more than this many spacings inside the goal disc"
+    )
+    obstacle_margin_spacings: float = setting(1.0, "obstacles inflated by this many spacings")
+    boundary_layers: int = setting(2, "layers of centres at each face with no outward flux")
+    quadrature_per_spacing: int | None = setting(
+        None, "quadrature nodes per spacing (None: fine enough to see every grid cell)"
+    )
+    q_weight: float = setting(1.0, "weight of the distance-to-sink cost")
+    control_weight: float = setting(1.0, "weight of the control cost")
+    t_max_factor: float = setting(
+        3.0, "closed-loop time limit: factor x (w1 + w2) / speed (frame units)"
+    )
+    frame_size: float = setting(7.0, "longer side of the planning frame")
+    vehicle: str = setting(
+        "point",
+        "'point' moves in any direction (single integrator, |u_j| <= --speed per axis); "
+        "'dubins' is a car (x' = u1 (cos th, sin th), th' = u2; |u1| <= --speed, "
+        "|u2| <= --yaw-rate; forward only unless --reverse)",
+        "--vehicle",
+        choices=("point", "dubins"),
+        group="vehicle",
+    )
+    operators: str | None = setting(
+        None,
+        "operator backend: 'ansdmd', 'edmd', 'nsdmd' (the paper's Galerkin generators on "
+        "the RBFs) or 'upwind' (the project's upwind Markov chain; the only one for dubins)",
+        "--operators",
+        choices=("upwind", "ansdmd", "nsdmd", "edmd"),
+        type=str,
+        default_text="ansdmd for point, upwind for dubins",
+    )
+    yaw_rate: float = setting(
+        1.0, "dubins: yaw-rate bound |u2| <= W, rad/s", "--yaw-rate", metavar="W", group="vehicle"
+    )
+    turning_radius: float | None = setting(
+        None,
+        "dubins: smallest turning radius in map units (curvature |u2 / u1| <= 1/R; forward only)",
+        "--turning-radius",
+        metavar="R",
+        type=float,
+        default_text="none",
+        group="vehicle",
+    )
+    reverse: bool = setting(
+        False,
+        "dubins: allow backing up (u1 < 0); not with --turning-radius",
+        "--reverse",
+        action="store_true",
+        group="vehicle",
+    )
+    n_headings: int = setting(8, "dubins: RBF centres on the heading circle (45 degrees apart)")
+    chain_bandwidth: float = setting(0.5, "upwind chain: velocity kernel width / sigma")
+    chain_stencil: str = setting("diagonal", "upwind chain: 8-neighbour moves in position")
+    obstacle_layers: int = setting(
+        2, "upwind chain: layers of centres next to obstacles with no flux towards them"
+    )
+    loss_budget: float = setting(
+        0.05, "upwind chain, forward-only car: fraction of mass allowed into obstacles / out"
+    )
+    loss_penalty: float = setting(
+        300.0, "upwind chain, forward-only car: objective charge per unit of lost mass"
+    )
+    solver: str = setting("CLARABEL", "cvxpy solver")
+
+    @classmethod
+    def from_config(cls, spec: dict | None) -> PlanSettings:
+        spec = dict(spec or {})
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(spec) - names)
+        if unknown:
+            raise InputError(
+                f"unknown plan settings {unknown}; expected keys among {sorted(names)}"
+            )
+        return cls(**spec)
+
+    def check(self) -> None:
+        if int(self.n_rbf) < 4:
+            raise InputError(f"--rbf {self.n_rbf!r}; expected an integer >= 4")
+        if not (np.isfinite(self.speed) and self.speed > 0):
+            raise InputError(f"speed {self.speed!r}; expected a positive number")
+        if isinstance(self.gamma, str):
+            if self.gamma != "auto":
+                raise InputError(f"gamma {self.gamma!r}; expected a positive number or 'auto'")
+        elif not (np.isfinite(self.gamma) and self.gamma > 0):
+            raise InputError(f"gamma {self.gamma!r}; expected a positive number or 'auto'")
+        if not self.gamma_factor >= 1:
+            raise InputError(f"gamma factor {self.gamma_factor!r}; expected a number >= 1")
+        for name in ("goal_radius", "start_radius"):
+            val = getattr(self, name)
+            if val is not None and not (np.isfinite(val) and val > 0):
+                raise InputError(f"{name.replace('_', ' ')} {val!r}; expected a positive number")
+        if int(self.samples_per_rbf) < 1:
+            raise InputError(f"samples per RBF {self.samples_per_rbf!r}; expected an integer >= 1")
+
+
+# -- results ----------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class PlanningFrame:
+    """``y = scale (x - centre)``; time ``t = tau / (scale * speed)``; ``u = speed * u_frame``."""
+
+    centre: np.ndarray
+    scale: float
+    speed: float
+
+    @property
+    def time_factor(self) -> float:
+        return 1.0 / (self.scale * self.speed)
+
+    def to_frame(self, x) -> np.ndarray:
+        return (np.asarray(x, dtype=float) - self.centre) * self.scale
+
+    def from_frame(self, y) -> np.ndarray:
+        return self.centre + np.asarray(y, dtype=float) / self.scale
+
+    def extent(self, extent) -> tuple[float, float, float, float]:
+        lo = self.to_frame([extent[0], extent[2]])
+        hi = self.to_frame([extent[1], extent[3]])
+        return (float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]))
+
+
+@dataclass(frozen=True)
+class TerrainPlan:
+    """One planned and simulated path (file units; times in seconds).
+
+    Attributes
+    ----------
+    planner : str                  ``"pfnav"`` (paper) or ``"authors"`` (their code)
+    t : ndarray (K,)               sample times of the closed loop
+    path : ndarray (K, 2)          positions
+    controls : ndarray (K, 2)      velocity at each sample (file units per second)
+    reached, collided, left_domain : bool
+    time, length, traversability : float
+        travel time, arc length and ``∫ b ds`` of the path
+    traversability_dt : float      ``∫ b dt`` along the path (b x seconds)
+    predicted_traversability : float or None  ``d2 v`` (b x seconds; pfnav only)
+    gamma, min_gamma : float or None  budget used and smallest feasible (b x seconds)
+    solver_status : str
+    goal_radius, start_radius : float
+    basis_shape : tuple of int
+    n_samples : int
+    seconds : dict                 wall-clock seconds per stage and ``total``
+    solution : NavigationSolution  in frame coordinates
+    basis : GaussianRBFGrid        in frame coordinates
+    frame : PlanningFrame
+    feedback_form : str            ``"ratio"`` or ``"coefficient"``
+    vehicle : str                  ``"point"`` or ``"dubins"``
+    operators : str                the operator backend (``"ansdmd"``, ``"upwind"``, ...)
+    headings : ndarray (K,) or None  the car's heading (rad, CCW from +x1); None for a point
+    max_curvature, curvature_bound : float or None
+        ``max |u2 / u1|`` along the path and ``1 / turning radius`` (1 / file units; car only)
+    runs_reached, n_runs : int     closed loops that reached, of those run (one per start
+                                   heading when the heading is free)
+
+    ``controls`` are ``(u1, u2)``: velocities per axis for the point, forward speed (file
+    units per second) and yaw rate (rad/s) for the car.
+    """
+
+    planner: str
+    t: np.ndarray
+    path: np.ndarray
+    controls: np.ndarray
+    reached: bool
+    collided: bool
+    left_domain: bool
+    time: float
+    length: float
+    traversability: float
+    traversability_dt: float
+    predicted_traversability: float | None
+    gamma: float | None
+    min_gamma: float | None
+    solver_status: str
+    goal_radius: float
+    start_radius: float
+    basis_shape: tuple
+    n_samples: int
+    seconds: dict
+    solution: NavigationSolution = field(repr=False)
+    basis: GaussianRBFGrid = field(repr=False)
+    frame: PlanningFrame = field(repr=False)
+    feedback_form: str = "ratio"
+    vehicle: str = "point"
+    operators: str = "ansdmd"
+    headings: np.ndarray | None = None
+    max_curvature: float | None = None
+    curvature_bound: float | None = None
+    runs_reached: int = 1
+    n_runs: int = 1
+
+    @property
+    def success(self) -> bool:
+        return bool(self.reached and not self.collided)
+
+    def density(self, points) -> np.ndarray:
+        """The solved density ``rho = Psi^T v`` at points (file units), shape ``(N,)``."""
+        y = self.frame.to_frame(np.atleast_2d(points))
+        return np.asarray(self.basis.evaluate(y) @ self.solution.v)
+
+    def record(self) -> dict:
+        """The scalar results (JSON-ready)."""
+        return {
+            "planner": self.planner,
+            "reached": self.reached,
+            "collided": self.collided,
+            "left_domain": self.left_domain,
+            "success": self.success,
+            "traversability": self.traversability,
+            "length": self.length,
+            "time": self.time,
+            "traversability_dt": self.traversability_dt,
+            "predicted_traversability": self.predicted_traversability,
+            "gamma": self.gamma,
+            "min_gamma": self.min_gamma,
+            "solver_status": self.solver_status,
+            "solver": self.solution.solver,
+            "obstacle_mass": self.solution.obstacle_mass,
+            "max_abs_u": float(np.nanmax(np.abs(self.controls))) if self.controls.size else 0.0,
+            "feedback": self.feedback_form,
+            "vehicle": self.vehicle,
+            "operators": self.operators,
+            "max_curvature": self.max_curvature,
+            "curvature_bound": self.curvature_bound,
+            "runs_reached": self.runs_reached,
+            "n_runs": self.n_runs,
+            "goal_radius": self.goal_radius,
+            "start_radius": self.start_radius,
+            "basis_shape": list(self.basis_shape),
+            "n_rbf": int(np.prod(self.basis_shape)),
+            "n_samples": self.n_samples,
+            "frame_scale": self.frame.scale,
+            "seconds": self.seconds,
+        }
+
+
+# -- input checks -----------------------------------------------------------------------------
+def check_point(p, name: str) -> np.ndarray:
+    arr = np.asarray(p, dtype=float).ravel()
+    if arr.size != 2 or not np.all(np.isfinite(arr)):
+        raise InputError(
+            f"{name} {np.asarray(p).ravel().tolist()}; expected two finite numbers X Y"
+        )
+    return arr
+
+
+def check_inside_extent(p: np.ndarray, name: str, extent) -> None:
+    x1min, x1max, x2min, x2max = extent
+    if not (x1min <= p[0] <= x1max and x2min <= p[1] <= x2max):
+        raise InputError(
+            f"{name} ({p[0]:g}, {p[1]:g}) lies outside the terrain's extent "
+            f"[{x1min:g}, {x1max:g}] x [{x2min:g}, {x2max:g}]; expected a point inside it"
+        )
+
+
+def check_not_in_obstacles(p: np.ndarray, name: str, obstacles, mask_obstacle) -> None:
+    for obs in obstacles:
+        if obs.contains(p)[0]:
+            raise InputError(
+                f"{name} ({p[0]:g}, {p[1]:g}) lies inside the obstacle centred at "
+                f"({obs.centre[0]:g}, {obs.centre[1]:g}) with radius {obs.radius:g}; "
+                "expected a point outside every obstacle"
+            )
+    if mask_obstacle is not None and mask_obstacle.contains(p)[0]:
+        raise InputError(
+            f"{name} ({p[0]:g}, {p[1]:g}) lies in a blocked cell ({mask_obstacle.label}); "
+            "expected a free cell"
+        )
+
+
+def basis_shape(extent, n_rbf: int) -> tuple[int, int]:
+    """``n_rbf`` centres along the longer side, the other side in proportion (>= 4)."""
+    w1, w2 = extent[1] - extent[0], extent[3] - extent[2]
+    longer = max(w1, w2)
+    return tuple(max(4, int(round(n_rbf * w / longer))) for w in (w1, w2))
+
+
+# -- the paper's formulation --------------------------------------------------------------------
+# -- vehicles ---------------------------------------------------------------------------------
+#: a turning radius this small (frame units) makes ``C |u2| <= u1`` just ``u1 >= 0``: the
+#: forward-only car without a curvature limit (the program needs ``C > 0``)
+FORWARD_ONLY_RADIUS = 1e-6
+
+
+def wrap_angle(theta) -> np.ndarray:
+    """Angles in ``[-pi, pi)``."""
+    return (np.asarray(theta, dtype=float) + np.pi) % (2 * np.pi) - np.pi
+
+
+@dataclass(frozen=True)
+class HeadingDisc:
+    """A goal disc in position with the heading within ``tolerance`` of ``heading`` (rad).
+
+    ``contains(x, margin)`` shrinks or grows only the disc; the heading window is fixed.
+    """
+
+    disc: Disc
+    heading: float
+    tolerance: float
+
+    def contains(self, x, margin: float = 0.0) -> np.ndarray:
+        x = np.atleast_2d(np.asarray(x, dtype=float))
+        ok = np.abs(wrap_angle(x[:, 2] - self.heading)) <= self.tolerance
+        return self.disc.contains(x, margin) & ok
+
+    def signed_distance(self, x) -> np.ndarray:
+        return self.disc.signed_distance(x)
+
+
+class PointVehicle:
+    """The single integrator ``x' = u``, ``|u_j| <= speed`` per axis (today's behaviour)."""
+
+    name = "point"
+    default_operators = "ansdmd"
+
+    def __init__(self, settings: PlanSettings, frame: PlanningFrame):
+        self.s, self.frame = settings, frame
+
+    def check(self, start_heading, goal_heading) -> None:
+        if start_heading is not None or goal_heading is not None:
+            raise InputError(
+                "a heading was given for --vehicle point; expected X Y only (headings are "
+                "for --vehicle dubins)"
+            )
+
+    def dynamics(self):
+        return SingleIntegrator()
+
+    def domain(self, fext) -> Box:
+        return Box(np.array([fext[0], fext[2]]), np.array([fext[1], fext[3]]))
+
+    def shape(self, shape2) -> tuple:
+        return tuple(shape2)
+
+    def control_bound(self) -> np.ndarray:
+        return np.array([1.0, 1.0])
+
+    def curvature(self) -> float | None:
+        return None
+
+    def initial(self, start_frame, start_r_frame, start_heading, basis) -> Callable:
+        return initial_density([Disc(start_frame, start_r_frame)])
+
+    def target(self, goal_frame, goal_r_frame, goal_heading, basis):
+        return Disc(goal_frame, goal_r_frame)
+
+    def starts(self, start_frame, start_heading) -> np.ndarray:
+        return np.asarray(start_frame, dtype=float)[None]
+
+    def control_scale(self) -> np.ndarray:
+        """Frame controls -> file units per second (per control)."""
+        return np.array([self.frame.speed, self.frame.speed])
+
+
+class DubinsVehicle(PointVehicle):
+    """The Dubins car ``x1' = u1 cos th, x2' = u1 sin th, th' = u2`` (paper Example 2).
+
+    ``|u1| <= speed`` (forward only unless ``reverse``), ``|u2| <= yaw_rate``; with a
+    ``turning_radius`` R the curvature ``|u2 / u1| <= 1 / R`` (``C |u2| <= u1``, forward
+    only). The heading is a periodic coordinate with ``n_headings`` RBF centres. In the
+    planning frame ``u1`` is scaled by ``1 / speed`` and ``u2`` by ``1 / (scale speed)``.
+    """
+
+    name = "dubins"
+    default_operators = "upwind"
+
+    def check(self, start_heading, goal_heading) -> None:
+        s = self.s
+        if not (np.isfinite(s.yaw_rate) and s.yaw_rate > 0):
+            raise InputError(f"--yaw-rate {s.yaw_rate!r}; expected a positive number (rad/s)")
+        if s.turning_radius is not None and not (
+            np.isfinite(s.turning_radius) and s.turning_radius > 0
+        ):
+            raise InputError(
+                f"--turning-radius {s.turning_radius!r}; expected a positive number (map units)"
+            )
+        if s.turning_radius is not None and s.reverse:
+            raise InputError(
+                "--reverse with --turning-radius; expected one of them (the curvature limit "
+                "C |u2| <= u1 is for forward motion only)"
+            )
+        if int(s.n_headings) < 4:
+            raise InputError(f"n_headings {s.n_headings!r}; expected an integer >= 4")
+        for name, h in (("start", start_heading), ("goal", goal_heading)):
+            if h is not None and not np.isfinite(h):
+                raise InputError(f"{name} heading {h!r}; expected a finite angle in degrees")
+
+    def dynamics(self):
+        from pfnav.dynamics import DubinsCar
+
+        return DubinsCar()
+
+    def domain(self, fext) -> Box:
+        return Box(np.array([fext[0], fext[2], -np.pi]), np.array([fext[1], fext[3], np.pi]), (2,))
+
+    def shape(self, shape2) -> tuple:
+        return (*shape2, int(self.s.n_headings))
+
+    def control_bound(self) -> np.ndarray:
+        return np.array([1.0, self.s.yaw_rate / (self.frame.scale * self.frame.speed)])
+
+    def curvature(self) -> float | None:
+        if self.s.turning_radius is not None:
+            return float(self.s.turning_radius) * self.frame.scale
+        return None if self.s.reverse else FORWARD_ONLY_RADIUS
+
+    def _heading_window(self, basis) -> float:
+        return 0.5 * float(basis.spacing[2]) * (1 + 1e-9)
+
+    def initial(self, start_frame, start_r_frame, start_heading, basis) -> Callable:
+        disc = initial_density([Disc(start_frame, start_r_frame)])
+        if start_heading is None:
+            return disc  # headings uniform on the circle
+        th0, half = math.radians(start_heading), self._heading_window(basis)
+
+        def h0(x):
+            x = np.atleast_2d(x)
+            return disc(x) * (np.abs(wrap_angle(x[:, 2] - th0)) <= half)
+
+        return h0
+
+    def target(self, goal_frame, goal_r_frame, goal_heading, basis):
+        disc = Disc(goal_frame, goal_r_frame)
+        if goal_heading is None:
+            return disc
+        return HeadingDisc(disc, math.radians(goal_heading), self._heading_window(basis))
+
+    def starts(self, start_frame, start_heading) -> np.ndarray:
+        if start_heading is not None:
+            headings = np.array([math.radians(start_heading)])
+        else:  # one closed loop per heading centre: the plan is for any heading
+            headings = -np.pi + 2 * np.pi * np.arange(int(self.s.n_headings)) / self.s.n_headings
+        x = np.tile(np.asarray(start_frame, dtype=float), (headings.size, 1))
+        return np.column_stack([x, wrap_angle(headings)])
+
+    def control_scale(self) -> np.ndarray:
+        return np.array([self.frame.speed, self.frame.scale * self.frame.speed])
+
+
+#: --vehicle name -> its class
+VEHICLES = {v.name: v for v in (PointVehicle, DubinsVehicle)}
+
+
+# -- operator backends -------------------------------------------------------------------------
+#: estimator option of pfnav.backends -> the PlanSettings field that holds it
+ESTIMATOR_SETTINGS = {
+    "regularization": "regularization",
+    "drop_tolerance": "drop_tolerance",
+    "bandwidth": "chain_bandwidth",
+    "stencil": "chain_stencil",
+}
+LABELS = {"ansdmd": "A-NSDMD", "edmd": "EDMD", "nsdmd": "NSDMD", "upwind": "upwind Markov chain"}
+
+
+class PlanBackend:
+    """Any backend of :mod:`pfnav.backends` and the one program of :mod:`pfnav.program`:
+    gamma "auto" = ``gamma_factor`` x the smallest feasible gamma (an LP on the same
+    program). A Galerkin model's h0 is fitted non-negatively on the few functions around
+    the start (:func:`local_nonnegative_fit`); the chain's is h0's cell masses already."""
+
+    def __init__(self, method: str, settings: PlanSettings):
+        self.method, self.s = method, settings
+
+    def label(self) -> str:
+        return LABELS.get(self.method, self.method)
+
+    def fit(self, basis, data):
+        keys = backends.backend(self.method).keys
+        options = {
+            k: getattr(self.s, ESTIMATOR_SETTINGS[k]) for k in keys if k in ESTIMATOR_SETTINGS
+        }
+        return backends.make_estimator(self.method, basis, **options).fit(data).fetch_model()
+
+    def solve(self, basis, model, kw: dict, quad: int, gamma_of, say, seconds):
+        """Solve; ``gamma_of(g_min)`` turns the smallest feasible gamma (frame units, or
+        None when unknown) into the budget (or raises). Returns ``(solution, gamma,
+        g_min)`` in frame units."""
+        s = self.s
+        forward_only = kw.get("curvature") is not None
+        loss = dict(
+            # a forward-only chain cannot meet no-approach rows next to a face it heads at,
+            # and loses a little mass however it steers (config dubins_curvature)
+            collision_budget=s.loss_budget if forward_only else 0.0,
+            leak_budget=s.loss_budget if forward_only else 0.0,
+            loss_penalty=s.loss_penalty if forward_only else 0.0,
+            boundary_layers=0 if forward_only else int(s.boundary_layers),
+            obstacle_layers=0 if forward_only else int(s.obstacle_layers),
+        )
+        galerkin = model.discretisation == "coefficients"
+        kw = {**kw, **loss, "initial_fit": "projection" if galerkin else None}
+        t0 = time.perf_counter()
+        problem = build_problem(basis, model, gamma=None, **kw)
+        if galerkin:  # the projection of a small start disc rings: fit it non-negatively
+            problem = dataclasses.replace(
+                problem, m=local_nonnegative_fit(problem, basis, kw, quad)
+            )
+        options = {"tol_feas": 1e-7} if not galerkin else None
+        g_min = minimum_gamma(problem, s.solver, options)
+        seconds["min_gamma"] = time.perf_counter() - t0
+        if g_min is None:
+            raise InputError(UNREACHABLE)
+        gamma = gamma_of(g_min)
+        problem = dataclasses.replace(problem, gamma=None if gamma is None else float(gamma))
+        t0 = time.perf_counter()
+        sol = solve(problem, s.solver, solver_options=options)
+        seconds["solve"] = time.perf_counter() - t0
+        if not galerkin:
+            say(
+                f"chain: predicted collision mass {sol.collision_mass:.2g}, "
+                f"leak {sol.leak_mass:.2g}"
+            )
+        return sol, gamma, g_min
+
+
+UNREACHABLE = (
+    "goal cannot be reached from start by the learned dynamics: the program is infeasible "
+    "even without a traversability budget (start or goal too close to an obstacle, or a "
+    "passage narrower than the obstacle margin); expected a reachable goal"
+)
+
+
+def operator_backend(settings: PlanSettings, vehicle) -> PlanBackend:
+    """The operator path of a plan: ``settings.operators``, or the vehicle's default."""
+    name = settings.operators or vehicle.default_operators
+    if name not in backends.BACKENDS:
+        raise InputError(f"--operators {name!r}; expected one of {sorted(backends.BACKENDS)}")
+    if vehicle.name == "dubins" and name != "upwind":
+        raise InputError(
+            f"--operators {name} for --vehicle dubins; expected upwind (with the paper's "
+            "Galerkin generators only 101 of 200 cars reached the target in Example 2)"
+        )
+    return PlanBackend(name, settings)
+
+
+# -- planning ------------------------------------------------------------------------------------
+def plan_to_goal(
+    values,
+    extent,
+    start,
+    goal,
+    *,
+    obstacles: Sequence[Disc] = (),
+    obstacle_mask=None,
+    obstacle_mask_label: str = "cell of the obstacle mask",
+    start_heading: float | None = None,
+    goal_heading: float | None = None,
+    settings: PlanSettings | None = None,
+    log: Callable[[str], None] | None = log_stderr,
+) -> tuple[TerrainPlan, object]:
+    """Plan from ``start`` to the goal disc for ``settings.vehicle`` (module docstring).
+
+    Parameters
+    ----------
+    values : array_like, shape (n1, n2)
+        Traversability cells (finite, >= 0), axis 0 along x1.
+    extent : (x1_min, x1_max, x2_min, x2_max)
+    start, goal : (2,) points in file units
+    obstacles : discs in file units
+    obstacle_mask : bool array (n1, n2) or None
+    obstacle_mask_label : str
+        What a masked cell is ("nodata cell", ...), for messages.
+    start_heading, goal_heading : float or None
+        Dubins car only: degrees counter-clockwise from +x1. None: any heading (the start
+        density is uniform on the circle and the closed loop runs from every heading
+        centre; the goal accepts any heading).
+    settings : PlanSettings
+    log : callable or None
+        Receives one progress line per stage.
+
+    Returns
+    -------
+    plan : TerrainPlan
+    grid_path : pfnav.planners.PlannedPath
+        The grid optimum of ``∫ b ds`` on the same cells (also the reachability check).
+
+    Raises
+    ------
+    InputError
+        Bad values, start or goal outside the extent or inside an obstacle, a goal that
+        cannot be reached, or a gamma below the smallest feasible one.
+    """
+    s = settings or PlanSettings()
+    s.check()
+    if s.vehicle not in VEHICLES:
+        raise InputError(f"--vehicle {s.vehicle!r}; expected one of {sorted(VEHICLES)}")
+    say = log or (lambda msg: None)
+    t_all = time.perf_counter()
+    seconds = {}
+    values = check_traversability_values(values, "traversability grid")
+    if values.ndim != 2 or min(values.shape) < 2:
+        raise InputError(
+            f"traversability grid has shape {values.shape}; expected (n1, n2) >= 2 x 2"
+        )
+    extent = check_extent(extent)
+    start, goal = check_point(start, "start"), check_point(goal, "goal")
+    obstacles = tuple(obstacles)
+    mask_obs = None
+    if obstacle_mask is not None:
+        obstacle_mask = np.asarray(obstacle_mask)
+        if obstacle_mask.shape != values.shape or obstacle_mask.dtype != bool:
+            raise InputError(
+                f"obstacle mask has shape {obstacle_mask.shape} and dtype {obstacle_mask.dtype}; "
+                f"expected a boolean array of shape {values.shape}"
+            )
+        mask_obs = MaskObstacle(obstacle_mask, extent, obstacle_mask_label)
+    check_inside_extent(start, "start", extent)
+    check_inside_extent(goal, "goal", extent)
+    check_not_in_obstacles(start, "start", obstacles, mask_obs)
+    check_not_in_obstacles(goal, "goal", obstacles, mask_obs)
+
+    widths = (extent[1] - extent[0], extent[3] - extent[2])
+    frame = PlanningFrame(
+        np.array([0.5 * (extent[0] + extent[1]), 0.5 * (extent[2] + extent[3])]),
+        s.frame_size / max(widths),
+        float(s.speed),
+    )
+    vehicle = VEHICLES[s.vehicle](s, frame)
+    vehicle.check(start_heading, goal_heading)
+    backend = operator_backend(s, vehicle)
+    fext = frame.extent(extent)
+    domain = vehicle.domain(fext)
+    shape = basis_shape(extent, int(s.n_rbf))
+    basis = GaussianRBFGrid(domain, vehicle.shape(shape), s.sigma_factor, s.cutoff)
+    spacing = float(basis.spacing[:2].max())  # frame units, in position
+    goal_r = s.goal_radius if s.goal_radius is not None else 2.5 * spacing / frame.scale
+    start_r = s.start_radius if s.start_radius is not None else spacing / frame.scale
+    if np.linalg.norm(start - goal) <= goal_r:
+        raise InputError(
+            f"start ({start[0]:g}, {start[1]:g}) lies inside the goal disc of radius {goal_r:g} "
+            f"around ({goal[0]:g}, {goal[1]:g}); expected a start outside it"
+        )
+    target = vehicle.target(frame.to_frame(goal), goal_r * frame.scale, goal_heading, basis)
+    sink_margin = -s.sink_margin_spacings * spacing
+    if not np.any(target.contains(basis.centres, margin=sink_margin)):
+        raise InputError(
+            f"goal radius {goal_r:g} leaves no RBF centre more than "
+            f"{s.sink_margin_spacings:g} spacing ({s.sink_margin_spacings * spacing / frame.scale:g}) "
+            f"inside the goal disc, so the program has no sink; expected a goal radius of at "
+            f"least {(s.sink_margin_spacings + 0.75) * spacing / frame.scale:.3g} or a larger --rbf"
+        )
+
+    # reachability on the grid graph (and the baseline): fast, before any learning
+    t0 = time.perf_counter()
+    blocked = obstacle_cells(values.shape, extent, obstacles, obstacle_mask)
+    grid_path = grid_optimum(values, extent, start, goal, goal_r, blocked=blocked)
+    seconds["grid_optimum"] = time.perf_counter() - t0
+    say(
+        f"grid optimum: graph cost {grid_path.objective:.4g} on {values.shape[0]} x {values.shape[1]} cells"
+    )
+
+    f_obstacles = [Disc(frame.to_frame(o.centre), o.radius * frame.scale) for o in obstacles]
+    if obstacle_mask is not None:
+        f_obstacles.append(MaskObstacle(obstacle_mask, fext, obstacle_mask_label))
+    base = GridTraversability(values, fext)
+    b_frame = ZeroOnTarget(base, target, 0.0)  # b = 0 on XT (the paper's definition)
+
+    dyn = vehicle.dynamics()
+    t0 = time.perf_counter()
+    n_samples = int(s.samples_per_rbf) * basis.size
+    data = generate_snapshots(dyn, domain, n_samples, s.dt, seed=int(s.seed), sampling="sobol")
+    seconds["snapshots"] = time.perf_counter() - t0
+    say(f"snapshots: {n_samples} samples ({seconds['snapshots']:.2f} s)")
+    t0 = time.perf_counter()
+    ops = backend.fit(basis, data)
+    seconds["operators"] = time.perf_counter() - t0
+    say(
+        f"operators: {' x '.join(map(str, basis.shape))} RBFs, {backend.label()} "
+        f"({seconds['operators']:.2f} s)"
+    )
+
+    cell = min(widths[0] / (values.shape[0] - 1), widths[1] / (values.shape[1] - 1))
+    quad = s.quadrature_per_spacing or int(np.clip(math.ceil(spacing / (cell * frame.scale)), 3, 8))
+    if s.vehicle != "point":
+        quad = min(quad, 3)  # nodes per spacing per coordinate, heading included
+    kw = dict(
+        initial=vehicle.initial(frame.to_frame(start), start_r * frame.scale, start_heading, basis),
+        target=target,
+        obstacles=f_obstacles,
+        traversability=b_frame,
+        control_bound=vehicle.control_bound(),
+        control_weight=s.control_weight,
+        q_weight=s.q_weight,
+        obstacle_margin=s.obstacle_margin_spacings * spacing,
+        sink_margin=sink_margin,
+        quadrature_per_spacing=quad,
+        curvature=vehicle.curvature(),
+    )
+    tf = frame.time_factor
+
+    def gamma_of(g_min):
+        if g_min is not None:
+            say(f"smallest feasible gamma: {g_min * tf:.4g} b*s ({seconds['min_gamma']:.2f} s)")
+        if s.gamma == "auto":
+            return None if g_min is None else s.gamma_factor * g_min
+        gamma_frame = float(s.gamma) / tf
+        if g_min is not None and gamma_frame < g_min * (1 + 1e-6):
+            raise InputError(
+                f"gamma={float(s.gamma):g} is infeasible: the smallest feasible gamma "
+                f"(expected accumulated traversability, b x seconds) is about {g_min * tf:.4g}; "
+                "expected a larger gamma or 'auto'"
+            )
+        return gamma_frame
+
+    try:
+        sol, gamma_frame, g_min = backend.solve(basis, ops, kw, quad, gamma_of, say, seconds)
+    except InputError as exc:
+        if str(exc) == UNREACHABLE:
+            raise InputError(
+                f"goal ({goal[0]:g}, {goal[1]:g}) cannot be reached from start "
+                f"({start[0]:g}, {start[1]:g}) by the learned dynamics: the program is "
+                "infeasible even without a traversability budget (start or goal too close to "
+                "an obstacle, or a passage narrower than the obstacle margin); expected a "
+                "reachable goal"
+            ) from None
+        raise
+    say(
+        f"solution: {sol.status}, d2 v = {sol.traversability * tf:.4g} b*s ({seconds['solve']:.2f} s)"
+    )
+    if not sol.success:
+        raise InfeasibleProblemError(
+            f"the navigation program was not solved: {s.solver} returned '{sol.status}' with "
+            f"gamma {'none' if gamma_frame is None else f'{gamma_frame * tf:g}'}",
+            sol.status,
+        )
+
+    t0 = time.perf_counter()
+    fb = DensityFeedback(basis, sol.v, sol.w, "ratio")
+    t_max = s.t_max_factor * (fext[1] - fext[0] + fext[3] - fext[2])
+    res = simulate(
+        dyn,
+        fb,
+        vehicle.starts(frame.to_frame(start), start_heading),
+        domain=domain,
+        target=target,
+        obstacles=f_obstacles,
+        traversability=b_frame,
+        dt=s.dt,
+        t_max=t_max,
+    )
+    seconds["simulate"] = time.perf_counter() - t0
+    runs = res.metrics
+    ok = runs["reached"].to_numpy(bool) & ~runs["collided"].to_numpy(bool)
+    # the plan's path: the fastest successful run (one run unless the heading is free)
+    run = int(np.argmin(np.where(ok, runs["time"].to_numpy(float), np.inf))) if ok.any() else 0
+    plan = closed_loop_plan(
+        "pfnav",
+        res,
+        fb,
+        frame,
+        values,
+        extent,
+        sol,
+        basis,
+        seconds,
+        t_all,
+        gamma=None if gamma_frame is None else gamma_frame * tf,
+        min_gamma=None if g_min is None else g_min * tf,
+        goal_r=goal_r,
+        start_r=start_r,
+        n_samples=n_samples,
+        form="ratio",
+        run=run,
+        control_scale=vehicle.control_scale(),
+        vehicle=vehicle.name,
+        operators=backend.method,
+        turning_radius=s.turning_radius if s.vehicle == "dubins" else None,
+    )
+    if len(runs) > 1:
+        say(f"closed loop from {len(runs)} start headings: {int(ok.sum())} reached")
+    say(
+        f"closed loop: {'reached' if plan.reached else 'did not reach'} the goal, "
+        f"int b ds {plan.traversability:.4g}, length {plan.length:.4g}, time {plan.time:.4g} s "
+        f"({seconds['simulate']:.2f} s)"
+    )
+    return plan, grid_path
+
+
+def local_nonnegative_fit(problem: NavigationProblem, basis, kw: dict, quad: int) -> np.ndarray:
+    """Non-negative least-squares coefficients of h0 (``initial_fit="nonnegative"`` of
+    :func:`pfnav.program.initial_coefficients`), computed on the few basis functions whose
+    support meets the small start disc and the quadrature nodes they cover.
+
+    Exact up to the basis cut-off: a function that does not meet ``supp h0`` only adds
+    error where it is positive, so its optimal coefficient is 0. On the DEM (30 x 28 RBFs,
+    54k nodes) this takes milliseconds instead of about 12 s for the fit over every node.
+    """
+    nodes, volume = basis.quadrature(quad)
+    target, sink_margin = kw["target"], kw["sink_margin"]
+    nodes = nodes[~target.contains(nodes, margin=sink_margin)]
+    h = kw["initial"](nodes)
+    reach = basis.cutoff * float(basis.sigma.max())
+    centres = basis.centres[problem.free]
+    support = nodes[h > 0]
+    lo, hi = support.min(axis=0) - reach, support.max(axis=0) + reach
+    near = np.flatnonzero(np.all((centres >= lo) & (centres <= hi), axis=1))
+    lo2, hi2 = lo - reach, hi + reach
+    local = np.all((nodes >= lo2) & (nodes <= hi2), axis=1)
+    h_local = h[local] / (h.sum() * volume)  # unit mass on X1, as build_problem normalises
+    psi = basis.evaluate(nodes[local])[:, problem.free[near]].tocsc()
+    m = np.zeros(problem.free.size)
+    m[near] = initial_coefficients(psi, h_local, volume, "nonnegative")
+    return m
+
+
+def closed_loop_plan(
+    planner,
+    res,
+    fb,
+    frame,
+    values,
+    extent,
+    sol,
+    basis,
+    seconds,
+    t_all,
+    *,
+    gamma,
+    min_gamma,
+    goal_r,
+    start_r,
+    n_samples,
+    form,
+    run: int = 0,
+    control_scale=None,
+    vehicle: str = "point",
+    operators: str = "ansdmd",
+    turning_radius: float | None = None,
+) -> TerrainPlan:
+    """The :class:`TerrainPlan` of closed-loop run ``run`` of ``res`` (frame -> file units).
+
+    ``control_scale`` (2,) turns frame controls into file units (default: the speed).
+    """
+    m = res.metrics.iloc[run]
+    k = int(np.count_nonzero(np.isfinite(res.states[run, :, 0])))
+    y = res.states[run, :k]
+    u = res.controls[run, :k].copy()
+    u[-1] = fb(y[-1:])[0]  # the control the law gives at the final point
+    path = frame.from_frame(y[:, :2])
+    headings = y[:, 2].copy() if y.shape[1] > 2 else None
+    scale = np.full(2, frame.speed) if control_scale is None else np.asarray(control_scale)
+    u = u * scale
+    kappa = None
+    if headings is not None:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            kap = np.where(u[:, 1] == 0, 0.0, np.abs(u[:, 1]) / np.abs(u[:, 0]))
+        kappa = float(np.max(kap)) if kap.size else 0.0
+    ok = res.metrics["reached"].to_numpy(bool) & ~res.metrics["collided"].to_numpy(bool)
+    b_map = GridTraversability(values, extent)
+    tf = frame.time_factor
+    seconds = {**seconds, "total": time.perf_counter() - t_all}
+    return TerrainPlan(
+        planner=planner,
+        t=res.t[:k] * tf,
+        path=path,
+        controls=u,
+        reached=bool(m["reached"]),
+        collided=bool(m["collided"]),
+        left_domain=bool(m["left_domain"]),
+        time=float(m["time"]) * tf,
+        length=path_length(path) if k > 1 else 0.0,
+        traversability=line_integral(path, b_map) if k > 1 else 0.0,
+        traversability_dt=float(m["int_b_dt"]) * tf,
+        # d2 v predicts E[int b dt] only for pfnav's unit-mass h0 (the authors' h is not)
+        predicted_traversability=float(sol.traversability) * tf if planner == "pfnav" else None,
+        gamma=gamma,
+        min_gamma=min_gamma,
+        solver_status=sol.status,
+        goal_radius=float(goal_r),
+        start_radius=float(start_r),
+        basis_shape=tuple(basis.shape),
+        n_samples=int(n_samples),
+        seconds=seconds,
+        solution=sol,
+        basis=basis,
+        frame=frame,
+        feedback_form=form,
+        vehicle=vehicle,
+        operators=operators,
+        headings=headings,
+        max_curvature=kappa,
+        curvature_bound=None if turning_radius is None else 1.0 / float(turning_radius),
+        runs_reached=int(ok.sum()),
+        n_runs=int(len(ok)),
+    )
