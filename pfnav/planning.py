@@ -645,9 +645,11 @@ class PlanBackend:
             leak_budget=s.loss_budget if forward_only else 0.0,
             loss_penalty=s.loss_penalty if forward_only else 0.0,
             boundary_layers=0 if forward_only else int(s.boundary_layers),
-            obstacle_layers=0 if forward_only else int(s.obstacle_layers),
         )
         galerkin = model.discretisation == "coefficients"
+        # obstacle rows are a setting of the chain; the paper's program has none (measured
+        # with them on A-NSDMD: the plan of tests/test_cli.py's walled map stalled at the wall)
+        loss["obstacle_layers"] = 0 if forward_only or galerkin else int(s.obstacle_layers)
         kw = {**kw, **loss, "initial_fit": "projection" if galerkin else None}
         t0 = time.perf_counter()
         problem = build_problem(basis, model, gamma=None, **kw)

@@ -413,8 +413,7 @@ def no_approach_rows(
     for obs in obstacles if obstacle_layers > 0 else ():
         k = np.flatnonzero(obs.contains(centres, margin=obstacle_margin + reach + 1e-9))
         toward = np.zeros((k.size, basis.dim))
-        diff = obs.centre - centres[k][:, list(obs.dims)]
-        toward[:, list(obs.dims)] = diff / np.linalg.norm(diff, axis=1, keepdims=True)
+        toward[:, list(obs.dims)] = obs.towards(centres[k])
         sets.append((k, toward))
     vel = terms.velocities[:, act_idx]  # (m+1, n_active, n)
     out = []

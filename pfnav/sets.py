@@ -126,6 +126,12 @@ class Disc:
         x = np.atleast_2d(np.asarray(x, dtype=float))
         return np.linalg.norm(x[:, list(self.dims)] - self.centre, axis=1)
 
+    def towards(self, x) -> np.ndarray:
+        """Unit vectors from the points ``x`` to the disc's centre, in its ``dims``,
+        shape ``(N, len(dims))`` (the direction of approach)."""
+        diff = self.centre - np.atleast_2d(x)[:, list(self.dims)]
+        return diff / np.maximum(np.linalg.norm(diff, axis=1, keepdims=True), 1e-300)
+
     def signed_distance(self, x) -> np.ndarray:
         """Distance to the disc's boundary, negative inside; shape ``(N,)``."""
         return self.distance_to_centre(x) - self.radius

@@ -472,6 +472,18 @@ class MaskObstacle:
         )
         return i.astype(int), j.astype(int)
 
+    #: position coordinates of the state the mask lives in (as :attr:`pfnav.sets.Disc.dims`)
+    dims = (0, 1)
+
+    def towards(self, x) -> np.ndarray:
+        """Unit vectors from the points ``x`` to the nearest blocked cell, ``(N, 2)``."""
+        p = np.atleast_2d(np.asarray(x, dtype=float))[:, :2]
+        if self._tree is None:
+            raise InputError(f"the obstacle mask has no {self.label}; expected a blocked cell")
+        _, k = self._tree.query(p, k=1)
+        diff = self._blocked[k] - p
+        return diff / np.maximum(np.linalg.norm(diff, axis=1, keepdims=True), 1e-300)
+
     def contains(self, x, margin: float = 0.0) -> np.ndarray:
         p = np.atleast_2d(np.asarray(x, dtype=float))[:, :2]
         i, j = self._nearest(p)
