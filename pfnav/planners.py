@@ -101,35 +101,98 @@ class _Problem:
     goal_tolerance: float  # > 0 only when the disc holds no centre and the goal's cell stands in
 
 
-class _BilinearField:
-    """Bilinear interpolation of grid fields at one point (scalar Python, for tight loops).
+def _cell_and_weight(u: float, n: int) -> tuple[int, float]:
+    """Lower cell index and fractional offset of grid coordinate ``u`` (clamped to the grid)."""
+    u = min(max(u, 0.0), n - 1.0)
+    i = min(int(u), n - 2)
+    return i, u - i
+
+
+def bilinear_at(axes, field: np.ndarray, x) -> float:
+    """Bilinear interpolant of ``field`` (shape ``(n1, n2)``) at one point ``x`` (shape (2,)).
 
     Points outside the grid are clamped to its edge.
     """
+    i, s = _cell_and_weight((float(x[0]) - axes[0][0]) / (axes[0][1] - axes[0][0]), axes[0].size)
+    j, t = _cell_and_weight((float(x[1]) - axes[1][0]) / (axes[1][1] - axes[1][0]), axes[1].size)
+    f = field.item
+    return float(
+        (1 - s) * (1 - t) * f(i, j)
+        + s * (1 - t) * f(i + 1, j)
+        + (1 - s) * t * f(i, j + 1)
+        + s * t * f(i + 1, j + 1)
+    )
 
-    def __init__(self, axes, *fields):
-        self.x0 = (float(axes[0][0]), float(axes[1][0]))
-        self.d = (float(axes[0][1] - axes[0][0]), float(axes[1][1] - axes[1][0]))
-        self.n = (axes[0].size, axes[1].size)
-        self.fields = [np.asarray(f, dtype=float) for f in fields]
 
-    def __call__(self, x) -> np.ndarray:
-        out = np.empty(len(self.fields))
-        idx = []
-        for k in range(2):
-            u = (float(x[k]) - self.x0[k]) / self.d[k]
-            u = min(max(u, 0.0), self.n[k] - 1.0)
-            i = min(int(u), self.n[k] - 2)
-            idx.append((i, u - i))
-        (i, s), (j, t) = idx
-        for m, f in enumerate(self.fields):
-            out[m] = (
-                (1 - s) * (1 - t) * f[i, j]
-                + s * (1 - t) * f[i + 1, j]
-                + (1 - s) * t * f[i, j + 1]
-                + s * t * f[i + 1, j + 1]
-            )
-        return out
+def descend(axes, v1, v2, start, goal, goal_radius: float, step: float, max_steps: int):
+    """Integrate ``dx/ds = v / |v|`` by classical RK4 from ``start`` into a goal disc.
+
+    ``v = (v1, v2)`` is the bilinear interpolant of two grid fields of shape ``(n1, n2)``
+    on ``axes``; the path is clamped to the grid's box. The loop is scalar Python floats
+    (one RK4 step reads 16 grid values): a step costs a few microseconds, and no array
+    of the map's size is allocated.
+
+    Parameters
+    ----------
+    axes : (ndarray (n1,), ndarray (n2,))
+        Uniform, increasing cell-centre coordinates.
+    v1, v2 : ndarray, shape (n1, n2)
+        Components of the (unnormalised) direction field.
+    start, goal : array_like, shape (2,)
+    goal_radius : float
+    step : float
+        RK4 step, metres.
+    max_steps : int
+
+    Returns
+    -------
+    points : list of ndarray (2,)
+        From ``start``; the last point is on the disc's boundary when ``reached``.
+    reached : bool
+    message : str
+        How the integration ended.
+    """
+    x0, y0 = float(axes[0][0]), float(axes[1][0])
+    d0, d1 = float(axes[0][1] - axes[0][0]), float(axes[1][1] - axes[1][0])
+    n0, n1 = axes[0].size, axes[1].size
+    lo0, hi0, lo1, hi1 = x0, float(axes[0][-1]), y0, float(axes[1][-1])
+    f1, f2 = v1.item, v2.item
+    gx, gy, radius = float(goal[0]), float(goal[1]), float(goal_radius)
+    r2 = radius * radius
+    h = float(step)
+
+    def direction(p: float, q: float) -> tuple[float, float]:
+        i, s = _cell_and_weight((p - x0) / d0, n0)
+        j, t = _cell_and_weight((q - y0) / d1, n1)
+        w00, w10, w01, w11 = (1 - s) * (1 - t), s * (1 - t), (1 - s) * t, s * t
+        a = w00 * f1(i, j) + w10 * f1(i + 1, j) + w01 * f1(i, j + 1) + w11 * f1(i + 1, j + 1)
+        b = w00 * f2(i, j) + w10 * f2(i + 1, j) + w01 * f2(i, j + 1) + w11 * f2(i + 1, j + 1)
+        norm = math.hypot(a, b)
+        return (a / norm, b / norm) if norm > 1e-12 else (0.0, 0.0)
+
+    p, q = float(start[0]), float(start[1])
+    points = [np.array([p, q])]
+    for _ in range(max_steps):
+        a1, b1 = direction(p, q)
+        a2, b2 = direction(p + 0.5 * h * a1, q + 0.5 * h * b1)
+        a3, b3 = direction(p + 0.5 * h * a2, q + 0.5 * h * b2)
+        a4, b4 = direction(p + h * a3, q + h * b3)
+        dp = h * (a1 + 2 * a2 + 2 * a3 + a4) / 6
+        dq = h * (b1 + 2 * b2 + 2 * b3 + b4) / 6
+        if math.hypot(dp, dq) < 1e-6 * h:
+            return points, False, f"gradient vanished at {[round(p, 4), round(q, 4)]}"
+        pn, qn = min(max(p + dp, lo0), hi0), min(max(q + dq, lo1), hi1)
+        if math.hypot(pn - gx, qn - gy) <= radius:
+            # cut the last step at the disc's boundary: |x + s (x_new - x) - goal| = R
+            ex, ey, fx, fy = pn - p, qn - q, p - gx, q - gy
+            aa, bb, cc = ex * ex + ey * ey, 2 * (fx * ex + fy * ey), fx * fx + fy * fy - r2
+            s = (-bb - math.sqrt(max(bb * bb - 4 * aa * cc, 0.0))) / (2 * aa)
+            s = min(max(s, 0.0), 1.0)
+            points.append(np.array([p + s * ex, q + s * ey]))
+            return points, True, "entered the goal disc"
+        points.append(np.array([pn, qn]))
+        p, q = pn, qn
+    return points, False, f"stopped after max_steps={max_steps}"
 
 
 def _check_point(p, name: str, extent) -> np.ndarray:
@@ -147,6 +210,33 @@ def _check_point(p, name: str, extent) -> np.ndarray:
 
 def _nearest_cell(p: np.ndarray, axes) -> tuple[int, int]:
     return (int(np.argmin(np.abs(axes[0] - p[0]))), int(np.argmin(np.abs(axes[1] - p[1]))))
+
+
+def disc_cells(axes, centre, radius: float) -> np.ndarray:
+    """Indices of the grid cells whose centres lie in a disc, in row-major order.
+
+    Only the disc's bounding box is visited, so the cost is O(cells of the box), not
+    O(cells of the grid) (a 4000 x 4000 map with a small goal disc).
+
+    Parameters
+    ----------
+    axes : (ndarray (n1,), ndarray (n2,))
+        Increasing cell-centre coordinates.
+    centre : array_like, shape (2,)
+    radius : float
+
+    Returns
+    -------
+    ndarray of int, shape (G, 2)
+    """
+    box = []
+    for k in range(2):
+        lo = int(np.searchsorted(axes[k], centre[k] - radius, side="left"))
+        hi = int(np.searchsorted(axes[k], centre[k] + radius, side="right"))
+        box.append(np.arange(lo, hi))
+    i, j = np.meshgrid(box[0], box[1], indexing="ij")
+    inside = np.hypot(axes[0][i] - centre[0], axes[1][j] - centre[1]) <= radius
+    return np.column_stack([i[inside], j[inside]]).astype(np.intp)
 
 
 def _prepare(values, extent, start, goal, goal_radius, blocked) -> _Problem:
@@ -182,13 +272,12 @@ def _prepare(values, extent, start, goal, goal_radius, blocked) -> _Problem:
     start_cell = _nearest_cell(start, axes)
     if blocked[start_cell]:
         raise InputError(f"start {start.tolist()} lies in blocked cell {start_cell}")
-    g1, g2 = np.meshgrid(axes[0], axes[1], indexing="ij")
-    in_disc = np.hypot(g1 - goal[0], g2 - goal[1]) <= goal_radius
+    goal_cells = disc_cells(axes, goal, goal_radius)
     goal_tolerance = 0.0
-    if not np.any(in_disc):  # disc smaller than a cell: the goal's own cell is the target
-        in_disc[_nearest_cell(goal, axes)] = True
+    if goal_cells.shape[0] == 0:  # disc smaller than a cell: the goal's own cell is the target
+        goal_cells = np.array([_nearest_cell(goal, axes)], dtype=np.intp)
         goal_tolerance = 0.5 * math.hypot(*spacing)
-    goal_cells = np.argwhere(in_disc & ~blocked)
+    goal_cells = goal_cells[~blocked[goal_cells[:, 0], goal_cells[:, 1]]]
     if goal_cells.size == 0:
         raise InputError(f"every cell of the goal disc at {goal.tolist()} is blocked")
     return _Problem(
@@ -351,15 +440,18 @@ def grid_optimum(values, extent, start, goal, goal_radius: float = 0.0, *, block
     """
     prob = _prepare(values, extent, start, goal, goal_radius, blocked)
     t0 = time.perf_counter()
-    costs = np.where(prob.blocked, np.inf, prob.values)
+    costs = np.where(prob.blocked, np.inf, prob.values) if prob.blocked.any() else prob.values
     mcp = MCP_Geometric(costs, fully_connected=True, sampling=prob.spacing)
-    goal_cells = [tuple(int(v) for v in c) for c in prob.goal_cells]
-    cumulative, _ = mcp.find_costs([prob.start_cell], goal_cells, find_all_ends=False)
-    at_goal = cumulative[prob.goal_cells[:, 0], prob.goal_cells[:, 1]]
-    if not np.any(np.isfinite(at_goal)):
+    # Search from the whole goal disc (every goal cell a source of cost 0) to the single
+    # start cell: the edge costs are symmetric, so the distance found is the minimum over
+    # goal cells of the start-to-goal distance, and the search stops as soon as the start
+    # cell is settled. (Passing the goal cells as `ends` instead makes MCP test every end
+    # on every step: 39 s at 1500^2 against 1.4 s for the search alone.)
+    cumulative, _ = mcp.find_costs(prob.goal_cells, [prob.start_cell], find_all_ends=False)
+    if not np.isfinite(cumulative[prob.start_cell]):
         raise _unreachable(prob)
-    best = tuple(int(v) for v in prob.goal_cells[int(np.argmin(at_goal))])
-    cells = mcp.traceback(best)
+    cells = mcp.traceback(prob.start_cell)[::-1]  # traceback runs from a source to the end
+    best = tuple(int(v) for v in cells[-1])
     path = _cells_to_path(prob, cells)
     seconds = time.perf_counter() - t0
     return PlannedPath(
@@ -367,7 +459,7 @@ def grid_optimum(values, extent, start, goal, goal_radius: float = 0.0, *, block
         path,
         _reached(prob, path[-1]),
         seconds,
-        float(cumulative[best]),
+        float(cumulative[prob.start_cell]),
         int(np.count_nonzero(np.isfinite(cumulative))),
         f"cheapest goal cell {best}",
     )
@@ -449,59 +541,40 @@ def fast_marching(
     vmax = float(prob.values.max())
     floor = b_floor * vmax if vmax > 0 else 1.0  # b = 0 everywhere: any speed-1 field will do
     speed = 1.0 / np.maximum(prob.values, floor)
-    g1, g2 = np.meshgrid(prob.axes[0], prob.axes[1], indexing="ij")
-    phi = np.hypot(g1 - prob.goal[0], g2 - prob.goal[1]) - prob.goal_radius
+    # broadcast (n1, 1) against (1, n2): no meshgrid of the whole map
+    phi = (
+        np.hypot(prob.axes[0][:, None] - prob.goal[0], prob.axes[1][None, :] - prob.goal[1])
+        - prob.goal_radius
+    )
     if np.any(prob.blocked):
         phi = np.ma.MaskedArray(phi, mask=prob.blocked)
     travel = skfmm.travel_time(phi, speed, dx=list(prob.spacing), order=order)
+    del speed
     travel_masked = np.ma.getmaskarray(travel)
     travel = np.ma.filled(np.ma.asarray(travel, dtype=float), np.nan)
     reach = np.isfinite(travel) & ~travel_masked
+    del travel_masked
     if not reach[prob.start_cell]:
         raise _unreachable(prob)
     # Blocked or unreached cells take the travel time of their nearest reached cell, so
     # the gradient next to a wall runs along it (a large fill would push the path off
     # the wall and lengthen it).
-    _, nearest = distance_transform_edt(~reach, sampling=prob.spacing, return_indices=True)
-    t_fill = travel[nearest[0], nearest[1]]
-    t_fill = np.where(phi < 0, 0.0, t_fill)  # inside the disc: the target, T = 0
+    if reach.all():
+        t_fill = travel
+    else:
+        _, nearest = distance_transform_edt(~reach, sampling=prob.spacing, return_indices=True)
+        t_fill = travel[nearest[0], nearest[1]]
+        del nearest
+    del travel, reach
+    t_fill = np.where(np.ma.getdata(phi) < 0, 0.0, t_fill)  # inside the disc: the target, T = 0
+    del phi
     grad1, grad2 = np.gradient(t_fill, *prob.spacing)
-    descent = _BilinearField(prob.axes, -grad1, -grad2)
-
-    def direction(x: np.ndarray) -> np.ndarray:
-        d = descent(x)
-        norm = math.hypot(d[0], d[1])
-        return d / norm if norm > 1e-12 else np.zeros(2)
-
-    lo = np.array([prob.axes[0][0], prob.axes[1][0]])
-    hi = np.array([prob.axes[0][-1], prob.axes[1][-1]])
-    points = [prob.start.copy()]
-    x = prob.start.copy()
-    message = f"stopped after max_steps={max_steps}"
-    reached = False
-    for _ in range(max_steps):
-        k1 = direction(x)
-        k2 = direction(x + 0.5 * h * k1)
-        k3 = direction(x + 0.5 * h * k2)
-        k4 = direction(x + h * k3)
-        dx = h * (k1 + 2 * k2 + 2 * k3 + k4) / 6
-        if np.linalg.norm(dx) < 1e-6 * h:
-            message = f"gradient vanished at {np.round(x, 4).tolist()}"
-            break
-        x_new = np.clip(x + dx, lo, hi)
-        r_new = np.linalg.norm(x_new - prob.goal)
-        if r_new <= prob.goal_radius:
-            # cut the last step at the disc's boundary: |x + s (x_new - x) - goal| = R
-            d = x_new - x
-            f = x - prob.goal
-            a, bq, c = d @ d, 2 * f @ d, f @ f - prob.goal_radius**2
-            s = (-bq - math.sqrt(max(bq * bq - 4 * a * c, 0.0))) / (2 * a)
-            points.append(x + min(max(s, 0.0), 1.0) * d)
-            reached = True
-            message = "entered the goal disc"
-            break
-        points.append(x_new)
-        x = x_new
+    np.negative(grad1, out=grad1)
+    np.negative(grad2, out=grad2)
+    points, reached, message = descend(
+        prob.axes, grad1, grad2, prob.start, prob.goal, prob.goal_radius, h, max_steps
+    )
+    del grad1, grad2
     path = np.array(points)
     if path.shape[0] < 2:
         path = np.vstack([path, path])
@@ -511,7 +584,7 @@ def fast_marching(
         path,
         reached,
         seconds,
-        float(_BilinearField(prob.axes, t_fill)(prob.start)[0]),
+        bilinear_at(prob.axes, t_fill, prob.start),
         len(points) - 1,
         message,
     )

@@ -310,3 +310,177 @@ def test_planning_grid_of_the_astar_experiment():
     assert abs(b_pts[0] - b_pts[1]) > 0.05
     with pytest.raises(InputError, match="does not divide the domain side 6"):
         planning_grid(sc, 0.7)
+
+
+# --- the fast paths against the previous implementation (the oracle) -------------------
+# `reference_grid_optimum` and `reference_fast_marching` are the implementations before
+# the speed-up (forward MCP search with every goal cell an `end`, full meshgrids, a
+# numpy-array RK4 back-trace). They are slow on large maps, and exact on small ones.
+
+
+def reference_goal_cells(values, extent, goal, radius, blocked):
+    axes = grid_axes(values.shape, extent)
+    g1, g2 = np.meshgrid(axes[0], axes[1], indexing="ij")
+    in_disc = np.hypot(g1 - goal[0], g2 - goal[1]) <= radius
+    return axes, np.argwhere(in_disc & ~blocked)
+
+
+def nearest_cell(p, axes):
+    return (int(np.argmin(np.abs(axes[0] - p[0]))), int(np.argmin(np.abs(axes[1] - p[1]))))
+
+
+def reference_grid_optimum(values, extent, start, goal, radius, blocked):
+    from skimage.graph import MCP_Geometric
+
+    axes, goal_cells = reference_goal_cells(values, extent, goal, radius, blocked)
+    spacing = (axes[0][1] - axes[0][0], axes[1][1] - axes[1][0])
+    mcp = MCP_Geometric(np.where(blocked, np.inf, values), fully_connected=True, sampling=spacing)
+    ends = [tuple(int(v) for v in c) for c in goal_cells]
+    cumulative, _ = mcp.find_costs([nearest_cell(start, axes)], ends, find_all_ends=False)
+    at_goal = cumulative[goal_cells[:, 0], goal_cells[:, 1]]
+    best = tuple(int(v) for v in goal_cells[int(np.argmin(at_goal))])
+    return float(cumulative[best]), np.array(mcp.traceback(best))
+
+
+def reference_fast_marching(values, extent, start, goal, radius, blocked):
+    import skfmm
+    from scipy.ndimage import distance_transform_edt
+
+    axes = grid_axes(values.shape, extent)
+    spacing = (axes[0][1] - axes[0][0], axes[1][1] - axes[1][0])
+    speed = 1.0 / np.maximum(values, 1e-3 * values.max())
+    g1, g2 = np.meshgrid(axes[0], axes[1], indexing="ij")
+    phi = np.ma.MaskedArray(np.hypot(g1 - goal[0], g2 - goal[1]) - radius, mask=blocked)
+    travel = skfmm.travel_time(phi, speed, dx=list(spacing), order=2)
+    masked = np.ma.getmaskarray(travel)
+    travel = np.ma.filled(np.ma.asarray(travel, dtype=float), np.nan)
+    reach = np.isfinite(travel) & ~masked
+    _, nearest = distance_transform_edt(~reach, sampling=spacing, return_indices=True)
+    t_fill = np.where(phi.data < 0, 0.0, travel[nearest[0], nearest[1]])
+    grad1, grad2 = np.gradient(t_fill, *spacing)
+    fields = (-grad1, -grad2)
+
+    def bilinear(f, x):
+        idx = []
+        for k in range(2):
+            u = min(max((x[k] - axes[k][0]) / spacing[k], 0.0), axes[k].size - 1.0)
+            i = min(int(u), axes[k].size - 2)
+            idx.append((i, u - i))
+        (i, s), (j, t) = idx
+        return (
+            (1 - s) * (1 - t) * f[i, j]
+            + s * (1 - t) * f[i + 1, j]
+            + (1 - s) * t * f[i, j + 1]
+            + s * t * f[i + 1, j + 1]
+        )
+
+    def direction(x):
+        d = np.array([bilinear(f, x) for f in fields])
+        norm = math.hypot(d[0], d[1])
+        return d / norm if norm > 1e-12 else np.zeros(2)
+
+    h = 0.25 * min(spacing)
+    lo = np.array([axes[0][0], axes[1][0]])
+    hi = np.array([axes[0][-1], axes[1][-1]])
+    x = np.array(start, dtype=float)
+    points = [x.copy()]
+    for _ in range(100_000):
+        k1 = direction(x)
+        k2 = direction(x + 0.5 * h * k1)
+        k3 = direction(x + 0.5 * h * k2)
+        k4 = direction(x + h * k3)
+        dx = h * (k1 + 2 * k2 + 2 * k3 + k4) / 6
+        if np.linalg.norm(dx) < 1e-6 * h:
+            break
+        x_new = np.clip(x + dx, lo, hi)
+        if np.linalg.norm(x_new - goal) <= radius:
+            d, f = x_new - x, x - goal
+            a, bq, c = d @ d, 2 * f @ d, f @ f - radius**2
+            s = (-bq - math.sqrt(max(bq * bq - 4 * a * c, 0.0))) / (2 * a)
+            points.append(x + min(max(s, 0.0), 1.0) * d)
+            break
+        points.append(x_new)
+        x = x_new
+    return bilinear(t_fill, np.asarray(start, dtype=float)), np.array(points)
+
+
+def random_map_with_walls(seed, n=40, rough=True):
+    """A random map on [0, 4]^2 with a few blocked rectangles, a goal disc of ~50 cells.
+
+    ``rough``: i.i.d. cell values (a unique grid optimum); else random Gaussian hills (a
+    smooth travel time that fast marching can descend).
+    """
+    rng = np.random.default_rng(seed)
+    extent = (0.0, 4.0, 0.0, 4.0)
+    if rough:
+        values = 0.05 + rng.random((n, n)) ** 2
+    else:
+        hills = GaussianHills(
+            centres=rng.uniform(0.5, 3.5, size=(4, 2)),
+            heights=rng.uniform(0.3, 1.0, size=4),
+            widths=rng.uniform(0.4, 0.9, size=4),
+            extent=extent,
+        )
+        values = 0.1 + sample_on_grid(hills, extent, (n, n))
+    blocked = np.zeros((n, n), dtype=bool)
+    for _ in range(3):
+        i, j = rng.integers(5, n - 12, size=2)
+        blocked[i : i + rng.integers(2, 10), j : j + rng.integers(2, 10)] = True
+    start, goal = (3.7, 3.6), (0.5, 0.6)
+    blocked[nearest_cell(start, grid_axes((n, n), extent))] = False
+    return values, extent, start, goal, blocked
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_grid_optimum_matches_previous_implementation_and_dijkstra(seed):
+    values, extent, start, goal, blocked = random_map_with_walls(seed)
+    radius = 0.4
+    fast = grid_optimum(values, extent, start, goal, radius, blocked=blocked)
+    ref_cost, ref_cells = reference_grid_optimum(values, extent, start, goal, radius, blocked)
+    assert fast.objective == pytest.approx(ref_cost, rel=1e-12)
+    # random costs: the optimal path is unique, so the cells agree too
+    axes = grid_axes(values.shape, extent)
+    fast_cells = np.array([nearest_cell(p, axes) for p in fast.path[1:]])  # path[0]: the start
+    np.testing.assert_array_equal(fast_cells, ref_cells)
+    # and the brute-force Dijkstra (blocked cells as very expensive: none is on the path)
+    spacing = (axes[0][1] - axes[0][0], axes[1][1] - axes[1][0])
+    _, goals = reference_goal_cells(values, extent, goal, radius, blocked)
+    walled = np.where(blocked, 1e6, values)
+    dijkstra_cost = reference_graph_cost(
+        walled, spacing, nearest_cell(start, axes), [tuple(c) for c in goals], "geometric"
+    )
+    assert fast.objective == pytest.approx(dijkstra_cost, rel=1e-12)
+    assert not blocked[fast_cells[:, 0], fast_cells[:, 1]].any()
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_fast_marching_matches_previous_implementation(seed):
+    values, extent, start, goal, blocked = random_map_with_walls(seed, rough=False)
+    radius = 0.4
+    fast = fast_marching(values, extent, start, goal, radius, blocked=blocked)
+    ref_objective, ref_path = reference_fast_marching(values, extent, start, goal, radius, blocked)
+    assert fast.reached
+    assert fast.objective == pytest.approx(ref_objective, rel=1e-12)
+    assert fast.path.shape == ref_path.shape
+    np.testing.assert_allclose(fast.path, ref_path, rtol=0, atol=1e-12)
+
+
+def test_fast_marching_without_walls_matches_previous_implementation():
+    # every cell reached: the fast path skips the nearest-cell fill
+    values, extent, start, goal, _ = random_map_with_walls(5, rough=False)
+    no_walls = np.zeros(values.shape, dtype=bool)
+    fast = fast_marching(values, extent, start, goal, 0.4)
+    ref_objective, ref_path = reference_fast_marching(values, extent, start, goal, 0.4, no_walls)
+    assert fast.objective == pytest.approx(ref_objective, rel=1e-12)
+    np.testing.assert_allclose(fast.path, ref_path, rtol=0, atol=1e-12)
+
+
+def test_goal_cells_visit_only_the_disc_box():
+    from pfnav.planners import disc_cells
+
+    axes = grid_axes((50, 30), (0.0, 5.0, -1.0, 2.0))
+    for centre, radius in (((2.0, 0.5), 0.7), ((0.0, -1.0), 0.35), ((5.0, 2.0), 3.0)):
+        g1, g2 = np.meshgrid(*axes, indexing="ij")
+        expected = np.argwhere(np.hypot(g1 - centre[0], g2 - centre[1]) <= radius)
+        np.testing.assert_array_equal(disc_cells(axes, centre, radius), expected)
+    assert disc_cells(axes, (2.02, 0.53), 0.001).shape == (0, 2)
