@@ -3,7 +3,7 @@
 Usage: ``python benchmarks/bench_planners.py [--n 500 1500 4000] [--repeat 1]
 [--astar-max 1000]``
 
-For each grid size prints the median wall-clock time of each planner (search + path
+For each grid size prints the median wall-clock and CPU time of each planner (search + path
 extraction, input checks included), of scoring its path with the common metric, and the
 peak resident memory of the planner call above the process's resident size before it
 (:func:`pfnav.profiling.stage`), on a smooth normalised-elevation map over [-1, 6]^2 from
@@ -41,17 +41,18 @@ def bench_grid(n: int, repeat: int, astar_max: int) -> None:
     )
     planners = (grid_optimum, fast_marching) + ((astar_paper,) if n <= astar_max else ())
     for planner in planners:
-        times, score_times, peaks = [], [], []
+        times, cpu, score_times, peaks = [], [], [], []
         for _ in range(repeat):
             with stage(planner.__name__) as record:
                 result = planner(values, EXTENT, START, GOAL, RADIUS)
             t1 = time.perf_counter()
             score = score_path(result.path, b)
             times.append(record.seconds)
+            cpu.append(record.cpu_seconds)
             peaks.append(record.peak_mb)
             score_times.append(time.perf_counter() - t1)
         print(
-            f"{planner.__name__:<15}{statistics.median(times):>10.3f}"
+            f"{planner.__name__:<15}{statistics.median(times):>10.3f}{statistics.median(cpu):>8.2f}"
             f"{statistics.median(score_times):>10.4f}{max(peaks):>9.0f}{score.cost:>9.4f}"
             f"{result.path.shape[0]:>10d}",
             flush=True,

@@ -61,6 +61,10 @@ class StageRecord:
     name : str
     seconds : float
         Wall-clock seconds (``time.perf_counter``).
+    cpu_seconds : float
+        CPU seconds of the whole process over the stage, all threads
+        (``time.process_time``): on a loaded machine, where wall-clock time is inflated by
+        other processes, this is the steadier figure of the stage's own work.
     peak_mb : float
         Peak resident memory during the stage above the resident size at its start, MiB
         (>= 0).
@@ -74,6 +78,7 @@ class StageRecord:
 
     name: str
     seconds: float
+    cpu_seconds: float
     peak_mb: float
     peak_rss_mb: float
     start_rss_mb: float
@@ -215,11 +220,12 @@ def stage(name: str, *, method: str | None = None, interval: float = 0.002):
     if method == "sampling":
         thread = threading.Thread(target=_sample, args=(meter, stop, interval), daemon=True)
         thread.start()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
         yield meter
     finally:
         seconds = time.perf_counter() - t0
+        cpu_seconds = time.process_time() - c0
         meter._see(current_rss_bytes())
         if thread is not None:
             stop.set()
@@ -233,6 +239,7 @@ def stage(name: str, *, method: str | None = None, interval: float = 0.002):
         meter.record = StageRecord(
             name=meter.name,
             seconds=seconds,
+            cpu_seconds=cpu_seconds,
             peak_mb=max(meter._peak_bytes - start_rss, 0) / _MB,
             peak_rss_mb=meter._peak_bytes / _MB,
             start_rss_mb=start_rss / _MB,
@@ -256,7 +263,7 @@ class StageProfile:
     >>> with profile.stage("data"):
     ...     pass
     >>> sorted(profile.summary()["data"])
-    ['peak_mb', 'peak_rss_mb', 'seconds']
+    ['cpu_seconds', 'peak_mb', 'peak_rss_mb', 'seconds']
     """
 
     def __init__(self, log=None, method: str | None = None):
@@ -275,14 +282,19 @@ class StageProfile:
         if self.log is not None:
             r = meter.record
             self.log(
-                f"{r.name}: {r.seconds:.2f} s, peak +{r.peak_mb:.0f} MB "
+                f"{r.name}: {r.seconds:.2f} s ({r.cpu_seconds:.2f} s CPU), peak +{r.peak_mb:.0f} MB "
                 f"(process {r.peak_rss_mb:.0f} MB)"
             )
 
     def summary(self) -> dict:
-        """``{stage: {"seconds", "peak_mb", "peak_rss_mb"}}`` in stage order."""
+        """``{stage: {"seconds", "cpu_seconds", "peak_mb", "peak_rss_mb"}}`` in stage order."""
         return {
-            r.name: {"seconds": r.seconds, "peak_mb": r.peak_mb, "peak_rss_mb": r.peak_rss_mb}
+            r.name: {
+                "seconds": r.seconds,
+                "cpu_seconds": r.cpu_seconds,
+                "peak_mb": r.peak_mb,
+                "peak_rss_mb": r.peak_rss_mb,
+            }
             for r in self.records
         }
 
