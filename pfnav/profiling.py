@@ -157,6 +157,11 @@ class StageMeter:
         return self._finished().seconds
 
     @property
+    def cpu_seconds(self) -> float:
+        """CPU seconds of the process over the finished stage."""
+        return self._finished().cpu_seconds
+
+    @property
     def peak_mb(self) -> float:
         """Peak MiB above the start of the finished stage."""
         return self._finished().peak_mb

@@ -43,7 +43,7 @@ def test_a_200_mb_array_inside_a_stage_is_counted(method):
     assert r.peak_mb >= 190
     assert r.peak_rss_mb >= r.start_rss_mb + 190
     assert r.seconds >= 0.03
-    assert 0 < r.cpu_seconds  # writing 200 MB is CPU work
+    assert 0 < r.cpu_seconds == meter.cpu_seconds  # writing 200 MB is CPU work
     # freed inside the stage: the process is back near where it started
     assert current_rss_bytes() / MB < r.start_rss_mb + 100
 
