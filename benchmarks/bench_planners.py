@@ -3,6 +3,22 @@
 Usage: ``python benchmarks/bench_planners.py [--n 500 1500 4000] [--repeat 1]
 [--astar-max 1000]``
 
+Measured (one run each, the 2-core machine shared with ~6 other jobs, load 10-12, so wall
+clock is inflated ~6x; CPU seconds are the steadier figure):
+
+=========  ============  =======  =======  ==============  =======  =======
+n          grid_optimum                    fast_marching
+---------  -------------------------------  ---------------------------------
+           wall s        CPU s    peak MB  wall s          CPU s    peak MB
+=========  ============  =======  =======  ==============  =======  =======
+500        1.81          0.26     14       3.29            0.42     6
+1500       21.6          3.30     129      24.4            3.44     77
+4000       212           33.5     1038     216             32.5     793
+=========  ============  =======  =======  ==============  =======  =======
+
+Before the change (same map, same load class): 1500^2 grid_optimum 25.1 s wall (the
+issue: 39 s on an idle machine, MCP alone 1.4 s), 4000^2 not finished in 300 s.
+
 For each grid size prints the median wall-clock and CPU time of each planner (search + path
 extraction, input checks included), of scoring its path with the common metric, and the
 peak resident memory of the planner call above the process's resident size before it
@@ -37,7 +53,8 @@ def bench_grid(n: int, repeat: int, astar_max: int) -> None:
     b = GridTraversability(values, EXTENT)
     print(f"\ngrid {n} x {n}, spacing {7.0 / (n - 1):.5f} m, {repeat} run(s)")
     print(
-        f"{'planner':<15}{'median s':>10}{'score s':>10}{'peak MB':>9}{'cost':>9}{'vertices':>10}"
+        f"{'planner':<15}{'median s':>10}{'CPU s':>8}{'score s':>10}{'peak MB':>9}"
+        f"{'cost':>9}{'vertices':>10}"
     )
     planners = (grid_optimum, fast_marching) + ((astar_paper,) if n <= astar_max else ())
     for planner in planners:
