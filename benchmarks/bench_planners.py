@@ -16,8 +16,10 @@ n          grid_optimum                    fast_marching
 4000       212           33.5     1038     216             32.5     793
 =========  ============  =======  =======  ==============  =======  =======
 
-Before the change (same map, same load class): 1500^2 grid_optimum 25.1 s wall (the
-issue: 39 s on an idle machine, MCP alone 1.4 s), 4000^2 not finished in 300 s.
+Before the change, at 1000^2 under the same load: grid_optimum 8.6 s wall, 8.1 s of it in
+MCP_Geometric.find_costs with the ~5 800 goal cells as ``ends`` (MCP tests every end at
+every step); the reversed search (goal cells as sources, the start as the one end) took
+0.63 s on the same grid. The issue's figure: 39 s at 1500^2 on an idle machine.
 
 For each grid size prints the median wall-clock and CPU time of each planner (search + path
 extraction, input checks included), of scoring its path with the common metric, and the

@@ -424,3 +424,20 @@ dubins_curvature:             # Example 2 with the curvature constraint (paper S
     solver: CLARABEL
     solver_options: {tol_feas: 1.0e-7} # the residual stalls near Clarabel's default 1e-8
   simulation: {n_trajectories: 200, seed: 1, dt: 0.01, t_max: 20.0, feedback: ratio}
+
+scale:                        # issue 10: seconds, memory and path quality against the basis size
+  maps: {astar: astar}        # map name -> the config section it is taken from (pfnav.experiments.scale.MAPS)
+  backends: [upwind]
+  start: 0                    # index into the map's sets.initial (astar: start A)
+  sides: [25, 50, 100]        # P = side^2 centres: the workflow's figures/table_scale.csv
+  sides_large: [200, 300]     # its own target, figures/table_scale_large.csv (minutes each)
+  samples_per_rbf: 30         # snapshots per centre
+  seed: 5
+  bandwidth: 0.5              # velocity kernel, units of sigma (as the Dubins chain)
+  stencil: diagonal
+  program:
+    gamma: 10.0               # the A* comparison's (paper's) gamma
+    boundary_layers: 1
+    quadrature_per_spacing: 2
+  n_trajectories: 20          # closed loops from samples of h0 (simulated vs predicted)
+  fmm_grid_spacing: 0.01      # m; fast-marching reference and the scoring grid (601 x 601)
