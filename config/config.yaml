@@ -436,7 +436,8 @@ scale:                        # issue 10: seconds, memory and path quality again
   bandwidth: 0.5              # velocity kernel, units of sigma (as the Dubins chain)
   stencil: diagonal
   program:
-    gamma: 10.0               # the A* comparison's (paper's) gamma
+    gamma: 10.0               # the A* comparison's (paper's) gamma: inactive (d2 v ~ 1.8)
+    gamma_over_fmm: null      # a number > 1: gamma = it x fast marching's int b ds from the start
     boundary_layers: 1
     quadrature_per_spacing: 2
   n_trajectories: 20          # closed loops from samples of h0 (simulated vs predicted)

@@ -18,7 +18,12 @@ TINY = {
     "seed": 5,
     "bandwidth": 0.5,
     "stencil": "diagonal",
-    "program": {"gamma": 10.0, "boundary_layers": 1, "quadrature_per_spacing": 2},
+    "program": {
+        "gamma": 10.0,
+        "gamma_over_fmm": None,
+        "boundary_layers": 1,
+        "quadrature_per_spacing": 2,
+    },
     "n_trajectories": 4,
     "fmm_grid_spacing": 0.05,
 }
@@ -46,7 +51,7 @@ def test_case_record_adds_up(case_files):
     for path, side in zip(case_files, TINY["sides"], strict=True):
         rec = read_json(path)
         assert rec["n_rbf"] == side * side and rec["n_samples"] == 20 * side * side
-        assert list(rec["stages"]) == [*scale.STAGES, "fast_marching"]
+        assert set(rec["stages"]) == {*scale.STAGES, "fast_marching"}
         for s in rec["stages"].values():
             assert s["seconds"] > 0 and s["peak_rss_mb"] > 0 and s["peak_mb"] >= 0
         total = sum(rec["stages"][s]["seconds"] for s in scale.STAGES)
@@ -73,6 +78,15 @@ def test_table_and_figures(case_files, tmp_path):
         assert (tmp_path / name).stat().st_size > 10_000
 
 
+def test_gamma_relative_to_fast_marching_is_active(experiments):
+    cfg = {**TINY, "program": {**TINY["program"], "gamma_over_fmm": 1.1}}
+    rec = scale.run_case(cfg, experiments, "astar", "upwind", 17)
+    assert rec["gamma"] == pytest.approx(1.1 * rec["fmm_int_b_ds"])
+    assert rec["predicted"] <= rec["gamma"]
+    free = scale.run_case(TINY, experiments, "astar", "upwind", 17)
+    assert free["predicted"] > rec["predicted"]  # the budget binds: it lowers E[int b dt]
+
+
 def test_loglog_slope_of_a_power_law():
     p = np.array([625, 2500, 10_000, 40_000])
     assert scale.loglog_slope(p, 3.0 * p**1.5) == pytest.approx(1.5)
@@ -86,5 +100,8 @@ def test_bad_cases_raise(experiments):
         scale.run_case(TINY, experiments, "astar", "ansdmd", 13)
     with pytest.raises(InputError, match="scale.start 5"):
         scale.run_case({**TINY, "start": 5}, experiments, "astar", "upwind", 13)
+    bad = {**TINY, "program": {**TINY["program"], "gamma_over_fmm": 0.9}}
+    with pytest.raises(InputError, match="gamma_over_fmm 0.9"):
+        scale.run_case(bad, experiments, "astar", "upwind", 13)
     with pytest.raises(InputError, match="no scale cases"):
         scale.stage_table([], "unused.csv")

@@ -6,8 +6,10 @@ peak resident memory): ``data`` (``samples_per_rbf * P`` snapshots), ``operators
 upwind Markov chain, :class:`pfnav.markov.UpwindMarkovEstimator`), ``assembly`` and
 ``solve`` (the program, through :func:`solve_program` only), ``simulate`` (the closed
 loop from the start point and from samples of h0). The fast-marching baseline
-(:func:`pfnav.planners.fast_marching` on a grid of ``fmm_grid_spacing``) is measured
-too but is not part of the total.
+(:func:`pfnav.planners.fast_marching` on a grid of ``fmm_grid_spacing``) runs before the
+program and is measured too, but is not part of the total. With
+``program.gamma_over_fmm`` set, gamma is that factor times fast marching's ∫ b ds from
+the start (an active traversability budget) instead of ``program.gamma``.
 
 Maps (registry :data:`MAPS`): ``astar``, the A* comparison's b2 (config section
 ``astar``: its terrain, domain and target, start A = ``sets.initial[start]``).
@@ -63,6 +65,7 @@ COLUMNS = (
     "peak_rss_mb",
     *(f"peak_mb_{s}" for s in STAGES),
     "solver_seconds",
+    "gamma",
     "predicted",
     "simulated",
     "reached",
@@ -215,6 +218,14 @@ def run_case(scale_cfg: dict, experiments: dict, map_name: str, backend: str, si
             .model_
         )
     del data
+    with profile.stage("fast_marching"):
+        fmm, b_grid = fmm_reference(cfg, sc, start, float(scale_cfg["fmm_grid_spacing"]))
+    fmm_cost = score_path(fmm.path, b_grid).cost
+    factor = scale_cfg["program"].get("gamma_over_fmm")
+    if factor is not None:  # an active budget: a little above the continuous optimum
+        if not (np.isfinite(factor) and factor > 1):
+            raise InputError(f"scale.program.gamma_over_fmm {factor!r}; expected a number > 1")
+        cfg = merge(cfg, {"program": {"gamma": float(factor) * fmm_cost}})
     solution, timings = solve_program(cfg, sc, model, profile)
     s = cfg["simulation"]
     with profile.stage("simulate"):
@@ -231,12 +242,9 @@ def run_case(scale_cfg: dict, experiments: dict, map_name: str, backend: str, si
             t_max=float(s["t_max"]),
         )
         from_h0 = run_closed_loop(cfg, sc, solution.v, solution.w)
-    with profile.stage("fast_marching"):
-        fmm, b_grid = fmm_reference(cfg, sc, start, float(scale_cfg["fmm_grid_spacing"]))
     states = from_start.states[0]
     path = states[~np.isnan(states[:, 0]), :2]
     pf_cost = score_path(path, b_grid).cost
-    fmm_cost = score_path(fmm.path, b_grid).cost
     stages = profile.summary()
     return {
         "map": map_name,
@@ -261,6 +269,7 @@ def run_case(scale_cfg: dict, experiments: dict, map_name: str, backend: str, si
         "cost_ratio_fmm": float(pf_cost / fmm_cost),
         "start": start.tolist(),
         "gamma": cfg["program"]["gamma"],
+        "gamma_over_fmm": factor,
     }
 
 
@@ -289,7 +298,15 @@ def case_row(record: dict) -> dict:
     row["cpu_seconds_total"] = record["cpu_seconds_total"]
     row["peak_rss_mb"] = record["peak_rss_mb"]
     row["solver_seconds"] = record["timings"].get("solution_solve", float("nan"))
-    for k in ("predicted", "simulated", "reached", "int_b_ds", "fmm_int_b_ds", "cost_ratio_fmm"):
+    for k in (
+        "gamma",
+        "predicted",
+        "simulated",
+        "reached",
+        "int_b_ds",
+        "fmm_int_b_ds",
+        "cost_ratio_fmm",
+    ):
         row[k] = record[k]
     return {c: row[c] for c in COLUMNS}
 
