@@ -1,0 +1,72 @@
+"""Seconds and peak memory per stage against the number of centres (issue 10).
+
+Usage: ``python benchmarks/bench_scale.py [--sides 25 50 100] [--map astar]
+[--gamma-over-fmm 1.03]``
+
+Runs :func:`pfnav.experiments.scale.run_case` (data -> upwind chain -> program -> closed
+loop, each stage measured by :mod:`pfnav.profiling`) for each side with the config's
+``scale`` section, and prints one line per case: wall-clock and CPU seconds per stage,
+peak RSS, the solver's own seconds, and the closed loop's ∫ b ds over fast marching's.
+The workflow's ``figures/table_scale.csv`` holds the same columns
+(``snakemake figures/table_scale.csv``; ``figures/table_scale_large.csv`` adds 200^2
+and 300^2).
+
+Measured (the 2-core machine shared with ~6 other jobs, load 10-12: wall clock inflated
+~4x over CPU), A* map, start A, gamma = 10, 30 snapshots per centre:
+
+=======  ======  =========  =========  ========  =========  ========  ==========
+P        data    operators  assembly   solve     simulate   peak RSS  ∫b ds/FMM
+=======  ======  =========  =========  ========  =========  ========  ==========
+2 500    0.05    0.30       0.34       2.61      3.83       251 MB    1.342
+10 000   0.10    0.84       2.19       13.1      5.61       331 MB    1.343
+40 000   0.44    2.77       14.5       see below           615+ MB
+=======  ======  =========  =========  ========  =========  ========  ==========
+
+(CPU seconds per stage.) The assembly's time is ~90 % one sparse LU (SuperLU) of the
+P x P Gram matrix for the Galerkin h0 projection in ``pfnav.program.build_problem``,
+which the chain does not use (it takes h0 at the centres, ``nodal_source``).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import yaml
+
+from pfnav.experiments.scale import STAGES, run_case
+from pfnav.scenario import merge
+
+CONFIG = "config/config.yaml"
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sides", type=int, nargs="+", default=[25, 50, 100])
+    parser.add_argument("--map", default="astar")
+    parser.add_argument("--backend", default="upwind")
+    parser.add_argument("--gamma-over-fmm", type=float, default=None)
+    args = parser.parse_args(argv)
+    with open(CONFIG) as f:
+        cfg = yaml.safe_load(f)
+    scale_cfg = cfg["scale"]
+    if args.gamma_over_fmm is not None:
+        scale_cfg = merge(scale_cfg, {"program": {"gamma_over_fmm": args.gamma_over_fmm}})
+    head = "".join(f"{s:>20}" for s in STAGES)
+    print(f"{'P':>8}{head}{'peak MB':>9}{'solver s':>9}{'pred':>7}{'sim':>7}{'/FMM':>7}")
+    print(f"{'':>8}" + "".join(f"{'wall / CPU s':>20}" for _ in STAGES))
+    for side in args.sides:
+        r = run_case(scale_cfg, cfg, args.map, args.backend, side)
+        cells = "".join(
+            f"{r['stages'][s]['seconds']:>11.2f} /{r['stages'][s]['cpu_seconds']:>7.2f}"
+            for s in STAGES
+        )
+        print(
+            f"{r['n_rbf']:>8}{cells}{r['peak_rss_mb']:>9.0f}"
+            f"{r['timings'].get('solution_solve', float('nan')):>9.2f}"
+            f"{r['predicted']:>7.3f}{r['simulated']:>7.3f}{r['cost_ratio_fmm']:>7.3f}",
+            flush=True,
+        )
+
+
+if __name__ == "__main__":
+    main()
