@@ -437,6 +437,11 @@ def grid_optimum(values, extent, start, goal, goal_radius: float = 0.0, *, block
     This is Dijkstra's algorithm: no heuristic, so it is optimal on the graph. It is the
     trapezoid rule of ``∫ b ds`` along the cell-centre polyline, so it approaches the
     line integral of the bilinear map as the cells shrink.
+
+    The search runs from the goal disc (all its cells sources of cost 0) and stops when
+    the start cell is settled; edge costs are symmetric, so this is the start-to-disc
+    optimum. ``n_expanded`` counts the cells reached by then. Memory: MCP's arrays, about
+    65 bytes a cell (1.0 GB peak at 4000 x 4000, measured).
     """
     prob = _prepare(values, extent, start, goal, goal_radius, blocked)
     t0 = time.perf_counter()
