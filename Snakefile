@@ -11,8 +11,12 @@ include: "workflow/rules/dubins.smk"
 include: "workflow/rules/astar.smk"
 include: "workflow/rules/terrains.smk"
 include: "workflow/rules/nsdmd_timing.smk"
+<<<<<<< HEAD
 include: "workflow/rules/suite.smk"
 include: "workflow/rules/backends.smk"
+=======
+include: "workflow/rules/scale.smk"
+>>>>>>> h5-scale
 
 
 rule all:

@@ -505,3 +505,21 @@ suite:                        # seeded random scenarios (issue 9): pfnav.scenari
     ansdmd:                   # the paper's operator, Example 1's settings
       operators: {method: ansdmd, regularization: 0.0, drop_tolerance: 1.0e-3}
       program: {boundary_layers: 2, initial_fit: nonnegative, unit_cost_weights: false}
+
+scale:                        # issue 10: seconds, memory and path quality against the basis size
+  maps: {astar: astar}        # map name -> the config section it is taken from (pfnav.experiments.scale.MAPS)
+  backends: [upwind]
+  start: 0                    # index into the map's sets.initial (astar: start A)
+  sides: [25, 50, 100]        # P = side^2 centres: the workflow's figures/table_scale.csv
+  sides_large: [200, 300]     # its own target, figures/table_scale_large.csv (minutes each)
+  samples_per_rbf: 30         # snapshots per centre
+  seed: 5
+  bandwidth: 0.5              # velocity kernel, units of sigma (as the Dubins chain)
+  stencil: diagonal
+  program:
+    gamma: 10.0               # the A* comparison's (paper's) gamma: inactive (d2 v ~ 1.8)
+    gamma_over_fmm: null      # a number > 1: gamma = it x fast marching's int b ds from the start
+    boundary_layers: 1
+    quadrature_per_spacing: 2
+  n_trajectories: 20          # closed loops from samples of h0 (simulated vs predicted)
+  fmm_grid_spacing: 0.01      # m; fast-marching reference and the scoring grid (601 x 601)
