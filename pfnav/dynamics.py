@@ -177,6 +177,25 @@ def sample_states(domain: Box, n_samples: int, seed: int, sampling: str = "sobol
     raise InputError(f"sampling={sampling!r}; expected 'sobol' or 'uniform'")
 
 
+#: stream labels of the seeded generators (so that noise draws never reuse the sampling's)
+NOISE_STREAM = 1
+POLICY_STREAM = 2
+
+
+def check_noise(noise, dim: int, name: str = "noise") -> np.ndarray:
+    """Noise intensity ``s`` (state units per sqrt(second)) as an array of shape ``(n,)``,
+    from a scalar or one value per coordinate; every value finite and ``>= 0``."""
+    s = np.asarray(0.0 if noise is None else noise, dtype=float)
+    if s.ndim == 0:
+        s = np.full(dim, float(s))
+    if s.shape != (dim,) or not np.all(np.isfinite(s)) or np.any(s < 0):
+        raise InputError(
+            f"{name}={noise!r}; expected a number >= 0 or {dim} numbers >= 0 (state units "
+            "per sqrt(second), one per coordinate)"
+        )
+    return s
+
+
 def generate_snapshots(
     dynamics: ControlAffine,
     domain: Box,
@@ -184,16 +203,127 @@ def generate_snapshots(
     dt: float,
     seed: int,
     sampling: str = "sobol",
+    noise=0.0,
 ) -> SnapshotData:
-    """Sample states and step each once with ``u = 0`` and with ``u = e_j``."""
+    """Sample states and step each once with ``u = 0`` and with ``u = e_j``.
+
+    ``noise`` ``s`` (scalar or per coordinate, state units per sqrt(second)) adds process
+    noise ``dx = (f + g u) dt + s dW`` to every step (Euler-Maruyama on top of the
+    deterministic step: ``+ s sqrt(dt) xi``, ``xi`` standard normal, drawn from a generator
+    seeded by ``(seed, NOISE_STREAM)``). ``noise = 0`` gives the noise-free data exactly.
+    """
     if not dt > 0:
         raise InputError(f"dt={dt!r}; expected a positive time step")
+    s = check_noise(noise, domain.dim)
     x = sample_states(domain, n_samples, seed, sampling)
     m = dynamics.control_dim
+    rng = np.random.default_rng([int(seed), NOISE_STREAM]) if np.any(s > 0) else None
     ys = []
     for j in range(m + 1):
         u = np.zeros((n_samples, m))
         if j > 0:
             u[:, j - 1] = 1.0
-        ys.append(domain.wrap(dynamics.step(x, u, dt)))
+        y = dynamics.step(x, u, dt)
+        if rng is not None:
+            y = y + s * np.sqrt(dt) * rng.standard_normal(y.shape)
+        ys.append(domain.wrap(y))
     return SnapshotData(x=x, y=np.stack(ys), dt=float(dt))
+
+
+@dataclass(frozen=True)
+class Drives:
+    """Drives of a vehicle under a random smooth policy, one row per logged instant.
+
+    Attributes
+    ----------
+    episode : ndarray (R,) of int
+    t : ndarray (R,)            seconds since the episode's start
+    states : ndarray (R, n)
+    controls : ndarray (R, m)   control held from this row's ``t`` to the next row's
+    """
+
+    episode: np.ndarray
+    t: np.ndarray
+    states: np.ndarray
+    controls: np.ndarray
+
+    @property
+    def n_transitions(self) -> int:
+        return int(np.count_nonzero(self.episode[1:] == self.episode[:-1]))
+
+
+def smooth_random_controls(
+    n_episodes: int, n_steps: int, dt: float, bound, correlation_time: float, rng, n_modes: int = 4
+) -> np.ndarray:
+    """Smoothly varying random controls, shape ``(n_episodes, n_steps, m)``, within ``bound``.
+
+    Each control is ``L_j tanh(z_j(t))`` with ``z_j`` a sum of ``n_modes`` sinusoids of
+    random phase, random angular frequencies up to ``1 / correlation_time`` (rad/s) and unit total
+    variance, plus a random offset: smooth (every derivative bounded), and spread over the
+    whole range ``(-L_j, L_j)`` across episodes.
+    """
+    bound = np.asarray(bound, dtype=float).ravel()
+    if not (np.all(np.isfinite(bound)) and np.all(bound > 0)):
+        raise InputError(f"control bound {bound.tolist()}; expected positive numbers")
+    if not (np.isfinite(correlation_time) and correlation_time > 0):
+        raise InputError(f"correlation_time={correlation_time!r}; expected a positive number")
+    m = bound.size
+    t = dt * np.arange(n_steps)
+    freq = rng.random((n_episodes, 1, m, n_modes)) / correlation_time
+    phase = 2 * np.pi * rng.random((n_episodes, 1, m, n_modes))
+    amp = rng.standard_normal((n_episodes, 1, m, n_modes)) * np.sqrt(2.0 / n_modes)
+    offset = rng.standard_normal((n_episodes, 1, m))
+    z = offset + (amp * np.sin(freq * t[None, :, None, None] + phase)).sum(-1)
+    return bound * np.tanh(z)
+
+
+def random_policy_drives(
+    dynamics: ControlAffine,
+    domain: Box,
+    n_episodes: int,
+    n_steps: int,
+    dt: float,
+    control_bound,
+    seed: int,
+    correlation_time: float = 0.5,
+    noise=0.0,
+) -> Drives:
+    """Drives started across ``domain`` under :func:`smooth_random_controls`.
+
+    Starts are scrambled-Sobol samples of the box (seed ``seed``); each episode takes up
+    to ``n_steps`` steps of ``dt`` with the control held over each step (the model's exact
+    step, plus process noise ``noise`` as in :func:`generate_snapshots`, stream
+    ``(seed, NOISE_STREAM)``), and ends at its last state inside the domain (a drive that
+    leaves ``X`` is cut there). Periodic coordinates are wrapped.
+    """
+    if int(n_episodes) < 1 or int(n_steps) < 1:
+        raise InputError(
+            f"n_episodes={n_episodes!r}, n_steps={n_steps!r}; expected positive integers"
+        )
+    if not dt > 0:
+        raise InputError(f"dt={dt!r}; expected a positive time step")
+    s = check_noise(noise, domain.dim)
+    bound = np.broadcast_to(np.asarray(control_bound, dtype=float), (dynamics.control_dim,))
+    rng = np.random.default_rng([int(seed), POLICY_STREAM])
+    noise_rng = np.random.default_rng([int(seed), NOISE_STREAM])
+    u = smooth_random_controls(n_episodes, n_steps, dt, bound, correlation_time, rng)
+    x = sample_states(domain, n_episodes, seed, "sobol")
+    states = np.full((n_episodes, n_steps + 1, domain.dim), np.nan)
+    states[:, 0] = x
+    alive = np.ones(n_episodes, dtype=bool)
+    length = np.full(n_episodes, n_steps + 1)
+    for k in range(n_steps):
+        y = dynamics.step(x, u[:, k], dt)
+        if np.any(s > 0):
+            y = y + s * np.sqrt(dt) * noise_rng.standard_normal(y.shape)
+        y = domain.wrap(y)
+        out = alive & ~domain.contains(y)
+        length[out] = k + 1
+        alive &= ~out
+        x = np.where(alive[:, None], y, x)
+        states[alive, k + 1] = y[alive]
+    rows = np.arange(n_steps + 1)[None, :] < length[:, None]  # (E, K+1)
+    ep = np.broadcast_to(np.arange(n_episodes)[:, None], rows.shape)[rows]
+    t = np.broadcast_to(dt * np.arange(n_steps + 1)[None, :], rows.shape)[rows]
+    controls = np.concatenate([u, np.full((n_episodes, 1, bound.size), 0.0)], axis=1)
+    return Drives(ep.astype(int), t, states[rows], controls[rows])
