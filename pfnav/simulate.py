@@ -1,7 +1,11 @@
 """Vectorised closed-loop simulation of many trajectories with per-trajectory metrics.
 
 All trajectories advance together with classical RK4 on ``xdot = f(x) + g(x) k(x)``
-(the feedback is evaluated at every stage). A trajectory stops when it enters the target,
+(the feedback is evaluated at every stage). With process noise ``s`` (``simulation.noise``)
+the state follows ``dx = (f + g k) dt + s dW`` by Euler-Maruyama on top of the deterministic
+step: ``x_{k+1} = RK4(x_k) + s sqrt(dt) xi_k``. The draws ``xi_k`` of shape ``(N, n)`` come
+from one generator seeded by ``noise_seed`` and are drawn for every trajectory at every
+step (used or not), so trajectory ``i`` sees the same noise under any feedback law. A trajectory stops when it enters the target,
 leaves the domain, or reaches ``t_max``; entering an obstacle is recorded, not stopped,
 so that a collision shows up in the metrics.
 """
@@ -16,7 +20,7 @@ import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
-from pfnav.dynamics import ControlAffine
+from pfnav.dynamics import ControlAffine, check_noise
 from pfnav.errors import InputError
 from pfnav.sets import Box, Disc, as_points
 
@@ -87,11 +91,26 @@ def simulate(
     dt: float = 0.01,
     t_max: float = 30.0,
     progress: bool = False,
+    noise=None,
+    noise_seed: int | None = None,
 ) -> ClosedLoopResult:
-    """Integrate the closed loop from every start in ``x0`` (shape ``(N, n)``)."""
+    """Integrate the closed loop from every start in ``x0`` (shape ``(N, n)``).
+
+    ``noise``: process noise ``s``, a number or one per coordinate (state units per
+    sqrt(second)); None or 0 is the deterministic loop. Noise needs ``noise_seed``.
+    """
     if not (dt > 0 and t_max > dt):
         raise InputError(f"dt={dt!r}, t_max={t_max!r}; expected 0 < dt < t_max")
     x0 = check_starts(as_points(x0, dynamics.state_dim, "start"), domain, obstacles, target)
+    s_noise = check_noise(noise, dynamics.state_dim, "simulation noise")
+    rng = None
+    if np.any(s_noise > 0):
+        if noise_seed is None or int(noise_seed) != noise_seed:
+            raise InputError(
+                f"noise={noise!r} with noise_seed={noise_seed!r}; expected an integer seed "
+                "for the noise draws"
+            )
+        rng = np.random.default_rng(int(noise_seed))
     t_start = time.perf_counter()
     n, nx, nu = x0.shape[0], dynamics.state_dim, dynamics.control_dim
     n_steps = int(np.ceil(t_max / dt))
@@ -112,6 +131,7 @@ def simulate(
         idx = np.flatnonzero(alive)
         if idx.size == 0:
             break
+        xi = rng.standard_normal((n, nx))[idx] if rng is not None else None
         xa = x[idx]
         ua = feedback(xa)
         controls[idx, k] = ua
@@ -119,7 +139,10 @@ def simulate(
         k2 = closed_loop(xa + 0.5 * dt * k1)
         k3 = closed_loop(xa + 0.5 * dt * k2)
         k4 = closed_loop(xa + dt * k3)
-        xn = domain.wrap(xa + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4))
+        xn = xa + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        if xi is not None:
+            xn = xn + s_noise * np.sqrt(dt) * xi
+        xn = domain.wrap(xn)
         x[idx] = xn
         states[idx, k + 1] = xn
         stop_step[idx] = k + 1
