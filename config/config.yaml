@@ -424,3 +424,81 @@ dubins_curvature:             # Example 2 with the curvature constraint (paper S
     solver: CLARABEL
     solver_options: {tol_feas: 1.0e-7} # the residual stalls near Clarabel's default 1e-8
   simulation: {n_trajectories: 200, seed: 1, dt: 0.01, t_max: 20.0, feedback: ratio}
+
+dubins_logged:               # Example 2 learned from a log of random-policy drives (issue 13)
+  seed: 0                     # drive starts, controls and noise
+  dynamics: {kind: dubins}
+  domain:
+    lower: [-3.0, -3.0, -3.141592653589793]
+    upper: [9.0, 9.0, 3.141592653589793]
+    periodic: [2]
+  basis: {shape: [18, 18, 8], sigma_factor: 0.5, cutoff: 4.0}   # as dubins
+  data:
+    # drives of the car under smoothly varying random controls (u_j = L_j tanh(z_j(t)),
+    # z_j a sum of 4 random sinusoids of angular frequency up to 1 / correlation_time),
+    # started at Sobol points across X and cut where they leave X; as many transitions as
+    # dubins's designed data (100 000 samples x 3 flows)
+    n_transitions: 300000
+    n_steps: 15               # per drive (0.15 s): many short drives, so that every kernel
+                              # window sees many independent controls
+    dt: 0.01
+    control_bound: [3.0, 3.0] # the program's bounds
+    correlation_time: 0.5     # s
+    noise: 0.0                # process noise s in the log (state units per sqrt(s))
+  operators:
+    method: upwind            # the chain of pfnav.markov, velocities by local regression
+    bandwidth: 0.5            # kernel window / sigma, as dubins
+    stencil: diagonal
+    min_samples: 10.0         # coverage: centres with fewer effective samples are unknown
+    diffusion: false          # add the diffusion learned from the residuals (noisy logs)
+  sets:
+    initial:
+      - {centre: [5.5, 7.5], radius: 1.0}
+    target: {centre: [0.0, 0.0], radius: 1.0}
+    obstacles:
+      - {centre: [3.0, 4.0], radius: 1.0}
+  terrain:                    # b3, as for dubins
+    kind: gaussian_hills
+    hills:
+      - {centre: [5.0, 3.0], height: 1.0, width: 1.2}
+      - {centre: [1.0, 6.5], height: 0.5, width: 1.0}
+      - {centre: [-5.0, 3.0], height: 1.2, width: 1.5}
+      - {centre: [3.0, -5.0], height: 1.2, width: 1.5}
+      - {centre: [11.0, 3.0], height: 1.2, width: 1.5}
+      - {centre: [2.0, 11.0], height: 1.2, width: 1.5}
+    zero_on_target_blend: 0.5
+  program:                    # as dubins, without the unconstrained comparison
+    gamma: 0.7
+    control_bound: [3.0, 3.0]
+    control_weight: [1.0, 1.0]
+    q_weight: 1.0
+    obstacle_margin: 0.706
+    sink_margin: -0.5
+    quadrature_per_spacing: 2
+    curvature: null
+    collision_budget: 0.0
+    leak_budget: 0.0
+    loss_penalty: 0.0
+    boundary_layers: 2
+    obstacle_layers: 2
+    compare_unconstrained: false
+    solver: CLARABEL
+    solver_options: {tol_feas: 1.0e-7}
+  simulation: {n_trajectories: 200, seed: 1, dt: 0.01, t_max: 20.0, feedback: ratio}
+
+noise:                        # noise sweep (issue 13): density feedback vs pure pursuit
+  levels: [0.0, 0.05, 0.1, 0.2, 0.4]   # process noise s, state units per sqrt(s), every coordinate
+  noise_seed: 11              # the same noise draws for both laws at each level
+  planner:                    # fast-marching optimum of int b ds that the follower tracks
+    grid_spacing: 0.05        # m
+    obstacle_clearance: 0.25  # m: cells within obstacle radius + 0.25 m are blocked
+    b_floor: 1.0e-3
+  examples:                   # starts: the example's simulation.seed; its solution.npz
+    single_integrator:
+      n_trajectories: 100
+      t_max: 30.0
+      follower: {lookahead: 0.4, speed: 1.0}                      # |u| = 1 m/s
+    dubins:
+      n_trajectories: 100
+      t_max: 20.0
+      follower: {lookahead: 0.7, speed: 2.0, turn_bound: 3.0, min_speed_fraction: 0.2}

@@ -12,7 +12,7 @@ end once within ``lookahead`` of it).
   point, the pure-pursuit curvature ``kappa = 2 sin(alpha) / l`` (``l`` the distance to the
   aim point), ``u1 = speed * max(cos alpha, min_speed_fraction)`` (slow down while
   turning towards a point behind) and ``u2 = u1 kappa``, or the full turn rate towards the
-  pure-pursuit curvature ``2 / l`` towards the aim point when ``|alpha| > pi / 2``; ``u2`` is clipped to ``+-turn_bound``.
+  full turn rate ``turn_bound`` towards the aim point when ``|alpha| > pi / 2``; ``u2`` is clipped to ``+-turn_bound``.
 """
 
 from __future__ import annotations
@@ -120,9 +120,13 @@ class PurePursuit:
         with np.errstate(invalid="ignore", divide="ignore"):
             kappa = np.where(dist > 1e-12, 2 * np.sin(alpha) / dist, 0.0)
         u2 = u1 * kappa
-        # a point behind: turn at the tightest pure-pursuit curvature (sin alpha = +-1)
+        # a point behind: turn towards it as fast as allowed (without a bound: at the
+        # tightest pure-pursuit curvature, sin alpha = +-1)
         behind = np.abs(alpha) > np.pi / 2
-        with np.errstate(invalid="ignore", divide="ignore"):
-            u2 = np.where(behind & (dist > 1e-12), np.sign(alpha) * 2 * u1 / dist, u2)
+        if self.turn_bound is None:
+            with np.errstate(invalid="ignore", divide="ignore"):
+                u2 = np.where(behind & (dist > 1e-12), np.sign(alpha) * 2 * u1 / dist, u2)
+        else:
+            u2 = np.where(behind, np.sign(alpha) * self.turn_bound, u2)
         bound = np.inf if self.turn_bound is None else self.turn_bound
         return np.column_stack([u1, np.clip(u2, -bound, bound)])
