@@ -234,3 +234,48 @@ def test_diffusion_from_noisy_transitions():
     quiet = generate_snapshots(SingleIntegrator(), Box([-3, -3], [3, 3]), 5000, 0.01, 4)
     d0 = diffusion_from_transitions(basis, Transitions.from_snapshots(quiet), 1.0)
     assert np.abs(d0).max() < 1e-20  # exact steps: no residual at all
+
+
+# -- the dubins_logged glue -----------------------------------------------------------------
+def test_chain_from_designed_transitions_equals_the_upwind_estimator():
+    from pfnav.experiments.dubins_logged import upwind_from_transitions
+    from pfnav.markov import UpwindMarkovEstimator
+
+    basis = GaussianRBFGrid(CAR, (6, 6, 8))
+    data = generate_snapshots(DubinsCar(), CAR, 6000, 0.01, seed=1)
+    ref = UpwindMarkovEstimator(basis, 0.5).fit(data).fetch_model()
+    ours, cov = upwind_from_transitions(
+        basis, Transitions.from_snapshots(data), 0.5, min_samples=0.0
+    )
+    assert cov.n_uncovered == 0 and ours.diagnostics["uncovered_centres"] == 0
+    np.testing.assert_allclose(ours.velocities, ref.velocities, atol=1e-10)
+    for a, b in zip(ours.generators + ours.backward, ref.generators + ref.backward, strict=True):
+        assert abs(a - b).max() < 1e-8
+
+
+def test_uncovered_centres_get_no_moves_so_no_mass_can_enter_them():
+    from pfnav.experiments.dubins_logged import upwind_from_transitions
+
+    rng = np.random.default_rng(1)
+    x = np.column_stack([rng.uniform(-1, -0.2, 4000), rng.uniform(-1, 1, 4000)])
+    u = rng.uniform(-1, 1, (4000, 2))
+    basis = GaussianRBFGrid(PLANE, (5, 5))
+    model, cov = upwind_from_transitions(
+        basis, Transitions(x, u, x + 0.01 * u, 0.01), 1.0, stencil="axis"
+    )
+    bad = np.flatnonzero(~cov.covered)
+    assert bad.size and model.diagnostics["uncovered_centres"] == bad.size
+    for gen in model.generators + model.backward:
+        # column (moves out of) an unknown centre is empty: its balance row admits no inflow
+        assert abs(gen[:, bad]).max() == 0
+
+
+def test_drives_hold_exactly_the_configured_transitions():
+    from pfnav.experiments.dubins_logged import drives_with_transitions
+    from pfnav.scenario import load_config
+
+    cfg = load_config(
+        experiment="dubins_logged", overrides={"data": {"n_transitions": 5000, "n_steps": 15}}
+    )
+    drives = drives_with_transitions(cfg)
+    assert drives.n_transitions == 5000

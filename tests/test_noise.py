@@ -176,3 +176,29 @@ def test_pure_pursuit_drives_the_dubins_car_along_the_path():
     assert res.metrics["reached"].all()
     u = res.controls[~np.isnan(res.controls[..., 0])]
     assert np.abs(u[:, 1]).max() <= 3.0 and u[:, 0].min() >= 0.2 - 1e-12
+
+
+# -- the sweep, end to end on the small Example 1 ---------------------------------------------
+def test_noise_sweep_on_example1(example1):
+    from pfnav.experiments import noise
+    from pfnav.scenario import load_config, merge
+
+    cfg = example1["cfg"]
+    sc = example1["scenario"]
+    ncfg = merge(
+        load_config()["noise"],
+        {"levels": [0.0, 0.2], "examples": {"single_integrator": {"n_trajectories": 6}}},
+    )
+    ncfg["examples"] = {"single_integrator": ncfg["examples"]["single_integrator"]}
+    paths = noise.planned_paths(sc, ncfg["planner"])
+    assert len(paths) == 2  # one per initial disc
+    for p in paths:
+        clearance = np.linalg.norm(p - sc.obstacles[0].centre, axis=1).min()
+        assert clearance > sc.obstacles[0].radius + 0.25 - 0.05  # blocked cells: one cell slack
+        assert sc.target.contains(p[-1:])[0]
+    sol = {"v": example1["solution"].v, "w": example1["solution"].w}
+    table = noise.sweep_example(cfg, sol, ncfg, "single_integrator")
+    assert len(table) == 4 and set(table["law"]) == set(noise.LAWS)
+    quiet = table[table["noise"] == 0.0]
+    assert (quiet["reached"] == 6).all() and (quiet["collided"] == 0).all()
+    assert (table["reached"] + table["left_domain"] + table["stalled"] == 6).all()
