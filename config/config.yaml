@@ -467,7 +467,7 @@ dubins_logged:               # Example 2 learned from a log of random-policy dri
       - {centre: [11.0, 3.0], height: 1.2, width: 1.5}
       - {centre: [2.0, 11.0], height: 1.2, width: 1.5}
     zero_on_target_blend: 0.5
-  program:                    # as dubins, without the unconstrained comparison
+  program:                    # as dubins, except where the learned drift needs room
     gamma: 0.7
     control_bound: [3.0, 3.0]
     control_weight: [1.0, 1.0]
@@ -476,10 +476,17 @@ dubins_logged:               # Example 2 learned from a log of random-policy dri
     sink_margin: -0.5
     quadrature_per_spacing: 2
     curvature: null
-    collision_budget: 0.0
-    leak_budget: 0.0
-    loss_penalty: 0.0
-    boundary_layers: 2
+    # The regression learns a small drift f (0.1-0.2 m/s; the car has none) that the
+    # controls cannot switch off, and moves into unknown centres leave the chain: with
+    # zero budgets the program was infeasible. Allow 2 % loss and charge it 300 (a trip
+    # costs about 65), as dubins_curvature does.
+    collision_budget: 0.02
+    leak_budget: 0.02
+    loss_penalty: 300.0
+    # 1, not 2, no-approach layers at the faces: X03 has source centres on the second
+    # layer below the top face, and a heading along the face with a learned drift towards
+    # it cannot meet the row there
+    boundary_layers: 1
     obstacle_layers: 2
     compare_unconstrained: false
     solver: CLARABEL

@@ -18,7 +18,7 @@ from pfnav.data import (
 )
 from pfnav.dynamics import DubinsCar, SingleIntegrator, generate_snapshots, random_policy_drives
 from pfnav.errors import InputError
-from pfnav.markov import centre_velocities
+from pfnav.markov import centre_velocities, face_outflow, upwind_generator
 from pfnav.operators import TransferOperatorEstimator
 from pfnav.sets import Box
 
@@ -253,7 +253,7 @@ def test_chain_from_designed_transitions_equals_the_upwind_estimator():
         assert abs(a - b).max() < 1e-8
 
 
-def test_uncovered_centres_get_no_moves_so_no_mass_can_enter_them():
+def test_unknown_centres_have_no_moves_and_moves_into_them_leave_the_chain():
     from pfnav.experiments.dubins_logged import upwind_from_transitions
 
     rng = np.random.default_rng(1)
@@ -265,9 +265,15 @@ def test_uncovered_centres_get_no_moves_so_no_mass_can_enter_them():
     )
     bad = np.flatnonzero(~cov.covered)
     assert bad.size and model.diagnostics["uncovered_centres"] == bad.size
-    for gen in model.generators + model.backward:
-        # column (moves out of) an unknown centre is empty: its balance row admits no inflow
-        assert abs(gen[:, bad]).max() == 0
+    ref = upwind_generator(basis, model.velocities[1] - model.velocities[0], "axis")
+    gen = model.forward[0]
+    assert abs(gen[:, bad]).max() == 0 and abs(gen[bad, :]).max() == 0
+    # what a covered centre sent into an unknown one is now its face outflow
+    sent = np.asarray(ref[bad][:, cov.covered].sum(axis=0)).ravel()
+    np.testing.assert_allclose(
+        face_outflow(gen)[cov.covered], face_outflow(ref)[cov.covered] + sent, atol=1e-12
+    )
+    assert sent.max() > 0
 
 
 def test_drives_hold_exactly_the_configured_transitions():

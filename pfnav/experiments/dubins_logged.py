@@ -12,10 +12,14 @@ stage reads the chain like any upwind model).
 
 Centres with too little data (:func:`pfnav.data.coverage`) are unknown. Until the
 program takes a mask (``build_markov_problem`` belongs to the backend), they are kept out
-inside the chain: :func:`upwind_from_transitions` gives them no moves, so the balance row
-of such a centre, ``-(inflow) = m_k`` with every inflow rate ``>= 0``, admits no inflow at
-all (and a source there makes the program infeasible, a clear error). Their number and
-the first few are logged and saved in ``coverage.json``.
+inside the chain (:func:`keep_out`): an unknown centre has no moves of its own, and a move
+*into* it leaves the chain like a move across a face of X, so the program counts it as
+lost mass (``leak_budget``, charged ``loss_penalty``). Their number and the first few are
+logged and saved in ``coverage.json``. (First tried: no moves at unknown centres but
+moves into them kept. The balance row of an unknown centre then forbids any inflow, and
+the small drift the regression learns (up to 0.1-0.2 m/s where the car has none) made
+the program infeasible: a source centre next to the top face whose drift points at an
+unknown face centre can hold no mass.)
 
 Stages (``workflow/rules/dubins_logged.smk``): :func:`stage_drive_log` ->
 :func:`stage_logged_operators` -> ``pfnav.pipeline.stage_solution`` ->
@@ -109,6 +113,21 @@ def stage_drive_log(cfg: dict, out, name: str = "dubins_logged") -> Drives:
     return drives
 
 
+def keep_out(generator: sp.spmatrix, unknown: np.ndarray) -> sp.csr_matrix:
+    """``generator`` with the moves out of and into the ``unknown`` centres removed.
+
+    Columns of unknown centres become 0 (no moves); off-diagonal entries in their rows
+    become 0, so a covered centre's move into an unknown one now only leaves the chain:
+    its column sums to minus that rate (:func:`pfnav.markov.face_outflow` counts it).
+    """
+    gen = generator.tocoo()
+    unknown = np.asarray(unknown, dtype=bool)
+    drop = unknown[gen.col] | (unknown[gen.row] & (gen.row != gen.col))
+    out = sp.csr_matrix((gen.data[~drop], (gen.row[~drop], gen.col[~drop])), shape=generator.shape)
+    out.eliminate_zeros()
+    return out
+
+
 def upwind_from_transitions(
     basis: GaussianRBFGrid,
     transitions: Transitions,
@@ -119,8 +138,8 @@ def upwind_from_transitions(
 ) -> tuple[MarkovGenerators, Coverage]:
     """The glue: transitions -> coverage -> local-regression velocities -> upwind chain.
 
-    Uncovered centres get velocity 0 in every flow (no moves: kept out of the program, see
-    the module docstring). With ``diffusion``, the diffusion learned from the residuals
+    Uncovered centres get velocity 0 in every flow and are kept out by :func:`keep_out`
+    (moves into them leave the chain; see the module docstring). With ``diffusion``, the diffusion learned from the residuals
     (:func:`pfnav.data.diffusion_from_transitions`, 0 at uncovered centres) is added to the
     drift generator (:func:`pfnav.diffusion.diffusion_generator`).
     """
@@ -139,8 +158,10 @@ def upwind_from_transitions(
         dcoef = np.where(cov.covered[:, None], np.maximum(dcoef, 0.0), 0.0)
         drift = (drift + diffusion_generator(basis, dcoef)).tocsr()
         diag["median_diffusion"] = np.median(dcoef[cov.covered], axis=0).tolist()
-    forward = tuple(upwind_generator(basis, g, stencil) for g in inputs)
-    backward = tuple(upwind_generator(basis, -g, stencil) for g in inputs)
+    unknown = ~cov.covered
+    drift = keep_out(drift, unknown)
+    forward = tuple(keep_out(upwind_generator(basis, g, stencil), unknown) for g in inputs)
+    backward = tuple(keep_out(upwind_generator(basis, -g, stencil), unknown) for g in inputs)
     gens = (drift, *forward, *backward)
     offdiag = [g - sp.diags(g.diagonal()) for g in gens]
     diag.update(
