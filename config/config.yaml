@@ -490,7 +490,8 @@ dubins_logged:               # Example 2 learned from a log of random-policy dri
     obstacle_layers: 2
     compare_unconstrained: false
     solver: CLARABEL
-    solver_options: {tol_feas: 1.0e-7}
+    # with 1e-7 Clarabel stopped at 'optimal_inaccurate' (measured, 15 min under load)
+    solver_options: {tol_feas: 1.0e-6, tol_gap_abs: 1.0e-6, tol_gap_rel: 1.0e-6}
   simulation: {n_trajectories: 200, seed: 1, dt: 0.01, t_max: 20.0, feedback: ratio}
 
 noise:                        # noise sweep (issue 13): density feedback vs pure pursuit
