@@ -285,3 +285,19 @@ def test_drives_hold_exactly_the_configured_transitions():
     )
     drives = drives_with_transitions(cfg)
     assert drives.n_transitions == 5000
+
+
+def test_chain_with_learned_diffusion():
+    from pfnav.diffusion import diffusion_generator
+    from pfnav.experiments.dubins_logged import upwind_from_transitions
+
+    box = Box([-3, -3], [3, 3])
+    data = generate_snapshots(SingleIntegrator(), box, 20000, 0.01, 4, noise=0.3)
+    basis = GaussianRBFGrid(box, (7, 7))
+    tr = Transitions.from_snapshots(data)
+    plain, _ = upwind_from_transitions(basis, tr, 1.0, stencil="axis")
+    noisy, cov = upwind_from_transitions(basis, tr, 1.0, stencil="axis", diffusion=True)
+    d = diffusion_from_transitions(basis, tr, 1.0, covered=cov.covered)
+    assert abs(noisy.drift - plain.drift - diffusion_generator(basis, d)).max() < 1e-12
+    np.testing.assert_allclose(noisy.diagnostics["median_diffusion"], 0.045, rtol=0.1)
+    assert noisy.diagnostics["min_offdiagonal"] >= 0

@@ -266,9 +266,9 @@ def markdown_table(table: pd.DataFrame) -> str:
     def cell(v):
         if isinstance(v, float | np.floating):
             return "-" if np.isnan(v) else f"{v:.4g}"
-        return str(v)
+        return str(v).replace("|", "\\|")  # a literal bar, not a column break
 
-    head = ["", *map(str, table.columns)]
+    head = ["", *(cell(c) for c in table.columns)]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for idx, row in table.iterrows():
         lines.append("| " + " | ".join([str(idx), *map(cell, row.tolist())]) + " |")
