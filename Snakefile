@@ -14,9 +14,11 @@ include: "workflow/rules/nsdmd_timing.smk"
 <<<<<<< HEAD
 include: "workflow/rules/suite.smk"
 include: "workflow/rules/backends.smk"
-=======
 include: "workflow/rules/scale.smk"
->>>>>>> h5-scale
+=======
+include: "workflow/rules/dubins_logged.smk"
+include: "workflow/rules/noise.smk"
+>>>>>>> h4-logs
 
 
 rule all:

@@ -84,6 +84,7 @@ def stage_snapshots(cfg: dict, out, name: str = "experiment") -> SnapshotData:
         float(cfg["data"]["dt"]),
         seed=int(cfg["seed"]),
         sampling=cfg["data"].get("sampling", "sobol"),
+        noise=cfg["data"].get("noise", 0.0),
     )
     seconds = time.perf_counter() - t0
     save_npz_atomic(out, x=data.x, y=data.y, dt=data.dt, seconds=seconds)
@@ -215,6 +216,8 @@ def run_closed_loop(cfg: dict, sc: Scenario, v, w, progress=False) -> ClosedLoop
         dt=float(s["dt"]),
         t_max=float(s["t_max"]),
         progress=progress,
+        noise=s.get("noise"),
+        noise_seed=s.get("noise_seed"),
     )
 
 

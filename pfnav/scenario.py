@@ -6,14 +6,15 @@ The config schema (every key is read here, nothing is hidden in notebooks)::
     dynamics: {kind: single_integrator | dubins}
     domain: {lower: [...], upper: [...], periodic: [...]}
     basis: {shape: [...], sigma_factor: 0.5, cutoff: 4.0}
-    data: {n_samples, dt, sampling: sobol | uniform}
+    data: {n_samples, dt, sampling: sobol | uniform, noise}
     operators: {method: ansdmd | edmd, regularization, drop_tolerance}
     sets: {initial: [disc, ...], target: disc, obstacles: [disc, ...]}
     terrain: {kind: gaussian_hills, hills: [...], zero_on_target_blend}
     program: {gamma, control_bound, control_weight, q_weight, obstacle_margin,
               sink_margin, boundary_layers, quadrature_per_spacing, curvature,
               unit_cost_weights, compare_unconstrained}
-    simulation: {n_trajectories, seed, dt, t_max, feedback: ratio | coefficient}
+    simulation: {n_trajectories, seed, dt, t_max, feedback: ratio | coefficient,
+                 noise (state units / sqrt(s), scalar or per coordinate), noise_seed}
 
 A disc is ``{centre: [x1, x2], radius: r}``.
 """

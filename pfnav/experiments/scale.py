@@ -39,6 +39,7 @@ from pfnav.dynamics import generate_snapshots
 from pfnav.errors import InputError
 from pfnav.feedback import DensityFeedback
 from pfnav.io import atomic_path, read_json, write_json_atomic
+from pfnav.markov import UpwindMarkovEstimator
 from pfnav.path_metrics import score_path
 from pfnav.pipeline import log, problem_for, run_closed_loop
 from pfnav.planners import fast_marching
