@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
+import json
 import sys
-import time
 from itertools import accumulate
 from pathlib import Path
 
@@ -27,6 +27,7 @@ from pfnav.errors import InputError
 from pfnav.feedback import DensityFeedback
 from pfnav.flow_terms import OperatorModel
 from pfnav.io import atomic_path, read_json, save_npz_atomic, write_json_atomic
+from pfnav.profiling import stage
 from pfnav.program import build_problem, initial_density, sample_initial, solve_checked
 from pfnav.scenario import Scenario, basis_from_config, domain_from_config
 from pfnav.simulate import ClosedLoopResult, simulate
@@ -76,18 +77,21 @@ def artefacts(results_dir) -> dict[str, Path]:
 # -- stage 1: data ---------------------------------------------------------------------------
 def stage_snapshots(cfg: dict, out, name: str = "experiment") -> SnapshotData:
     dyn = make_dynamics(cfg["dynamics"])
-    t0 = time.perf_counter()
-    data = generate_snapshots(
-        dyn,
-        domain_from_config(cfg, dyn),
-        int(cfg["data"]["n_samples"]),
-        float(cfg["data"]["dt"]),
-        seed=int(cfg["seed"]),
-        sampling=cfg["data"].get("sampling", "sobol"),
-        noise=cfg["data"].get("noise", 0.0),
+    with stage("snapshots") as meter:
+        data = generate_snapshots(
+            dyn,
+            domain_from_config(cfg, dyn),
+            int(cfg["data"]["n_samples"]),
+            float(cfg["data"]["dt"]),
+            seed=int(cfg["seed"]),
+            sampling=cfg["data"].get("sampling", "sobol"),
+            noise=cfg["data"].get("noise", 0.0),
+        )
+    rec = meter.record
+    seconds = rec.seconds
+    save_npz_atomic(
+        out, x=data.x, y=data.y, dt=data.dt, seconds=seconds, profile=json.dumps(rec.as_dict())
     )
-    seconds = time.perf_counter() - t0
-    save_npz_atomic(out, x=data.x, y=data.y, dt=data.dt, seconds=seconds)
     log(name, f"snapshots: {data.n_samples} samples x {data.y.shape[0]} flows ({seconds:.2f} s)")
     return data
 
@@ -102,10 +106,18 @@ def stage_operators(cfg: dict, snapshots, out, name: str = "experiment") -> Oper
     """Fit the backend ``cfg["operators"]["method"]`` names (:mod:`pfnav.backends`)."""
     basis = basis_from_config(cfg, domain_from_config(cfg, make_dynamics(cfg["dynamics"])))
     est = estimator_from_config(cfg.get("operators"), basis)
-    t0 = time.perf_counter()
-    model = est.fit(load_snapshots(snapshots)).fetch_model()
-    seconds = time.perf_counter() - t0
-    model = dataclasses.replace(model, diagnostics={**model.diagnostics, "seconds": seconds})
+    with stage("operators") as meter:
+        model = est.fit(load_snapshots(snapshots)).fetch_model()
+    rec = meter.record
+    seconds = rec.seconds
+    diag = {
+        **model.diagnostics,
+        "seconds": seconds,
+        "cpu_seconds": rec.cpu_seconds,
+        "peak_mb": rec.peak_mb,
+        "peak_rss_mb": rec.peak_rss_mb,
+    }
+    model = dataclasses.replace(model, diagnostics=diag)
     model.save(out)
     d = model.diagnostics
     log(
@@ -176,15 +188,16 @@ def stage_solution(cfg: dict, operators, out_npz, out_json, name: str = "experim
     model = load_model(operators)
     p = cfg["program"]
     solve_kw = {"solver": p.get("solver", "CLARABEL"), "solver_options": p.get("solver_options")}
-    t0 = time.perf_counter()
-    sol = solve_checked(problem_for(cfg, sc, model), **solve_kw)
-    arrays = {"v": sol.v, "w": sol.w}
-    record = {"solution": solution_record(sol), "method": model.method}
-    if p.get("compare_unconstrained", False):
-        free = solve_checked(problem_for(cfg, sc, model, gamma=None), **solve_kw)
-        arrays.update(v_unconstrained=free.v, w_unconstrained=free.w)
-        record["unconstrained"] = solution_record(free)
-    record["seconds"] = time.perf_counter() - t0
+    with stage("solution") as meter:
+        sol = solve_checked(problem_for(cfg, sc, model), **solve_kw)
+        arrays = {"v": sol.v, "w": sol.w}
+        record = {"solution": solution_record(sol), "method": model.method}
+        if p.get("compare_unconstrained", False):
+            free = solve_checked(problem_for(cfg, sc, model, gamma=None), **solve_kw)
+            arrays.update(v_unconstrained=free.v, w_unconstrained=free.w)
+            record["unconstrained"] = solution_record(free)
+    record["seconds"] = meter.record.seconds
+    record["profile"] = meter.record.as_dict()
     save_npz_atomic(out_npz, **arrays)
     write_json_atomic(out_json, record)
     log(
@@ -236,17 +249,26 @@ def stage_simulation(
     rec = read_json(solution_json)
     with np.load(solution_npz) as f:
         sol = dict(f)
-    res = run_closed_loop(cfg, sc, sol["v"], sol["w"], progress=sys.stderr.isatty())
-    arrays = {"t": res.t, "states": res.states, "controls": res.controls}
-    summary = _summary(cfg, sc, rec["solution"], res, name)
-    if "v_unconstrained" in sol:
-        free = run_closed_loop(cfg, sc, sol["v_unconstrained"], sol["w_unconstrained"])
-        arrays.update(states_unconstrained=free.states, controls_unconstrained=free.controls)
-        summary["unconstrained"] = _summary(cfg, sc, rec["unconstrained"], free, name, short=True)
+    with stage("simulation") as meter:
+        res = run_closed_loop(cfg, sc, sol["v"], sol["w"], progress=sys.stderr.isatty())
+        arrays = {"t": res.t, "states": res.states, "controls": res.controls}
+        summary = _summary(cfg, sc, rec["solution"], res, name)
+        if "v_unconstrained" in sol:
+            free = run_closed_loop(cfg, sc, sol["v_unconstrained"], sol["w_unconstrained"])
+            arrays.update(states_unconstrained=free.states, controls_unconstrained=free.controls)
+            summary["unconstrained"] = _summary(
+                cfg, sc, rec["unconstrained"], free, name, short=True
+            )
     with np.load(snapshots) as f:
         t_data = float(f["seconds"])
+        data_profile = json.loads(str(f["profile"])) if "profile" in f.files else None
     with np.load(operators) as f:
         t_ops = float(f["diag_seconds"])
+        ops_profile = {
+            k: float(f[f"diag_{k}"])
+            for k in ("seconds", "cpu_seconds", "peak_mb", "peak_rss_mb")
+            if f"diag_{k}" in f.files
+        }
     summary["seconds"] = {
         "snapshots": t_data,
         "operators": t_ops,
@@ -254,6 +276,13 @@ def stage_simulation(
         "simulate": res.seconds,
     }
     summary["seconds"]["total"] = sum(summary["seconds"].values())
+    # seconds (wall and CPU) and peak memory of every stage (pfnav.profiling)
+    summary["stages"] = {
+        "snapshots": data_profile,
+        "operators": ops_profile,
+        "solution": rec.get("profile"),
+        "simulation": meter.record.as_dict(),
+    }
     save_npz_atomic(out_traj, **arrays)
     with atomic_path(out_metrics, ".csv") as tmp:
         res.metrics.to_csv(tmp, index=False)
