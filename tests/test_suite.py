@@ -11,7 +11,7 @@ from pfnav.experiments.suite import (
     TABLE_COLUMNS,
     run_scenario,
     save_fig_suite,
-    suite_statistics,
+    write_suite_statistics,
     write_table_suite,
 )
 from pfnav.io import read_json, write_json_atomic
@@ -101,7 +101,8 @@ def test_table_and_figure(small_suite, tmp_path):
     assert table["seed"].tolist() == [0, 1]
     again = pd.read_csv(tmp_path / "table_suite.csv")
     assert again["n_reached"].tolist() == [rows[0]["n_reached"], rows[1]["n_reached"]]
-    stats = suite_statistics(again)
+    stats = write_suite_statistics(tmp_path / "table_suite.csv", tmp_path / "stats.csv")
+    assert pd.read_csv(tmp_path / "stats.csv")["scenarios"].tolist() == [2]
     assert stats.loc[0, "scenarios"] == 2
     total = rows[0]["n_trajectories"] + rows[1]["n_trajectories"]
     assert stats.loc[0, "reached_pct"] == pytest.approx(

@@ -8,7 +8,9 @@ one summary ``<dir>/summary.json`` holds the row of the suite's table. A program
 infeasible is a row too (``solver_status`` and nothing reached), not a crash of the suite.
 
 Aggregation: :func:`write_table_suite` -> ``figures/table_<set>.csv`` (one row per vehicle,
-backend, seed), :func:`save_fig_suite` -> ``figures/fig_<set>.png``.
+backend, seed), :func:`write_suite_statistics` -> ``figures/table_<set>_statistics.csv``
+(the issue's target numbers per vehicle and backend), :func:`save_fig_suite` ->
+``figures/fig_<set>.png``.
 """
 
 from __future__ import annotations
@@ -187,6 +189,14 @@ def suite_statistics(table: pd.DataFrame) -> pd.DataFrame:
             }
         )
     return pd.DataFrame(out)
+
+
+def write_suite_statistics(table_csv, out_csv) -> pd.DataFrame:
+    """:func:`suite_statistics` of a suite table, written to ``out_csv``."""
+    stats = suite_statistics(pd.read_csv(table_csv))
+    with atomic_path(out_csv, ".csv") as tmp:
+        stats.to_csv(tmp, index=False, float_format="%.4g")
+    return stats
 
 
 def save_fig_suite(table_csv, out_png) -> None:

@@ -62,6 +62,17 @@ rule table_suite:
         suite_experiment.write_table_suite(input, output[0])
 
 
+rule table_suite_statistics:
+    input:
+        "figures/table_{seed_set}.csv",
+    output:
+        "figures/table_{seed_set}_statistics.csv",
+    wildcard_constraints:
+        seed_set="|".join(SUITE["seed_sets"]),
+    run:
+        suite_experiment.write_suite_statistics(input[0], output[0])
+
+
 rule fig_suite:
     input:
         "figures/table_{seed_set}.csv",
@@ -76,16 +87,19 @@ rule fig_suite:
 rule suite:
     input:
         "figures/table_suite.csv",
+        "figures/table_suite_statistics.csv",
         "figures/fig_suite.png",
 
 
 rule suite_quick:
     input:
         "figures/table_suite_quick.csv",
+        "figures/table_suite_quick_statistics.csv",
         "figures/fig_suite_quick.png",
 
 
 rule suite_heldout:
     input:
         "figures/table_suite_heldout.csv",
+        "figures/table_suite_heldout_statistics.csv",
         "figures/fig_suite_heldout.png",
