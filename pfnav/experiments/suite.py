@@ -44,6 +44,7 @@ TABLE_COLUMNS = (
     "relaxation_ratio",
     "cost_ratio_fmm",
     "seconds",
+    "cpu_seconds",
 )
 
 
@@ -74,7 +75,7 @@ def run_scenario(
     """
     out_summary = Path(out_summary)
     name = scenario_name(vehicle, backend, seed)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     sc = Scenario.from_config(cfg, name)
     settings = {
         "cells": soundness["cells"],
@@ -130,6 +131,7 @@ def run_scenario(
             pipeline=summary,
         )
     row["seconds"] = time.perf_counter() - t0
+    row["cpu_seconds"] = time.process_time() - c0  # CPU time of this process: less load-bound
     row["config"] = cfg  # the scenario is reproducible from its summary alone
     write_json_atomic(out_summary, row)
     log(
@@ -186,6 +188,8 @@ def suite_statistics(table: pd.DataFrame) -> pd.DataFrame:
                 else np.nan,
                 "median_seconds": float(g["seconds"].median()),
                 "max_seconds": float(g["seconds"].max()),
+                "median_cpu_seconds": float(g["cpu_seconds"].median()),
+                "max_cpu_seconds": float(g["cpu_seconds"].max()),
             }
         )
     return pd.DataFrame(out)
