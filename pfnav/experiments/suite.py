@@ -232,6 +232,7 @@ def save_fig_suite(table_csv, out_png) -> None:
         ax.set_title(title, fontsize=9)
         ax.set_ylabel(ylabel)
     axes[1, 0].axhline(0.9, color="k", ls="--", lw=0.8)
+    axes[1, 0].set_yscale("log")  # ratios span 0.002 (a cheating program) to 20
     axes[1, 1].axhline(1.15, color="k", ls="--", lw=0.8)
     finite = table[["predicted", "simulated"]].to_numpy(dtype=float)
     finite = finite[np.all(np.isfinite(finite), axis=1)]
