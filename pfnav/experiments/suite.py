@@ -8,7 +8,9 @@ one summary ``<dir>/summary.json`` holds the row of the suite's table. A program
 infeasible is a row too (``solver_status`` and nothing reached), not a crash of the suite.
 
 Aggregation: :func:`write_table_suite` -> ``figures/table_<set>.csv`` (one row per vehicle,
-backend, seed), :func:`save_fig_suite` -> ``figures/fig_<set>.png``.
+backend, seed), :func:`write_suite_statistics` -> ``figures/table_<set>_statistics.csv``
+(the issue's target numbers per vehicle and backend), :func:`save_fig_suite` ->
+``figures/fig_<set>.png``.
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ TABLE_COLUMNS = (
     "relaxation_ratio",
     "cost_ratio_fmm",
     "seconds",
+    "cpu_seconds",
 )
 
 
@@ -72,7 +75,7 @@ def run_scenario(
     """
     out_summary = Path(out_summary)
     name = scenario_name(vehicle, backend, seed)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     sc = Scenario.from_config(cfg, name)
     settings = {
         "cells": soundness["cells"],
@@ -128,6 +131,7 @@ def run_scenario(
             pipeline=summary,
         )
     row["seconds"] = time.perf_counter() - t0
+    row["cpu_seconds"] = time.process_time() - c0  # CPU time of this process: less load-bound
     row["config"] = cfg  # the scenario is reproducible from its summary alone
     write_json_atomic(out_summary, row)
     log(
@@ -184,9 +188,19 @@ def suite_statistics(table: pd.DataFrame) -> pd.DataFrame:
                 else np.nan,
                 "median_seconds": float(g["seconds"].median()),
                 "max_seconds": float(g["seconds"].max()),
+                "median_cpu_seconds": float(g["cpu_seconds"].median()),
+                "max_cpu_seconds": float(g["cpu_seconds"].max()),
             }
         )
     return pd.DataFrame(out)
+
+
+def write_suite_statistics(table_csv, out_csv) -> pd.DataFrame:
+    """:func:`suite_statistics` of a suite table, written to ``out_csv``."""
+    stats = suite_statistics(pd.read_csv(table_csv))
+    with atomic_path(out_csv, ".csv") as tmp:
+        stats.to_csv(tmp, index=False, float_format="%.4g")
+    return stats
 
 
 def save_fig_suite(table_csv, out_png) -> None:
@@ -218,6 +232,7 @@ def save_fig_suite(table_csv, out_png) -> None:
         ax.set_title(title, fontsize=9)
         ax.set_ylabel(ylabel)
     axes[1, 0].axhline(0.9, color="k", ls="--", lw=0.8)
+    axes[1, 0].set_yscale("log")  # ratios span 0.002 (a cheating program) to 20
     axes[1, 1].axhline(1.15, color="k", ls="--", lw=0.8)
     finite = table[["predicted", "simulated"]].to_numpy(dtype=float)
     finite = finite[np.all(np.isfinite(finite), axis=1)]
