@@ -11,6 +11,7 @@ include: "workflow/rules/dubins.smk"
 include: "workflow/rules/astar.smk"
 include: "workflow/rules/terrains.smk"
 include: "workflow/rules/nsdmd_timing.smk"
+include: "workflow/rules/dubins_planners.smk"
 
 
 rule all:

@@ -424,3 +424,36 @@ dubins_curvature:             # Example 2 with the curvature constraint (paper S
     solver: CLARABEL
     solver_options: {tol_feas: 1.0e-7} # the residual stalls near Clarabel's default 1e-8
   simulation: {n_trajectories: 200, seed: 1, dt: 0.01, t_max: 20.0, feedback: ratio}
+
+dubins_planners:              # issue 12: Example 2's car against OMPL (target `dubins_planners`, not in the default run)
+  # OMPL plans from the same 200 starts as pfnav's closed loops (each run's `simulation`
+  # seed and count, headings included) on the same map b3 and sets; the obstacle disc is
+  # inflated by the run's program.obstacle_margin (0.706 m / 1.0 m), as pfnav's program
+  # keeps its mass off the inflated disc. Objective: int b ds. Paths are scored by pfnav's
+  # path metric on the exact map; collisions are counted against Xu5 itself.
+  runs:
+    dubins:
+      # No curvature limit: |u1| <= 3, |u2| <= 3 lets the car slow down and turn on the
+      # spot and reverse (u1 < 0), so its position paths have no curvature bound. A
+      # Reeds-Shepp car with a small radius is the nearest OMPL model: its paths are at
+      # most a few radii longer than the car's (0.05 m, 1/20 of Xu5's radius).
+      state_space: reeds_shepp
+      turning_radius: 0.05
+    dubins_curvature:
+      state_space: dubins     # forward only, as C |u2| <= u1 implies u1 >= 0
+      turning_radius: null    # null: the run's program.curvature (0.25 m, curvature <= 4 /m)
+  planners: [bitstar, rrtconnect]   # asymptotically optimal BIT*; RRT-Connect stops at its first path
+  budgets: [1, 5]             # CPU seconds per start (process time, so machine load does not shrink it)
+  seed: 12                    # OMPL's process-wide seed and the goal samples
+  n_starts: null              # null: all of the run's simulation.n_trajectories starts
+  metric_step: 0.01           # m; resampling step of the common metric int b ds
+  ompl:
+    check_step: 0.05          # m; motions are collision-checked at least this densely
+    cost_step: 0.05           # m; the planner's objective samples b this densely along a motion
+    cost_grid_spacing: 0.05   # m; b is bilinearly interpolated on this grid inside the planner
+    sample_step: 0.01         # m; returned paths are sampled this densely (as the metric)
+    n_goal_samples: 64        # seeded goal states in XT3 for planners that connect to the goal
+    log_level: error
+  figure:
+    starts: [0, 1, 2, 3, 4]   # indices of the starts whose paths are drawn
+    budget: 5                 # the OMPL budget drawn

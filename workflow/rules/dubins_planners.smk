@@ -1,0 +1,84 @@
+# Issue 12: Example 2's Dubins car against OMPL (config key `dubins_planners`). Its own
+# target, not part of the default run (80 CPU minutes of planning):
+#   snakemake --cores 2 dubins_planners
+# The planning jobs read only the config (sets, map, starts, planner settings), never
+# results/dubins*/, so a change of pfnav's program reruns only the table and the figure.
+
+import json
+import subprocess
+import sys
+import tempfile
+
+import pfnav.experiments.dubins_planners as dubins_planners
+
+DP_JOBS = dubins_planners.jobs(config)
+
+
+wildcard_constraints:
+    dp_run="|".join(dubins_planners.RUNS),
+    dp_planner="[a-z_]+",
+    dp_budget="[0-9.]+",
+
+
+rule ompl_paths:
+    output:
+        npz="results/dubins_planners/{dp_run}/{dp_planner}_{dp_budget}s.npz",
+        csv="results/dubins_planners/{dp_run}/{dp_planner}_{dp_budget}s.csv",
+    params:
+        spec=lambda wc: dubins_planners.job_spec(
+            config, wc.dp_run, wc.dp_planner, float(wc.dp_budget)
+        ),
+    run:
+        # own process: OMPL's seed is process-wide and its Python callbacks hold the GIL
+        with tempfile.NamedTemporaryFile("w", suffix=".json") as f:
+            json.dump(params.spec, f)
+            f.flush()
+            subprocess.run(
+                [sys.executable, "-m", "pfnav.experiments.dubins_planners", "--spec", f.name,
+                 "--npz", output.npz, "--csv", output.csv],
+                check=True,
+            )
+
+
+rule table_dubins_planners:
+    input:
+        jobs=[dubins_planners.job_name(*j) + ".csv" for j in DP_JOBS],
+        summaries=expand("results/{run}/summary.json", run=dubins_planners.RUNS),
+        metrics=expand("results/{run}/metrics.csv", run=dubins_planners.RUNS),
+        trajectories=expand("results/{run}/trajectories.npz", run=dubins_planners.RUNS),
+    output:
+        "figures/table_dubins_planners.csv",
+    params:
+        cfg={k: config[k] for k in ("dubins_planners", *dubins_planners.RUNS)},
+    run:
+        dubins_planners.save_table(
+            params.cfg,
+            {j: dubins_planners.job_name(*j) + ".csv" for j in DP_JOBS},
+            {r: f"results/{r}" for r in dubins_planners.RUNS},
+            output[0],
+        )
+
+
+rule fig_dubins_planners:
+    input:
+        "figures/table_dubins_planners.csv",
+        [dubins_planners.job_name(*j) + ".npz" for j in DP_JOBS],
+        expand("results/{run}/trajectories.npz", run=dubins_planners.RUNS),
+    output:
+        "figures/fig_dubins_planners.png",
+    params:
+        cfg={k: config[k] for k in ("dubins_planners", *dubins_planners.RUNS)},
+    run:
+        dubins_planners.save_fig(
+            params.cfg,
+            {j: dubins_planners.job_name(*j) + ".npz" for j in DP_JOBS},
+            input[0],
+            {r: f"results/{r}" for r in dubins_planners.RUNS},
+            output[0],
+        )
+
+
+rule dubins_planners:
+    input:
+        "figures/table_dubins_planners.csv",
+        "figures/fig_dubins_planners.png",
