@@ -16,6 +16,7 @@ dependencies:
   - tqdm=4.70.1
   - scikit-image=0.26.0
   - scikit-fmm=2025.6.23
+  - ompl=2.0.1
   - jupyter=1.1.1
   - nbconvert=7.18.0
   - nbformat=5.11.1
