@@ -205,6 +205,10 @@ def test_experiment_end_to_end_on_example_2(tmp_path):
         pd.DataFrame({"reached": per["reached"]}).to_csv(d / "metrics.csv", index=False)
         secs = {"snapshots": 1.0, "operators": 2.0, "solve": 3.0, "simulate": 4.0, "total": 10.0}
         write_json_atomic(d / "summary.json", {"seconds": secs})
+        solution = {"solution": {}, "seconds": 3.0}
+        if run == "dubins":  # a second solve without gamma (Fig. 3) is taken out of the seconds
+            solution["unconstrained"] = {"timings": {"assemble": 0.5, "cvxpy_total": 1.5}}
+        write_json_atomic(d / "solution.json", solution)
         pfnav_dirs[run] = d
     table = dp.save_table(cfg, csvs, pfnav_dirs, tmp_path / "table.csv")
     assert list(table.columns) == list(dp.TABLE_COLUMNS)
@@ -213,8 +217,9 @@ def test_experiment_end_to_end_on_example_2(tmp_path):
         rows = table[table["run"] == run].set_index("planner")
         for col in ("n_reached", "median_int_b_ds", "p90_int_b_ds", "median_length"):
             assert rows.loc["pfnav", col] == pytest.approx(rows.loc["rrtconnect", col], rel=1e-12)
-        assert rows.loc["pfnav", "seconds_total"] == 10.0
-        assert rows.loc["pfnav", "seconds_one_start"] == pytest.approx(6.0 + 4.0 / 2)
+        second_solve = 2.0 if run == "dubins" else 0.0
+        assert rows.loc["pfnav", "seconds_total"] == pytest.approx(10.0 - second_solve)
+        assert rows.loc["pfnav", "seconds_one_start"] == pytest.approx(6.0 - second_solve + 2.0)
     dp.save_fig(cfg | {"dubins_planners": {**cfg["dubins_planners"], "figure": {
         "starts": [0, 1], "budget": 0.5}}}, npzs, tmp_path / "table.csv", pfnav_dirs,
         tmp_path / "fig.png")  # fmt: skip

@@ -255,6 +255,29 @@ def pfnav_per_start(run_cfg: dict, results_dir, step: float) -> pd.DataFrame:
     return out
 
 
+def pfnav_seconds(results_dir) -> dict:
+    """pfnav's stage seconds for the gamma-constrained feedback alone.
+
+    ``summary.json`` times the solve stage, which for ``dubins`` also solves the program
+    without gamma (``compare_unconstrained``, for Fig. 3); that second solve (its
+    ``assemble`` + ``cvxpy_total`` in ``solution.json``) is not part of the feedback
+    compared here and is taken out.
+    """
+    d = Path(results_dir)
+    s = dict(read_json(d / "summary.json")["seconds"])
+    record = read_json(d / "solution.json")
+    if "unconstrained" in record:
+        t = record["unconstrained"].get("timings", {})
+        if not {"assemble", "cvxpy_total"} <= set(t):
+            raise InputError(
+                f"{d / 'solution.json'}: the unconstrained solve's timings {sorted(t)}; expected "
+                "'assemble' and 'cvxpy_total' to take it out of the solve seconds"
+            )
+        s["solve"] -= t["assemble"] + t["cvxpy_total"]
+        s["total"] = s["snapshots"] + s["operators"] + s["solve"] + s["simulate"]
+    return s
+
+
 def planner_table(config: Mapping, job_csvs: Mapping, results_dirs: Mapping) -> pd.DataFrame:
     """One row per (run, planner, budget) job and one ``pfnav`` row per run.
 
@@ -271,7 +294,7 @@ def planner_table(config: Mapping, job_csvs: Mapping, results_dirs: Mapping) -> 
         bound = 1.0 / float(C) if C is not None else math.nan
         if run in results_dirs:
             per = pfnav_per_start(config[run], results_dirs[run], float(dp["metric_step"]))
-            s = read_json(Path(results_dirs[run]) / "summary.json")["seconds"]
+            s = pfnav_seconds(results_dirs[run])
             n = len(per)
             fixed = s["total"] - s["simulate"]
             rows.append(

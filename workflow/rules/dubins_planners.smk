@@ -44,6 +44,7 @@ rule table_dubins_planners:
     input:
         jobs=[dubins_planners.job_name(*j) + ".csv" for j in DP_JOBS],
         summaries=expand("results/{run}/summary.json", run=dubins_planners.RUNS),
+        solutions=expand("results/{run}/solution.json", run=dubins_planners.RUNS),
         metrics=expand("results/{run}/metrics.csv", run=dubins_planners.RUNS),
         trajectories=expand("results/{run}/trajectories.npz", run=dubins_planners.RUNS),
     output:
