@@ -11,14 +11,12 @@ include: "workflow/rules/dubins.smk"
 include: "workflow/rules/astar.smk"
 include: "workflow/rules/terrains.smk"
 include: "workflow/rules/nsdmd_timing.smk"
-<<<<<<< HEAD
 include: "workflow/rules/suite.smk"
 include: "workflow/rules/backends.smk"
 include: "workflow/rules/scale.smk"
-=======
 include: "workflow/rules/dubins_logged.smk"
 include: "workflow/rules/noise.smk"
->>>>>>> h4-logs
+include: "workflow/rules/dubins_planners.smk"
 
 
 rule all:

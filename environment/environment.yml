@@ -18,6 +18,7 @@ dependencies:
   - scikit-fmm=2025.6.23
   - rasterio=1.4.4
   - pyproj=3.7.2
+  - ompl=2.0.1
   - jupyter=1.1.1
   - nbconvert=7.18.0
   - nbformat=5.11.1

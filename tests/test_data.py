@@ -249,7 +249,11 @@ def test_chain_from_designed_transitions_equals_the_upwind_estimator():
     )
     assert cov.n_uncovered == 0 and ours.diagnostics["uncovered_centres"] == 0
     np.testing.assert_allclose(ours.velocities, ref.velocities, atol=1e-10)
-    for a, b in zip(ours.generators + ours.backward, ref.generators + ref.backward, strict=True):
+    for a, b in zip(
+        (ours.drift, *ours.forward, *ours.backward),
+        (ref.drift, *ref.forward, *ref.backward),
+        strict=True,
+    ):
         assert abs(a - b).max() < 1e-8
 
 
