@@ -211,3 +211,34 @@ def test_check_scenario_fields_for_a_summary(capsys):
     assert capsys.readouterr().err == ""  # no solution: nothing to warn about
     low = check_scenario(sc, 0.5 * none["lower_bound"], cells=81, h0_samples=500)
     assert low["relaxation_ratio"] == pytest.approx(0.5) and "warning" in capsys.readouterr().err
+
+
+def test_pipeline_summary_carries_a_sound_relaxation(tmp_path):
+    """Every pipeline summary reports the bound; on a small Example 1 no closed-loop run
+    accumulates less than its own start's bound and the prediction is above the bound."""
+    from pfnav.pipeline import load_results, run_experiment
+    from pfnav.scenario import Scenario, load_config
+
+    small = {
+        "data": {"n_samples": 8000},
+        "basis": {"shape": [13, 13]},
+        "operators": {"method": "upwind"},
+        "program": {"compare_unconstrained": False, "gamma": None},
+        "simulation": {"n_trajectories": 12},
+    }
+    cfg = load_config(experiment="single_integrator", overrides=small)
+    cfg["operators"] = {"method": "upwind"}
+    summary = run_experiment(cfg, tmp_path, "small")
+    for key in ("lower_bound", "relaxation_ratio", "sound", "cost_ratio_fmm", "v_max"):
+        assert key in summary
+    assert summary["v_max"] == pytest.approx(np.sqrt(2.0))
+    assert summary["sound"] and summary["relaxation_ratio"] >= 1.0
+    assert summary["cost_ratio_fmm"] >= 1.0 - 0.02  # fast marching is the optimum (grid error)
+    sc = Scenario.from_config(cfg)
+    field = geodesic_distance(sc.traversability, sc.extent, sc.target, sc.obstacles, 241)
+    res = load_results(tmp_path)
+    starts = res["trajectories"]["states"][:, 0]
+    per_run = field.lower_at(starts) / summary["v_max"]
+    assert np.all(res["metrics"]["int_b_dt"].to_numpy() >= per_run)
+    assert set(summary["stages"]) == {"snapshots", "operators", "solution", "simulation"}
+    assert all(summary["stages"][k]["peak_rss_mb"] > 0 for k in summary["stages"])
