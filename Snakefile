@@ -2,7 +2,18 @@
 # Every parameter lives in config/config.yaml; rules are named after what they produce.
 # Run everything:  snakemake --cores 2
 
+from snakemake.utils import validate
+
+from pfnav.config_schema import validate_config
+
+
 configfile: "config/config.yaml"
+
+
+# Stop before any job on an unknown key, a wrong type or a value out of range: pfnav's check
+# names every bad key path; snakemake's validate applies the same schema files.
+validate_config(config)
+validate(config, "workflow/schemas/config.schema.yaml", set_default=False)
 
 
 include: "workflow/rules/common.smk"

@@ -1,0 +1,17 @@
+# Schema of config/config.yaml (JSON Schema 2020-12 written in YAML). Checked before any job
+# by the Snakefile (snakemake.utils.validate) and by pfnav.config_schema.validate_config.
+#
+# One schema file per kind of section. To add an experiment: write its schema file here
+# (a generic-pipeline experiment can reuse closed_experiment.schema.yaml, or $ref
+# experiment.schema.yaml with unevaluatedProperties: false to add keys) and add one line
+# under `properties`. Unknown top-level sections are rejected.
+$schema: "https://json-schema.org/draft/2020-12/schema"
+type: object
+additionalProperties: false
+properties:
+  single_integrator: {$ref: closed_experiment.schema.yaml}
+  astar: {$ref: astar.schema.yaml}
+  nsdmd_timing: {$ref: nsdmd_timing.schema.yaml}
+  terrains: {$ref: terrains.schema.yaml}
+  dubins: {$ref: closed_experiment.schema.yaml}
+  dubins_curvature: {$ref: closed_experiment.schema.yaml}

@@ -1,0 +1,140 @@
+# One experiment of the generic pipeline (pfnav.pipeline, pfnav.scenario): snapshots ->
+# operators -> solution -> simulation. Open at the top level so that an experiment with
+# extra sections (astar: comparison) can extend it; closed_experiment.schema.yaml closes it.
+$schema: "https://json-schema.org/draft/2020-12/schema"
+type: object
+required: [seed, dynamics, domain, basis, data, operators, sets, terrain, program, simulation]
+properties:
+  seed: {$ref: "defs.schema.yaml#/$defs/seed"}
+  dynamics:
+    type: object
+    additionalProperties: false
+    required: [kind]
+    properties:
+      kind: {enum: [single_integrator, dubins]}   # pfnav.dynamics.DYNAMICS
+  domain:
+    type: object
+    additionalProperties: false
+    required: [lower, upper]
+    properties:
+      lower: {type: array, items: {type: number}, minItems: 2}
+      upper: {type: array, items: {type: number}, minItems: 2}
+      periodic: {type: array, items: {type: integer, minimum: 0}}
+  basis:
+    type: object
+    additionalProperties: false
+    required: [shape]
+    properties:
+      shape: {type: array, items: {type: integer, minimum: 2}, minItems: 2}
+      sigma_factor: {$ref: "defs.schema.yaml#/$defs/positive"}
+      cutoff: {$ref: "defs.schema.yaml#/$defs/positive"}
+  data:
+    type: object
+    additionalProperties: false
+    required: [n_samples, dt]
+    properties:
+      n_samples: {$ref: "defs.schema.yaml#/$defs/positive_integer"}
+      dt: {$ref: "defs.schema.yaml#/$defs/positive"}
+      sampling: {enum: [sobol, uniform]}
+  operators:
+    type: object
+    additionalProperties: false
+    required: [method]
+    properties:
+      method: {enum: [edmd, ansdmd, nsdmd, upwind]}   # pfnav.operators.METHODS + pfnav.markov
+      regularization: {$ref: "defs.schema.yaml#/$defs/nonnegative"}
+      drop_tolerance: {type: number, minimum: 0, exclusiveMaximum: 1}
+      bandwidth: {$ref: "defs.schema.yaml#/$defs/positive"}           # upwind only
+      stencil: {enum: [axis, diagonal]}                                # upwind only
+  sets:
+    type: object
+    additionalProperties: false
+    required: [initial, target]
+    properties:
+      initial:
+        type: array
+        items: {$ref: "defs.schema.yaml#/$defs/disc"}
+        minItems: 1
+      target: {$ref: "defs.schema.yaml#/$defs/disc"}
+      obstacles:
+        type: array
+        items: {$ref: "defs.schema.yaml#/$defs/disc"}
+  terrain:
+    type: object
+    additionalProperties: false
+    required: [kind]
+    allOf:
+      - if: {properties: {kind: {const: gaussian_hills}}}
+        then: {required: [hills]}
+      - if: {properties: {kind: {const: grid_file}}}
+        then: {required: [path]}
+    properties:
+      kind: {enum: [gaussian_hills, grid_file, jacksboro_dem]}   # pfnav.scenario.TERRAINS
+      # grid_file / jacksboro_dem (pfnav.terrain_io)
+      path: {type: string}
+      grid_kind: {enum: [traversability, elevation]}
+      extent: {type: array, items: {type: number}, minItems: 4, maxItems: 4}
+      orientation: {enum: [lower, upper, ij]}
+      weights: {type: array, items: {$ref: "defs.schema.yaml#/$defs/nonnegative"}, minItems: 3, maxItems: 3}
+      window: {type: integer, minimum: 1}
+      normalise_max: {type: boolean}
+      # gaussian_hills
+      hills:
+        type: array
+        items:
+          type: object
+          additionalProperties: false
+          required: [centre, height, width]
+          properties:
+            centre: {$ref: "defs.schema.yaml#/$defs/point2"}
+            height: {type: number}
+            width: {$ref: "defs.schema.yaml#/$defs/positive"}
+      zero_on_target_blend:
+        oneOf: [{type: "null"}, {$ref: "defs.schema.yaml#/$defs/nonnegative"}]
+  program:
+    type: object
+    additionalProperties: false
+    properties:
+      gamma:
+        description: "budget of E[int b dt]; null: no traversability constraint"
+        oneOf: [{type: "null"}, {$ref: "defs.schema.yaml#/$defs/positive"}]
+      control_bound:
+        oneOf:
+          - {type: "null"}
+          - {type: array, items: {$ref: "defs.schema.yaml#/$defs/positive"}, minItems: 1}
+      control_weight:
+        type: array
+        items: {$ref: "defs.schema.yaml#/$defs/positive"}
+        minItems: 1
+      q_weight: {$ref: "defs.schema.yaml#/$defs/nonnegative"}
+      obstacle_margin: {type: number}
+      sink_margin: {type: number}
+      boundary_layers: {$ref: "defs.schema.yaml#/$defs/nonnegative_integer"}
+      obstacle_layers: {$ref: "defs.schema.yaml#/$defs/nonnegative_integer"}   # upwind only
+      quadrature_per_spacing: {$ref: "defs.schema.yaml#/$defs/positive_integer"}
+      curvature:
+        description: "turning radius C of C |u2| <= u1; null: no curvature constraint"
+        oneOf: [{type: "null"}, {$ref: "defs.schema.yaml#/$defs/positive"}]
+      unit_cost_weights: {type: boolean}
+      compare_unconstrained: {type: boolean}
+      initial_fit: {enum: [projection, nonnegative]}
+      collision_budget: {$ref: "defs.schema.yaml#/$defs/fraction"}   # upwind only
+      leak_budget: {$ref: "defs.schema.yaml#/$defs/fraction"}        # upwind only
+      loss_penalty: {$ref: "defs.schema.yaml#/$defs/nonnegative"}    # upwind only
+      solver: {$ref: "defs.schema.yaml#/$defs/solver"}
+      solver_options: {type: object}
+  simulation:
+    type: object
+    additionalProperties: false
+    required: [n_trajectories, seed, dt, t_max]
+    properties:
+      n_trajectories: {$ref: "defs.schema.yaml#/$defs/positive_integer"}
+      seed: {$ref: "defs.schema.yaml#/$defs/seed"}
+      dt: {$ref: "defs.schema.yaml#/$defs/positive"}
+      t_max: {$ref: "defs.schema.yaml#/$defs/positive"}
+      feedback: {enum: [ratio, coefficient]}   # pfnav.feedback.FORMS
+  scene_from:
+    description: >-
+      name of another experiment whose snapshots and operators this one reuses (the
+      scene keys, pipeline.STAGE_KEYS["operators"], must then be equal)
+    type: string
