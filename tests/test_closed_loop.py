@@ -81,3 +81,26 @@ def test_simulation_on_a_known_field_is_exact():
     assert m.int_b_dt[0] == pytest.approx(2.0 * m.time[0])
     assert m.int_b_ds[0] == pytest.approx(2.0 * m.path_length[0])
     assert m.energy[0] == pytest.approx(0.25 * m.time[0])
+
+
+def test_a_trajectory_entering_an_obstacle_is_counted_as_collided():
+    """u = (0.5, 0): the start on x2 = 0 drives through the disc at the origin, the one on
+    x2 = 1.5 passes above it; only the first is collided, in metrics and summary."""
+    from pfnav.dynamics import SingleIntegrator
+    from pfnav.sets import Box, Disc
+
+    res = simulate(
+        SingleIntegrator(),
+        lambda x: np.tile([0.5, 0.0], (len(x), 1)),
+        np.array([[-2.0, 0.0], [-2.0, 1.5], [-2.0, -0.95]]),
+        domain=Box([-3, -3], [3, 3]),
+        target=Disc((2.5, 0.0), 0.4),
+        obstacles=(Disc((0.0, 0.0), 1.0),),
+        traversability=lambda x: np.ones(len(x)),
+        dt=0.01,
+        t_max=12.0,
+    )
+    assert res.metrics["collided"].tolist() == [True, False, True]
+    assert res.summary()["n_collided"] == 2
+    # entering is recorded, not stopped: the first trajectory still reaches the target
+    assert res.metrics["reached"].tolist() == [True, False, False]

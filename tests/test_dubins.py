@@ -376,9 +376,24 @@ def test_figures_and_tables_from_the_small_runs(tiny_results, tmp_path):
     root, summaries = tiny_results
     cfgs = {run: load_config(experiment=run, overrides=TINY) for run in dubins.RUNS}
     dirs = {run: root / run for run in dubins.RUNS}
-    for save, name in ((dubins.save_fig3, "fig3.png"), (dubins.save_fig4, "fig4.png")):
-        save(cfgs, dirs, tmp_path / name)
-        assert (tmp_path / name).stat().st_size > 10_000
+    fig3 = dubins.fig3_dubins(cfgs, dirs)
+    fig4 = dubins.fig4_dubins_controls(cfgs, dirs)
+    for col, run in enumerate(dubins.RUNS):  # each panel draws exactly the stored runs
+        res = load_results(dirs[run])
+        states, controls = res["trajectories"]["states"], res["trajectories"]["controls"]
+        paths = [ln for ln in fig3.axes[col].lines if len(ln.get_xdata()) == states.shape[1]]
+        assert len(paths) == len(states)
+        for ln, traj in zip(paths, states, strict=True):
+            assert np.array_equal(ln.get_xdata(), traj[:, 0], equal_nan=True)
+            assert np.array_equal(ln.get_ydata(), traj[:, 1], equal_nan=True)
+        failed = ~res["metrics"]["reached"].to_numpy() | res["metrics"]["collided"].to_numpy()
+        red = [ln.get_color() == "tab:red" for ln in paths]
+        assert red == failed.tolist()
+        u1_axis = fig4.axes[col]  # row 0 of the (rows, runs) grid: u1
+        u1 = [ln.get_ydata() for ln in u1_axis.lines if len(ln.get_ydata()) == controls.shape[1]]
+        assert np.array_equal(np.array(u1), controls[:, :, 0], equal_nan=True)
+    dubins.save_fig3(cfgs, dirs, tmp_path / "fig3.png")
+    assert (tmp_path / "fig3.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     table = dubins.summary_table(dirs)
     assert list(table.index) == list(dubins.RUNS)
     assert table.loc["dubins_curvature", "max curvature"] <= 4.0

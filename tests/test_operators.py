@@ -103,11 +103,37 @@ def test_unknown_method_is_rejected(basis):
         TransferOperatorEstimator(basis, method="dmd").fit(data)
 
 
-def test_same_seed_same_operators(basis):
-    fits = [
-        TransferOperatorEstimator(basis)
-        .fit(generate_snapshots(SingleIntegrator(), DOMAIN, 5000, 0.01, seed=7))
-        .model_
-        for _ in range(2)
-    ]
-    assert np.array_equal(fits[0].pf, fits[1].pf)
+def dense_ansdmd_reference(centres, sigma, data):
+    """A-NSDMD written out densely from its definition (FORMULATION.md section 3), with the
+    untruncated Gaussians: the slow reference of the estimator's sparse pipeline."""
+
+    def psi(x):
+        d2 = ((x[:, None, :] - centres[None, :, :]) / sigma) ** 2
+        return np.exp(-0.5 * d2.sum(axis=2))
+
+    px = psi(data.x)
+    q = px.shape[0]
+    g = px.T @ px / q
+    pfs = []
+    for y in data.y:
+        u = np.linalg.solve(g, px.T @ psi(y) / q)
+        pfs.append((u / u.sum(axis=1, keepdims=True)).T)
+    eye = np.eye(len(centres))
+    m0 = (pfs[0] - eye) / data.dt
+    return np.stack(pfs), [m0] + [(p - eye) / data.dt - m0 for p in pfs[1:]]
+
+
+def test_fit_matches_a_dense_reference_and_follows_the_seed():
+    """The sparse estimator equals the dense definition on a small basis (cutoff so wide
+    that truncation is below round-off), and the seed of the data decides the fit."""
+    small = GaussianRBFGrid(DOMAIN, (7, 6), cutoff=9.0)
+    data = generate_snapshots(SingleIntegrator(), DOMAIN, 3000, 0.01, seed=7)
+    model = TransferOperatorEstimator(small, drop_tolerance=0.0).fit(data).model_
+    pf_ref, gens_ref = dense_ansdmd_reference(small.centres, small.sigma, data)
+    assert np.allclose(model.pf, pf_ref, rtol=0, atol=1e-8)
+    scale = max(np.abs(ref).max() for ref in gens_ref)  # M0 of a driftless system is round-off
+    for mat, ref in zip(model.generators, gens_ref, strict=True):
+        assert np.abs(mat.toarray() - ref).max() <= 1e-8 * scale
+    other = generate_snapshots(SingleIntegrator(), DOMAIN, 3000, 0.01, seed=8)
+    refit = TransferOperatorEstimator(small, drop_tolerance=0.0).fit(other).model_
+    assert np.abs(refit.pf - model.pf).max() > 1e-6

@@ -6,8 +6,19 @@ import numpy as np
 import pytest
 
 from pfnav.errors import InfeasibleProblemError
-from pfnav.pipeline import artefacts, run_experiment, stage_snapshots, stage_solution
-from pfnav.scenario import load_config, merge
+from pfnav.io import read_json
+from pfnav.pipeline import (
+    STAGE_KEYS,
+    STAGES,
+    artefacts,
+    run_experiment,
+    stage_config,
+    stage_operators,
+    stage_simulation,
+    stage_snapshots,
+    stage_solution,
+)
+from pfnav.scenario import Scenario, load_config, merge
 
 FAST = {
     "data": {"n_samples": 8000},
@@ -60,13 +71,113 @@ def test_infeasible_solve_leaves_no_artefact(tmp_path, fast_cfg):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["operators.npz", "snapshots.npz"]
 
 
-def test_config_file_holds_every_experiment():
+def test_every_pipeline_experiment_builds_its_scenario():
+    """Each experiment section of the committed config is plain data (it survives a JSON
+    round trip unchanged: Snakemake hashes params) and builds a Scenario whose basis has
+    the configured shape."""
     cfg = load_config()
-    assert "single_integrator" in cfg
-    si = cfg["single_integrator"]
-    assert si["basis"]["shape"] == [25, 25] and si["program"]["gamma"] == 0.6
-    assert si["data"]["dt"] == 0.01
-    json.dumps(cfg)  # plain data only
+    assert json.loads(json.dumps(cfg)) == cfg
+    pipeline_sections = [k for k, v in cfg.items() if "program" in v and "basis" in v]
+    assert {"single_integrator", "astar", "dubins", "dubins_curvature"} <= set(pipeline_sections)
+    for name in pipeline_sections:
+        sc = Scenario.from_config(cfg[name], name)
+        assert sc.basis.shape == tuple(cfg[name]["basis"]["shape"])
+        assert sc.dynamics.state_dim == len(cfg[name]["domain"]["lower"])
+
+
+def _run_stage(stage, cfg, d):
+    """One stage into folder ``d`` (inputs from the earlier stages' files there)."""
+    a = artefacts(d)
+    if stage == "snapshots":
+        stage_snapshots(cfg, a["snapshots"])
+    elif stage == "operators":
+        stage_operators(cfg, a["snapshots"], a["operators"])
+    elif stage == "solution":
+        stage_solution(cfg, a["operators"], a["solution"], a["solution_json"])
+    else:
+        stage_simulation(
+            cfg,
+            *(a[k] for k in ("snapshots", "operators", "solution", "solution_json")),
+            *(a[k] for k in ("trajectories", "metrics", "summary")),
+        )
+
+
+def _stage_outputs(cfg, d, restrict):
+    """Run the four stages (each on ``stage_config(cfg, stage)`` if ``restrict``) into
+    ``d``; return every artefact's content without its timings."""
+    for stage in STAGES:
+        _run_stage(stage, stage_config(cfg, stage) if restrict else cfg, d)
+    a = artefacts(d)
+    out = {}
+    for key in ("snapshots", "operators", "solution", "trajectories"):
+        with np.load(a[key]) as f:
+            out[key] = {k: f[k] for k in f.files if "seconds" not in k}
+    for key in ("solution_json", "summary"):
+        out[key] = _without_timings(read_json(a[key]))
+    out["metrics"] = a["metrics"].read_text()
+    return out
+
+
+def _without_timings(rec):
+    if isinstance(rec, dict):
+        return {
+            k: _without_timings(v) for k, v in rec.items() if "seconds" not in k and k != "timings"
+        }
+    return rec
+
+
+def _assert_same(a, b, where="artefacts"):
+    if isinstance(a, dict):
+        assert set(a) == set(b), where
+        for k in a:
+            _assert_same(a[k], b[k], f"{where}.{k}")
+    elif isinstance(a, np.ndarray):
+        assert np.array_equal(a, b, equal_nan=a.dtype.kind == "f"), where
+    elif isinstance(a, float) and np.isnan(a):
+        assert np.isnan(b), where
+    else:
+        assert a == b, where
+
+
+class RecordingDict(dict):
+    """A config section that records which of its top-level keys are read."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.read = set()
+
+    def __getitem__(self, key):
+        self.read.add(key)
+        return super().__getitem__(key)
+
+    def get(self, key, default=None):
+        self.read.add(key)
+        return super().get(key, default)
+
+    def __contains__(self, key):
+        self.read.add(key)
+        return super().__contains__(key)
+
+
+@pytest.mark.parametrize("stage", STAGES)
+def test_each_stage_reads_only_its_stage_keys(stage, fast_cfg, tmp_path):
+    """Given a config that records its reads, a stage reads no top-level key beyond
+    ``STAGE_KEYS[stage]`` (else Snakemake would not rerun it when that key changes)."""
+    assert set(stage_config(fast_cfg, stage)) == set(STAGE_KEYS[stage]) & set(fast_cfg)
+    for earlier in STAGES[: STAGES.index(stage)]:
+        _run_stage(earlier, fast_cfg, tmp_path)
+    cfg = RecordingDict(fast_cfg)
+    _run_stage(stage, cfg, tmp_path)
+    assert cfg.read, "the recording config saw no read"
+    assert cfg.read <= set(STAGE_KEYS[stage]), sorted(cfg.read - set(STAGE_KEYS[stage]))
+
+
+def test_stages_on_their_stage_config_write_what_the_whole_section_writes(tmp_path, fast_cfg):
+    """Run on ``stage_config(cfg, stage)`` alone, every stage writes exactly what it writes
+    from the whole section: no stage falls back to a default for a key it was not given."""
+    restricted = _stage_outputs(fast_cfg, tmp_path / "restricted", restrict=True)
+    full = _stage_outputs(fast_cfg, tmp_path / "full", restrict=False)
+    _assert_same(restricted, full)
 
 
 def test_unknown_experiment_is_named():
