@@ -1,6 +1,6 @@
 # pfnav workflow: data -> operators -> solves -> simulations -> figures/tables -> notebooks.
 # Every parameter lives in config/config.yaml; rules are named after what they produce.
-# Run everything:  snakemake --cores 2
+# Run everything:  snakemake --cores 2      Report:  snakemake --report report.html
 
 from snakemake.utils import validate
 
@@ -27,6 +27,7 @@ include: "workflow/rules/nsdmd_timing.smk"
 rule all:
     input:
         "results/single_integrator/summary.json",
+        expand("figures/table_{e}_summary.csv", e=["single_integrator", *DUBINS_RUNS]),
         "figures/fig1_single_integrator.png",
         "results/notebooks/01_single_integrator.ipynb",
         "results/dubins/summary.json",
@@ -38,7 +39,7 @@ rule all:
         "figures/table2_astar_comparison.csv",
         "figures/table2_astar_comparison.md",
         "results/notebooks/03_astar_comparison.ipynb",
-        expand("figures/fig_terrain_{t}.png", t=["hill_and_pit", "c_shaped", "dem"]),
+        expand("figures/fig_terrain_{t}.png", t=TERRAINS),
         "figures/table_terrains.csv",
         "figures/table_terrains.md",
         "results/notebooks/05_terrains.ipynb",

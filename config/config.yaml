@@ -294,7 +294,7 @@ terrains:                     # real terrain: the authors' two maps and a real D
       frame_size: 7.0
       solver: CLARABEL
 
-dubins:                       # the paper's Example 2 (Figs. 3 and 4): Dubins car, no curvature limit
+dubins: &dubins               # the paper's Example 2 (Figs. 3 and 4): Dubins car, no curvature limit
   seed: 0                     # snapshot sampling
   dynamics: {kind: dubins}    # x1' = u1 cos th, x2' = u1 sin th, th' = u2
   domain:                     # X = [-3, 9]^2 x heading; the heading is an angle in [-pi, pi)
@@ -370,31 +370,11 @@ dubins:                       # the paper's Example 2 (Figs. 3 and 4): Dubins ca
     feedback: ratio
 
 dubins_curvature:             # Example 2 with the curvature constraint (paper Sec. III-C)
-  seed: 0
-  dynamics: {kind: dubins}
-  domain:
-    lower: [-3.0, -3.0, -3.141592653589793]
-    upper: [9.0, 9.0, 3.141592653589793]
-    periodic: [2]
-  basis: {shape: [18, 18, 8], sigma_factor: 0.5, cutoff: 4.0}
-  data: {n_samples: 100000, dt: 0.01, sampling: sobol}
-  operators: {method: upwind, bandwidth: 0.5, stencil: diagonal}
-  sets:
-    initial:
-      - {centre: [5.5, 7.5], radius: 1.0}
-    target: {centre: [0.0, 0.0], radius: 1.0}
-    obstacles:
-      - {centre: [3.0, 4.0], radius: 1.0}
-  terrain:                    # b3, as for dubins
-    kind: gaussian_hills
-    hills:
-      - {centre: [5.0, 3.0], height: 1.0, width: 1.2}
-      - {centre: [1.0, 6.5], height: 0.5, width: 1.0}
-      - {centre: [-5.0, 3.0], height: 1.2, width: 1.5}
-      - {centre: [3.0, -5.0], height: 1.2, width: 1.5}
-      - {centre: [11.0, 3.0], height: 1.2, width: 1.5}
-      - {centre: [2.0, 11.0], height: 1.2, width: 1.5}
-    zero_on_target_blend: 0.5
+  # The scene (seed, dynamics, domain, basis, data, operators, sets, terrain) is dubins'
+  # (YAML merge key), and scene_from makes the workflow reuse its snapshots and operators
+  # instead of computing the same ones twice (the config check requires the scene equal).
+  <<: *dubins
+  scene_from: dubins
   program:
     gamma: 0.7
     control_bound: [3.0, 3.0]
@@ -424,3 +404,11 @@ dubins_curvature:             # Example 2 with the curvature constraint (paper S
     solver: CLARABEL
     solver_options: {tol_feas: 1.0e-7} # the residual stalls near Clarabel's default 1e-8
   simulation: {n_trajectories: 200, seed: 1, dt: 0.01, t_max: 20.0, feedback: ratio}
+
+resources:                    # what a cluster scheduler reserves per job (profiles/)
+  # One class per kind of job; every rule names its class (workflow/rules/*.smk).
+  # mem_mb: resident memory in MB; runtime: wall-clock minutes on one 2-core node.
+  light: {mem_mb: 1000, runtime: 5}        # figures, tables, notebooks
+  stage: {mem_mb: 2000, runtime: 15}       # snapshots, operators, solves, closed loops
+  heavy: {mem_mb: 6000, runtime: 60}       # the Dubins solves, the terrain planners
+  timing: {mem_mb: 9000, runtime: 60}      # Table I timing runs (cvxpy child: 8 GB limit)

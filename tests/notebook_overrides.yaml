@@ -1,4 +1,5 @@
-# Small configurations for the nbval runs of the notebooks (merged into config/config.yaml).
+# Small configurations for the nbval runs of the notebooks: merged into config/config.yaml,
+# validated, and computed by conftest.py before the notebooks only load and show them.
 single_integrator:
   data: {n_samples: 20000}
   program: {compare_unconstrained: false}

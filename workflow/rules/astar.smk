@@ -15,6 +15,8 @@ rule astar_comparison:
         json="results/astar/comparison.json",
     params:
         cfg=config["astar"],
+    resources:
+        **res("stage"),
     run:
         astar_experiment.stage_comparison(
             params.cfg, input[0], output.npz, output.csv, output.json, "astar"
@@ -26,8 +28,14 @@ rule table2_astar_comparison:
         csv="results/astar/comparison.csv",
         json="results/astar/comparison.json",
     output:
-        csv="figures/table2_astar_comparison.csv",
+        csv=report(
+            "figures/table2_astar_comparison.csv",
+            caption="../report/table2_astar_comparison.rst",
+            category="A* comparison",
+        ),
         md="figures/table2_astar_comparison.md",
+    resources:
+        **res("light"),
     run:
         astar_experiment.stage_table(input.csv, input.json, output.csv, output.md)
 
@@ -38,9 +46,15 @@ rule fig2_astar_comparison:
         "results/astar/comparison.csv",
         "results/astar/comparison.json",
     output:
-        "figures/fig2_astar_comparison.png",
+        report(
+            "figures/fig2_astar_comparison.png",
+            caption="../report/fig2_astar_comparison.rst",
+            category="A* comparison",
+        ),
     params:
         cfg=config["astar"],
+    resources:
+        **res("light"),
     run:
         astar_experiment.save_fig2(params.cfg, "results/astar", output[0])
 
@@ -52,6 +66,11 @@ rule notebook_astar_comparison:
         "figures/fig2_astar_comparison.png",
         "notebooks/03_astar_comparison.ipynb",
     output:
-        "results/notebooks/03_astar_comparison.ipynb",
-    shell:
-        executed_notebook("03_astar_comparison")
+        notebook="results/notebooks/03_astar_comparison.ipynb",
+        config="results/notebooks/03_astar_comparison.config.yaml",
+    params:
+        sections={"astar": config["astar"]},
+    resources:
+        **res("light"),
+    run:
+        execute_notebook("03_astar_comparison", params.sections, output.notebook, output.config)

@@ -1,10 +1,11 @@
 # The paper's Example 2 (Figs. 3 and 4): the Dubins car on b3, without (config key `dubins`)
 # and with (`dubins_curvature`) the curvature constraint. The summaries
-# results/{dubins,dubins_curvature}/summary.json come from the generic rules (common.smk).
+# results/{dubins,dubins_curvature}/summary.json come from the generic rules (common.smk);
+# dubins_curvature reuses dubins' snapshots and operators (scene_from in the config).
 
 import pfnav.experiments.dubins as dubins
 
-DUBINS_RUNS = ("dubins", "dubins_curvature")
+DUBINS_RUNS = [r for r in dubins.RUNS if r in config]
 
 
 rule fig3_dubins:
@@ -12,9 +13,11 @@ rule fig3_dubins:
         expand("results/{run}/summary.json", run=DUBINS_RUNS),
         expand("results/{run}/trajectories.npz", run=DUBINS_RUNS),
     output:
-        "figures/fig3_dubins.png",
+        report("figures/fig3_dubins.png", caption="../report/fig3_dubins.rst", category="Example 2"),
     params:
         cfgs={run: config[run] for run in DUBINS_RUNS},
+    resources:
+        **res("light"),
     run:
         dubins.save_fig3(params.cfgs, {r: f"results/{r}" for r in DUBINS_RUNS}, output[0])
 
@@ -24,9 +27,15 @@ rule fig4_dubins_controls:
         expand("results/{run}/summary.json", run=DUBINS_RUNS),
         expand("results/{run}/trajectories.npz", run=DUBINS_RUNS),
     output:
-        "figures/fig4_dubins_controls.png",
+        report(
+            "figures/fig4_dubins_controls.png",
+            caption="../report/fig4_dubins_controls.rst",
+            category="Example 2",
+        ),
     params:
         cfgs={run: config[run] for run in DUBINS_RUNS},
+    resources:
+        **res("light"),
     run:
         dubins.save_fig4(params.cfgs, {r: f"results/{r}" for r in DUBINS_RUNS}, output[0])
 
@@ -38,6 +47,11 @@ rule notebook_dubins:
         "figures/fig4_dubins_controls.png",
         "notebooks/02_dubins.ipynb",
     output:
-        "results/notebooks/02_dubins.ipynb",
-    shell:
-        executed_notebook("02_dubins")
+        notebook="results/notebooks/02_dubins.ipynb",
+        config="results/notebooks/02_dubins.config.yaml",
+    params:
+        sections={run: config[run] for run in DUBINS_RUNS},
+    resources:
+        **res("light"),
+    run:
+        execute_notebook("02_dubins", params.sections, output.notebook, output.config)

@@ -8,9 +8,15 @@ rule fig1_single_integrator:
         summary="results/single_integrator/summary.json",
         trajectories="results/single_integrator/trajectories.npz",
     output:
-        "figures/fig1_single_integrator.png",
+        report(
+            "figures/fig1_single_integrator.png",
+            caption="../report/fig1_single_integrator.rst",
+            category="Example 1",
+        ),
     params:
         cfg=config["single_integrator"],
+    resources:
+        **res("light"),
     run:
         plotting.save_fig1(params.cfg, "results/single_integrator", output[0])
 
@@ -21,6 +27,11 @@ rule notebook_single_integrator:
         "figures/fig1_single_integrator.png",
         "notebooks/01_single_integrator.ipynb",
     output:
-        "results/notebooks/01_single_integrator.ipynb",
-    shell:
-        executed_notebook("01_single_integrator")
+        notebook="results/notebooks/01_single_integrator.ipynb",
+        config="results/notebooks/01_single_integrator.config.yaml",
+    params:
+        sections={"single_integrator": config["single_integrator"]},
+    resources:
+        **res("light"),
+    run:
+        execute_notebook("01_single_integrator", params.sections, output.notebook, output.config)

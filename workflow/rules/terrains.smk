@@ -1,15 +1,21 @@
 # Real terrain (issue 6): the authors' two maps (data/terrains/) and matplotlib's
 # jacksboro DEM. Per scenario: (a) pfnav's program, (b) the authors' code variant
 # (hill_and_pit, c_shaped), the grid optimum and fast marching; then figures and a table.
-# Settings: config key `terrains`. Each scenario takes seconds (about 30 s in all on 2 cores).
+# The scenarios are the keys of config section `terrains` (add one there, nowhere else);
+# each job's params hold only its own scenario, so editing one reruns only that one.
 
 import pfnav.experiments.terrains as terrains_experiment
 
-TERRAINS = ["hill_and_pit", "c_shaped", "dem"]
+TERRAINS = list(config["terrains"])
 
 
 wildcard_constraints:
     terrain="|".join(TERRAINS),
+
+
+def terrain_params(wc):
+    """The section `terrains` restricted to one scenario (what the stage functions read)."""
+    return {wc.terrain: config["terrains"][wc.terrain]}
 
 
 rule terrain_plans:
@@ -21,7 +27,9 @@ rule terrain_plans:
         npz="results/terrains/{terrain}/plans.npz",
         json="results/terrains/{terrain}/plans.json",
     params:
-        cfg=config["terrains"],
+        cfg=terrain_params,
+    resources:
+        **res("heavy"),
     run:
         terrains_experiment.run_scenario(params.cfg, wildcards.terrain, output.npz, output.json)
 
@@ -31,9 +39,16 @@ rule fig_terrain:
         npz="results/terrains/{terrain}/plans.npz",
         json="results/terrains/{terrain}/plans.json",
     output:
-        "figures/fig_terrain_{terrain}.png",
+        report(
+            "figures/fig_terrain_{terrain}.png",
+            caption="../report/fig_terrain.rst",
+            category="Terrains",
+            subcategory="{terrain}",
+        ),
     params:
-        cfg=config["terrains"],
+        cfg=terrain_params,
+    resources:
+        **res("light"),
     run:
         terrains_experiment.save_terrain_figure(
             params.cfg, wildcards.terrain, input.npz, input.json, output[0]
@@ -44,8 +59,12 @@ rule table_terrains:
     input:
         expand("results/terrains/{terrain}/plans.json", terrain=TERRAINS),
     output:
-        csv="figures/table_terrains.csv",
+        csv=report(
+            "figures/table_terrains.csv", caption="../report/table_terrains.rst", category="Terrains"
+        ),
         md="figures/table_terrains.md",
+    resources:
+        **res("light"),
     run:
         terrains_experiment.stage_table(input, output.csv, output.md)
 
@@ -56,6 +75,11 @@ rule notebook_terrains:
         "figures/table_terrains.md",
         "notebooks/05_terrains.ipynb",
     output:
-        "results/notebooks/05_terrains.ipynb",
-    shell:
-        executed_notebook("05_terrains")
+        notebook="results/notebooks/05_terrains.ipynb",
+        config="results/notebooks/05_terrains.config.yaml",
+    params:
+        sections={"terrains": config["terrains"]},
+    resources:
+        **res("light"),
+    run:
+        execute_notebook("05_terrains", params.sections, output.notebook, output.config)

@@ -15,3 +15,4 @@ properties:
   terrains: {$ref: terrains.schema.yaml}
   dubins: {$ref: closed_experiment.schema.yaml}
   dubins_curvature: {$ref: closed_experiment.schema.yaml}
+  resources: {$ref: resources.schema.yaml}

@@ -1,0 +1,415 @@
+"""Render the README's results tables from the committed artefacts in ``figures/``.
+
+Each generated block sits between ``<!-- table:NAME -->`` and ``<!-- /table:NAME -->``;
+NAME is a key of :data:`TABLES` (register a new one with ``@table("NAME")``: a function
+of the figures folder returning markdown). Everything between the markers is replaced.
+
+    python tools/render_readme.py            # rewrite README.md
+    python tools/render_readme.py --check    # exit 1 (and show a diff) if it would change
+
+``tests/test_readme.py`` runs the check, so a README number that disagrees with the
+committed artefacts fails the tests. Only committed inputs are read (``results/`` is not
+committed: its summaries reach ``figures/table_<experiment>_summary.csv`` through the
+workflow rule ``table_summary``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import math
+import re
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+import pandas as pd
+
+ROOT = Path(__file__).resolve().parent.parent
+README = ROOT / "README.md"
+FIGURES = ROOT / "figures"
+
+#: block name -> renderer(figures folder) -> markdown
+TABLES: dict[str, Callable[[Path], str]] = {}
+
+BLOCK = re.compile(
+    r"(<!-- table:(?P<name>[a-z0-9_]+) -->\n)(?P<body>.*?)(<!-- /table:(?P=name) -->)", re.S
+)
+
+
+class RenderError(Exception):
+    """A marker without a renderer, a renderer without its marker, or a missing artefact."""
+
+
+def table(name: str):
+    def register(fn):
+        TABLES[name] = fn
+        return fn
+
+    return register
+
+
+def read_csv(figures: Path, name: str) -> pd.DataFrame:
+    path = figures / name
+    if not path.exists():
+        raise RenderError(f"{path} is missing; build it with `snakemake --cores 2 figures/{name}`")
+    return pd.read_csv(path)
+
+
+def fmt(x, spec: str = ".3f", missing: str = "-") -> str:
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return missing
+    return format(x, spec)
+
+
+def pct_above(x: float, ref: float) -> str:
+    """``x`` relative to ``ref`` as a signed whole percentage, e.g. ``+42 %``."""
+    return f"{100 * (x / ref - 1):+.0f} %"
+
+
+def md_table(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines) + "\n"
+
+
+# -- Example 1 ---------------------------------------------------------------------------------
+@table("example1")
+def example1(figures: Path) -> str:
+    t = read_csv(figures, "table_single_integrator_summary.csv").set_index("run")
+    g, f = t.loc["gamma"], t.loc["unconstrained"]
+
+    def sim(r):
+        err = 100 * (r.traversability_simulated / r.traversability_predicted - 1)
+        where = "below" if err < 0 else "above"
+        return (
+            f"{r.traversability_simulated:.3f} ± {r.traversability_simulated_sem:.3f} "
+            f"({abs(err):.1f} % {where})"
+        )
+
+    def outcome(r):
+        return f"{r.n_reached:.0f} / {r.n_collided:.0f} / {r.n_left_domain:.0f}"
+
+    rows = [
+        ["reached / collided / left domain", outcome(g), outcome(f)],
+        [
+            "predicted `d2 v` = E[∫ b dt]",
+            fmt(g.traversability_predicted),
+            fmt(f.traversability_predicted),
+        ],
+        ["simulated mean ∫ b dt (± s.e.)", sim(g), sim(f)],
+        [
+            "max \\|u_j\\| along all runs",
+            f"{g.max_abs_u:.10f} (bound {g.control_bound:g})",
+            f"{f.max_abs_u:.10f}",
+        ],
+        [
+            "mean time to XT / path length",
+            f"{g.mean_time:.2f} s / {g.mean_path_length:.2f} m",
+            f"{f.mean_time:.2f} s / {f.mean_path_length:.2f} m",
+        ],
+    ]
+    head = (
+        f"Measured (workflow run, `figures/table_single_integrator_summary.csv`, "
+        f"{g.n_trajectories:.0f} starts):\n\n"
+    )
+    return head + md_table(["", f"with gamma = {g.gamma:g}", "without gamma"], rows)
+
+
+# -- Example 2 ---------------------------------------------------------------------------------
+@table("dubins")
+def dubins(figures: Path) -> str:
+    d = read_csv(figures, "table_dubins_summary.csv").set_index("run").loc["gamma"]
+    c = read_csv(figures, "table_dubins_curvature_summary.csv").set_index("run").loc["gamma"]
+
+    def outcome(r):
+        stalled = r.n_trajectories - r.n_reached - r.n_collided - r.n_left_domain
+        tail = f" ({stalled:.0f} stall)" if stalled > 0 else ""
+        return f"{r.n_reached:.0f} / {r.n_collided:.0f} / {r.n_left_domain:.0f}{tail}"
+
+    def budget(r):
+        return (
+            f"{r.traversability_simulated:.3f} vs {r.traversability_predicted:.3f} "
+            f"({100 * r.traversability_relative_error:.1f} %)"
+        )
+
+    rows = [
+        ["reached XT3 / entered Xu5 / left X", outcome(d), outcome(c)],
+        [f"max \\|u_j\\| (bound {d.control_bound:g})", f"{d.max_abs_u:.4f}", f"{c.max_abs_u:.7f}"],
+        [
+            "max curvature \\|u2/u1\\| along every run",
+            "-",
+            f"{c.max_curvature:.9f} (bound {c.curvature_bound:g})",
+        ],
+        ["∫ b dt simulated vs predicted", budget(d), budget(c)],
+        [
+            "seconds in stages (data, operators, solve, simulate)",
+            f"{d.seconds_total:.1f}",
+            f"{c.seconds_total:.1f}",
+        ],
+    ]
+    return md_table(
+        [
+            "",
+            "`dubins`",
+            f"`dubins_curvature` (C = {1 / c.curvature_bound:g} m, curvature <= "
+            f"{c.curvature_bound:g} /m, forward only)",
+        ],
+        rows,
+    )
+
+
+# -- A* comparison -----------------------------------------------------------------------------
+ASTAR_PLANNERS = ("pf", "pf_tight", "astar_paper", "grid_optimum", "fast_marching")
+
+
+def _astar(figures: Path) -> pd.DataFrame:
+    return read_csv(figures, "table2_astar_comparison.csv").set_index(["start", "planner"])
+
+
+@table("astar")
+def astar(figures: Path) -> str:
+    t = _astar(figures)
+    rows = []
+    for start in t.index.get_level_values("start").unique():
+        rows.append(
+            [f"from {start}"]
+            + [
+                f"{t.loc[(start, p), 'cost']:.3f} ({t.loc[(start, p), 'length']:.2f} m)"
+                for p in ASTAR_PLANNERS
+            ]
+        )
+    head = [
+        "∫ b ds (length)",
+        "P-F, gamma = 10",
+        "P-F, tight gamma",
+        "A* (paper)",
+        "grid optimum",
+        "fast marching",
+    ]
+    return md_table(head, rows)
+
+
+@table("astar_gaps")
+def astar_gaps(figures: Path) -> str:
+    """How far each planner ends above the continuous optimum (fast marching)."""
+    t = _astar(figures)
+    starts = list(t.index.get_level_values("start").unique())
+    names = {
+        "pf": "P-F, gamma = 10",
+        "pf_tight": "P-F, tight gamma",
+        "astar_paper": "A* (paper)",
+        "grid_optimum": "grid optimum",
+    }
+    rows = [
+        [label]
+        + [pct_above(t.loc[(s, p), "cost"], t.loc[(s, "fast_marching"), "cost"]) for s in starts]
+        for p, label in names.items()
+    ]
+    return md_table(["∫ b ds above fast marching"] + [f"from {s}" for s in starts], rows)
+
+
+# -- Table I -----------------------------------------------------------------------------------
+@table("table1")
+def table1(figures: Path) -> str:
+    t = read_csv(figures, "table1_nsdmd_timing.csv")
+    rows = []
+    for r in t.itertuples():
+        cvx = (
+            fmt(r.nsdmd_cvxpy_seconds, ".3g")
+            if not pd.isna(r.nsdmd_cvxpy_seconds)
+            else ("> limit (stopped)" if "stopped" in str(r.nsdmd_cvxpy_note) else "not run")
+        )
+        rows.append(
+            [
+                f"{r.n_rbf}",
+                f"{r.ansdmd_seconds:.3g}",
+                f"{r.nsdmd_seconds:.3g}",
+                cvx,
+                f"{r.paper_ansdmd_matlab_seconds:g}",
+                f"{r.paper_nsdmd_matlab_seconds:g}",
+            ]
+        )
+    head = [
+        "RBFs",
+        "A-NSDMD (s)",
+        "NSDMD, fast (s)",
+        "NSDMD, cvxpy",
+        "paper A-NSDMD (MATLAB)",
+        "paper NSDMD (MATLAB)",
+    ]
+    return md_table(head, rows)
+
+
+def _table1_note(figures: Path, pattern: str) -> re.Match:
+    path = figures / "table1_nsdmd_timing.md"
+    if not path.exists():
+        raise RenderError(
+            f"{path} is missing; build it with `snakemake --cores 2 {path.relative_to(ROOT)}`"
+        )
+    m = re.search(pattern, path.read_text())
+    if m is None:
+        raise RenderError(f"{path.name} has no line matching {pattern!r}")
+    return m
+
+
+@table("table1_machine")
+def table1_machine(figures: Path) -> str:
+    """The machine and its load as the table's own notes record them."""
+    m = _table1_note(figures, r"One-minute load average ([0-9.]+) before and ([0-9.]+) after")
+    before, after = float(m.group(1)), float(m.group(2))
+    cores = int(_table1_note(figures, r"(\d+) cores").group(1))
+    state = (
+        "idle"
+        if max(before, after) < 0.5 * cores
+        else "shared with other processes, so the seconds are inflated"
+    )
+    return (
+        f"Machine: {cores} cores, one-minute load average {before:g} before and {after:g} after "
+        f"the timing runs ({state}; `figures/table1_nsdmd_timing.md`).\n"
+    )
+
+
+@table("table1_cvxpy")
+def table1_cvxpy(figures: Path) -> str:
+    m = _table1_note(figures, r"cvxpy seconds ([^(]*?) \(see")
+    return f"(cvxpy + Clarabel, all three flows, on the same data: {m.group(1)} RBFs.)\n"
+
+
+# -- terrains ----------------------------------------------------------------------------------
+TERRAIN_LABELS = {
+    "(a) pfnav: paper's formulation": "(a) paper's formulation",
+    "(b) authors' code variant": "(b) authors' code variant",
+}
+
+
+def _terrains(figures: Path) -> pd.DataFrame:
+    return read_csv(figures, "table_terrains.csv")
+
+
+@table("terrains")
+def terrains(figures: Path) -> str:
+    t = _terrains(figures)
+    rows = []
+    for terrain, g in t.groupby("terrain", sort=False):
+        unit = "km" if terrain == "dem" else "m"
+        by = {r.planner: r for r in g.itertuples()}
+        first = True
+        for planner, label in TERRAIN_LABELS.items():
+            if planner not in by:
+                continue
+            r = by[planner]
+            rows.append(
+                [
+                    terrain if first else "",
+                    label,
+                    "yes" if r.success else "no",
+                    f"{r.int_b_ds:.3g}",
+                    f"{r.length:.3g} {unit}",
+                ]
+            )
+            first = False
+        grid = next(r for p, r in by.items() if p.startswith("grid optimum"))
+        fm = next(r for p, r in by.items() if p.startswith("continuous optimum"))
+        rows.append(
+            [
+                "",
+                "grid optimum / fast marching",
+                "yes" if grid.success and fm.success else "no",
+                f"{grid.int_b_ds:.3g} / {fm.int_b_ds:.3g}",
+                f"{grid.length:.3g} / {fm.length:.3g} {unit}",
+            ]
+        )
+    return md_table(["terrain", "planner", "reached", "∫ b ds", "length"], rows)
+
+
+@table("terrain_gaps")
+def terrain_gaps(figures: Path) -> str:
+    t = _terrains(figures)
+    rows = []
+    for terrain, g in t.groupby("terrain", sort=False):
+        by = {r.planner: r for r in g.itertuples()}
+        fm = next(r for p, r in by.items() if p.startswith("continuous optimum")).int_b_ds
+        grid = next(r for p, r in by.items() if p.startswith("grid optimum")).int_b_ds
+        for planner, label in TERRAIN_LABELS.items():
+            if planner in by:
+                x = by[planner].int_b_ds
+                rows.append([terrain, label, pct_above(x, grid), pct_above(x, fm)])
+    return md_table(
+        ["terrain", "planner", "∫ b ds above grid optimum", "above fast marching"], rows
+    )
+
+
+@table("terrain_budget")
+def terrain_budget(figures: Path) -> str:
+    t = _terrains(figures)
+    rows = []
+    for r in t.itertuples():
+        if not pd.isna(r.predicted_int_b_dt):
+            rows.append(
+                [
+                    r.terrain,
+                    TERRAIN_LABELS.get(r.planner, r.planner),
+                    f"{r.predicted_int_b_dt:.4g}",
+                    f"{r.simulated_int_b_dt:.4g}",
+                ]
+            )
+    return md_table(
+        [
+            "terrain",
+            "planner",
+            "predicted E[∫ b dt] over h0 (a disc)",
+            "∫ b dt of the one closed loop from the start",
+        ],
+        rows,
+    )
+
+
+# -- rendering ---------------------------------------------------------------------------------
+def render(text: str, figures: Path = FIGURES) -> str:
+    """``text`` with every block replaced by its renderer's output."""
+    found = [m.group("name") for m in BLOCK.finditer(text)]
+    unknown = sorted(set(found) - set(TABLES))
+    if unknown:
+        raise RenderError(
+            f"README markers {unknown} have no renderer; expected names among {sorted(TABLES)}"
+        )
+    missing = sorted(set(TABLES) - set(found))
+    if missing:
+        raise RenderError(f"renderers {missing} have no `<!-- table:NAME -->` block in the README")
+    dup = sorted({n for n in found if found.count(n) > 1})
+    if dup:
+        raise RenderError(f"README blocks {dup} appear more than once; expected each once")
+    return BLOCK.sub(lambda m: m.group(1) + TABLES[m.group("name")](figures) + m.group(4), text)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--check", action="store_true", help="exit 1 if README.md would change")
+    ap.add_argument("--readme", type=Path, default=README)
+    ap.add_argument("--figures", type=Path, default=FIGURES)
+    args = ap.parse_args(argv)
+    old = args.readme.read_text()
+    try:
+        new = render(old, args.figures)
+    except RenderError as exc:
+        print(f"render_readme: {exc}", file=sys.stderr)
+        return 2
+    if args.check:
+        if new != old:
+            sys.stdout.writelines(
+                difflib.unified_diff(
+                    old.splitlines(True),
+                    new.splitlines(True),
+                    "README.md (committed)",
+                    "README.md (from figures/)",
+                )
+            )
+            return 1
+        return 0
+    args.readme.write_text(new)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
