@@ -66,7 +66,9 @@ def build_notebook_artefacts(workdir: Path) -> dict:
 
 
 def pytest_collection_finish(session):
-    if not any(str(item.fspath).endswith(".ipynb") for item in session.items):
+    if session.config.option.collectonly or not any(
+        str(item.fspath).endswith(".ipynb") for item in session.items
+    ):
         return
     seconds = build_notebook_artefacts(_WORKDIR)
     print(

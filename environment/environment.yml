@@ -22,6 +22,8 @@ dependencies:
   - ipykernel=7.4.0
   - nbval=0.11.0
   - snakemake=9.27.1
+  - snakemake-executor-plugin-cluster-generic=1.0.9
+  - snakemake-executor-plugin-slurm=2.8.0
   - pytest=9.0.3
   - pytest-benchmark=5.2.3
   - ruff=0.17.7

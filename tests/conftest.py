@@ -1,4 +1,12 @@
-"""Shared fixtures: a small but faithful Example 1 (25 x 25 RBFs, fewer samples and runs)."""
+"""Shared fixtures: a small but faithful Example 1 (25 x 25 RBFs, fewer samples and runs),
+and the ``slow`` marker: ``python -m pytest -m "not slow"`` runs the fast tests only.
+
+A test is slow when it uses one of :data:`SLOW_FIXTURES` (each solves a program or runs a
+pipeline), lives in one of :data:`SLOW_MODULES`, is an nbval notebook cell, or is marked
+``@pytest.mark.slow`` itself.
+"""
+
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -8,6 +16,31 @@ from pfnav.operators import TransferOperatorEstimator
 from pfnav.pipeline import problem_for, run_closed_loop
 from pfnav.program import solve
 from pfnav.scenario import Scenario, load_config
+
+#: fixtures that solve a program or run a pipeline (seconds each, idle machine)
+SLOW_FIXTURES = {
+    "example1",
+    "example1_closed_loop",
+    "tiny_results",
+    "tiny_curvature",
+    "fast_cfg",
+    "small_penalty_problem",
+    "integrator_ops",
+}
+#: modules whose tests plan on terrains or run cvxpy references / snakemake throughout
+SLOW_MODULES = {"test_cli.py", "test_nsdmd.py", "test_terrain_io.py", "test_workflow.py"}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        path = str(item.fspath)
+        if (
+            path.endswith(".ipynb")
+            or Path(path).name in SLOW_MODULES
+            or SLOW_FIXTURES & set(getattr(item, "fixturenames", ()))
+        ):
+            item.add_marker(pytest.mark.slow)
+
 
 SMALL = {
     "data": {"n_samples": 20000},

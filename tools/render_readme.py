@@ -215,11 +215,14 @@ def table1(figures: Path) -> str:
     t = read_csv(figures, "table1_nsdmd_timing.csv")
     rows = []
     for r in t.itertuples():
-        cvx = (
-            fmt(r.nsdmd_cvxpy_seconds, ".3g")
-            if not pd.isna(r.nsdmd_cvxpy_seconds)
-            else ("> limit (stopped)" if "stopped" in str(r.nsdmd_cvxpy_note) else "not run")
-        )
+        note = str(r.nsdmd_cvxpy_note)
+        if not pd.isna(r.nsdmd_cvxpy_seconds):
+            cvx = f"{r.nsdmd_cvxpy_seconds:.3g}"
+        elif note.startswith("stopped"):
+            limit = re.search(r"after the (\d+) s limit", note)
+            cvx = f"> {limit.group(1)} s (stopped)" if limit else "stopped"
+        else:
+            cvx = "-"
         rows.append(
             [
                 f"{r.n_rbf}",
@@ -273,7 +276,7 @@ def table1_machine(figures: Path) -> str:
 @table("table1_cvxpy")
 def table1_cvxpy(figures: Path) -> str:
     m = _table1_note(figures, r"cvxpy seconds ([^(]*?) \(see")
-    return f"(cvxpy + Clarabel, all three flows, on the same data: {m.group(1)} RBFs.)\n"
+    return f"(cvxpy + Clarabel reference on the same data: {m.group(1)} RBFs.)\n"
 
 
 # -- terrains ----------------------------------------------------------------------------------
@@ -293,6 +296,7 @@ def terrains(figures: Path) -> str:
     rows = []
     for terrain, g in t.groupby("terrain", sort=False):
         unit = "km" if terrain == "dem" else "m"
+        cost = ".2f" if terrain == "dem" else ".3f"
         by = {r.planner: r for r in g.itertuples()}
         first = True
         for planner, label in TERRAIN_LABELS.items():
@@ -304,8 +308,8 @@ def terrains(figures: Path) -> str:
                     terrain if first else "",
                     label,
                     "yes" if r.success else "no",
-                    f"{r.int_b_ds:.3g}",
-                    f"{r.length:.3g} {unit}",
+                    f"{r.int_b_ds:{cost}}",
+                    f"{r.length:.2f} {unit}",
                 ]
             )
             first = False
@@ -316,8 +320,8 @@ def terrains(figures: Path) -> str:
                 "",
                 "grid optimum / fast marching",
                 "yes" if grid.success and fm.success else "no",
-                f"{grid.int_b_ds:.3g} / {fm.int_b_ds:.3g}",
-                f"{grid.length:.3g} / {fm.length:.3g} {unit}",
+                f"{grid.int_b_ds:{cost}} / {fm.int_b_ds:{cost}}",
+                f"{grid.length:.2f} / {fm.length:.2f} {unit}",
             ]
         )
     return md_table(["terrain", "planner", "reached", "∫ b ds", "length"], rows)

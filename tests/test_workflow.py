@@ -1,0 +1,75 @@
+"""The Snakemake workflow itself: it plans every target, and stops on a bad config before
+any job (subprocess runs of snakemake; slow: each parses the workflow)."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parent.parent
+pytestmark = pytest.mark.slow
+
+
+def workdir(tmp_path) -> Path:
+    """An empty working directory with the repository's inputs (config, data, notebooks)."""
+    for name in ("config", "data", "notebooks"):
+        (tmp_path / name).symlink_to(ROOT / name)
+    return tmp_path
+
+
+def snakemake(*args, cwd=ROOT):
+    return subprocess.run(
+        [sys.executable, "-m", "snakemake", "--snakefile", str(ROOT / "Snakefile"), *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+
+
+def test_dry_run_plans_every_target(tmp_path):
+    """In an empty working directory the dry run plans the whole DAG: every rule that
+    writes a figure or a table, the Dubins scene once (shared by dubins_curvature)."""
+    wd = workdir(tmp_path)
+    out = snakemake("-n", "--cores", "2", "--directory", str(wd), cwd=wd)
+    assert out.returncode == 0, (out.stdout + out.stderr)[-3000:]
+    text = out.stdout + out.stderr
+    counts = {}
+    for line in text.splitlines():
+        parts = line.split()
+        if len(parts) == 2 and parts[1].isdigit():
+            counts[parts[0]] = int(parts[1])
+    for rule in (
+        "fig1_single_integrator",
+        "fig3_dubins",
+        "fig4_dubins_controls",
+        "fig2_astar_comparison",
+        "table2_astar_comparison",
+        "table1_nsdmd_timing",
+        "fig_operator_scaling",
+        "table_terrains",
+        "notebook_dubins",
+    ):
+        assert counts.get(rule) == 1, rule
+    cfg = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
+    assert counts["fig_terrain"] == len(cfg["terrains"])
+    # snapshots/operators: single_integrator, astar, dubins (dubins_curvature reuses dubins')
+    assert counts["snapshots"] == counts["operators"] == 3
+    assert counts["solution"] == counts["simulation"] == 4
+
+
+def test_bad_config_stops_before_any_job(tmp_path):
+    (tmp_path / "wd").mkdir()
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(
+        "single_integrator:\n  data: {n_sample: 5}\nterrains:\n  dem: {paper: {n_rbf: 2}}\n"
+    )
+    wd = workdir(tmp_path / "wd")
+    out = snakemake("-n", "--cores", "1", "--configfile", str(bad), "--directory", str(wd), cwd=wd)
+    text = out.stdout + out.stderr  # snakemake reports errors on either
+    assert out.returncode != 0
+    assert "config key single_integrator.data.n_sample: unknown key" in text
+    assert "config key terrains.dem.paper.n_rbf: got 2; expected a number >= 4" in text
+    assert "Building DAG" not in text and not (wd / "results").exists()
