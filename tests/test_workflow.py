@@ -57,7 +57,8 @@ def test_dry_run_plans_every_target(tmp_path):
     assert counts["fig_terrain"] == len(cfg["terrains"])
     # snapshots/operators: single_integrator, astar, dubins (dubins_curvature reuses dubins')
     assert counts["snapshots"] == counts["operators"] == 3
-    assert counts["solution"] == counts["simulation"] == 4
+    # solution/simulation: single_integrator, dubins, dubins_curvature (astar has its own)
+    assert counts["solution"] == counts["simulation"] == 3
 
 
 def test_bad_config_stops_before_any_job(tmp_path):
@@ -73,3 +74,33 @@ def test_bad_config_stops_before_any_job(tmp_path):
     assert "config key single_integrator.data.n_sample: unknown key" in text
     assert "config key terrains.dem.paper.n_rbf: got 2; expected a number >= 4" in text
     assert "Building DAG" not in text and not (wd / "results").exists()
+
+
+def test_report_holds_the_figure_tables_with_captions(tmp_path):
+    """`snakemake --report` after a small run: the report lists the reported outputs, each
+    with its caption (workflow/report/*.rst)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("root_conftest", ROOT / "conftest.py")
+    root_conftest = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(root_conftest)
+    wd = tmp_path / "wd"
+    wd.mkdir()
+    for name in ("data", "notebooks"):
+        (wd / name).symlink_to(ROOT / name)
+    (wd / "config").mkdir()
+    (wd / "config" / "config.yaml").write_text(yaml.safe_dump(root_conftest.small_config()))
+    target = "figures/table_single_integrator_summary.csv"
+    run = snakemake("--cores", "2", "--directory", str(wd), target, cwd=wd)
+    assert run.returncode == 0, (run.stdout + run.stderr)[-3000:]
+    rep = snakemake("--directory", str(wd), "--report", str(wd / "report.zip"), target, cwd=wd)
+    assert rep.returncode == 0, (rep.stdout + rep.stderr)[-3000:]
+    import zipfile
+
+    with zipfile.ZipFile(wd / "report.zip") as z:
+        names = z.namelist()
+        text = "".join(
+            z.read(n).decode("utf-8", "replace") for n in names if n.endswith((".html", ".js"))
+        )
+    assert any(n.endswith("table_single_integrator_summary.csv") for n in names)
+    assert "Summary of pipeline experiment" in text
