@@ -143,7 +143,7 @@ def dubins(figures: Path) -> str:
         ],
         ["∫ b dt simulated vs predicted", budget(d), budget(c)],
         [
-            "seconds in stages (data, operators, solve, simulate)",
+            "seconds in stages (data, operators, solve, simulate; inflated on a shared machine)",
             f"{d.seconds_total:.1f}",
             f"{c.seconds_total:.1f}",
         ],
