@@ -2,6 +2,7 @@
 cluster-generic executor and builds real targets; the slurm profile maps the resources."""
 
 import importlib.util
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -21,9 +22,9 @@ def test_slurm_profile_uses_the_slurm_executor_and_every_rule_has_resources():
     assert prof["executor"] == "slurm"
     classes = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())["resources"]
     for smk in (ROOT / "workflow" / "rules").glob("*.smk"):
-        text = smk.read_text()
-        n_rules = text.count("\nrule ")
-        used = text.count("**res(") + text.count("**heavy_if(")
+        lines = smk.read_text().splitlines()
+        n_rules = sum(ln.startswith("rule ") for ln in lines)
+        used = sum(re.match(r"^\s+\*\*(res|heavy_if)\(", ln) is not None for ln in lines)
         assert used == n_rules, f"{smk.name}: {used} of {n_rules} rules declare resources"
     assert all({"mem_mb", "runtime"} <= set(c) for c in classes.values())
 
