@@ -1,6 +1,6 @@
 # pfnav workflow: data -> operators -> solves -> simulations -> figures/tables -> notebooks.
 # Every parameter lives in config/config.yaml; rules are named after what they produce.
-# Run everything:  snakemake --cores 2      Report:  snakemake --report report.html
+# Run everything:  snakemake --cores 2      Report:  snakemake --cores 2 --report report.html
 
 from snakemake.utils import validate
 

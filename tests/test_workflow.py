@@ -93,7 +93,9 @@ def test_report_holds_the_figure_tables_with_captions(tmp_path):
     target = "figures/table_single_integrator_summary.csv"
     run = snakemake("--cores", "2", "--directory", str(wd), target, cwd=wd)
     assert run.returncode == 0, (run.stdout + run.stderr)[-3000:]
-    rep = snakemake("--directory", str(wd), "--report", str(wd / "report.zip"), target, cwd=wd)
+    rep = snakemake(
+        "--cores", "1", "--directory", str(wd), "--report", str(wd / "report.zip"), target, cwd=wd
+    )
     assert rep.returncode == 0, (rep.stdout + rep.stderr)[-3000:]
     import zipfile
 

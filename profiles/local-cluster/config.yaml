@@ -6,5 +6,6 @@
 executor: cluster-generic
 cluster-generic-submit-cmd: "profiles/local-cluster/submit.sh {resources.mem_mb} {resources.runtime} {threads}"
 jobs: 2
+cores: 2                     # the Table I timing jobs claim threads: workflow.cores
 latency-wait: 5
 retries: 0
