@@ -1,8 +1,19 @@
 # pfnav workflow: data -> operators -> solves -> simulations -> figures/tables -> notebooks.
 # Every parameter lives in config/config.yaml; rules are named after what they produce.
-# Run everything:  snakemake --cores 2
+# Run everything:  snakemake --cores 2      Report:  snakemake --cores 2 --report report.html
+
+from snakemake.utils import validate
+
+from pfnav.config_schema import validate_config
+
 
 configfile: "config/config.yaml"
+
+
+# Stop before any job on an unknown key, a wrong type or a value out of range: pfnav's check
+# names every bad key path; snakemake's validate applies the same schema files.
+validate_config(config)
+validate(config, "workflow/schemas/config.schema.yaml", set_default=False)
 
 
 include: "workflow/rules/common.smk"
@@ -22,6 +33,7 @@ include: "workflow/rules/dubins_planners.smk"
 rule all:
     input:
         "results/single_integrator/summary.json",
+        expand("figures/table_{e}_summary.csv", e=["single_integrator", *DUBINS_RUNS]),
         "figures/fig1_single_integrator.png",
         "results/notebooks/01_single_integrator.ipynb",
         "results/dubins/summary.json",
@@ -33,7 +45,7 @@ rule all:
         "figures/table2_astar_comparison.csv",
         "figures/table2_astar_comparison.md",
         "results/notebooks/03_astar_comparison.ipynb",
-        expand("figures/fig_terrain_{t}.png", t=["hill_and_pit", "c_shaped", "dem"]),
+        expand("figures/fig_terrain_{t}.png", t=TERRAINS),
         "figures/table_terrains.csv",
         "figures/table_terrains.md",
         "results/notebooks/05_terrains.ipynb",
