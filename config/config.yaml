@@ -426,6 +426,9 @@ suite:                        # seeded random scenarios (issue 9): pfnav.scenari
     suite_quick: {single_integrator: [0, 10], dubins: [0, 10]}
     suite_heldout: {single_integrator: [1000, 20], dubins: [1000, 10]}
   default_backend: upwind
+  seed_set_backends:          # seed set -> the backends it runs (default: all of `backends`)
+    suite_quick: [upwind]     # the default run: the default backend only (A-NSDMD on the
+                              # Dubins car takes ~80 CPU s per scenario); `suite` runs both
   world:
     extent: [0.0, 10.0, 0.0, 10.0]        # x1_min, x1_max, x2_min, x2_max (m)
     terrain:                  # gridded_hills: hills sampled on a 60 x 60 grid, normalised to [0, 1]
@@ -480,7 +483,10 @@ suite:                        # seeded random scenarios (issue 9): pfnav.scenari
   backends:                   # operators section and the program keys that only it reads
     upwind:                   # the data-driven upwind Markov chain, Example 2's settings
       operators: {method: upwind, bandwidth: 0.5, stencil: diagonal}
-      program: {boundary_layers: 2, obstacle_layers: 2, collision_budget: 0.0,
+      # obstacle_layers 1 (Example 2 has 2): measured on the Dubins dev seeds 0-9 (50 starts
+      # each), 2 layers closed narrow gaps between obstacles (462/500 reached, seed 4 17/50),
+      # 0 let 11/500 collide, 1 reached 497/500 with 0 collisions; held-out 1000-1005: 300/300
+      program: {boundary_layers: 2, obstacle_layers: 1, collision_budget: 0.0,
                 leak_budget: 0.0, loss_penalty: 0.0}
     ansdmd:                   # the paper's operator, Example 1's settings
       operators: {method: ansdmd, regularization: 0.0, drop_tolerance: 1.0e-3}

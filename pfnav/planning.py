@@ -185,8 +185,9 @@ class PlanSettings:
     )
     operators: str | None = setting(
         None,
-        "operator backend: 'ansdmd', 'edmd', 'nsdmd' (the paper's Galerkin generators on "
-        "the RBFs) or 'upwind' (the project's upwind Markov chain; the only one for dubins)",
+        "operator backend: 'ansdmd' (the point's default), 'edmd', 'nsdmd' (the paper's "
+        "Galerkin generators on the RBFs) or 'upwind' (the project's upwind Markov chain; the "
+        "car's default and only one)",
         "--operators",
         choices=("upwind", "ansdmd", "nsdmd", "edmd"),
         type=str,
@@ -472,6 +473,10 @@ class PointVehicle:
     """The single integrator ``x' = u``, ``|u_j| <= speed`` per axis (today's behaviour)."""
 
     name = "point"
+    # Not yet the suite's winner (the chain, figures/table_suite_quick_statistics.csv): in
+    # this planner, with gamma auto = 1.2 x the smallest feasible gamma, the chain's closed
+    # loop stalled 0.5 m from the start on tests/test_cli.py's elevation map (measured), so
+    # the point keeps A-NSDMD until that is understood (README, "Operator backends")
     default_operators = "ansdmd"
 
     def __init__(self, settings: PlanSettings, frame: PlanningFrame):

@@ -142,7 +142,8 @@ def test_point_vehicle_on_the_upwind_chain(hill_csv, tmp_path):
     assert _run([*argv, "--operators", "upwind"]) == 0
     s = json.loads((out / "summary.json").read_text())
     assert s["operators"] == "upwind" and s["vehicle"] == "point" and s["reached"]
-    assert s["gamma"] is None  # auto on the chain: no budget
+    # auto on the chain as on Galerkin: gamma_factor x the smallest feasible gamma (its LP)
+    assert s["gamma"] == pytest.approx(1.2 * s["min_gamma"], rel=1e-6)
     assert s["max_abs_u"] <= 1.0 + 1e-9
 
 
@@ -206,24 +207,23 @@ def test_operator_backend_choice():
     from pfnav.errors import InputError
     from pfnav.planning import (
         DubinsVehicle,
-        GalerkinBackend,
+        PlanBackend,
         PlanningFrame,
         PlanSettings,
         PointVehicle,
-        UpwindBackend,
         operator_backend,
     )
 
     frame = PlanningFrame(np.zeros(2), 1.0, 1.0)
     point = PointVehicle(PlanSettings(), frame)
-    assert isinstance(operator_backend(PlanSettings(), point), GalerkinBackend)  # default
-    for name in ("ansdmd", "edmd", "nsdmd"):
+    default = operator_backend(PlanSettings(), point)
+    assert isinstance(default, PlanBackend) and default.method == "ansdmd"  # see PointVehicle
+    for name in ("ansdmd", "edmd", "nsdmd", "upwind"):
         backend = operator_backend(PlanSettings(operators=name), point)
-        assert isinstance(backend, GalerkinBackend) and backend.method == name
-    assert isinstance(operator_backend(PlanSettings(operators="upwind"), point), UpwindBackend)
+        assert isinstance(backend, PlanBackend) and backend.method == name
     car_settings = PlanSettings(vehicle="dubins")
     car = DubinsVehicle(car_settings, frame)
-    assert isinstance(operator_backend(car_settings, car), UpwindBackend)
+    assert operator_backend(car_settings, car).method == "upwind"
     with pytest.raises(InputError, match="--operators edmd for --vehicle dubins"):
         operator_backend(PlanSettings(vehicle="dubins", operators="edmd"), car)
     with pytest.raises(InputError, match="--operators 'dmd'"):

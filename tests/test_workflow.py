@@ -57,8 +57,16 @@ def test_dry_run_plans_every_target(tmp_path):
     assert counts["fig_terrain"] == len(cfg["terrains"])
     # snapshots/operators: single_integrator, astar, dubins (dubins_curvature reuses dubins')
     assert counts["snapshots"] == counts["operators"] == 3
-    # solution/simulation: single_integrator, dubins, dubins_curvature (astar has its own)
-    assert counts["solution"] == counts["simulation"] == 3
+    # solution: single_integrator, dubins, dubins_curvature, dubins_logged (astar has its
+    # own); simulation: the first three (dubins_logged has its own, reading the drive log)
+    assert counts["solution"] == 4 and counts["simulation"] == 3
+    # the default run holds the quick suite (default backend) and the backend comparison
+    suite = cfg["suite"]
+    quick = suite["seed_sets"]["suite_quick"]
+    n_backends = len(suite["seed_set_backends"]["suite_quick"])
+    assert counts["suite_scenario"] == n_backends * sum(c for _, c in quick.values())
+    bc = cfg["backend_comparison"]
+    assert counts["backend_run"] == len(bc["experiments"]) * len(bc["backends"])
 
 
 def test_bad_config_stops_before_any_job(tmp_path):

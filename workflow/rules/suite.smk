@@ -21,7 +21,7 @@ def suite_summaries(seed_set):
     return [
         f"results/suite/{vehicle}/{backend}/{seed}/summary.json"
         for vehicle in SUITE["seed_sets"][seed_set]
-        for backend in SUITE["backends"]
+        for backend in SUITE["seed_set_backends"].get(seed_set, SUITE["backends"])
         for seed in scenarios.scenario_seeds(SUITE, seed_set, vehicle)
     ]
 

@@ -7,6 +7,7 @@ additionalProperties: false
 required:
 - seed_sets
 - default_backend
+- seed_set_backends
 - world
 - soundness
 - vehicles
@@ -16,6 +17,8 @@ properties:
     description: 'see config.yaml: suite.seed_sets'
   default_backend:
     description: 'see config.yaml: suite.default_backend'
+  seed_set_backends:
+    description: 'see config.yaml: suite.seed_set_backends'
   world:
     description: 'see config.yaml: suite.world'
   soundness:
