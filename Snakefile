@@ -61,6 +61,8 @@ rule all:
         "figures/table_dubins_logged.csv",
         "figures/table_dubins_logged.md",
         "figures/fig_noise.png",
+        "figures/table_noise.csv",
         "figures/table_scale.csv",
         "figures/fig_scale.png",
         "figures/fig_convergence.png",
+        "results/notebooks/06_robustness.ipynb",

@@ -71,6 +71,8 @@ def pytest_collection_finish(session):
     ):
         return
     seconds = build_notebook_artefacts(_WORKDIR)
+    # notebooks that show committed workflow artefacts (06) read the repository's figures/
+    (_WORKDIR / "figures").symlink_to(ROOT / "figures")
     print(
         "\n[conftest] notebook artefacts (small config) built in "
         + ", ".join(f"{k} {v:.0f} s" for k, v in seconds.items()),

@@ -387,6 +387,177 @@ def render(text: str, figures: Path = FIGURES) -> str:
     return BLOCK.sub(lambda m: m.group(1) + TABLES[m.group("name")](figures) + m.group(4), text)
 
 
+# -- operator backends and the suite (issue 9) -------------------------------------------------
+@table("backends")
+def backends(figures: Path) -> str:
+    t = read_csv(figures, "table_backends.csv")
+    rows = []
+    for r in t.itertuples():
+        rows.append(
+            [
+                f"`{r.experiment}`",
+                f"`{r.backend}`",
+                f"{r.n_reached:.0f} / {r.n_collided:.0f} / {r.n_left:.0f} of {r.n_trajectories:.0f}",
+                f"{fmt(r.predicted)} vs {fmt(r.simulated)} ({100 * r.relative_error:.0f} %)",
+                fmt(r.relaxation_ratio, ".2f"),
+                fmt(r.cost_ratio_fmm, ".3f"),
+                fmt(r.min_offdiagonal, ".3g"),
+                fmt(r.seconds, ".1f"),
+            ]
+        )
+    head = (
+        "Measured (workflow run, `figures/table_backends.csv`; each experiment's own config "
+        "with the backend's `operators` section, one solve with gamma):\n\n"
+    )
+    header = [
+        "experiment",
+        "backend",
+        "reached / collided / left",
+        "E[∫ b dt] predicted vs simulated",
+        "relaxation ratio",
+        "cost ratio to FMM (median)",
+        "smallest off-diagonal generator entry",
+        "seconds",
+    ]
+    return head + md_table(header, rows)
+
+
+def suite_rows(t: pd.DataFrame) -> list[list[str]]:
+    rows = []
+    for r in t.itertuples():
+        rows.append(
+            [
+                r.vehicle,
+                f"`{r.backend}`",
+                f"{r.scenarios:.0f}",
+                f"{r.reached_pct:.1f} %",
+                f"{r.collided_pct:.2f} %",
+                f"{100 * r.median_rel_error:.1f} %",
+                f"{r.min_relaxation_ratio:.2f} ({r.n_unsound:.0f} below 0.9)",
+                fmt(r.median_cost_ratio, ".3f"),
+                f"{r.median_cpu_seconds:.1f} / {r.max_cpu_seconds:.1f}",
+            ]
+        )
+    return rows
+
+
+SUITE_HEADER = [
+    "vehicle",
+    "backend",
+    "scenarios",
+    "reached",
+    "collided",
+    "median \\|sim - pred\\| / pred",
+    "min relaxation ratio",
+    "median cost ratio to FMM",
+    "CPU s per scenario (median / max)",
+]
+
+
+@table("suite_quick")
+def suite_quick(figures: Path) -> str:
+    t = read_csv(figures, "table_suite_quick_statistics.csv")
+    head = (
+        "Measured (workflow run, `figures/table_suite_quick_statistics.csv` from "
+        "`figures/table_suite_quick.csv`, 50 starts per scenario):\n\n"
+    )
+    return head + md_table(SUITE_HEADER, suite_rows(t))
+
+
+# -- scale (issue 10) --------------------------------------------------------------------------
+@table("scale")
+def scale(figures: Path) -> str:
+    t = read_csv(figures, "table_scale.csv")
+    rows = []
+    for r in t.itertuples():
+        rows.append(
+            [
+                f"{r.map}",
+                f"{r.n_rbf:.0f}",
+                f"{r.seconds_data:.2f} / {r.seconds_operators:.2f} / {r.seconds_assembly:.2f} / "
+                f"{r.seconds_solve:.1f} / {r.seconds_simulate:.1f}",
+                f"{r.seconds_total:.1f} ({r.cpu_seconds_total:.1f} CPU)",
+                f"{r.peak_rss_mb:.0f}",
+                f"{fmt(r.predicted)} vs {fmt(r.simulated)}",
+                fmt(r.cost_ratio_fmm, ".3f"),
+            ]
+        )
+    head = "Measured (workflow run, `figures/table_scale.csv`, upwind chain):\n\n"
+    header = [
+        "map",
+        "centres P",
+        "seconds: data / operators / assembly / solve / simulate",
+        "total seconds",
+        "peak RSS MB",
+        "E[∫ b dt] predicted vs simulated",
+        "∫ b ds over fast marching",
+    ]
+    return head + md_table(header, rows)
+
+
+# -- logged drives and noise (issue 13) --------------------------------------------------------
+@table("dubins_logged")
+def dubins_logged(figures: Path) -> str:
+    t = read_csv(figures, "table_dubins_logged.csv").set_index("Unnamed: 0")
+    cols = list(t.index)
+
+    def row(label, fn):
+        return [label] + [fn(t.loc[c]) for c in cols]
+
+    rows = [
+        row(
+            "reached XT3 / entered Xu5 / left X",
+            lambda r: (
+                f"{r['reached']:.0f} / {r['collided']:.0f} / {r['left domain']:.0f} of "
+                f"{r['starts']:.0f}"
+            ),
+        ),
+        row("max \\|u_j\\| (bound 3)", lambda r: f"{r['max |u|']:.4f}"),
+        row(
+            "∫ b dt simulated vs predicted",
+            lambda r: (
+                f"{r['int b dt simulated']:.3f} vs {r['int b dt predicted']:.3f} "
+                f"({100 * r['relative error']:.0f} %)"
+            ),
+        ),
+        row("mean time to XT3", lambda r: f"{r['time simulated [s]']:.2f} s"),
+        row(
+            "seconds: data, operators, solve",
+            lambda r: f"{r['data [s]']:.1f}, {r['operators [s]']:.1f}, {r['solve [s]']:.1f}",
+        ),
+        row(
+            "unknown centres",
+            lambda r: "-" if pd.isna(r["uncovered centres"]) else f"{r['uncovered centres']:.0f}",
+        ),
+    ]
+    head = "Measured (workflow run, `figures/table_dubins_logged.csv`):\n\n"
+    return head + md_table([""] + [f"`{c}`" for c in cols], rows)
+
+
+@table("noise")
+def noise(figures: Path) -> str:
+    t = read_csv(figures, "table_noise.csv")
+    examples = list(dict.fromkeys(t["example"]))
+    laws = list(dict.fromkeys(t["law"]))
+    rows = []
+    for s in sorted(t["noise"].unique()):
+        row = [f"{s:g}"]
+        for ex in examples:
+            for law in laws:
+                r = t[(t["noise"] == s) & (t["example"] == ex) & (t["law"] == law)].iloc[0]
+                row.append(
+                    f"{r['reached']:.0f} / {r['collided']:.0f} / {r['left_domain']:.0f} "
+                    f"(∫ b ds {fmt(r['mean_int_b_ds_reached'], '.2f')})"
+                )
+        rows.append(row)
+    header = ["s"] + [f"{ex}, {law}" for ex in examples for law in laws]
+    head = (
+        "Measured (workflow run, `figures/table_noise.csv`; reached / collided / left X of "
+        f"{t['n'].iloc[0]:.0f} starts, mean ∫ b ds of the runs that reached):\n\n"
+    )
+    return head + md_table(header, rows)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--check", action="store_true", help="exit 1 if README.md would change")

@@ -161,6 +161,14 @@ def stage_noise_sweep(
     return table
 
 
+def save_table(sweep_csv, out_csv) -> pd.DataFrame:
+    """The sweep's table as a committed artefact (``figures/table_noise.csv``, the README's)."""
+    table = pd.read_csv(sweep_csv)
+    with atomic_path(out_csv, ".csv") as tmp:
+        table.to_csv(tmp, index=False, float_format="%.6g")
+    return table
+
+
 def fig_noise(table: pd.DataFrame):
     """Success, collisions and ``int b ds`` against ``s``, one column per example."""
     examples = list(dict.fromkeys(table["example"]))

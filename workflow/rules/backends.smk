@@ -44,3 +44,26 @@ rule table_backends:
         backends_experiment.stage_table(
             [(e, b, f"results/backends/{e}/{b}") for e, b in BACKEND_RUNS], output[0]
         )
+
+
+rule notebook_robustness:
+    input:
+        "figures/table_backends.csv",
+        "figures/table_suite_quick.csv",
+        "figures/table_suite_quick_statistics.csv",
+        "figures/fig_suite_quick.png",
+        "figures/table_dubins_logged.csv",
+        "figures/fig_noise.png",
+        "figures/table_scale.csv",
+        "figures/fig_scale.png",
+        "figures/fig_convergence.png",
+        "notebooks/06_robustness.ipynb",
+    output:
+        notebook="results/notebooks/06_robustness.ipynb",
+        config="results/notebooks/06_robustness.config.yaml",
+    params:
+        sections={"backend_comparison": config["backend_comparison"]},
+    resources:
+        **res("light"),
+    run:
+        execute_notebook("06_robustness", params.sections, output.notebook, output.config)

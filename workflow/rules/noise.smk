@@ -32,3 +32,14 @@ rule fig_noise:
         "figures/fig_noise.png",
     run:
         noise_sweep.save_fig_noise(input[0], output[0])
+
+
+rule table_noise:
+    input:
+        "results/noise/sweep.csv",
+    output:
+        "figures/table_noise.csv",
+    resources:
+        **res("light"),
+    run:
+        noise_sweep.save_table(input[0], output[0])
