@@ -398,7 +398,9 @@ def backends(figures: Path) -> str:
                 f"`{r.experiment}`",
                 f"`{r.backend}`",
                 f"{r.n_reached:.0f} / {r.n_collided:.0f} / {r.n_left:.0f} of {r.n_trajectories:.0f}",
-                f"{fmt(r.predicted)} vs {fmt(r.simulated)} ({100 * r.relative_error:.0f} %)",
+                f"{fmt(r.predicted)} vs {fmt(r.simulated)} ({100 * r.relative_error:.0f} %)"
+                if r.solver_status == "optimal"
+                else f"program {r.solver_status}",
                 fmt(r.relaxation_ratio, ".2f"),
                 fmt(r.cost_ratio_fmm, ".3f"),
                 fmt(r.min_offdiagonal, ".3g"),

@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pfnav.errors import InputError
-from pfnav.io import atomic_path, read_json
+from pfnav.errors import InfeasibleProblemError, InputError
+from pfnav.io import atomic_path, read_json, write_json_atomic
 from pfnav.pipeline import run_experiment
 from pfnav.scenario import merge
 
@@ -41,13 +41,35 @@ def backend_config(experiment_cfg: Mapping, entry: Mapping) -> dict:
 
 
 def run_backend(experiment_cfg: Mapping, entry: Mapping, results_dir, name: str) -> dict:
-    """Run one experiment on one backend (every stage into ``results_dir``)."""
-    return run_experiment(backend_config(experiment_cfg, entry), results_dir, name)
+    """Run one experiment on one backend (every stage into ``results_dir``).
+
+    A program the backend makes infeasible is a result, not a crash: its summary records
+    the solver's status and message (with the smallest feasible gamma) and no closed loop.
+    """
+    cfg = backend_config(experiment_cfg, entry)
+    try:
+        return run_experiment(cfg, results_dir, name)
+    except InfeasibleProblemError as err:
+        summary = {
+            "solver_status": err.status,
+            "message": str(err),
+            "n_trajectories": int(cfg["simulation"]["n_trajectories"]),
+            "n_reached": 0,
+            "n_collided": 0,
+            "n_left_domain": 0,
+            "traversability_predicted": float("nan"),
+            "traversability_simulated": float("nan"),
+            "traversability_relative_error": float("nan"),
+            "seconds": {"total": float("nan")},
+        }
+        write_json_atomic(Path(results_dir) / "summary.json", summary)
+        return summary
 
 
 COLUMNS = [
     "experiment",
     "backend",
+    "solver_status",
     "n_trajectories",
     "n_reached",
     "n_collided",
@@ -71,6 +93,7 @@ def table_row(experiment: str, backend: str, results_dir) -> dict:
     return {
         "experiment": experiment,
         "backend": backend,
+        "solver_status": s["solver_status"],
         "n_trajectories": s["n_trajectories"],
         "n_reached": s["n_reached"],
         "n_collided": s["n_collided"],
