@@ -131,7 +131,8 @@ def execute_notebook(name, sections, out_notebook, out_config):
     with atomic_path(out_config, ".yaml") as tmp:
         Path(tmp).write_text(yaml.safe_dump(dict(sections), sort_keys=False))
     shell(
-        f"PFNAV_CONFIG={out_config} PFNAV_RESULTS=$(pwd)/results jupyter nbconvert --to notebook "
+        # absolute paths: nbconvert runs the notebook from notebooks/
+        f"PFNAV_CONFIG=$(pwd)/{out_config} PFNAV_RESULTS=$(pwd)/results jupyter nbconvert --to notebook "
         f"--execute --ExecutePreprocessor.timeout=1800 notebooks/{name}.ipynb "
         f"--output-dir results/notebooks --output {name}.ipynb"
     )
