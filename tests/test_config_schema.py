@@ -35,7 +35,7 @@ def test_small_test_configs_are_valid(cfg):
         (
             {"single_integrator": {"data": {"n_sample": 5}}},
             r"config key single_integrator\.data\.n_sample: unknown key; expected one of "
-            r"\['dt', 'n_samples', 'sampling'\]",
+            r"\['dt', 'n_samples', 'noise', 'sampling'\]",
         ),
         ({"astar": {"comparisons": {}}}, r"config key astar\.comparisons: unknown key"),
         ({"dubins": {"program": {"gama": 0.7}}}, r"config key dubins\.program\.gama: unknown key"),

@@ -73,7 +73,7 @@ properties:
       - if: {properties: {kind: {const: grid_file}}}
         then: {required: [path]}
     properties:
-      kind: {enum: [gaussian_hills, grid_file, jacksboro_dem]}   # pfnav.scenario.TERRAINS
+      kind: {enum: [gaussian_hills, grid_file, jacksboro_dem, gridded_hills]}   # pfnav.scenario.TERRAINS
       # grid_file / jacksboro_dem (pfnav.terrain_io)
       path: {type: string}
       grid_kind: {enum: [traversability, elevation]}
