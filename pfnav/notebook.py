@@ -59,7 +59,9 @@ def require(*paths) -> list[Path]:
 def _target(path: Path, root: Path) -> str:
     """The snakemake target of ``path`` (workflow paths are relative to the folder holding
     ``results/``)."""
-    try:
-        return str(Path("results") / path.relative_to(root))
-    except ValueError:
-        return str(path)
+    for base, prefix in ((root, Path("results")), (root.parent, Path("."))):
+        try:
+            return str(prefix / path.relative_to(base))
+        except ValueError:
+            continue
+    return str(path)

@@ -64,6 +64,6 @@ def test_notebook_stops_on_a_missing_artefact_naming_its_target(source, tmp_path
     monkeypatch.setenv("PFNAV_RESULTS", str(tmp_path / "results"))
     monkeypatch.setenv("MPLBACKEND", "Agg")
     first = next(c for c in make_notebook.parse_source(source.read_text()) if c[0] == "code")
-    with pytest.raises(MissingArtefactError, match=r"snakemake --cores 2 results/\S+"):
+    with pytest.raises(MissingArtefactError, match=r"snakemake --cores 2 (results|figures)/\S+"):
         exec(compile(first[1], str(source), "exec"), {})
     assert not (tmp_path / "results").exists()  # nothing was computed or written

@@ -111,18 +111,21 @@ def _stage_outputs(cfg, d, restrict):
     out = {}
     for key in ("snapshots", "operators", "solution", "trajectories"):
         with np.load(a[key]) as f:
-            out[key] = {k: f[k] for k in f.files if "seconds" not in k}
+            out[key] = {k: f[k] for k in f.files if not _is_measurement(k)}
     for key in ("solution_json", "summary"):
         out[key] = _without_timings(read_json(a[key]))
     out["metrics"] = a["metrics"].read_text()
     return out
 
 
+def _is_measurement(key: str) -> bool:
+    """Timings and memory (pfnav.profiling) differ run to run; every other value must not."""
+    return any(w in key for w in ("seconds", "timings", "profile", "peak_", "stages"))
+
+
 def _without_timings(rec):
     if isinstance(rec, dict):
-        return {
-            k: _without_timings(v) for k, v in rec.items() if "seconds" not in k and k != "timings"
-        }
+        return {k: _without_timings(v) for k, v in rec.items() if not _is_measurement(k)}
     return rec
 
 
