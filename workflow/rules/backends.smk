@@ -21,8 +21,7 @@ rule backend_run:
         experiment=lambda wc: config[wc.experiment],
         entry=lambda wc: config["backend_comparison"]["backends"][wc.backend],
     resources:
-        mem_mb=4000,
-        runtime=20,
+        **res("heavy"),
     run:
         backends_experiment.run_backend(
             params.experiment,
@@ -38,8 +37,7 @@ rule table_backends:
     output:
         "figures/table_backends.csv",
     resources:
-        mem_mb=500,
-        runtime=2,
+        **res("light"),
     run:
         backends_experiment.stage_table(
             [(e, b, f"results/backends/{e}/{b}") for e, b in BACKEND_RUNS], output[0]

@@ -17,6 +17,8 @@ rule drive_log:
         f"results/{LOGGED}/drives.npz",
     params:
         cfg=pipeline.stage_config(config[LOGGED], "snapshots"),
+    resources:
+        **res("light"),
     run:
         dubins_logged.stage_drive_log(params.cfg, output[0], LOGGED)
 
@@ -29,6 +31,8 @@ rule logged_operators:
         coverage=f"results/{LOGGED}/coverage.json",
     params:
         cfg=pipeline.stage_config(config[LOGGED], "operators"),
+    resources:
+        **res("heavy"),
     run:
         dubins_logged.stage_logged_operators(
             params.cfg, input[0], output.operators, output.coverage, LOGGED
@@ -47,6 +51,8 @@ rule logged_simulation:
         summary=f"results/{LOGGED}/summary.json",
     params:
         cfg=pipeline.stage_config(config[LOGGED], "simulation"),
+    resources:
+        **res("heavy"),
     run:
         pipeline.stage_simulation(
             params.cfg,
@@ -69,6 +75,8 @@ rule table_dubins_logged:
     output:
         csv="figures/table_dubins_logged.csv",
         md="figures/table_dubins_logged.md",
+    resources:
+        **res("light"),
     run:
         dubins_logged.save_table(
             {"dubins": "results/dubins", LOGGED: f"results/{LOGGED}"}, output.csv, output.md

@@ -28,6 +28,8 @@ rule ompl_paths:
         spec=lambda wc: dubins_planners.job_spec(
             config, wc.dp_run, wc.dp_planner, float(wc.dp_budget)
         ),
+    resources:
+        **res("heavy"),
     run:
         # own process: OMPL's seed is process-wide and its Python callbacks hold the GIL
         with tempfile.NamedTemporaryFile("w", suffix=".json") as f:
@@ -51,6 +53,8 @@ rule table_dubins_planners:
         "figures/table_dubins_planners.csv",
     params:
         cfg={k: config[k] for k in ("dubins_planners", *dubins_planners.RUNS)},
+    resources:
+        **res("light"),
     run:
         dubins_planners.save_table(
             params.cfg,
@@ -69,6 +73,8 @@ rule fig_dubins_planners:
         "figures/fig_dubins_planners.png",
     params:
         cfg={k: config[k] for k in ("dubins_planners", *dubins_planners.RUNS)},
+    resources:
+        **res("light"),
     run:
         dubins_planners.save_fig(
             params.cfg,
@@ -83,3 +89,6 @@ rule dubins_planners:
     input:
         "figures/table_dubins_planners.csv",
         "figures/fig_dubins_planners.png",
+    resources:
+        **res("light"),
+

@@ -15,6 +15,8 @@ rule noise_sweep:
     params:
         cfgs={ex: pipeline.stage_config(config[ex], "simulation") for ex in NOISE_EXAMPLES},
         noise=config["noise"],
+    resources:
+        **res("heavy"),
     run:
         noise_sweep.stage_noise_sweep(
             params.cfgs,
@@ -30,6 +32,8 @@ rule fig_noise:
         "results/noise/sweep.csv",
     output:
         "figures/fig_noise.png",
+    resources:
+        **res("light"),
     run:
         noise_sweep.save_fig_noise(input[0], output[0])
 

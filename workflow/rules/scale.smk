@@ -29,6 +29,8 @@ rule scale_case:
         scale=SCALE,
         # only the config section the case's map is taken from
         experiments=lambda wc: {SCALE["maps"][wc.map]: config[SCALE["maps"][wc.map]]},
+    resources:
+        **res("heavy"),
     run:
         scale_experiment.stage_case(
             params.scale,
@@ -45,6 +47,8 @@ rule table_scale:
         scale_cases(SCALE["sides"]),
     output:
         "figures/table_scale.csv",
+    resources:
+        **res("light"),
     run:
         scale_experiment.stage_table(input, output[0])
 
@@ -54,6 +58,8 @@ rule table_scale_large:
         scale_cases(SCALE["sides"] + SCALE["sides_large"]),
     output:
         "figures/table_scale_large.csv",
+    resources:
+        **res("light"),
     run:
         scale_experiment.stage_table(input, output[0])
 
@@ -65,6 +71,8 @@ rule fig_scale:
         "figures/fig_scale{size}.png",
     wildcard_constraints:
         size=r"(_large)?",
+    resources:
+        **res("light"),
     run:
         scale_experiment.save_fig_scale(input[0], output[0])
 
@@ -76,5 +84,7 @@ rule fig_convergence:
         "figures/fig_convergence{size}.png",
     wildcard_constraints:
         size=r"(_large)?",
+    resources:
+        **res("light"),
     run:
         scale_experiment.save_fig_convergence(input[0], output[0])

@@ -40,6 +40,8 @@ rule suite_scenario:
     params:
         cfg=lambda wc: scenarios.random_scenario(wc.vehicle, int(wc.seed), SUITE, wc.backend),
         soundness=SUITE["soundness"],
+    resources:
+        **res("heavy"),
     run:
         suite_experiment.run_scenario(
             params.cfg,
@@ -58,6 +60,8 @@ rule table_suite:
         "figures/table_{seed_set}.csv",
     wildcard_constraints:
         seed_set="|".join(SUITE["seed_sets"]),
+    resources:
+        **res("light"),
     run:
         suite_experiment.write_table_suite(input, output[0])
 
@@ -69,6 +73,8 @@ rule table_suite_statistics:
         "figures/table_{seed_set}_statistics.csv",
     wildcard_constraints:
         seed_set="|".join(SUITE["seed_sets"]),
+    resources:
+        **res("light"),
     run:
         suite_experiment.write_suite_statistics(input[0], output[0])
 
@@ -80,6 +86,8 @@ rule fig_suite:
         "figures/fig_{seed_set}.png",
     wildcard_constraints:
         seed_set="|".join(SUITE["seed_sets"]),
+    resources:
+        **res("light"),
     run:
         suite_experiment.save_fig_suite(input[0], output[0])
 
@@ -89,6 +97,8 @@ rule suite:
         "figures/table_suite.csv",
         "figures/table_suite_statistics.csv",
         "figures/fig_suite.png",
+    resources:
+        **res("light"),
 
 
 rule suite_quick:
@@ -96,6 +106,8 @@ rule suite_quick:
         "figures/table_suite_quick.csv",
         "figures/table_suite_quick_statistics.csv",
         "figures/fig_suite_quick.png",
+    resources:
+        **res("light"),
 
 
 rule suite_heldout:
@@ -103,3 +115,6 @@ rule suite_heldout:
         "figures/table_suite_heldout.csv",
         "figures/table_suite_heldout_statistics.csv",
         "figures/fig_suite_heldout.png",
+    resources:
+        **res("light"),
+
