@@ -35,7 +35,8 @@ def test_a_changed_artefact_changes_the_readme(tmp_path):
     readme.write_text(render_readme.README.read_text())
     assert render_readme.main(["--check", "--readme", str(readme), "--figures", str(figures)]) == 1
     assert render_readme.main(["--readme", str(readme), "--figures", str(figures)]) == 0
-    assert "9.876 (4.59 m)" in readme.read_text()
+    length = t.loc[(t.planner == "pf") & (t.start == "A"), "length"].iloc[0]
+    assert f"9.876 ({length:.2f} m)" in readme.read_text()
     assert render_readme.main(["--check", "--readme", str(readme), "--figures", str(figures)]) == 0
 
 
