@@ -431,6 +431,18 @@ def _local_fit(basis, transitions, bandwidth, covered):
     return beta, win, z, s
 
 
+def _checked_coverage(basis, transitions, bandwidth, covered) -> np.ndarray:
+    """The inputs checked and ``covered`` as a boolean mask of shape ``(P,)`` (default:
+    :func:`coverage` with its default policy)."""
+    _check(basis, transitions, bandwidth)
+    if covered is None:
+        covered = coverage(basis, transitions, bandwidth).covered
+    covered = np.asarray(covered, dtype=bool)
+    if covered.shape != (basis.size,):
+        raise InputError(f"covered has shape {covered.shape}; expected ({basis.size},)")
+    return covered
+
+
 def local_affine_velocities(
     basis: GaussianRBFGrid,
     transitions: Transitions,
@@ -450,12 +462,7 @@ def local_affine_velocities(
     ``covered`` (shape ``(P,)``, default: :func:`coverage` with its default policy) selects
     the centres to fit; every other centre is NaN (unknown, to be kept out of the program).
     """
-    _check(basis, transitions, bandwidth)
-    if covered is None:
-        covered = coverage(basis, transitions, bandwidth).covered
-    covered = np.asarray(covered, dtype=bool)
-    if covered.shape != (basis.size,):
-        raise InputError(f"covered has shape {covered.shape}; expected ({basis.size},)")
+    covered = _checked_coverage(basis, transitions, bandwidth, covered)
     beta, _, _, _ = _local_fit(basis, transitions, bandwidth, covered)
     out = np.empty((transitions.control_dim + 1, basis.size, basis.dim))
     out[0] = beta[:, 0]
@@ -479,12 +486,7 @@ def diffusion_from_transitions(
     weights). The drift's variation across the window adds ``O(dt)`` to ``D``; with the
     noise-free designed data, ``D`` is that bias alone. NaN at uncovered centres.
     """
-    _check(basis, transitions, bandwidth)
-    if covered is None:
-        covered = coverage(basis, transitions, bandwidth).covered
-    covered = np.asarray(covered, dtype=bool)
-    if covered.shape != (basis.size,):
-        raise InputError(f"covered has shape {covered.shape}; expected ({basis.size},)")
+    covered = _checked_coverage(basis, transitions, bandwidth, covered)
     beta, win, z, s = _local_fit(basis, transitions, bandwidth, covered)
     step = wrap_difference(transitions.y - transitions.x, basis.domain)
     dt = transitions.dt
