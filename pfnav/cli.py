@@ -321,7 +321,8 @@ def task_points(args, grid):
 
 def run_plan(args, log) -> int:
     from pfnav.maps import MapOptions, read_map
-    from pfnav.planning import PlanSettings, plan_to_goal
+    from pfnav.planning import PlanSettings, plan_to_goal, stage_text
+    from pfnav.profiling import StageProfile
     from pfnav.terrain_io import discs_from_triples, traversability_grid
 
     t_start = time.perf_counter()
@@ -330,24 +331,33 @@ def run_plan(args, log) -> int:
     settings = settings_from_args(PlanSettings, args)
     settings.check()
     obstacles = discs_from_triples(args.obstacle)
+    profile = StageProfile()
     log(f"reading terrain {args.terrain}")
-    grid = read_map(
-        args.terrain,
-        MapOptions(
-            kind=args.kind,
-            extent=None if args.extent is None else tuple(args.extent),
-            orientation=args.orientation,
-            lonlat=args.lonlat,
-            band=args.band,
-            unknown=args.unknown,
-        ),
-    )
+    with profile.stage("read"):
+        grid = read_map(
+            args.terrain,
+            MapOptions(
+                kind=args.kind,
+                extent=None if args.extent is None else tuple(args.extent),
+                orientation=args.orientation,
+                lonlat=args.lonlat,
+                band=args.band,
+                unknown=args.unknown,
+            ),
+        )
     start, goal, start_heading, goal_heading = task_points(args, grid)
-    values = traversability_grid(grid, args.weights, args.window, args.normalise_max)
     log(
-        f"terrain: {grid.kind} grid {values.shape[0]} x {values.shape[1]} over "
+        f"terrain: {grid.kind} grid {grid.shape[0]} x {grid.shape[1]} over "
         f"[{grid.extent[0]:g}, {grid.extent[1]:g}] x [{grid.extent[2]:g}, {grid.extent[3]:g}]"
         + (f" {grid.units}" if grid.units else "")
+        + f" ({stage_text(profile.records[-1])})"
+    )
+    with profile.stage("features"):
+        values = traversability_grid(grid, args.weights, args.window, args.normalise_max)
+    log(
+        "features: "
+        + ("b from elevation, slope and roughness" if grid.kind == "elevation" else "b as read")
+        + f" ({stage_text(profile.records[-1])})"
     )
     plan, grid_path = plan_to_goal(
         values,
@@ -361,6 +371,7 @@ def run_plan(args, log) -> int:
         goal_heading=goal_heading,
         settings=settings,
         log=log,
+        profile=profile,
     )
     from pfnav.path_metrics import line_integral, path_length
     from pfnav.terrain import GridTraversability
@@ -397,7 +408,9 @@ def run_plan(args, log) -> int:
         },
     }
     log(f"writing {out}/path.csv, summary.json, plan.png")
-    _write_outputs(out, earlier, plan, summary, values, grid, obstacles, grid_path)
+    with profile.stage("plot"):
+        _write_outputs(out, earlier, plan, summary, values, grid, obstacles, grid_path, profile)
+    log(f"plot: written ({stage_text(profile.records[-1])})")
     log(
         f"done: {'reached' if plan.reached else 'did NOT reach'} the goal; int b ds "
         f"{plan.traversability:.4g}, length {plan.length:.4g}, time {plan.time:.4g} s, "
@@ -406,7 +419,9 @@ def run_plan(args, log) -> int:
     return 0 if plan.reached else 1
 
 
-def _write_outputs(out: Path, earlier: set[str], plan, summary, values, grid, obstacles, grid_path):
+def _write_outputs(
+    out: Path, earlier: set[str], plan, summary, values, grid, obstacles, grid_path, profile=None
+):
     """Write every output into a temporary directory beside ``out``, then move it in.
 
     A new ``out`` is the renamed temporary directory (all or nothing). Into an earlier
@@ -448,6 +463,8 @@ def _write_outputs(out: Path, earlier: set[str], plan, summary, values, grid, ob
             }
             write_json_atomic(tmp / "path.geojson", path_geojson(grid.georef, plan.path, props))
         written = sorted(p.name for p in tmp.iterdir()) + ["summary.json"]
+        if profile is not None:  # every stage but the writing itself, which is still running
+            summary = {**summary, "stages": profile.summary(), "peak_rss_mb": peak_rss(profile)}
         write_json_atomic(
             tmp / "summary.json", {"written_by": WRITTEN_BY, "outputs": written, **summary}
         )
@@ -465,6 +482,36 @@ def _write_outputs(out: Path, earlier: set[str], plan, summary, values, grid, ob
         shutil.rmtree(tmp, ignore_errors=True)
 
 
+#: the plot shows at most this many cells a side (block means of the map, any-pooled mask)
+PLOT_CELLS = 800
+
+
+def display_grid(values, max_cells: int, reduce) -> np.ndarray:
+    """``values`` pooled by ``k x k`` blocks (``reduce``: ``np.mean``, ``np.any``) so that
+    no side exceeds ``max_cells``; the grid itself when it is small enough.
+
+    The edge blocks are partial (the grid is padded with its edge values). Display only:
+    every number pfnav reports is computed on the full grid.
+    """
+    values = np.asarray(values)
+    k = max(1, math.ceil(max(values.shape) / int(max_cells)))
+    if k == 1:
+        return values
+    n1, n2 = values.shape
+    m1, m2 = -(-n1 // k), -(-n2 // k)
+    padded = np.pad(values, ((0, m1 * k - n1), (0, m2 * k - n2)), mode="edge")
+    return reduce(padded.reshape(m1, k, m2, k), axis=(1, 3))
+
+
+def peak_rss(profile) -> float:
+    """The run's peak memory, MB: the process's largest peak, plus the peak of the
+    grid-optimum search when it ran in its own process beside the learning
+    (stage ``grid_optimum_process``, :class:`pfnav.planning.BaselineSearch`)."""
+    own = [r.peak_rss_mb for r in profile.records if r.name != "grid_optimum_process"]
+    child = [r.peak_rss_mb for r in profile.records if r.name == "grid_optimum_process"]
+    return float(max(own, default=0.0) + sum(child))
+
+
 def _plot(path, plan, summary, values, grid, obstacles, grid_path) -> None:
     import matplotlib
 
@@ -476,8 +523,9 @@ def _plot(path, plan, summary, values, grid, obstacles, grid_path) -> None:
 
     ext = grid.extent
     fig, ax = plt.subplots(figsize=(7, 6.2), layout="constrained")
+    shown = display_grid(values, PLOT_CELLS, np.mean)
     im = ax.imshow(
-        values.T,
+        shown.T,
         origin="lower",
         extent=cell_edges(values, ext),
         cmap="YlOrBr",
@@ -486,9 +534,14 @@ def _plot(path, plan, summary, values, grid, obstacles, grid_path) -> None:
     )
     fig.colorbar(im, ax=ax, fraction=0.046, pad=0.04, label="traversability b")
     if grid.obstacle_mask is not None and grid.obstacle_mask.any():
+        mask = display_grid(grid.obstacle_mask, PLOT_CELLS, np.any)
+        m_axes = (
+            np.linspace(ext[0], ext[1], mask.shape[0]),
+            np.linspace(ext[2], ext[3], mask.shape[1]),
+        )
         ax.contourf(
-            *np.meshgrid(*grid.axes, indexing="ij"),
-            grid.obstacle_mask.astype(float),
+            *np.meshgrid(*m_axes, indexing="ij"),
+            mask.astype(float),
             levels=[0.5, 1.5],
             colors=["0.25"],
             alpha=0.8,

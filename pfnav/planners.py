@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import skfmm
-from scipy.ndimage import distance_transform_edt
+from scipy.ndimage import distance_transform_edt, label
 from skimage.graph import MCP_Geometric
 
 from pfnav.errors import InputError
@@ -593,3 +593,86 @@ def fast_marching(
         len(points) - 1,
         message,
     )
+
+
+def check_reachable(values, extent, start, goal, goal_radius: float = 0.0, *, blocked=None):
+    """Raise :class:`InputError` unless a free 8-connected path of cells joins the start's
+    cell to a cell of the goal disc (the grid planners' graph); return None.
+
+    One connected-component labelling of the free cells (``scipy.ndimage.label``): about
+    a second at 4000 x 4000, a fraction of one search, so a plan can refuse an
+    unreachable goal before it learns anything and leave the search (the baseline) to
+    run beside the learning.
+    """
+    prob = _prepare(values, extent, start, goal, goal_radius, blocked)
+    if not prob.blocked.any():
+        return
+    labels, _ = label(~prob.blocked, structure=np.ones((3, 3), dtype=bool))
+    own = labels[prob.start_cell]
+    if not np.any(labels[prob.goal_cells[:, 0], prob.goal_cells[:, 1]] == own):
+        raise _unreachable(prob)
+
+
+def bottleneck_clearance(blocked, extent, start, goal, goal_radius: float, max_side: int = 1024):
+    """The widest passage from the start to the goal disc: the largest ``r`` such that a path
+    of cells at least ``r`` from every blocked cell centre joins them (map units).
+
+    ``inf`` when no cell is blocked, 0 when none exists. Computed on the blocked mask
+    pooled to at most ``max_side`` cells a side (a coarse cell is blocked if any of its
+    cells is), with Euclidean distance transforms and a bisection over the distances, each
+    step one connected-component labelling; the result is lowered by half a pooled cell's
+    diagonal, so it never overstates the clearance by more than the pooling.
+
+    Parameters
+    ----------
+    blocked : ndarray of bool, shape (n1, n2)
+    extent : (x1_min, x1_max, x2_min, x2_max)
+    start, goal : array_like, shape (2,)
+    goal_radius : float
+    max_side : int
+
+    Returns
+    -------
+    float
+    """
+    blocked = np.asarray(blocked, dtype=bool)
+    if not blocked.any():
+        return math.inf
+    n1, n2 = blocked.shape
+    axes = grid_axes(blocked.shape, extent)
+    d = (float(axes[0][1] - axes[0][0]), float(axes[1][1] - axes[1][0]))
+    k = max(1, math.ceil(max(n1, n2) / int(max_side)))
+    m1, m2 = -(-n1 // k), -(-n2 // k)
+    padded = np.zeros((m1 * k, m2 * k), dtype=bool)
+    padded[:n1, :n2] = blocked
+    coarse = padded.reshape(m1, k, m2, k).any(axis=(1, 3))
+    h = (k * d[0], k * d[1])
+    c_axes = (
+        axes[0][0] + d[0] * (0.5 * (k - 1) + k * np.arange(m1)),
+        axes[1][0] + d[1] * (0.5 * (k - 1) + k * np.arange(m2)),
+    )
+    clearance = distance_transform_edt(~coarse, sampling=h)
+    if k > 1:
+        clearance = np.maximum(clearance - 0.5 * math.hypot(*h), 0.0)
+    s_cell = _nearest_cell(np.asarray(start, dtype=float), c_axes)
+    g_cells = disc_cells(c_axes, np.asarray(goal, dtype=float), float(goal_radius))
+    if g_cells.shape[0] == 0:
+        g_cells = np.array([_nearest_cell(np.asarray(goal, dtype=float), c_axes)])
+    structure = np.ones((3, 3), dtype=bool)
+
+    def joined(r: float) -> bool:
+        labels, _ = label(clearance >= r, structure=structure)
+        own = labels[s_cell]
+        return bool(own) and bool(np.any(labels[g_cells[:, 0], g_cells[:, 1]] == own))
+
+    levels = np.unique(clearance[clearance > 0])
+    if levels.size == 0 or not joined(float(levels[0])):
+        return 0.0
+    lo, hi = 0, levels.size - 1  # joined(levels[lo]) holds
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        if joined(float(levels[mid])):
+            lo = mid
+        else:
+            hi = mid - 1
+    return float(levels[lo])

@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import multiprocessing
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -57,7 +58,8 @@ from pfnav.dynamics import SingleIntegrator, generate_snapshots
 from pfnav.errors import InfeasibleProblemError, InputError
 from pfnav.feedback import DensityFeedback
 from pfnav.path_metrics import line_integral, path_length
-from pfnav.planners import grid_optimum
+from pfnav.planners import bottleneck_clearance, check_reachable, grid_optimum
+from pfnav.profiling import StageProfile, StageRecord, stage
 from pfnav.program import (
     NavigationProblem,
     NavigationSolution,
@@ -69,7 +71,12 @@ from pfnav.program import (
 )
 from pfnav.sets import Box, Disc
 from pfnav.simulate import simulate
-from pfnav.terrain import GridTraversability, ZeroOnTarget, check_traversability_values
+from pfnav.terrain import (
+    GridTraversability,
+    ZeroOnTarget,
+    cell_averages,
+    check_traversability_values,
+)
 from pfnav.terrain_io import MaskObstacle, check_extent, obstacle_cells
 
 
@@ -101,6 +108,30 @@ def parse_gamma(text):
     return value
 
 
+def parse_rbf(text):
+    """``"auto"`` or an integer >= 4 (the ``--rbf`` option)."""
+    if text == "auto":
+        return "auto"
+    try:
+        value = int(str(text))
+    except (TypeError, ValueError):
+        raise InputError(f"--rbf {text!r}; expected an integer >= 4 or 'auto'") from None
+    if value < 4:
+        raise InputError(f"--rbf {text!r}; expected an integer >= 4 or 'auto'")
+    return value
+
+
+def parse_budget(text):
+    """A positive number of seconds (the ``--budget`` option)."""
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        raise InputError(f"--budget {text!r}; expected a positive number of seconds") from None
+    if not (np.isfinite(value) and value > 0):
+        raise InputError(f"--budget {text!r}; expected a positive number of seconds")
+    return value
+
+
 # -- settings ---------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class PlanSettings:
@@ -110,11 +141,24 @@ class PlanSettings:
     or in the planning frame (module docstring).
     """
 
-    n_rbf: int = setting(
-        25,
-        "RBF centres along the extent's longer side, the other side in proportion",
+    n_rbf: int | str = setting(
+        "auto",
+        "RBF centres along the extent's longer side, the other side in proportion; 'auto' "
+        "picks them from the goal radius, the narrowest passage and the map's cells, within "
+        "--budget (choose_resolution)",
         "--rbf",
         metavar="N",
+        parse=parse_rbf,
+    )
+    budget: float = setting(
+        60.0,
+        "--rbf auto: seconds the stages that grow with the resolution (snapshots, operators, "
+        "program, solve, closed loop) may take, by the cost model COST_MODELS (measured CPU "
+        "seconds on a 2-core machine); the map-sized stages (read, features, baselines, "
+        "plot) come on top",
+        "--budget",
+        metavar="SECONDS",
+        parse=parse_budget,
     )
     sigma_factor: float = setting(0.5, "sigma = factor x spacing (paper Sec. V)")
     cutoff: float = setting(4.0, "RBFs truncated beyond this many sigma")
@@ -225,6 +269,16 @@ class PlanSettings:
         300.0, "upwind chain, forward-only car: objective charge per unit of lost mass"
     )
     solver: str = setting("CLARABEL", "cvxpy solver")
+    map_quadrature: str = setting(
+        "sample",
+        "how the program sees the map on its quadrature cells: 'sample' (the bilinear map at "
+        "each node) or 'average' (the mean of the map's cells in each quadrature cell)",
+    )
+    baseline_process_cells: int = setting(
+        1_000_000,
+        "the grid-optimum baseline runs in a separate process, beside the learning (the "
+        "second core), on maps of at least this many cells (0: always, -1: never)",
+    )
 
     @classmethod
     def from_config(cls, spec: dict | None) -> PlanSettings:
@@ -238,8 +292,13 @@ class PlanSettings:
         return cls(**spec)
 
     def check(self) -> None:
-        if int(self.n_rbf) < 4:
-            raise InputError(f"--rbf {self.n_rbf!r}; expected an integer >= 4")
+        if self.n_rbf != "auto":
+            parse_rbf(self.n_rbf)
+        parse_budget(self.budget)
+        if self.map_quadrature not in MAP_QUADRATURES:
+            raise InputError(
+                f"map quadrature {self.map_quadrature!r}; expected one of {MAP_QUADRATURES}"
+            )
         if not (np.isfinite(self.speed) and self.speed > 0):
             raise InputError(f"speed {self.speed!r}; expected a positive number")
         if isinstance(self.gamma, str):
@@ -255,6 +314,10 @@ class PlanSettings:
                 raise InputError(f"{name.replace('_', ' ')} {val!r}; expected a positive number")
         if int(self.samples_per_rbf) < 1:
             raise InputError(f"samples per RBF {self.samples_per_rbf!r}; expected an integer >= 1")
+
+
+#: how the program sees the map (``PlanSettings.map_quadrature``)
+MAP_QUADRATURES = ("sample", "average")
 
 
 # -- results ----------------------------------------------------------------------------------
@@ -314,6 +377,9 @@ class TerrainPlan:
         ``max |u2 / u1|`` along the path and ``1 / turning radius`` (1 / file units; car only)
     runs_reached, n_runs : int     closed loops that reached, of those run (one per start
                                    heading when the heading is free)
+    stages : dict                  per stage: seconds, cpu_seconds, peak_mb, peak_rss_mb
+                                   (:class:`pfnav.profiling.StageProfile`)
+    resolution : str               how the number of RBFs was chosen (``--rbf auto``)
 
     ``controls`` are ``(u1, u2)``: velocities per axis for the point, forward speed (file
     units per second) and yaw rate (rad/s) for the car.
@@ -350,6 +416,8 @@ class TerrainPlan:
     curvature_bound: float | None = None
     runs_reached: int = 1
     n_runs: int = 1
+    stages: dict = field(default_factory=dict)
+    resolution: str = ""
 
     @property
     def success(self) -> bool:
@@ -393,6 +461,8 @@ class TerrainPlan:
             "n_samples": self.n_samples,
             "frame_scale": self.frame.scale,
             "seconds": self.seconds,
+            "stages": self.stages,
+            "resolution": self.resolution,
         }
 
 
@@ -435,6 +505,149 @@ def basis_shape(extent, n_rbf: int) -> tuple[int, int]:
     w1, w2 = extent[1] - extent[0], extent[3] - extent[2]
     longer = max(w1, w2)
     return tuple(max(4, int(round(n_rbf * w / longer))) for w in (w1, w2))
+
+
+# -- resolution (--rbf auto) -------------------------------------------------------------------
+#: ``--rbf auto`` never goes below this many centres along the longer side unless the map has
+#: fewer cells or the budget allows fewer (the default before ``auto``)
+BASE_N_RBF = 25
+#: a passage needs ``margin + PASSAGE_SPACINGS`` spacings of clearance: the inflated obstacles
+#: leave ``2 * PASSAGE_SPACINGS`` spacings across it, two or three centres
+PASSAGE_SPACINGS = 1.0
+#: the sink needs ``margin + SINK_SPACINGS`` spacings of goal radius: a disc of one spacing
+#: of centres inside the goal (three to five centres)
+SINK_SPACINGS = 1.0
+#: Cost model of the resolution-dependent stages (snapshots, operators, smallest gamma,
+#: solve, closed loop) of one plan: CPU seconds ~ a * P ** k for P basis functions, per
+#: (vehicle, operator backend). Fitted by ``benchmarks/bench_plan_map.py --fit`` on
+#: 2026-12-16 on this project's 2-core machine (24 GB) shared with other jobs (load 3-6),
+#: hill map of benchmarks/bench_plan_map.py; edmd and nsdmd use A-NSDMD's constants (not
+#: measured). A plan's real time also depends on the map, the solver's iterations and the
+#: machine's load: the budget is a target, not a limit.
+COST_MODELS = {
+    ("point", "ansdmd"): (0.02, 1.0),
+    ("point", "edmd"): (0.02, 1.0),
+    ("point", "nsdmd"): (0.02, 1.0),
+    ("point", "upwind"): (0.02, 1.0),
+    ("dubins", "upwind"): (0.02, 1.0),
+}
+
+
+def predicted_seconds(vehicle: str, operators: str, n_basis: int) -> float:
+    """CPU seconds of the resolution-dependent stages by :data:`COST_MODELS`."""
+    a, k = COST_MODELS[(vehicle, operators)]
+    return float(a * float(n_basis) ** k)
+
+
+@dataclass(frozen=True)
+class ResolutionChoice:
+    """What ``--rbf auto`` chose and why.
+
+    Attributes
+    ----------
+    n_rbf : int            centres along the extent's longer side
+    n_basis : int          basis functions (headings included)
+    predicted_seconds : float  :func:`predicted_seconds` of ``n_basis``
+    reasons : tuple of str     one clause per bound that was considered
+    """
+
+    n_rbf: int
+    n_basis: int
+    predicted_seconds: float
+    reasons: tuple
+
+    def describe(self) -> str:
+        return "; ".join(self.reasons)
+
+
+def spacing_of(extent, n_rbf: int) -> float:
+    """The larger basis spacing (file units) of ``n_rbf`` centres along the longer side."""
+    shape = basis_shape(extent, n_rbf)
+    return max((extent[1] - extent[0]) / (shape[0] - 1), (extent[3] - extent[2]) / (shape[1] - 1))
+
+
+def n_rbf_for_spacing(extent, spacing: float) -> int:
+    """The fewest centres along the longer side whose spacing is at most ``spacing``."""
+    longer = max(extent[1] - extent[0], extent[3] - extent[2])
+    n = max(4, int(math.ceil(longer / spacing)) + 1)
+    while spacing_of(extent, n) > spacing * (1 + 1e-12):  # the shorter side is rounded
+        n += 1
+    return n
+
+
+def choose_resolution(
+    settings: PlanSettings,
+    extent,
+    map_shape: tuple[int, int],
+    start,
+    goal,
+    blocked,
+    operators: str,
+    mask_cell_diagonal: float = 0.0,
+) -> ResolutionChoice:
+    """``--rbf auto``: centres along the longer side from the task and the budget.
+
+    Lower bounds: :data:`BASE_N_RBF` (or the map's cells along its longer side, if fewer:
+    a basis finer than the map adds no information); a given goal radius R needs a sink,
+    spacing <= R / (sink margin + :data:`SINK_SPACINGS`); obstacles need the widest
+    passage from start to goal (:func:`pfnav.planners.bottleneck_clearance`, clearance r)
+    to keep centres across it after the inflation, spacing <= r / (obstacle margin +
+    :data:`PASSAGE_SPACINGS`). Upper bound: the largest resolution whose
+    :func:`predicted_seconds` fit in ``settings.budget``. The goal and passage bounds are
+    hard (without them the program has no sink or no way through): a budget below them is
+    an :class:`InputError` naming both.
+    """
+    s = settings
+    heads = int(s.n_headings) if s.vehicle == "dubins" else 1
+
+    def basis_size(n):
+        return int(np.prod(basis_shape(extent, n))) * heads
+
+    reasons = []
+    n_cells = max(map_shape)
+    base = min(BASE_N_RBF, max(4, n_cells))
+    reasons.append(
+        f"base {base}" + (f" (the map has {n_cells} cells a side)" if base < BASE_N_RBF else "")
+    )
+    hard, hard_why = 4, []
+    if s.goal_radius is not None:
+        n_goal = n_rbf_for_spacing(
+            extent, float(s.goal_radius) / (s.sink_margin_spacings + SINK_SPACINGS)
+        )
+        hard = max(hard, n_goal)
+        hard_why.append(f"goal radius {float(s.goal_radius):g} needs >= {n_goal}")
+    r = bottleneck_clearance(
+        blocked, extent, start, goal, 0.0 if s.goal_radius is None else float(s.goal_radius)
+    )
+    if np.isfinite(r):
+        r_eff = r - mask_cell_diagonal / 2
+        if r_eff > 0:
+            n_gap = n_rbf_for_spacing(
+                extent, r_eff / (s.obstacle_margin_spacings + PASSAGE_SPACINGS)
+            )
+            hard = max(hard, n_gap)
+            hard_why.append(f"narrowest passage (clearance {r:.3g}) needs >= {n_gap}")
+    reasons.extend(hard_why)
+    want = max(base, hard)
+    n_budget = want  # the largest resolution up to want that fits in the budget
+    while (
+        n_budget >= 4 and predicted_seconds(s.vehicle, operators, basis_size(n_budget)) > s.budget
+    ):
+        n_budget -= 1
+    if n_budget < want:
+        reasons.append(f"budget {s.budget:g} s allows <= {max(n_budget, 0)}")
+    if n_budget < hard:
+        needs = ", ".join(hard_why) or "the smallest basis (4 centres a side) needs"
+        raise InputError(
+            f"--budget {s.budget:g} s allows at most {max(n_budget, 0)} RBF centres along the "
+            f"longer side, but {needs} ({predicted_seconds(s.vehicle, operators, basis_size(hard)):.3g} "
+            "s predicted); expected a larger --budget, a larger --goal-radius or an explicit --rbf"
+        )
+    n = min(want, n_budget)
+    size = basis_size(n)
+    pred = predicted_seconds(s.vehicle, operators, size)
+    reasons.append(f"predicted {pred:.3g} s of {s.budget:g} s")
+    return ResolutionChoice(n, size, pred, tuple(reasons))
 
 
 # -- the paper's formulation --------------------------------------------------------------------
@@ -637,7 +850,7 @@ class PlanBackend:
         }
         return backends.make_estimator(self.method, basis, **options).fit(data).fetch_model()
 
-    def solve(self, basis, model, kw: dict, quad: int, gamma_of, say, seconds):
+    def solve(self, basis, model, kw: dict, quad: int, gamma_of, say, profile: StageProfile):
         """Solve; ``gamma_of(g_min)`` turns the smallest feasible gamma (frame units, or
         None when unknown) into the budget (or raises). Returns ``(solution, gamma,
         g_min)`` in frame units."""
@@ -656,22 +869,20 @@ class PlanBackend:
         # with them on A-NSDMD: the plan of tests/test_cli.py's walled map stalled at the wall)
         loss["obstacle_layers"] = 0 if forward_only or galerkin else int(s.obstacle_layers)
         kw = {**kw, **loss, "initial_fit": "projection" if galerkin else None}
-        t0 = time.perf_counter()
-        problem = build_problem(basis, model, gamma=None, **kw)
-        if galerkin:  # the projection of a small start disc rings: fit it non-negatively
-            problem = dataclasses.replace(
-                problem, m=local_nonnegative_fit(problem, basis, kw, quad)
-            )
-        options = {"tol_feas": 1e-7} if not galerkin else None
-        g_min = minimum_gamma(problem, s.solver, options)
-        seconds["min_gamma"] = time.perf_counter() - t0
+        with profile.stage("program"):  # assembly and the smallest feasible gamma
+            problem = build_problem(basis, model, gamma=None, **kw)
+            if galerkin:  # the projection of a small start disc rings: fit it non-negatively
+                problem = dataclasses.replace(
+                    problem, m=local_nonnegative_fit(problem, basis, kw, quad)
+                )
+            options = {"tol_feas": 1e-7} if not galerkin else None
+            g_min = minimum_gamma(problem, s.solver, options)
         if g_min is None:
             raise InputError(UNREACHABLE)
         gamma = gamma_of(g_min)
         problem = dataclasses.replace(problem, gamma=None if gamma is None else float(gamma))
-        t0 = time.perf_counter()
-        sol = solve(problem, s.solver, solver_options=options)
-        seconds["solve"] = time.perf_counter() - t0
+        with profile.stage("solve"):
+            sol = solve(problem, s.solver, solver_options=options)
         if not galerkin:
             say(
                 f"chain: predicted collision mass {sol.collision_mass:.2g}, "
@@ -714,6 +925,7 @@ def plan_to_goal(
     goal_heading: float | None = None,
     settings: PlanSettings | None = None,
     log: Callable[[str], None] | None = log_stderr,
+    profile: StageProfile | None = None,
 ) -> tuple[TerrainPlan, object]:
     """Plan from ``start`` to the goal disc for ``settings.vehicle`` (module docstring).
 
@@ -734,6 +946,9 @@ def plan_to_goal(
     settings : PlanSettings
     log : callable or None
         Receives one progress line per stage.
+    profile : pfnav.profiling.StageProfile or None
+        Collects the seconds and peak memory of every stage (a caller's profile may hold
+        earlier stages: reading the map, its features); ``plan.stages`` is its summary.
 
     Returns
     -------
@@ -787,8 +1002,34 @@ def plan_to_goal(
     backend = operator_backend(s, vehicle)
     fext = frame.extent(extent)
     domain = vehicle.domain(fext)
-    shape = basis_shape(extent, int(s.n_rbf))
+    profile = StageProfile() if profile is None else profile
+
+    def timing(name: str) -> str:
+        r = next(r for r in profile.records if r.name == name)
+        seconds[name] = r.seconds
+        return stage_text(r)
+
+    with profile.stage("obstacles"):
+        blocked = obstacle_cells(values.shape, extent, obstacles, obstacle_mask)
+    if s.n_rbf == "auto":
+        cells = (widths[0] / (values.shape[0] - 1), widths[1] / (values.shape[1] - 1))
+        with profile.stage("resolution"):
+            choice = choose_resolution(
+                s,
+                extent,
+                values.shape,
+                start,
+                goal,
+                blocked,
+                backend.method,
+                math.hypot(*cells) if obstacle_mask is not None else 0.0,
+            )
+        n_rbf, why = choice.n_rbf, f"auto: {choice.describe()}"
+    else:
+        n_rbf, why = int(s.n_rbf), "given (--rbf)"
+    shape = basis_shape(extent, n_rbf)
     basis = GaussianRBFGrid(domain, vehicle.shape(shape), s.sigma_factor, s.cutoff)
+    say(f"resolution: {' x '.join(map(str, basis.shape))} RBFs ({why})")
     spacing = float(basis.spacing[:2].max())  # frame units, in position
     goal_r = s.goal_radius if s.goal_radius is not None else 2.5 * spacing / frame.scale
     start_r = s.start_radius if s.start_radius is not None else spacing / frame.scale
@@ -807,14 +1048,11 @@ def plan_to_goal(
             f"least {(s.sink_margin_spacings + 0.75) * spacing / frame.scale:.3g} or a larger --rbf"
         )
 
-    # reachability on the grid graph (and the baseline): fast, before any learning
-    t0 = time.perf_counter()
-    blocked = obstacle_cells(values.shape, extent, obstacles, obstacle_mask)
-    grid_path = grid_optimum(values, extent, start, goal, goal_r, blocked=blocked)
-    seconds["grid_optimum"] = time.perf_counter() - t0
-    say(
-        f"grid optimum: graph cost {grid_path.objective:.4g} on {values.shape[0]} x {values.shape[1]} cells"
-    )
+    # reachability on the grid graph: fast, before any learning; the baseline search (the
+    # grid optimum) runs beside the learning on a large map (a separate process)
+    with profile.stage("reachability"):
+        check_reachable(values, extent, start, goal, goal_r, blocked=blocked)
+    say(f"reachability: the goal is connected to the start ({timing('reachability')})")
 
     f_obstacles = [Disc(frame.to_frame(o.centre), o.radius * frame.scale) for o in obstacles]
     if obstacle_mask is not None:
@@ -822,90 +1060,119 @@ def plan_to_goal(
     base = GridTraversability(values, fext)
     b_frame = ZeroOnTarget(base, target, 0.0)  # b = 0 on XT (the paper's definition)
 
-    dyn = vehicle.dynamics()
-    t0 = time.perf_counter()
-    n_samples = int(s.samples_per_rbf) * basis.size
-    data = generate_snapshots(dyn, domain, n_samples, s.dt, seed=int(s.seed), sampling="sobol")
-    seconds["snapshots"] = time.perf_counter() - t0
-    say(f"snapshots: {n_samples} samples ({seconds['snapshots']:.2f} s)")
-    t0 = time.perf_counter()
-    ops = backend.fit(basis, data)
-    seconds["operators"] = time.perf_counter() - t0
-    say(
-        f"operators: {' x '.join(map(str, basis.shape))} RBFs, {backend.label()} "
-        f"({seconds['operators']:.2f} s)"
-    )
-
     cell = min(widths[0] / (values.shape[0] - 1), widths[1] / (values.shape[1] - 1))
     quad = s.quadrature_per_spacing or int(np.clip(math.ceil(spacing / (cell * frame.scale)), 3, 8))
     if s.vehicle != "point":
         quad = min(quad, 3)  # nodes per spacing per coordinate, heading included
-    kw = dict(
-        initial=vehicle.initial(frame.to_frame(start), start_r * frame.scale, start_heading, basis),
-        target=target,
-        obstacles=f_obstacles,
-        traversability=b_frame,
-        control_bound=vehicle.control_bound(),
-        control_weight=s.control_weight,
-        q_weight=s.q_weight,
-        obstacle_margin=s.obstacle_margin_spacings * spacing,
-        sink_margin=sink_margin,
-        quadrature_per_spacing=quad,
-        curvature=vehicle.curvature(),
-    )
-    tf = frame.time_factor
+    b_program = b_frame
+    if s.map_quadrature == "average":
+        # the program sees the map's cell means on its quadrature cells (terrain.cell_averages)
+        q_axes = basis.quadrature_axes(quad)[0][:2]
+        coarse = cell_averages(values, fext, q_axes)
+        q_ext = (q_axes[0][0], q_axes[0][-1], q_axes[1][0], q_axes[1][-1])
+        b_program = ZeroOnTarget(GridTraversability(coarse, q_ext), target, 0.0)
 
-    def gamma_of(g_min):
-        if g_min is not None:
-            say(f"smallest feasible gamma: {g_min * tf:.4g} b*s ({seconds['min_gamma']:.2f} s)")
-        if s.gamma == "auto":
-            return None if g_min is None else s.gamma_factor * g_min
-        gamma_frame = float(s.gamma) / tf
-        if g_min is not None and gamma_frame < g_min * (1 + 1e-6):
-            raise InputError(
-                f"gamma={float(s.gamma):g} is infeasible: the smallest feasible gamma "
-                f"(expected accumulated traversability, b x seconds) is about {g_min * tf:.4g}; "
-                "expected a larger gamma or 'auto'"
-            )
-        return gamma_frame
-
+    big = s.baseline_process_cells >= 0 and values.size >= s.baseline_process_cells
+    baseline = BaselineSearch(values, extent, start, goal, goal_r, blocked, background=big)
+    if big:
+        say(
+            f"grid optimum: searching {values.shape[0]} x {values.shape[1]} cells in a separate process"
+        )
     try:
-        sol, gamma_frame, g_min = backend.solve(basis, ops, kw, quad, gamma_of, say, seconds)
-    except InputError as exc:
-        if str(exc) == UNREACHABLE:
-            raise InputError(
-                f"goal ({goal[0]:g}, {goal[1]:g}) cannot be reached from start "
-                f"({start[0]:g}, {start[1]:g}) by the learned dynamics: the program is "
-                "infeasible even without a traversability budget (start or goal too close to "
-                "an obstacle, or a passage narrower than the obstacle margin); expected a "
-                "reachable goal"
-            ) from None
-        raise
-    say(
-        f"solution: {sol.status}, d2 v = {sol.traversability * tf:.4g} b*s ({seconds['solve']:.2f} s)"
-    )
-    if not sol.success:
-        raise InfeasibleProblemError(
-            f"the navigation program was not solved: {s.solver} returned '{sol.status}' with "
-            f"gamma {'none' if gamma_frame is None else f'{gamma_frame * tf:g}'}",
-            sol.status,
+        dyn = vehicle.dynamics()
+        n_samples = int(s.samples_per_rbf) * basis.size
+        with profile.stage("snapshots"):
+            data = generate_snapshots(
+                dyn, domain, n_samples, s.dt, seed=int(s.seed), sampling="sobol"
+            )
+        say(f"snapshots: {n_samples} samples ({timing('snapshots')})")
+        with profile.stage("operators"):
+            ops = backend.fit(basis, data)
+        say(
+            f"operators: {' x '.join(map(str, basis.shape))} RBFs, {backend.label()} "
+            f"({timing('operators')})"
         )
 
-    t0 = time.perf_counter()
-    fb = DensityFeedback(basis, sol.v, sol.w, "ratio")
-    t_max = s.t_max_factor * (fext[1] - fext[0] + fext[3] - fext[2])
-    res = simulate(
-        dyn,
-        fb,
-        vehicle.starts(frame.to_frame(start), start_heading),
-        domain=domain,
-        target=target,
-        obstacles=f_obstacles,
-        traversability=b_frame,
-        dt=s.dt,
-        t_max=t_max,
+        kw = dict(
+            initial=vehicle.initial(
+                frame.to_frame(start), start_r * frame.scale, start_heading, basis
+            ),
+            target=target,
+            obstacles=f_obstacles,
+            traversability=b_program,
+            control_bound=vehicle.control_bound(),
+            control_weight=s.control_weight,
+            q_weight=s.q_weight,
+            obstacle_margin=s.obstacle_margin_spacings * spacing,
+            sink_margin=sink_margin,
+            quadrature_per_spacing=quad,
+            curvature=vehicle.curvature(),
+        )
+        tf = frame.time_factor
+
+        def gamma_of(g_min):
+            if g_min is not None:
+                say(f"smallest feasible gamma: {g_min * tf:.4g} b*s ({timing('program')})")
+            if s.gamma == "auto":
+                return None if g_min is None else s.gamma_factor * g_min
+            gamma_frame = float(s.gamma) / tf
+            if g_min is not None and gamma_frame < g_min * (1 + 1e-6):
+                raise InputError(
+                    f"gamma={float(s.gamma):g} is infeasible: the smallest feasible gamma "
+                    f"(expected accumulated traversability, b x seconds) is about "
+                    f"{g_min * tf:.4g}; expected a larger gamma or 'auto'"
+                )
+            return gamma_frame
+
+        try:
+            sol, gamma_frame, g_min = backend.solve(basis, ops, kw, quad, gamma_of, say, profile)
+        except InputError as exc:
+            if str(exc) == UNREACHABLE:
+                raise InputError(
+                    f"goal ({goal[0]:g}, {goal[1]:g}) cannot be reached from start "
+                    f"({start[0]:g}, {start[1]:g}) by the learned dynamics: the program is "
+                    "infeasible even without a traversability budget (start or goal too close "
+                    "to an obstacle, or a passage narrower than the obstacle margin); expected "
+                    "a reachable goal"
+                ) from None
+            raise
+        timing("program")
+        seconds["min_gamma"] = seconds["program"]
+        say(f"solution: {sol.status}, d2 v = {sol.traversability * tf:.4g} b*s ({timing('solve')})")
+        if not sol.success:
+            raise InfeasibleProblemError(
+                f"the navigation program was not solved: {s.solver} returned '{sol.status}' "
+                f"with gamma {'none' if gamma_frame is None else f'{gamma_frame * tf:g}'}",
+                sol.status,
+            )
+
+        fb = DensityFeedback(basis, sol.v, sol.w, "ratio")
+        t_max = s.t_max_factor * (fext[1] - fext[0] + fext[3] - fext[2])
+        with profile.stage("closed_loop"):
+            res = simulate(
+                dyn,
+                fb,
+                vehicle.starts(frame.to_frame(start), start_heading),
+                domain=domain,
+                target=target,
+                obstacles=f_obstacles,
+                traversability=b_frame,
+                dt=s.dt,
+                t_max=t_max,
+            )
+        timing("closed_loop")
+        seconds["simulate"] = seconds["closed_loop"]
+        with profile.stage("baselines"):  # the wait (0 when it ran inline, before)
+            grid_path, record = baseline.result()
+    finally:
+        baseline.close()
+    profile.records.append(record)
+    seconds["grid_optimum"] = record.seconds
+    say(
+        f"grid optimum: graph cost {grid_path.objective:.4g} on {values.shape[0]} x "
+        f"{values.shape[1]} cells ({stage_text(record)}"
+        + (f"; waited {timing('baselines')})" if big else ")")
     )
-    seconds["simulate"] = time.perf_counter() - t0
     runs = res.metrics
     ok = runs["reached"].to_numpy(bool) & ~runs["collided"].to_numpy(bool)
     # the plan's path: the fastest successful run (one run unless the heading is free)
@@ -933,14 +1200,91 @@ def plan_to_goal(
         operators=backend.method,
         turning_radius=s.turning_radius if s.vehicle == "dubins" else None,
     )
+    plan = dataclasses.replace(plan, stages=profile.summary(), resolution=why)
     if len(runs) > 1:
         say(f"closed loop from {len(runs)} start headings: {int(ok.sum())} reached")
     say(
         f"closed loop: {'reached' if plan.reached else 'did not reach'} the goal, "
         f"int b ds {plan.traversability:.4g}, length {plan.length:.4g}, time {plan.time:.4g} s "
-        f"({seconds['simulate']:.2f} s)"
+        f"({stage_text(next(r for r in profile.records if r.name == 'closed_loop'))})"
     )
     return plan, grid_path
+
+
+def stage_text(record: StageRecord) -> str:
+    """``"1.23 s, 0.98 s CPU, peak 456 MB"`` for a progress line."""
+    return (
+        f"{record.seconds:.2f} s, {record.cpu_seconds:.2f} s CPU, peak {record.peak_rss_mb:.0f} MB"
+    )
+
+
+def measured_grid_optimum(values, extent, start, goal, goal_radius, blocked):
+    """:func:`pfnav.planners.grid_optimum` and its :class:`StageRecord` (``"grid_optimum"``)."""
+    with stage("grid_optimum") as meter:
+        path = grid_optimum(values, extent, start, goal, goal_radius, blocked=blocked)
+    return path, meter.record
+
+
+class BaselineSearch:
+    """The grid-optimum baseline of a plan, inline or in a separate process.
+
+    ``background=False``: searched now, in this process. ``background=True``: searched in a
+    forked child process (scikit-image's search holds the GIL, so a thread would not run
+    beside the learning), which reads the map from the parent's memory (copy-on-write, no
+    pickling of the map) and sends back the path and its :class:`StageRecord` (the
+    child's own seconds, CPU seconds and peak memory). :meth:`result` waits for it;
+    :meth:`close` ends a child that is still running (a plan that failed meanwhile).
+    Where ``fork`` is not available the search runs inline (same result, no overlap).
+    """
+
+    def __init__(self, values, extent, start, goal, goal_radius, blocked, background: bool):
+        args = (values, extent, start, goal, goal_radius, blocked)
+        self._proc = self._conn = self._value = None
+        if not background or "fork" not in multiprocessing.get_all_start_methods():
+            self._value = measured_grid_optimum(*args)
+            return
+        ctx = multiprocessing.get_context("fork")
+        self._conn, child_end = ctx.Pipe(duplex=False)
+        self._proc = ctx.Process(target=_baseline_child, args=(child_end, args), daemon=True)
+        self._proc.start()
+        child_end.close()
+
+    def result(self):
+        """``(PlannedPath, StageRecord)``; re-raises the search's :class:`InputError`."""
+        if self._value is None:
+            try:
+                kind, value = self._conn.recv()
+            except EOFError:
+                code = self._proc.exitcode
+                raise InfeasibleProblemError(
+                    f"the grid-optimum search process ended without a result (exit code "
+                    f"{code}); expected a path",
+                    "baseline failed",
+                ) from None
+            self._proc.join()
+            if kind == "error":
+                raise value
+            path, record = value
+            # the child's memory is its own (peak_rss_mb is its high-water mark): a name of
+            # its own, so that a run's peak adds it rather than taking the larger one
+            self._value = (path, dataclasses.replace(record, name="grid_optimum_process"))
+        return self._value
+
+    def close(self) -> None:
+        if self._proc is not None and self._proc.is_alive():
+            self._proc.terminate()
+            self._proc.join()
+        if self._conn is not None:
+            self._conn.close()
+
+
+def _baseline_child(conn, args) -> None:
+    try:
+        conn.send(("ok", measured_grid_optimum(*args)))
+    except Exception as exc:  # re-raised in the parent by BaselineSearch.result
+        conn.send(("error", exc))
+    finally:
+        conn.close()
 
 
 def local_nonnegative_fit(problem: NavigationProblem, basis, kw: dict, quad: int) -> np.ndarray:

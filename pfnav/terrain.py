@@ -158,3 +158,76 @@ def sample_on_grid(b, extent, shape: tuple[int, int]) -> np.ndarray:
     g1, g2 = grid_axes(shape, extent)
     pts = np.stack(np.meshgrid(g1, g2, indexing="ij"), axis=-1).reshape(-1, 2)
     return check_traversability_values(b(pts).reshape(shape))
+
+
+def resample_axis(values: np.ndarray, x_fine: np.ndarray, x_coarse: np.ndarray, axis: int):
+    """Values of a grid along one axis at the cell centres ``x_coarse`` (uniform, increasing).
+
+    Where the fine cells are smaller than the coarse ones, each coarse value is the mean of
+    the fine values whose centres fall in its cell ``[x - h/2, x + h/2)`` (a block average:
+    ``np.add.reduceat`` over contiguous runs, one pass over the grid); otherwise the fine
+    values are interpolated linearly (a coarse cell would hold no fine centre).
+
+    Parameters
+    ----------
+    values : ndarray, shape (..., n, ...)
+        ``n = x_fine.size`` along ``axis``.
+    x_fine : ndarray, shape (n,)
+        Uniform, increasing fine cell centres.
+    x_coarse : ndarray, shape (m,)
+        Uniform, increasing coarse cell centres, ``m >= 1``, inside ``[x_fine[0], x_fine[-1]]``
+        up to half a coarse cell.
+    axis : int
+
+    Returns
+    -------
+    ndarray, ``values``'s shape with ``m`` along ``axis``
+    """
+    d_fine = float(x_fine[1] - x_fine[0])
+    if x_coarse.size < 2:
+        raise InputError(f"{x_coarse.size} output cells; expected at least 2 along each axis")
+    h = float(x_coarse[1] - x_coarse[0])
+    values = np.moveaxis(values, axis, 0)
+    shape = (-1, *([1] * (values.ndim - 1)))
+    counts = None
+    if d_fine < h:
+        edges = x_coarse[0] - 0.5 * h + h * np.arange(x_coarse.size)
+        starts = np.searchsorted(x_fine, edges, side="left")
+        starts[0] = 0  # fine centres left of the first coarse edge join the first cell
+        counts = np.diff(np.append(starts, x_fine.size))
+    if counts is not None and counts.min() > 0:
+        out = np.add.reduceat(values, starts, axis=0) / counts.reshape(shape)
+    else:  # linear interpolation along axis 0 (the grid's other axes broadcast)
+        t = np.clip((x_coarse - x_fine[0]) / d_fine, 0.0, x_fine.size - 1.0)
+        i = np.minimum(t.astype(int), x_fine.size - 2)
+        s = (t - i).reshape(shape)
+        out = (1 - s) * values[i] + s * values[i + 1]
+    return np.moveaxis(out, 0, axis)
+
+
+def cell_averages(values, extent, axes_out) -> np.ndarray:
+    """A grid seen at coarser cell centres: block averages of its cells (or, along an axis
+    where the grid is the coarser one, linear interpolation), shape ``(m1, m2)``.
+
+    This is how the convex program sees a map of any size: through its values on the
+    quadrature cells, computed in one vectorised pass over the map (no map-sized array per
+    basis function). Where the map's cells are the larger ones the result is the bilinear
+    interpolant at ``axes_out``, as :class:`GridTraversability` gives.
+
+    Parameters
+    ----------
+    values : array_like, shape (n1, n2)
+        Axis 0 along x1 (module docstring).
+    extent : (x1_min, x1_max, x2_min, x2_max)
+        First and last cell centres of ``values``.
+    axes_out : (ndarray (m1,), ndarray (m2,))
+        Uniform, increasing centres of the output cells (e.g. the program's quadrature axes).
+
+    Returns
+    -------
+    ndarray, shape (m1, m2)
+    """
+    values = check_traversability_values(values)
+    a1, a2 = grid_axes(values.shape, extent)
+    out = resample_axis(values, a1, np.asarray(axes_out[0], dtype=float), 0)
+    return resample_axis(out, a2, np.asarray(axes_out[1], dtype=float), 1)

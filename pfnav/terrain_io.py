@@ -45,7 +45,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
-from scipy.ndimage import uniform_filter
+from scipy.ndimage import binary_erosion, uniform_filter
 from scipy.spatial import cKDTree
 
 from pfnav.errors import InputError
@@ -338,7 +338,7 @@ def slope(elevation, spacing) -> np.ndarray:
     """
     e = np.asarray(elevation, dtype=float)
     g1, g2 = np.gradient(e, float(spacing[0]), float(spacing[1]))
-    return np.hypot(g1, g2)
+    return np.hypot(g1, g2, out=g1)
 
 
 def roughness(elevation, window: int = 3) -> np.ndarray:
@@ -352,8 +352,13 @@ def roughness(elevation, window: int = 3) -> np.ndarray:
         raise InputError(f"roughness window {window!r}; expected an integer >= 2 cells")
     e = np.asarray(elevation, dtype=float)
     mean = uniform_filter(e, size=window, mode="reflect")
-    mean_sq = uniform_filter(e * e, size=window, mode="reflect")
-    return np.sqrt(np.maximum(mean_sq - mean * mean, 0.0))
+    mean_sq = np.square(e)
+    uniform_filter(mean_sq, size=window, mode="reflect", output=mean_sq)
+    np.square(mean, out=mean)
+    mean_sq -= mean
+    del mean
+    np.maximum(mean_sq, 0.0, out=mean_sq)
+    return np.sqrt(mean_sq, out=mean_sq)
 
 
 def check_weights(weights) -> np.ndarray:
@@ -388,12 +393,23 @@ def traversability_from_elevation(
     e = _check_grid(np.asarray(elevation), "elevation grid", "elevation")
     w = check_weights(weights)
     a1, a2 = grid_axes(e.shape, check_extent(extent))
-    parts = (
-        normalise(e),
-        normalise(slope(e, (a1[1] - a1[0], a2[1] - a2[0]))),
-        normalise(roughness(e, window)),
-    )
-    return np.clip(sum(wi * p for wi, p in zip(w, parts, strict=True)), 0.0, 1.0)
+    # in place, one component at a time: a few map-sized arrays at most (a 4000 x 4000 DEM)
+    b = np.zeros(e.shape)
+    if w[1] > 0:
+        add_normalised(b, slope(e, (a1[1] - a1[0], a2[1] - a2[0])), w[1])
+    if w[2] > 0:
+        add_normalised(b, roughness(e, window), w[2])
+    add_normalised(b, e, w[0])  # last: it consumes e
+    return np.clip(b, 0.0, 1.0, out=b)
+
+
+def add_normalised(out: np.ndarray, z: np.ndarray, weight: float) -> None:
+    """``out += weight * N(z)`` with ``N`` of :func:`normalise`, overwriting ``z``."""
+    lo, hi = float(z.min()), float(z.max())
+    if hi > lo and weight > 0:
+        z -= lo
+        z *= weight / (hi - lo)
+        out += z
 
 
 def traversability_grid(
@@ -458,9 +474,12 @@ class MaskObstacle:
         self.spacing = np.array(
             [self.axes[0][1] - self.axes[0][0], self.axes[1][1] - self.axes[1][0]]
         )
-        self._blocked = np.column_stack(
-            [self.axes[0][np.nonzero(mask)[0]], self.axes[1][np.nonzero(mask)[1]]]
-        )
+        # The nearest blocked centre to a point whose nearest centre is free is always a
+        # blocked cell with a free 8-neighbour (a neighbour one step towards the point is
+        # closer otherwise), so the tree holds only those: a large mask's interior is left out.
+        edge = mask & ~binary_erosion(mask, structure=np.ones((3, 3), bool), border_value=1)
+        i, j = np.nonzero(edge)
+        self._blocked = np.column_stack([self.axes[0][i], self.axes[1][j]])
         self._tree = cKDTree(self._blocked) if self._blocked.size else None
 
     def _nearest(self, p):
@@ -496,15 +515,22 @@ class MaskObstacle:
 
 
 def obstacle_cells(values_shape, extent, obstacles, mask=None) -> np.ndarray:
-    """Boolean grid ``(n1, n2)`` of cells whose centres lie in any obstacle (or the mask)."""
+    """Boolean grid ``(n1, n2)`` of cells whose centres lie in any obstacle (or the mask).
+
+    Each disc is tested on the cells of its bounding box only, so the cost is the discs'
+    area in cells, not one map-sized array of points per call (a 4000 x 4000 map).
+    """
     a1, a2 = grid_axes(values_shape, extent)
-    pts = np.stack(np.meshgrid(a1, a2, indexing="ij"), axis=-1).reshape(-1, 2)
-    blocked = np.zeros(pts.shape[0], dtype=bool)
+    blocked = np.zeros(tuple(values_shape), dtype=bool) if mask is None else mask.copy()
     for obs in obstacles:
-        blocked |= obs.contains(pts)
-    blocked = blocked.reshape(values_shape)
-    if mask is not None:
-        blocked |= mask
+        r = float(obs.radius)
+        c = np.asarray(obs.centre, dtype=float)
+        i = slice(np.searchsorted(a1, c[0] - r), np.searchsorted(a1, c[0] + r, side="right"))
+        j = slice(np.searchsorted(a2, c[1] - r), np.searchsorted(a2, c[1] + r, side="right"))
+        p1, p2 = np.meshgrid(a1[i], a2[j], indexing="ij")
+        if p1.size:
+            inside = obs.contains(np.column_stack([p1.ravel(), p2.ravel()]))
+            blocked[i, j] |= inside.reshape(p1.shape)
     return blocked
 
 

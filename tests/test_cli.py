@@ -119,18 +119,31 @@ def test_plan_on_a_csv_reaches_the_goal_and_writes_outputs(terrain_csv, tmp_path
 
     b = GridTraversability(_terrain(), (0, 6, 0, 6))
     assert summary["traversability"] == pytest.approx(line_integral(data[:, 1:3], b), rel=1e-3)
-    # one progress line per stage
+    # one progress line per stage, with its seconds, CPU seconds and peak memory
     for stage in (
-        "reading terrain",
+        "terrain",
+        "features",
+        "resolution",
+        "reachability",
         "grid optimum",
         "snapshots",
         "operators",
         "smallest feasible gamma",
         "solution",
         "closed loop",
-        "writing",
+        "plot",
     ):
-        assert f"[pfnav] {stage}" in err
+        line = next(ln for ln in err.splitlines() if ln.startswith(f"[pfnav] {stage}"))
+        if stage != "resolution":
+            assert re.search(r"\d+\.\d\d s, \d+\.\d\d s CPU, peak \d+ MB", line), line
+    assert "[pfnav] writing" in err
+    assert "[pfnav] resolution: 10 x 10 RBFs (given (--rbf))" in err
+    stages = summary["stages"]
+    for name in ("read", "features", "reachability", "grid_optimum", "snapshots", "operators"):
+        assert set(stages[name]) == {"seconds", "cpu_seconds", "peak_mb", "peak_rss_mb"}
+    for name in ("program", "solve", "closed_loop", "baselines"):
+        assert stages[name]["seconds"] >= 0 and stages[name]["peak_rss_mb"] > 0
+    assert summary["peak_rss_mb"] >= max(st["peak_rss_mb"] for st in stages.values())
     # a second run replaces an earlier plan in the same directory
     code, _, _ = _run(_plan(terrain_csv, out, "--quiet"), capsys)
     assert code == 0
@@ -311,7 +324,7 @@ def test_bad_options_are_one_line_errors(terrain_csv, tmp_path, capsys):
     )
     _assert_bad_input(code, err, out, "the following arguments are required: --start")
     code, _, err = _run(_plan(terrain_csv, out, "--rbf", "two"), capsys)
-    _assert_bad_input(code, err, out, "argument --rbf: invalid int value: 'two'")
+    _assert_bad_input(code, err, out, "--rbf 'two'; expected an integer >= 4 or 'auto'")
     code, _, err = _run(_plan(terrain_csv, out, "--goal-radius", "0.2"), capsys)
     _assert_bad_input(code, err, out, "goal radius 0.2 leaves no RBF centre")
     code, _, err = _run(_plan(terrain_csv, out, "--extent", "0", "6", "6", "0"), capsys)
@@ -430,3 +443,16 @@ def test_obstacle_mask_from_npz_is_avoided_and_can_block(tmp_path, capsys):
     argv[2], argv[-1] = tmp_path / "wall.npz", out2
     code, _, err = _run(argv, capsys)
     _assert_bad_input(code, err, out2, "cannot be reached from start")
+
+
+def test_display_grid_pools_for_the_plot_only():
+    from pfnav.cli import display_grid
+
+    v = np.arange(35.0).reshape(7, 5)
+    np.testing.assert_array_equal(display_grid(v, 10, np.mean), v)
+    pooled = display_grid(v, 3, np.mean)  # k = 3: blocks of 3 x 3, edge-padded
+    assert pooled.shape == (3, 2)
+    assert pooled[0, 0] == v[:3, :3].mean()
+    mask = np.zeros((7, 5), bool)
+    mask[6, 4] = True
+    assert display_grid(mask, 3, np.any).tolist() == [[False, False], [False, False], [False, True]]

@@ -484,3 +484,39 @@ def test_goal_cells_visit_only_the_disc_box():
         expected = np.argwhere(np.hypot(g1 - centre[0], g2 - centre[1]) <= radius)
         np.testing.assert_array_equal(disc_cells(axes, centre, radius), expected)
     assert disc_cells(axes, (2.02, 0.53), 0.001).shape == (0, 2)
+
+
+# -- reachability and passages (pfnav plan --rbf auto) -----------------------------------------
+def _wall_with_gap(n=301, lo=3.0, hi=4.0):
+    a = np.linspace(0, 6, n)
+    x1, x2 = np.meshgrid(a, a, indexing="ij")
+    return (np.abs(x1 - 3) < 0.3) & ((x2 < lo) | (x2 > hi))
+
+
+def test_check_reachable_agrees_with_the_search():
+    from pfnav.planners import check_reachable
+
+    ext, values = (0, 6, 0, 6), np.ones((301, 301))
+    check_reachable(values, ext, (1, 1), (5, 1), 0.5, blocked=_wall_with_gap())
+    check_reachable(values, ext, (1, 1), (5, 1), 0.5)  # nothing blocked
+    full = _wall_with_gap(lo=7, hi=8)
+    with pytest.raises(InputError, match="cannot be reached from start"):
+        check_reachable(values, ext, (1, 1), (5, 1), 0.5, blocked=full)
+    with pytest.raises(InputError, match="cannot be reached from start"):
+        grid_optimum(values, ext, (1, 1), (5, 1), 0.5, blocked=full)
+
+
+def test_bottleneck_clearance_is_half_the_gap():
+    from pfnav.planners import bottleneck_clearance
+
+    ext, cell = (0, 6, 0, 6), 0.02
+    gap = _wall_with_gap()  # the gap is x2 in [3, 4]: clearance 0.5 at its middle
+    r = bottleneck_clearance(gap, ext, (1, 1), (5, 1), 0.5)
+    assert 0.5 - cell <= r <= 0.5 + cell
+    # pooled to 50 cells a side: never more, at most a pooled cell's diagonal less
+    r50 = bottleneck_clearance(gap, ext, (1, 1), (5, 1), 0.5, max_side=50)
+    assert r - 2 * math.hypot(0.12, 0.12) <= r50 <= r
+    wide = _wall_with_gap(lo=1.0, hi=4.0)
+    assert bottleneck_clearance(wide, ext, (1, 1), (5, 1), 0.5) > 1.4
+    assert bottleneck_clearance(np.zeros((9, 9), bool), ext, (1, 1), (5, 1), 0.5) == math.inf
+    assert bottleneck_clearance(_wall_with_gap(lo=7, hi=8), ext, (1, 1), (5, 1), 0.5) == 0.0

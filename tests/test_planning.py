@@ -1,6 +1,7 @@
 """pfnav.planning end to end on real map files: the Jacksboro DEM as NPZ and as GeoTIFF."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -10,6 +11,7 @@ from pyproj import Transformer
 from rasterio.transform import from_origin
 
 from pfnav.cli import main
+from pfnav.errors import InputError
 from pfnav.terrain_io import load_jacksboro_dem
 
 UTM16 = "EPSG:32616"
@@ -228,3 +230,117 @@ def test_operator_backend_choice():
         operator_backend(PlanSettings(vehicle="dubins", operators="edmd"), car)
     with pytest.raises(InputError, match="--operators 'dmd'"):
         operator_backend(PlanSettings(operators="dmd"), point)
+
+
+# -- --rbf auto and --budget (issue 10 item 4) --------------------------------------------------
+def _flat(n=41, extent=(0.0, 10.0, 0.0, 10.0)):
+    return np.full((n, n), 0.2), extent
+
+
+def test_auto_resolution_bounds():
+    from pfnav.planning import BASE_N_RBF, PlanSettings, choose_resolution, spacing_of
+
+    values, ext = _flat()
+    blocked = np.zeros(values.shape, bool)
+
+    def pick(**kw):
+        s = PlanSettings(**kw)
+        return choose_resolution(s, ext, values.shape, (1, 1), (9, 9), blocked, "ansdmd")
+
+    assert pick().n_rbf == BASE_N_RBF
+    # a tiny budget picks fewer centres than a big one, and says so
+    tiny, big = pick(budget=2.0), pick(budget=1000.0)
+    assert 4 <= tiny.n_rbf < big.n_rbf == BASE_N_RBF
+    assert tiny.predicted_seconds <= 2.0 and "budget 2 s allows" in tiny.describe()
+    # the goal radius: a sink one spacing deep inside the goal disc
+    choice = pick(goal_radius=0.6)
+    assert choice.n_rbf > BASE_N_RBF and spacing_of(ext, choice.n_rbf) <= 0.3 + 1e-12
+    assert spacing_of(ext, choice.n_rbf - 1) > 0.3 and "goal radius 0.6 needs" in choice.describe()
+    # a map with fewer cells than the base: no finer basis than the map
+    assert pick().n_rbf == BASE_N_RBF
+    small = choose_resolution(PlanSettings(), ext, (12, 9), (1, 1), (9, 9), blocked, "ansdmd")
+    assert small.n_rbf == 12
+    # the goal's bound is hard: a budget below it is refused, naming both
+    with pytest.raises(InputError, match="--budget 1 s allows at most .* goal radius 0.2 needs"):
+        pick(goal_radius=0.2, budget=1.0)
+
+
+def test_auto_resolution_sees_the_narrowest_passage():
+    from pfnav.planning import PlanSettings, choose_resolution, spacing_of
+
+    n, ext = 201, (0.0, 10.0, 0.0, 10.0)
+    a = np.linspace(0, 10, n)
+    x1, x2 = np.meshgrid(a, a, indexing="ij")
+    wall = (np.abs(x1 - 5) < 0.5) & ((x2 < 6.0) | (x2 > 6.8))  # a gap 0.8 wide
+    s = PlanSettings()
+    choice = choose_resolution(s, ext, wall.shape, (1, 1), (9, 1), wall, "ansdmd")
+    assert "narrowest passage" in choice.describe()
+    # clearance ~0.4: spacing <= 0.4 / (1 margin + 1) = 0.2
+    assert 0.17 <= spacing_of(ext, choice.n_rbf) <= 0.2
+    open_map = choose_resolution(s, ext, wall.shape, (1, 1), (4, 1), wall, "ansdmd")
+    assert open_map.n_rbf < choice.n_rbf  # start and goal on one side: a wide passage
+
+
+def test_bad_rbf_and_budget_values_exit_2(tmp_path, capsys):
+    np.savetxt(tmp_path / "flat.csv", np.full((10, 10), 0.3), delimiter=",")
+    base = ["plan", "--terrain", tmp_path / "flat.csv", "--extent", 0, 10, 0, 10]
+    base += ["--start", 1, 1, "--goal", 9, 9]
+    out = tmp_path / "out"
+    for extra, pattern in [
+        (["--budget", "-1"], "--budget '-1'; expected a positive number of seconds"),
+        (["--budget", "nan"], "--budget 'nan'; expected a positive number of seconds"),
+        (["--rbf", "0"], "--rbf '0'; expected an integer >= 4 or 'auto'"),
+        (["--rbf", "foo"], "--rbf 'foo'; expected an integer >= 4 or 'auto'"),
+    ]:
+        _bad([*base, *extra], capsys, out, pattern)
+
+
+def test_baseline_in_a_separate_process_equals_the_inline_search():
+    from pfnav.planning import BaselineSearch
+
+    values, ext = _flat(61)
+    values = values + np.linspace(0, 1, 61)[:, None] * np.linspace(1, 0, 61)[None, :]
+    blocked = np.zeros(values.shape, bool)
+    blocked[20:40, 10:50] = True
+    args = (values, ext, np.array([1.0, 1.0]), np.array([9.0, 9.0]), 1.0, blocked)
+    inline = BaselineSearch(*args, background=False)
+    child = BaselineSearch(*args, background=True)
+    try:
+        (p0, r0), (p1, r1) = inline.result(), child.result()
+    finally:
+        child.close()
+    np.testing.assert_array_equal(p0.path, p1.path)
+    assert p0.objective == p1.objective and p0.reached
+    assert r0.name == "grid_optimum" and r1.name == "grid_optimum_process"
+    assert r1.seconds > 0 and r1.peak_rss_mb > 0
+    # the search's own InputError comes back from the child
+    bad = BaselineSearch(
+        values, ext, np.array([1.0, 1.0]), np.array([9.0, 9.0]), -1.0, blocked, True
+    )
+    with pytest.raises(InputError, match="goal_radius -1.0; expected a finite number >= 0"):
+        bad.result()
+    bad.close()
+
+
+@pytest.mark.slow
+def test_goal_radius_0_6_on_a_10_by_10_map_plans_with_rbf_auto(tmp_path, capsys):
+    """Issue 10 item 4: refused at the old default of 25 RBFs, planned by --rbf auto."""
+    a = np.linspace(0, 10, 41)
+    hill = 0.1 + 0.8 * np.exp(-((a[:, None] - 5) ** 2 + (a[None, :] - 5) ** 2) / 4)
+    np.savetxt(tmp_path / "hill.csv", hill.T, delimiter=",")
+    out = tmp_path / "auto"
+    argv = ["plan", "--terrain", tmp_path / "hill.csv", "--extent", 0, 10, 0, 10]
+    argv += ["--start", 1, 1, "--goal", 9, 8, "--goal-radius", 0.6, "--out", out]
+    code = main([str(x) for x in argv])
+    err = capsys.readouterr().err
+    assert code == 0, err
+    s = json.loads((out / "summary.json").read_text())
+    assert s["reached"] and not s["collided"]
+    assert s["basis_shape"][0] > 25 and s["resolution"].startswith("auto: ")
+    assert "goal radius 0.6 needs" in s["resolution"]
+    assert re.search(r"\[pfnav\] resolution: \d+ x \d+ RBFs \(auto: ", err)
+    for name in ("read", "features", "reachability", "operators", "program", "solve"):
+        assert s["stages"][name]["cpu_seconds"] >= 0 and s["stages"][name]["peak_rss_mb"] > 0
+    argv25 = [*argv[:-1], tmp_path / "fixed", "--rbf", "25"]
+    assert main([str(x) for x in argv25]) == 2
+    assert "goal radius 0.6 leaves no RBF centre" in capsys.readouterr().err

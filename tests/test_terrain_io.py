@@ -387,3 +387,80 @@ def test_jacksboro_terrain_kind():
     i, j = np.unravel_index(np.argmax(g.values), g.shape)
     a1, a2 = g.axes
     assert b(np.array([[a1[i], a2[j]]]))[0] == pytest.approx(1.0)
+
+
+# -- maps of any size ------------------------------------------------------------------------
+def test_obstacle_cells_on_bounding_boxes_equal_the_full_test():
+    from pfnav.terrain import grid_axes
+    from pfnav.terrain_io import obstacle_cells
+
+    shape, ext = (57, 43), (-1.0, 4.0, 0.0, 3.0)
+    discs = [Disc((0.3, 1.1), 0.7), Disc((3.9, 2.9), 0.5), Disc((1.5, 1.5), 0.01), Disc((9, 9), 1)]
+    mask = np.zeros(shape, bool)
+    mask[10:14, 30:33] = True
+    a1, a2 = grid_axes(shape, ext)
+    pts = np.stack(np.meshgrid(a1, a2, indexing="ij"), -1).reshape(-1, 2)
+    ref = np.zeros(pts.shape[0], bool)
+    for d in discs:
+        ref |= d.contains(pts)
+    ref = ref.reshape(shape) | mask
+    got = obstacle_cells(shape, ext, discs, mask)
+    np.testing.assert_array_equal(got, ref)
+    assert got.sum() > mask.sum()
+    assert not mask[0, 0] and not obstacle_cells(shape, ext, [], None).any()
+
+
+def test_mask_obstacle_with_its_edge_tree_equals_brute_force():
+    """The KD-tree holds only blocked cells with a free neighbour; contains (with margins)
+    and towards (from free points) are those of the nearest of all blocked centres."""
+    from pfnav.terrain_io import MaskObstacle
+
+    rng = np.random.default_rng(3)
+    mask = np.zeros((40, 30), bool)
+    mask[5:20, 8:25] = True  # a thick block: most of it interior
+    mask[30:33, 0:4] = True  # touching the map's edge
+    ext = (0.0, 3.9, 0.0, 2.9)
+    obs = MaskObstacle(mask, ext)
+    assert obs._blocked.shape[0] < mask.sum() / 2
+    a1, a2 = np.linspace(0, 3.9, 40), np.linspace(0, 2.9, 30)
+    i, j = np.nonzero(mask)
+    every = np.column_stack([a1[i], a2[j]])
+    p = rng.uniform([0, 0], [3.9, 2.9], (400, 2))
+    dist = np.linalg.norm(p[:, None] - every[None], axis=2)
+    nearest_blocked = obs.contains(p)
+    for margin in (0.05, 0.3, 0.8):
+        reach = margin + 0.5 * np.hypot(0.1, 0.1)
+        np.testing.assert_array_equal(
+            obs.contains(p, margin=margin), nearest_blocked | (dist.min(axis=1) <= reach)
+        )
+    free = p[~nearest_blocked]
+    d_free = np.linalg.norm(free[:, None] - every[None], axis=2)
+    diff = every[d_free.argmin(axis=1)] - free
+    ref = diff / np.linalg.norm(diff, axis=1, keepdims=True)
+    np.testing.assert_allclose(np.abs(np.sum(obs.towards(free) * ref, axis=1)), 1.0, atol=1e-9)
+
+
+def test_cell_averages_are_block_means_or_the_bilinear_map():
+    from pfnav.terrain import cell_averages, grid_axes
+
+    rng = np.random.default_rng(0)
+    v = rng.random((400, 300))
+    ext = (0.0, 4.0, 0.0, 3.0)
+    axes = (np.linspace(0.05, 3.95, 40), np.linspace(0.05, 2.95, 30))  # cells of 0.1
+    got = cell_averages(v, ext, axes)
+    a1, a2 = grid_axes(v.shape, ext)
+    i = np.clip(np.floor(a1 / 0.1 + 1e-9).astype(int), 0, 39)
+    j = np.clip(np.floor(a2 / 0.1 + 1e-9).astype(int), 0, 29)
+    total, count = np.zeros((40, 30)), np.zeros((40, 30))
+    np.add.at(total, (i[:, None], j[None, :]), v)
+    np.add.at(count, (i[:, None], j[None, :]), 1)
+    np.testing.assert_allclose(got, total / count, atol=1e-12)
+    assert got.mean() == pytest.approx(v.mean(), abs=1e-3)  # equal-size blocks
+    # a map coarser than the output cells: the bilinear interpolant at their centres
+    coarse = rng.random((5, 7))
+    pts = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 2)
+    np.testing.assert_allclose(
+        cell_averages(coarse, ext, axes).ravel(), GridTraversability(coarse, ext)(pts), atol=1e-12
+    )
+    with pytest.raises(InputError, match="negative value"):
+        cell_averages(-v, ext, axes)

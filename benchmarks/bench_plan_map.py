@@ -1,0 +1,159 @@
+"""``pfnav plan`` on maps of any size: seconds and peak memory per stage, and the cost model.
+
+Usage::
+
+    python benchmarks/bench_plan_map.py [--sizes 500 1000 2000 4000] [--rbf auto]
+    python benchmarks/bench_plan_map.py --fit [--fit-rbf 10 15 20 25 30 40]
+
+Sizes: for each n, an n x n elevation map (:func:`hill_elevation`: 12 seeded Gaussian hills
+and pits and a faint ripple over [0, 10]^2 km-free units) is written to a temporary
+``.npy`` and planned from (1, 1) to (9, 9) with ``python -m pfnav.cli plan --kind
+elevation`` in a fresh process (so that each size's memory is its own). The table has, per
+stage of the plan's ``summary.json`` (``stages``), wall seconds, CPU seconds and the
+process's peak resident memory, and the run's total wall seconds (the subprocess, Python
+start-up and imports included) and peak (``peak_rss_mb``: the planner's process plus the
+grid-optimum search's own process when it ran beside the learning).
+
+``--fit``: the cost model of ``--rbf auto`` (:data:`pfnav.planning.COST_MODELS`). For each
+(vehicle, backend) of :data:`FIT_CASES` and each resolution, :func:`pfnav.planning.plan_to_goal`
+on a 200 x 200 map; the CPU seconds of the resolution-dependent stages (snapshots,
+operators, program, solve, closed loop) are fitted as ``a * P ** k`` (least squares in log-log)
+and printed as the constants to paste into COST_MODELS.
+
+Writes nothing outside a temporary directory. Timings on a shared machine are inflated:
+read the CPU seconds beside the wall seconds, and the load average printed with the table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+EXTENT = (0.0, 10.0, 0.0, 10.0)
+START, GOAL = (1.0, 1.0), (9.0, 9.0)
+#: the stages whose cost grows with the resolution (the cost model's)
+RESOLUTION_STAGES = ("snapshots", "operators", "program", "solve", "closed_loop")
+#: (vehicle, backend, resolutions) of --fit
+FIT_CASES = (
+    ("point", "ansdmd", (10, 15, 20, 25, 30, 40)),
+    ("point", "upwind", (10, 15, 20, 25, 30, 40)),
+    ("dubins", "upwind", (6, 8, 10, 12, 14)),
+)
+
+
+def hill_elevation(n: int, seed: int = 0) -> np.ndarray:
+    """An ``(n, n)`` elevation grid (axis 0 along x1) over :data:`EXTENT`, built from
+    separable factors (no ``n x n`` meshgrid): the same map at every ``n``."""
+    x = np.linspace(EXTENT[0], EXTENT[1], n)
+    rng = np.random.default_rng(seed)
+    e = np.zeros((n, n))
+    for _ in range(12):
+        c = rng.uniform(0, 10, 2)
+        s = rng.uniform(0.6, 2.0)
+        a = rng.uniform(-1, 1)
+        e += a * np.outer(
+            np.exp(-((x - c[0]) ** 2) / (2 * s * s)), np.exp(-((x - c[1]) ** 2) / (2 * s * s))
+        )
+    e += 0.02 * np.outer(np.sin(7 * x), np.cos(5 * x))
+    return e
+
+
+def run_size(n: int, rbf: str, workdir: Path) -> dict:
+    """Plan on the n x n map in a fresh ``python -m pfnav.cli`` process; its summary."""
+    path = workdir / f"elevation_{n}.npy"
+    np.save(path, hill_elevation(n), allow_pickle=False)  # orientation ij
+    out = workdir / f"plan_{n}"
+    argv = [sys.executable, "-m", "pfnav.cli", "plan", "--terrain", str(path)]
+    argv += ["--kind", "elevation", "--orientation", "ij", "--extent", *map(str, EXTENT)]
+    argv += ["--start", *map(str, START), "--goal", *map(str, GOAL), "--rbf", rbf]
+    argv += ["--out", str(out), "--quiet"]
+    t0 = time.perf_counter()
+    res = subprocess.run(argv, capture_output=True, text=True, check=False)
+    wall = time.perf_counter() - t0
+    path.unlink()
+    if res.returncode not in (0, 1):
+        raise SystemExit(f"pfnav plan failed on {n} x {n}: {res.stderr.strip()}")
+    summary = json.loads((out / "summary.json").read_text())
+    return {"n": n, "wall": wall, **summary}
+
+
+def print_sizes(rows: list[dict]) -> None:
+    names = []
+    for r in rows:
+        names += [k for k in r["stages"] if k not in names]
+    print(f"load average {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f}")
+    print("per stage: wall s / CPU s / process peak MB")
+    head = f"{'stage':<22}" + "".join(f"{str(r['n']) + '^2':>22}" for r in rows)
+    print(head)
+    for name in names:
+        cells = []
+        for r in rows:
+            st = r["stages"].get(name)
+            cells.append(
+                "-"
+                if st is None
+                else f"{st['seconds']:.2f}/{st['cpu_seconds']:.2f}/{st['peak_rss_mb']:.0f}"
+            )
+        print(f"{name:<22}" + "".join(f"{c:>22}" for c in cells))
+    print(f"{'RBFs':<22}" + "".join(f"{'x'.join(map(str, r['basis_shape'])):>22}" for r in rows))
+    print(f"{'total wall s':<22}" + "".join(f"{r['wall']:>22.1f}" for r in rows))
+    cpu = [sum(st["cpu_seconds"] for st in r["stages"].values()) for r in rows]
+    print(f"{'sum of stage CPU s':<22}" + "".join(f"{c:>22.1f}" for c in cpu))
+    print(f"{'peak MB':<22}" + "".join(f"{r['peak_rss_mb']:>22.0f}" for r in rows))
+    print(f"{'reached':<22}" + "".join(f"{str(r['reached']):>22}" for r in rows))
+
+
+def fit(rbfs_point, n: int = 200) -> None:
+    from pfnav.planning import PlanSettings, plan_to_goal
+    from pfnav.terrain_io import traversability_from_elevation
+
+    values = traversability_from_elevation(hill_elevation(n), EXTENT)
+    print(f"load average {os.getloadavg()[0]:.2f}; map {n} x {n}")
+    for vehicle, operators, rbfs in FIT_CASES:
+        if vehicle == "point" and rbfs_point:
+            rbfs = tuple(rbfs_point)
+        sizes, cpu = [], []
+        for n_rbf in rbfs:
+            settings = PlanSettings(n_rbf=n_rbf, vehicle=vehicle, operators=operators)
+            plan, _ = plan_to_goal(values, EXTENT, START, GOAL, settings=settings, log=None)
+            c = sum(plan.stages[k]["cpu_seconds"] for k in RESOLUTION_STAGES)
+            w = sum(plan.stages[k]["seconds"] for k in RESOLUTION_STAGES)
+            p = int(np.prod(plan.basis_shape))
+            sizes.append(p)
+            cpu.append(c)
+            print(
+                f"  {vehicle:>6} {operators:>6} P={p:>6}  CPU {c:7.2f} s  wall {w:7.2f} s  reached {plan.reached}",
+                flush=True,
+            )
+        k, log_a = np.polyfit(np.log(sizes), np.log(cpu), 1)
+        print(f'    ("{vehicle}", "{operators}"): ({np.exp(log_a):.4g}, {k:.3f}),', flush=True)
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", nargs="+", type=int, default=[500, 1000, 2000, 4000])
+    ap.add_argument("--rbf", default="auto")
+    ap.add_argument("--fit", action="store_true", help="fit the cost model of --rbf auto")
+    ap.add_argument("--fit-rbf", nargs="+", type=int, default=None)
+    args = ap.parse_args(argv)
+    if args.fit:
+        fit(args.fit_rbf)
+        return
+    with tempfile.TemporaryDirectory(prefix="bench_plan_map.") as tmp:
+        rows = []
+        for n in args.sizes:
+            rows.append(run_size(n, args.rbf, Path(tmp)))
+            print(f"{n} x {n}: {rows[-1]['wall']:.1f} s wall", file=sys.stderr, flush=True)
+        print_sizes(rows)
+
+
+if __name__ == "__main__":
+    main()
