@@ -520,16 +520,19 @@ SINK_SPACINGS = 1.0
 #: Cost model of the resolution-dependent stages (snapshots, operators, smallest gamma,
 #: solve, closed loop) of one plan: CPU seconds ~ a * P ** k for P basis functions, per
 #: (vehicle, operator backend). Fitted by ``benchmarks/bench_plan_map.py --fit`` on
-#: 2026-12-16 on this project's 2-core machine (24 GB) shared with other jobs (load 3-6),
-#: hill map of benchmarks/bench_plan_map.py; edmd and nsdmd use A-NSDMD's constants (not
-#: measured). A plan's real time also depends on the map, the solver's iterations and the
-#: machine's load: the budget is a target, not a limit.
+#: 2026-12-16 on this project's 2-core machine (24 GB), shared with other jobs (load 9-11:
+#: CPU seconds inflated by the contention), on its 200 x 200 hill map, for P from 100 to
+#: 1 600 (the car: 288 to 1 568). Beyond that range the model is an extrapolation: the
+#: solve grows faster than P ** 1.5 beyond 10^4 centres (README, "Resolution and scale"),
+#: so a large P is under-predicted. edmd and nsdmd use A-NSDMD's constants (not measured).
+#: The budget is a target, not a limit: a plan's time also depends on the map, the
+#: solver's iterations and the machine's load.
 COST_MODELS = {
-    ("point", "ansdmd"): (0.02, 1.0),
-    ("point", "edmd"): (0.02, 1.0),
-    ("point", "nsdmd"): (0.02, 1.0),
-    ("point", "upwind"): (0.02, 1.0),
-    ("dubins", "upwind"): (0.02, 1.0),
+    ("point", "ansdmd"): (0.03507, 0.888),
+    ("point", "edmd"): (0.03507, 0.888),
+    ("point", "nsdmd"): (0.03507, 0.888),
+    ("point", "upwind"): (0.2157, 0.409),
+    ("dubins", "upwind"): (0.1602, 0.564),
 }
 
 
