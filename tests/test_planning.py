@@ -344,3 +344,25 @@ def test_goal_radius_0_6_on_a_10_by_10_map_plans_with_rbf_auto(tmp_path, capsys)
     argv25 = [*argv[:-1], tmp_path / "fixed", "--rbf", "25"]
     assert main([str(x) for x in argv25]) == 2
     assert "goal radius 0.6 leaves no RBF centre" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_average_map_quadrature_sees_the_cell_means():
+    """map_quadrature="average": the program sees a fine checkerboard as its mean (the
+    smallest feasible gamma of the constant 0.5 map); on a map coarser than the quadrature
+    it is the bilinear sample, the default."""
+    from pfnav.planning import PlanSettings, plan_to_goal
+
+    ext, start, goal = (0.0, 6.0, 0.0, 6.0), (1.0, 1.0), (5.0, 5.0)
+    i = np.arange(400)
+    checker = ((i[:, None] + i[None, :]) % 2).astype(float)  # 0 / 1 cell by cell
+
+    def min_gamma(values, how):
+        s = PlanSettings(n_rbf=8, goal_radius=1.5, map_quadrature=how)
+        plan, _ = plan_to_goal(values, ext, start, goal, settings=s, log=None)
+        return plan.min_gamma
+
+    flat = min_gamma(np.full((400, 400), 0.5), "average")
+    assert min_gamma(checker, "average") == pytest.approx(flat, rel=0.03)
+    coarse = 0.2 + np.add.outer(np.linspace(0, 1, 9), np.linspace(0, 0.5, 9))
+    assert min_gamma(coarse, "average") == pytest.approx(min_gamma(coarse, "sample"), rel=1e-6)
