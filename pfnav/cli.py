@@ -408,9 +408,7 @@ def run_plan(args, log) -> int:
         },
     }
     log(f"writing {out}/path.csv, summary.json, plan.png")
-    with profile.stage("plot"):
-        _write_outputs(out, earlier, plan, summary, values, grid, obstacles, grid_path, profile)
-    log(f"plot: written ({stage_text(profile.records[-1])})")
+    _write_outputs(out, earlier, plan, summary, values, grid, obstacles, grid_path, profile, log)
     log(
         f"done: {'reached' if plan.reached else 'did NOT reach'} the goal; int b ds "
         f"{plan.traversability:.4g}, length {plan.length:.4g}, time {plan.time:.4g} s, "
@@ -420,7 +418,16 @@ def run_plan(args, log) -> int:
 
 
 def _write_outputs(
-    out: Path, earlier: set[str], plan, summary, values, grid, obstacles, grid_path, profile=None
+    out: Path,
+    earlier: set[str],
+    plan,
+    summary,
+    values,
+    grid,
+    obstacles,
+    grid_path,
+    profile=None,
+    log=None,
 ):
     """Write every output into a temporary directory beside ``out``, then move it in.
 
@@ -449,7 +456,15 @@ def _write_outputs(
                         f"{u[1]:.9g}",
                     ]
                 )
-        _plot(tmp / "plan.png", plan, summary, values, grid, obstacles, grid_path)
+        if profile is None:
+            _plot(tmp / "plan.png", plan, summary, values, grid, obstacles, grid_path)
+        else:
+            from pfnav.planning import stage_text
+
+            with profile.stage("plot"):
+                _plot(tmp / "plan.png", plan, summary, values, grid, obstacles, grid_path)
+            if log is not None:
+                log(f"plot: plan.png ({stage_text(profile.records[-1])})")
         if grid.georef is not None:
             from pfnav.maps.georef import path_geojson
 
@@ -463,7 +478,7 @@ def _write_outputs(
             }
             write_json_atomic(tmp / "path.geojson", path_geojson(grid.georef, plan.path, props))
         written = sorted(p.name for p in tmp.iterdir()) + ["summary.json"]
-        if profile is not None:  # every stage but the writing itself, which is still running
+        if profile is not None:  # every stage, the plot included
             summary = {**summary, "stages": profile.summary(), "peak_rss_mb": peak_rss(profile)}
         write_json_atomic(
             tmp / "summary.json", {"written_by": WRITTEN_BY, "outputs": written, **summary}

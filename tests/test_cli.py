@@ -141,7 +141,7 @@ def test_plan_on_a_csv_reaches_the_goal_and_writes_outputs(terrain_csv, tmp_path
     stages = summary["stages"]
     for name in ("read", "features", "reachability", "grid_optimum", "snapshots", "operators"):
         assert set(stages[name]) == {"seconds", "cpu_seconds", "peak_mb", "peak_rss_mb"}
-    for name in ("program", "solve", "closed_loop", "baselines"):
+    for name in ("program", "solve", "closed_loop", "baselines", "plot"):
         assert stages[name]["seconds"] >= 0 and stages[name]["peak_rss_mb"] > 0
     assert summary["peak_rss_mb"] >= max(st["peak_rss_mb"] for st in stages.values())
     # a second run replaces an earlier plan in the same directory
