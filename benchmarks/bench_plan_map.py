@@ -20,6 +20,31 @@ on a 200 x 200 map; the CPU seconds of the resolution-dependent stages (snapshot
 operators, program, solve, closed loop) are fitted as ``a * P ** k`` (least squares in log-log)
 and printed as the constants to paste into COST_MODELS.
 
+Measured 2026-12-16 (``--sizes 500 1000 2000 4000``, default ``--rbf auto`` = 25 x 25
+RBFs, A-NSDMD), the 2-core machine shared with other jobs, load average 7.6-9.5: wall
+seconds are inflated 4-5x, read the CPU seconds. Per stage, wall s / CPU s:
+
+=====================  ==========  ==========  ==========  ===========
+stage                  500^2       1000^2      2000^2      4000^2
+=====================  ==========  ==========  ==========  ===========
+read                   0.04/0.01   0.07/0.01   0.50/0.12   2.49/0.62
+features               0.20/0.04   0.81/0.16   2.91/0.66   13.2/3.48
+reachability           0.02/0.00   0.05/0.01   0.18/0.03   0.68/0.16
+snapshots              0.11/0.02   0.39/0.05   0.40/0.05   0.32/0.05
+operators              6.91/1.64   10.2/1.62   5.96/0.94   7.78/1.70
+program (min gamma)    10.4/2.22   12.1/2.25   14.3/2.24   17.1/2.82
+solve                  13.0/2.88   14.6/3.08   21.0/3.33   19.9/3.52
+closed_loop            16.5/3.09   14.3/2.79   17.6/3.93   14.9/3.06
+grid optimum           1.35/0.27   11.6/1.22   48.1/6.61   137.5/33.3  (own process from 1000^2)
+waited for it          0           0           0           77.5/0.00
+total wall (process)   74.2        83.6        88.3        184.8
+peak MB (with child)   220         436         766         2202
+=====================  ==========  ==========  ==========  ===========
+
+At 4000^2 the planner's own process spent about 15 CPU s in its stages and the grid
+optimum's process (scikit-image ``MCP_Geometric``, 1.4 GB) 33 CPU s: the baseline search is
+the critical path; the program's stages do not depend on the map's size.
+
 Writes nothing outside a temporary directory. Timings on a shared machine are inflated:
 read the CPU seconds beside the wall seconds, and the load average printed with the table.
 """
