@@ -260,6 +260,20 @@ def test_auto_resolution_bounds():
     assert pick().n_rbf == BASE_N_RBF
     small = choose_resolution(PlanSettings(), ext, (12, 9), (1, 1), (9, 9), blocked, "ansdmd")
     assert small.n_rbf == 12
+    # the car counts its headings and has its own cost model
+    from pfnav.planning import basis_shape, predicted_seconds
+
+    car = choose_resolution(
+        PlanSettings(vehicle="dubins", budget=30.0),
+        ext,
+        values.shape,
+        (1, 1),
+        (9, 9),
+        blocked,
+        "upwind",
+    )
+    assert car.n_basis == 8 * np.prod(basis_shape(ext, car.n_rbf))
+    assert car.predicted_seconds == predicted_seconds("dubins", "upwind", car.n_basis) <= 30.0
     # the goal's bound is hard: a budget below it is refused, naming both
     with pytest.raises(InputError, match="--budget 1 s allows at most .* goal radius 0.2 needs"):
         pick(goal_radius=0.2, budget=1.0)
