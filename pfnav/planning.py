@@ -35,6 +35,23 @@ chosen by :func:`operator_backend`): ``"ansdmd"``, ``"edmd"``, ``"nsdmd"`` (Gale
 generators) or ``"upwind"`` (the upwind Markov chain, :mod:`pfnav.markov`; the car's only
 one), all through the one program of :mod:`pfnav.program` (:class:`PlanBackend`).
 
+Resolution (``settings.n_rbf``). ``"auto"`` (the default) picks the centres along the
+longer side with :func:`choose_resolution`: at least :data:`BASE_N_RBF` (fewer on a map
+with fewer cells), enough for a sink inside a given goal disc and for centres across the
+narrowest passage between start and goal, at most what :data:`COST_MODELS` predicts to fit
+in ``settings.budget`` seconds; the progress line says which bound decided. An integer is
+used as given.
+
+Maps of any size. The program sees the map only at its quadrature nodes
+(``map_quadrature``: the bilinear sample, or the mean of the map's cells in each
+quadrature cell, :func:`pfnav.terrain.cell_averages`); obstacle cells are found on the
+discs' bounding boxes; reachability is one connected-component labelling; the grid-optimum
+baseline searches the full grid with scikit-image and, on maps of at least
+``baseline_process_cells`` cells, in its own process beside the learning
+(:class:`BaselineSearch`). Every stage is measured (:class:`pfnav.profiling.StageProfile`:
+wall and CPU seconds, peak memory) and logged on one progress line; ``plan.stages`` holds
+them.
+
 Settings. Each field of :class:`PlanSettings` carries its help text (and, for those the
 command line exposes, its ``--flag``) in ``dataclasses.field(metadata=...)``:
 :mod:`pfnav.cli` builds its options from them, so a default and its help are written once.
