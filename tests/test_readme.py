@@ -70,3 +70,16 @@ def test_missing_artefact_names_the_target(tmp_path):
 def test_percentages_are_relative_to_the_reference():
     assert render_readme.pct_above(2.25383, 1.58526) == "+42 %"
     assert render_readme.pct_above(0.5, 1.0) == "-50 %"
+
+
+def test_committed_planner_table_counts_every_start_and_keeps_the_curvature_bound():
+    """Issue 12's targets on the committed artefact: every planner row attempted all starts
+    (failures counted, not dropped) and, where the run has a curvature limit, every sampled
+    path keeps it (to the metric's finite-difference resolution)."""
+    t = pd.read_csv(render_readme.FIGURES / "table_dubins_planners.csv")
+    assert set(t["planner"]) >= {"pfnav", "bitstar", "rrtconnect"}
+    assert (t["n_starts"] == 200).all(), t[["run", "planner", "budget", "n_starts"]]
+    assert (t["n_reached"] <= t["n_starts"]).all()
+    limited = t[t["curvature_bound"].notna()]
+    assert len(limited) > 0
+    assert (limited["max_curvature"] <= limited["curvature_bound"] * (1 + 1e-3)).all()

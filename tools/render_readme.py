@@ -560,6 +560,69 @@ def noise(figures: Path) -> str:
     return head + md_table(header, rows)
 
 
+@table("dubins_planners")
+def dubins_planners(figures: Path) -> str:
+    t = read_csv(figures, "table_dubins_planners.csv")
+    rows = []
+    for r in t.itertuples():
+        budget = "one solve, all starts" if r.planner == "pfnav" else f"{r.budget:g} CPU s"
+        rows.append(
+            [
+                f"`{r.run}`",
+                f"`{r.planner}`",
+                budget,
+                f"{r.n_reached:.0f} / {r.n_collided:.0f} of {r.n_starts:.0f}",
+                fmt(r.median_int_b_ds),
+                fmt(r.p90_int_b_ds),
+                fmt(r.median_length, ".2f"),
+                f"{fmt(r.max_curvature, '.2f')} (bound {fmt(r.curvature_bound, '.0f')})"
+                if not math.isnan(r.curvature_bound)
+                else fmt(r.max_curvature, ".3g"),
+                fmt(r.seconds_one_start, ".3g"),
+                fmt(r.seconds_total, ".4g"),
+            ]
+        )
+    head = (
+        "Measured (`snakemake --cores 2 dubins_planners`, `figures/table_dubins_planners.csv`; "
+        "every path scored by pfnav's metric on the exact map; a start that fails counts as "
+        "∫ b ds = inf in the median and 90th percentile; OMPL seconds are CPU seconds of the "
+        "planner, pfnav's are its stage seconds):\n\n"
+    )
+    header = [
+        "run",
+        "planner",
+        "budget",
+        "reached / collided",
+        "median ∫ b ds",
+        "90th pct ∫ b ds",
+        "median length",
+        "max curvature 1/m",
+        "seconds for one start",
+        "seconds for all starts",
+    ]
+    return head + md_table(header, rows) + dubins_planners_summary(t)
+
+
+def dubins_planners_summary(t: pd.DataFrame) -> str:
+    """One sentence per run: the cheapest OMPL row and the first-path planner against pfnav."""
+    lines = []
+    for run, rows in t.groupby("run", sort=False):
+        pf = rows[rows["planner"] == "pfnav"].iloc[0]
+        ompl = rows[rows["planner"] != "pfnav"]
+        best = ompl.loc[ompl["median_int_b_ds"].idxmin()]
+        worst = ompl.loc[ompl["median_int_b_ds"].idxmax()]
+        lines.append(
+            f"`{run}`: the cheapest OMPL row (`{best.planner}`, {best.budget:g} CPU s) has "
+            f"median ∫ b ds {best.median_int_b_ds:.3f}, {pf.median_int_b_ds / best.median_int_b_ds:.1f} "
+            f"times cheaper than pfnav's {pf.median_int_b_ds:.3f}; the costliest "
+            f"(`{worst.planner}`, {worst.budget:g} CPU s) {worst.median_int_b_ds:.3f}, "
+            f"{worst.median_int_b_ds / pf.median_int_b_ds:.1f} times pfnav's, found in "
+            f"{1000 * worst.seconds_one_start:.1f} ms per start; pfnav's seconds per start "
+            f"over all {pf.n_starts:.0f} starts: {pf.seconds_per_start:.2f}."
+        )
+    return "\n" + "\n".join(f"- {line}" for line in lines) + "\n"
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--check", action="store_true", help="exit 1 if README.md would change")
