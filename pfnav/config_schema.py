@@ -224,3 +224,61 @@ def astar_start_names(cfg: dict):
             "astar.comparison.start_names",
             f"has {len(names)} names; expected {len(starts)} (one per sets.initial)",
         )
+
+
+@cross_check
+def suite_backend_names(cfg: dict):
+    """The suite's backend names and seed-set names refer to its own sections."""
+    sec = cfg.get("suite")
+    if sec is None:
+        return
+    backends = sorted(sec["backends"])
+    if sec["default_backend"] not in sec["backends"]:
+        yield (
+            "suite.default_backend",
+            f"got {sec['default_backend']!r}; expected one of suite.backends {backends}",
+        )
+    for seed_set, names in sec["seed_set_backends"].items():
+        if seed_set not in sec["seed_sets"]:
+            yield (
+                f"suite.seed_set_backends.{seed_set}",
+                f"unknown seed set; expected one of suite.seed_sets {sorted(sec['seed_sets'])}",
+            )
+        for i, name in enumerate(names):
+            if name not in sec["backends"]:
+                yield (
+                    f"suite.seed_set_backends.{seed_set}[{i}]",
+                    f"got {name!r}; expected one of suite.backends {backends}",
+                )
+
+
+@cross_check
+def experiment_names(cfg: dict):
+    """Sections that list pipeline experiments name existing ones."""
+    known = sorted(_pipeline_experiments(cfg))
+    lists = []
+    if "backend_comparison" in cfg:
+        lists += [
+            (f"backend_comparison.experiments[{i}]", name)
+            for i, name in enumerate(cfg["backend_comparison"]["experiments"])
+        ]
+    if "noise" in cfg:
+        lists += [(f"noise.examples.{name}", name) for name in cfg["noise"]["examples"]]
+    if "dubins_planners" in cfg:
+        lists += [(f"dubins_planners.runs.{name}", name) for name in cfg["dubins_planners"]["runs"]]
+    for path, name in lists:
+        if name not in known:
+            yield path, f"got {name!r}; expected a pipeline experiment, one of {known}"
+
+
+@cross_check
+def dubins_planners_figure_budget(cfg: dict):
+    sec = cfg.get("dubins_planners")
+    if sec is None:
+        return
+    if sec["figure"]["budget"] not in sec["budgets"]:
+        yield (
+            "dubins_planners.figure.budget",
+            f"got {sec['figure']['budget']!r}; expected one of dubins_planners.budgets "
+            f"{sec['budgets']}",
+        )

@@ -149,3 +149,209 @@ def test_every_top_level_section_has_a_schema(cfg):
     assert set(cfg) == set(top["properties"])
     for ref in top["properties"].values():
         assert (SCHEMA_DIR / ref["$ref"]).exists()
+
+
+# Nested keys of the newer sections (suite, noise, dubins_logged, dubins_planners,
+# backend_comparison, resources): an unknown key, a wrong type and a value out of range at
+# depth each stop the run naming the full key path.
+NESTED_BAD = {
+    "suite": [
+        (
+            {"suite": {"world": {"terrain": {"n_hill": [4, 8]}}}},
+            r"config key suite\.world\.terrain\.n_hill: unknown key; expected one of "
+            r"\['centre_margin', 'grid_shape', 'height', 'n_hills', 'width', ",
+        ),
+        (
+            {"suite": {"vehicles": {"dubins": {"simulation": {"t_max": "long"}}}}},
+            r"config key suite\.vehicles\.dubins\.simulation\.t_max: got 'long'; expected a "
+            r"value of type number",
+        ),
+        (
+            {"suite": {"world": {"obstacles": {"radius": [0.4, -0.9]}}}},
+            r"config key suite\.world\.obstacles\.radius\[1\]: got -0\.9; expected a number > 0",
+        ),
+        (
+            {"suite": {"seed_sets": {"suite_quick": {"dubins": [0, 0]}}}},
+            r"config key suite\.seed_sets\.suite_quick\.dubins\[1\]: got 0; expected a number >= 1",
+        ),
+        (
+            {"suite": {"backends": {"upwind": {"operators": {"stencil": "cross"}}}}},
+            r"config key suite\.backends\.upwind\.operators\.stencil: got 'cross'; expected one "
+            r"of \['axis', 'diagonal'\]",
+        ),
+        (
+            {"suite": {"vehicles": {"single_integrator": {"program": {"obstacle_margin": 0.1}}}}},
+            r"suite\.vehicles\.single_integrator\.program\.obstacle_margin: unknown key",
+        ),
+        (
+            {"suite": {"soundness": {"cells": 2}}},
+            r"config key suite\.soundness\.cells: got 2; expected",
+        ),
+        (
+            {"suite": {"default_backend": "edmd"}},
+            r"config key suite\.default_backend: got 'edmd'; expected one of suite\.backends "
+            r"\['ansdmd', 'upwind'\]",
+        ),
+        (
+            {"suite": {"seed_set_backends": {"suite_quick": ["upwind", "nsdmd"]}}},
+            r"config key suite\.seed_set_backends\.suite_quick\[1\]: got 'nsdmd'",
+        ),
+    ],
+    "noise": [
+        (
+            {"noise": {"examples": {"dubins": {"follower": {"look_ahead": 0.7}}}}},
+            r"config key noise\.examples\.dubins\.follower\.look_ahead: unknown key; expected "
+            r"one of \['lookahead', 'min_speed_fraction', 'speed', 'turn_bound'\]",
+        ),
+        (
+            {"noise": {"planner": {"grid_spacing": "0.05"}}},
+            r"config key noise\.planner\.grid_spacing: got '0\.05'; expected a value of type "
+            r"number",
+        ),
+        (
+            {"noise": {"levels": [0.0, -0.1]}},
+            r"config key noise\.levels\[1\]: got -0\.1; expected a number >= 0",
+        ),
+        (
+            {"noise": {"examples": {"dubins": {"follower": {"min_speed_fraction": 1.5}}}}},
+            r"noise\.examples\.dubins\.follower\.min_speed_fraction: got 1\.5; expected a number "
+            r"<= 1",
+        ),
+        (
+            {
+                "noise": {
+                    "examples": {
+                        "example9": {
+                            "n_trajectories": 1,
+                            "t_max": 1.0,
+                            "follower": {"lookahead": 1.0, "speed": 1.0},
+                        }
+                    }
+                }
+            },
+            r"config key noise\.examples\.example9: got 'example9'; expected a pipeline experiment",
+        ),
+    ],
+    "dubins_logged": [
+        (
+            {"dubins_logged": {"data": {"n_transition": 10}}},
+            r"config key dubins_logged\.data\.n_transition: unknown key; expected one of "
+            r"\['control_bound', 'correlation_time', 'dt', 'n_steps', 'n_transitions', 'noise'\]",
+        ),
+        (
+            {"dubins_logged": {"operators": {"diffusion": "no"}}},
+            r"config key dubins_logged\.operators\.diffusion: got 'no'; expected a value of type "
+            r"boolean",
+        ),
+        (
+            {"dubins_logged": {"data": {"correlation_time": 0.0}}},
+            r"config key dubins_logged\.data\.correlation_time: got 0\.0; expected a number > 0",
+        ),
+        (
+            {"dubins_logged": {"program": {"collision_budget": 2.0}}},
+            r"config key dubins_logged\.program\.collision_budget: got 2\.0; expected a number <= 1",
+        ),
+        (
+            {"dubins_logged": {"operators": {"method": "ansdmd"}}},
+            r"config key dubins_logged\.operators\.method: got 'ansdmd'; expected 'upwind'",
+        ),
+    ],
+    "dubins_planners": [
+        (
+            {"dubins_planners": {"ompl": {"check_stp": 0.05}}},
+            r"config key dubins_planners\.ompl\.check_stp: unknown key; expected one of "
+            r"\['check_step', 'cost_grid_spacing', 'cost_step', 'log_level', 'n_goal_samples', ",
+        ),
+        (
+            {"dubins_planners": {"runs": {"dubins": {"turning_radius": "small"}}}},
+            r"config key dubins_planners\.runs\.dubins\.turning_radius: got 'small'; expected",
+        ),
+        (
+            {"dubins_planners": {"ompl": {"n_goal_samples": 0}}},
+            r"config key dubins_planners\.ompl\.n_goal_samples: got 0; expected a number >= 1",
+        ),
+        (
+            {"dubins_planners": {"planners": ["bitstar", "astar"]}},
+            r"config key dubins_planners\.planners\[1\]: got 'astar'; expected one of",
+        ),
+        (
+            {"dubins_planners": {"figure": {"budget": 3}}},
+            r"config key dubins_planners\.figure\.budget: got 3; expected one of "
+            r"dubins_planners\.budgets \[1, 5\]",
+        ),
+    ],
+    "backend_comparison": [
+        (
+            {"backend_comparison": {"backends": {"upwind": {"operator": {}}}}},
+            r"config key backend_comparison\.backends\.upwind\.operator: unknown key; expected "
+            r"one of \['operators', 'program'\]",
+        ),
+        (
+            {"backend_comparison": {"experiments": "astar"}},
+            r"config key backend_comparison\.experiments: got 'astar'; expected a value of type "
+            r"array",
+        ),
+        (
+            {"backend_comparison": {"backends": {"ansdmd": {"operators": {"drop_tolerance": 1}}}}},
+            r"backend_comparison\.backends\.ansdmd\.operators\.drop_tolerance: got 1; expected a "
+            r"number < 1",
+        ),
+        (
+            {"backend_comparison": {"experiments": ["astar", "example_one"]}},
+            r"config key backend_comparison\.experiments\[1\]: got 'example_one'; expected a "
+            r"pipeline experiment",
+        ),
+    ],
+    "resources": [
+        (
+            {"resources": {"heavy": {"mem_gb": 4}}},
+            r"config key resources\.heavy\.mem_gb: unknown key; expected one of "
+            r"\['mem_mb', 'runtime'\]",
+        ),
+        (
+            {"resources": {"stage": {"runtime": "1h"}}},
+            r"config key resources\.stage\.runtime: got '1h'; expected a value of type integer",
+        ),
+        (
+            {"resources": {"light": {"mem_mb": 10}}},
+            r"config key resources\.light\.mem_mb: got 10; expected a number >= 100",
+        ),
+    ],
+}
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [case for cases in NESTED_BAD.values() for case in cases],
+    ids=[f"{sec}-{i}" for sec, cases in NESTED_BAD.items() for i in range(len(cases))],
+)
+def test_nested_keys_of_the_newer_sections_are_checked(cfg, override, message):
+    with pytest.raises(InputError, match=message):
+        validate_config(merge(cfg, override))
+
+
+def test_every_section_closes_its_nested_objects():
+    """No schema object below the top level leaves its keys open (scale is checked by its
+    own tests): an object with properties has additionalProperties false, or is a map
+    whose values are themselves closed."""
+    open_objects = []
+
+    def walk(node, where):
+        if isinstance(node, dict):
+            if node.get("type") == "object" and "properties" in node:
+                if (
+                    node.get("additionalProperties") is not False
+                    and "unevaluatedProperties" not in node
+                ):
+                    open_objects.append(where)
+            for k, v in node.items():
+                walk(v, f"{where}/{k}")
+        elif isinstance(node, list):
+            for i, v in enumerate(node):
+                walk(v, f"{where}[{i}]")
+
+    for path in sorted(SCHEMA_DIR.glob("*.schema.yaml")):
+        if path.name in ("scale.schema.yaml", "experiment.schema.yaml", "config.schema.yaml"):
+            continue  # experiment is closed by its users (unevaluatedProperties)
+        walk(yaml.safe_load(path.read_text()), path.name)
+    assert open_objects == []

@@ -114,3 +114,22 @@ def test_report_holds_the_figure_tables_with_captions(tmp_path):
         )
     assert any(n.endswith("table_single_integrator_summary.csv") for n in names)
     assert "Summary of pipeline experiment" in text
+
+
+def test_bad_nested_key_of_a_newer_section_stops_the_dry_run(tmp_path):
+    (tmp_path / "wd").mkdir()
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(
+        "suite:\n  world:\n    terrain: {n_hill: [4, 8]}\n"
+        "noise:\n  examples:\n    dubins:\n      follower: {lookahead: -0.7}\n"
+    )
+    wd = workdir(tmp_path / "wd")
+    out = snakemake("-n", "--cores", "1", "--configfile", str(bad), "--directory", str(wd), cwd=wd)
+    text = out.stdout + out.stderr
+    assert out.returncode != 0
+    assert "config key suite.world.terrain.n_hill: unknown key" in text
+    assert (
+        "config key noise.examples.dubins.follower.lookahead: got -0.7; expected a number > 0"
+        in text
+    )
+    assert "Building DAG" not in text and not (wd / "results").exists()

@@ -1,14 +1,25 @@
 # config key `backend_comparison`: every backend on every pipeline experiment (pfnav.experiments.backends)
 $schema: https://json-schema.org/draft/2020-12/schema
 description: 'config key `backend_comparison`: every backend on every pipeline experiment (pfnav.experiments.backends).
-  Checked at its top level (unknown or missing keys); the module reading each key checks its value.'
+  Each backend replaces the experiment''s `operators` and overrides keys of its `program`.'
 type: object
 additionalProperties: false
-required:
-- experiments
-- backends
+required: [experiments, backends]
 properties:
   experiments:
-    description: 'see config.yaml: backend_comparison.experiments'
+    description: names of the pipeline experiments to run every backend on
+    type: array
+    items: {type: string}
+    minItems: 1
+    uniqueItems: true
   backends:
-    description: 'see config.yaml: backend_comparison.backends'
+    description: backend name -> its operators (replacing the experiment's) and program overrides
+    type: object
+    minProperties: 1
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      required: [operators]
+      properties:
+        operators: {$ref: "experiment.schema.yaml#/properties/operators"}
+        program: {$ref: "experiment.schema.yaml#/properties/program"}

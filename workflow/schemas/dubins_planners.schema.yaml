@@ -1,32 +1,59 @@
 # config key `dubins_planners`: the OMPL comparison (pfnav.experiments.dubins_planners)
 $schema: https://json-schema.org/draft/2020-12/schema
-description: 'config key `dubins_planners`: the OMPL comparison (pfnav.experiments.dubins_planners). Checked
-  at its top level (unknown or missing keys); the module reading each key checks its value.'
+description: 'config key `dubins_planners`: OMPL planners against pfnav on the Dubins runs
+  (pfnav.experiments.dubins_planners, pfnav.planners_ompl).'
 type: object
 additionalProperties: false
-required:
-- runs
-- planners
-- budgets
-- seed
-- n_starts
-- metric_step
-- ompl
-- figure
+required: [runs, planners, budgets, seed, n_starts, metric_step, ompl, figure]
 properties:
   runs:
-    description: 'see config.yaml: dubins_planners.runs'
+    description: Dubins experiment (pfnav.experiments.dubins_planners.RUNS) -> OMPL's car
+    type: object
+    minProperties: 1
+    propertyNames: {enum: [dubins, dubins_curvature]}
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      required: [state_space]
+      properties:
+        state_space: {enum: [dubins, reeds_shepp]}   # pfnav.planners_ompl.STATE_SPACES
+        turning_radius:
+          description: "null: the experiment's program.curvature"
+          oneOf: [{type: "null"}, {$ref: "defs.schema.yaml#/$defs/positive"}]
   planners:
-    description: 'see config.yaml: dubins_planners.planners'
+    type: array
+    items: {enum: [bitstar, rrtstar, informed_rrtstar, prmstar, rrtconnect, rrt]}   # PLANNERS
+    minItems: 1
+    uniqueItems: true
   budgets:
-    description: 'see config.yaml: dubins_planners.budgets'
-  seed:
-    description: 'see config.yaml: dubins_planners.seed'
+    description: planning budgets (seconds)
+    type: array
+    items: {$ref: "defs.schema.yaml#/$defs/positive"}
+    minItems: 1
+  seed: {$ref: "defs.schema.yaml#/$defs/seed"}
   n_starts:
-    description: 'see config.yaml: dubins_planners.n_starts'
-  metric_step:
-    description: 'see config.yaml: dubins_planners.metric_step'
+    description: "plan from the first n starts only; null: every start"
+    oneOf: [{type: "null"}, {$ref: "defs.schema.yaml#/$defs/positive_integer"}]
+  metric_step: {$ref: "defs.schema.yaml#/$defs/positive"}
   ompl:
-    description: 'see config.yaml: dubins_planners.ompl'
+    type: object
+    additionalProperties: false
+    required: [check_step, cost_step, cost_grid_spacing, sample_step, n_goal_samples]
+    properties:
+      check_step: {$ref: "defs.schema.yaml#/$defs/positive"}
+      cost_step: {$ref: "defs.schema.yaml#/$defs/positive"}
+      cost_grid_spacing: {$ref: "defs.schema.yaml#/$defs/positive"}
+      sample_step: {$ref: "defs.schema.yaml#/$defs/positive"}
+      n_goal_samples: {$ref: "defs.schema.yaml#/$defs/positive_integer"}
+      log_level: {enum: [error, warn, info, none]}
   figure:
-    description: 'see config.yaml: dubins_planners.figure'
+    type: object
+    additionalProperties: false
+    required: [starts, budget]
+    properties:
+      starts:
+        description: indices of the starts drawn in the figure
+        type: array
+        items: {$ref: "defs.schema.yaml#/$defs/nonnegative_integer"}
+        minItems: 1
+      budget: {$ref: "defs.schema.yaml#/$defs/positive"}

@@ -1,20 +1,44 @@
 # config key `noise`: the noise sweep (pfnav.experiments.noise)
 $schema: https://json-schema.org/draft/2020-12/schema
-description: 'config key `noise`: the noise sweep (pfnav.experiments.noise). Checked at its top level
-  (unknown or missing keys); the module reading each key checks its value.'
+description: 'config key `noise`: the noise sweep (pfnav.experiments.noise): the density feedback and a
+  path follower on the same Examples under process noise of each level.'
 type: object
 additionalProperties: false
-required:
-- levels
-- noise_seed
-- planner
-- examples
+required: [levels, noise_seed, planner, examples]
 properties:
   levels:
-    description: 'see config.yaml: noise.levels'
-  noise_seed:
-    description: 'see config.yaml: noise.noise_seed'
+    description: process-noise levels s (state units / sqrt(s))
+    type: array
+    items: {$ref: "defs.schema.yaml#/$defs/nonnegative"}
+    minItems: 1
+  noise_seed: {$ref: "defs.schema.yaml#/$defs/seed"}
   planner:
-    description: 'see config.yaml: noise.planner'
+    description: the grid planner whose paths the follower tracks
+    type: object
+    additionalProperties: false
+    required: [grid_spacing, obstacle_clearance, b_floor]
+    properties:
+      grid_spacing: {$ref: "defs.schema.yaml#/$defs/positive"}
+      obstacle_clearance: {$ref: "defs.schema.yaml#/$defs/nonnegative"}
+      b_floor: {$ref: "defs.schema.yaml#/$defs/positive"}
   examples:
-    description: 'see config.yaml: noise.examples'
+    description: pipeline experiment name -> the runs of the sweep on it
+    type: object
+    minProperties: 1
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      required: [n_trajectories, t_max, follower]
+      properties:
+        n_trajectories: {$ref: "defs.schema.yaml#/$defs/positive_integer"}
+        t_max: {$ref: "defs.schema.yaml#/$defs/positive"}
+        follower:
+          description: pure pursuit (pfnav.followers)
+          type: object
+          additionalProperties: false
+          required: [lookahead, speed]
+          properties:
+            lookahead: {$ref: "defs.schema.yaml#/$defs/positive"}
+            speed: {$ref: "defs.schema.yaml#/$defs/positive"}
+            turn_bound: {$ref: "defs.schema.yaml#/$defs/positive"}
+            min_speed_fraction: {$ref: "defs.schema.yaml#/$defs/fraction"}
