@@ -30,3 +30,4 @@ dependencies:
   - pytest=9.0.3
   - pytest-benchmark=5.2.3
   - ruff=0.17.7
+  - mutmut=3.8.1
