@@ -340,9 +340,28 @@ def _summary(
 
 
 # -- all stages ------------------------------------------------------------------------------
-def run_experiment(cfg: dict, results_dir, name: str = "experiment") -> dict:
-    """Run every stage whose artefact is missing; return the summary."""
+def run_experiment(cfg: dict, results_dir, name: str = "experiment", scene_dir=None) -> dict:
+    """Run every stage whose artefact is missing; return the summary.
+
+    An experiment with ``scene_from: owner`` reuses the owner's snapshots and operators, as
+    the workflow's rules do: they are read from ``scene_dir`` (default: the owner's folder
+    beside ``results_dir``, ``results_dir/../owner``, the workflow's layout) and must exist
+    there (run the owner first); they are never recomputed or copied.
+    """
     a = artefacts(results_dir)
+    owner = cfg.get("scene_from")
+    if owner is not None:
+        scene = artefacts(Path(results_dir).parent / owner if scene_dir is None else scene_dir)
+        missing = [str(scene[k]) for k in ("snapshots", "operators") if not scene[k].exists()]
+        if missing:
+            raise InputError(
+                f"experiment {name!r} has scene_from={owner!r} but {', '.join(missing)} is "
+                f"missing; expected the owner's snapshots and operators (run {owner!r} first, "
+                f"e.g. snakemake results/{owner}/operators.npz, or pass scene_dir)"
+            )
+        a["snapshots"], a["operators"] = scene["snapshots"], scene["operators"]
+    elif scene_dir is not None:
+        raise InputError(f"scene_dir={scene_dir!r} for {name!r}, which has no scene_from")
     if not a["snapshots"].exists():
         stage_snapshots(cfg, a["snapshots"], name)
     if not a["operators"].exists():

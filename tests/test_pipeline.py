@@ -210,3 +210,33 @@ def test_dubins_heading_must_wrap_a_full_turn(domain):
 
     with pytest.raises(InputError, match="coordinate 2 of dubins is an angle"):
         domain_from_config({"dynamics": {"kind": "dubins"}, "domain": domain}, DubinsCar())
+
+
+def test_scene_from_reuses_the_owners_snapshots_and_operators(tmp_path, fast_cfg):
+    """run_experiment honours scene_from as the rules do: the owner's snapshots and
+    operators (results/<owner>/), none of its own, and the same solution as a run that
+    computes that (equal) scene itself; without the owner's artefacts it stops, naming them."""
+    from pfnav.errors import InputError
+
+    reuser = merge(fast_cfg, {"scene_from": "owner"})
+    with pytest.raises(InputError, match=r"scene_from='owner' but .*owner/snapshots\.npz"):
+        run_experiment(reuser, tmp_path / "reuser", "reuser")
+    assert not (tmp_path / "reuser").exists()
+    run_experiment(fast_cfg, tmp_path / "owner", "owner")
+    owner = artefacts(tmp_path / "owner")
+    stamps = {k: owner[k].stat().st_mtime_ns for k in ("snapshots", "operators")}
+    summary = run_experiment(reuser, tmp_path / "reuser", "reuser")
+    mine = artefacts(tmp_path / "reuser")
+    assert not mine["snapshots"].exists() and not mine["operators"].exists()
+    assert {k: owner[k].stat().st_mtime_ns for k in stamps} == stamps
+    with np.load(mine["solution"]) as f, np.load(owner["solution"]) as g:
+        np.testing.assert_array_equal(f["v"], g["v"])
+    assert (
+        summary["traversability_simulated"]
+        == read_json(owner["summary"])["traversability_simulated"]
+    )
+    # an explicit scene folder, and scene_dir without scene_from is a mistake
+    other = run_experiment(reuser, tmp_path / "elsewhere" / "r", "r", scene_dir=tmp_path / "owner")
+    assert other["traversability_predicted"] == summary["traversability_predicted"]
+    with pytest.raises(InputError, match="has no scene_from"):
+        run_experiment(fast_cfg, tmp_path / "x", "x", scene_dir=tmp_path / "owner")
