@@ -5,6 +5,8 @@
 #   tools/run_mutation.sh MODULE [MUTANT_GLOB ...]
 #
 # MODULE is one of: simulate feedback program markov soundness path_metrics.
+# MUTATION_NAMES_FILE=f reruns the mutants named in f (one per line, e.g. survivors.txt).
+# MUTATION_SAMPLE=k keeps every k-th mutant of the selection (a sample, for big modules).
 # MUTANT_GLOB restricts the run to some mutants (mutmut names them
 # pfnav.<module>.x_<function>__mutmut_<n>, methods pfnav.<module>.xǁ<Class>ǁ<method>__mutmut_<n>);
 # for program and markov the record uses the defaults listed below (the functions of the
@@ -38,7 +40,9 @@ markov)
     default_glob=("pfnav.markov.x_upwind_generator__mutmut_*" "pfnav.markov.x_face_outflow__mutmut_*") ;;
 soundness)
     tests='"tests/test_soundness.py", "tests/test_mutation_kills.py", "-m", "not slow"'
-    default_glob=() ;;
+    # check_scenario (glue that runs a whole scenario per test) is left out: too slow
+    default_glob=("*GeodesicField*" "*x__grid_cells__*" "*x_geodesic_distance__*" "*x_max_speed__*"
+        "*x_max_speed_rule__*" "*x_lower_bound__*" "*x_soundness_report__*" "*x_cost_ratio_fmm__*") ;;
 path_metrics)
     tests='"tests/test_path_metrics.py", "tests/test_mutation_kills.py", "-m", "not slow"'
     default_glob=() ;;
@@ -51,11 +55,19 @@ if [ ${#globs[@]} -eq 0 ] && [ ${#default_glob[@]} -gt 0 ]; then
     globs=("${default_glob[@]}")
 fi
 
+names_given=""
+if [ -n "${MUTATION_NAMES_FILE:-}" ]; then  # read before the scratch folder is replaced
+    names_given="$(awk '{print $1}' "$MUTATION_NAMES_FILE" | tr -d ':')"
+fi
 rm -rf "$work"
 mkdir -p "$work"
 (cd "$root" && git ls-files -z | xargs -0 tar cf - 2>/dev/null) | tar xf - -C "$work"
 # the tests of the worktree (possibly uncommitted) are the ones to measure
 cp "$root"/tests/*.py "$work/tests/"
+# MUTATION_BASELINE=1 leaves tests/test_mutation_kills.py out (the survivors before it existed)
+if [ -n "${MUTATION_BASELINE:-}" ]; then
+    rm -f "$work/tests/test_mutation_kills.py"
+fi
 cd "$work"
 # replace the project's pytest options (nbval, notebooks) by a plain unit-test run
 python - "$module" "$tests" <<'EOF'
@@ -82,9 +94,34 @@ open("pyproject.toml", "w").write(text)
 EOF
 unset PYTHONPATH
 export MPLBACKEND=Agg
+# pass 1 generates the mutants only (a filter that matches none stops it before any test)
+nice -n 10 mutmut run --max-children 1 "generate-only" >/dev/null 2>&1 || true
+# the selection: the globs (default: every mutant of the module), every SAMPLE-th of them
+python - "$module" "${MUTATION_SAMPLE:-1}" "${globs[@]}" > selected.txt <<'PY'
+import fnmatch, json, sys
+module, every, globs = sys.argv[1], int(sys.argv[2]), sys.argv[3:] or ["*"]
+names = json.load(open(f"mutants/pfnav/{module}.py.meta"))["exit_code_by_key"]
+chosen = [n for n in names if any(fnmatch.fnmatchcase(n, g) for g in globs)]
+print("\n".join(chosen[::every]))
+PY
+if [ -n "$names_given" ]; then  # rerun exactly these (e.g. an earlier run's survivors)
+    echo "$names_given" > selected.txt
+fi
+echo "mutants selected: $(wc -l < selected.txt) (every ${MUTATION_SAMPLE:-1}-th of the selection)"
 start=$(date +%s)
-nice -n 10 mutmut run --max-children 1 "${globs[@]}" | tail -5
-echo "wall seconds: $(( $(date +%s) - start ))"
-mutmut results > survivors.txt || true
-echo "survivors ($(grep -c ': survived' survivors.txt || true)):"
-grep ': survived' survivors.txt || true
+/usr/bin/time -f "mutation run: %U s user + %S s system CPU, %e s wall" \
+    nice -n 10 mutmut run --max-children 1 $(cat selected.txt) | tail -2
+echo "wall seconds: $(( $(date +%s) - start )); load: $(cut -d' ' -f1-3 /proc/loadavg)"
+mutmut results --all true > all_results.txt || true
+python - <<'PY'
+chosen = set(open("selected.txt").read().split())
+with open("all_results.txt") as f, open("results.txt", "w") as out:
+    for line in f:
+        if line.split(":")[0].strip() in chosen:
+            out.write(line)
+PY
+echo "status counts of the selection:"
+awk '{print $NF}' results.txt | sort | uniq -c
+grep ': survived' results.txt > survivors.txt || true
+echo "survivors ($(wc -l < survivors.txt)):"
+cat survivors.txt

@@ -1,0 +1,436 @@
+"""Tests written to kill the survivors of the mutation run (docs/mutation.md).
+
+Each test names the module it guards; every one is an analytic case or checks a message
+that a user reads (the key, the row, the count), so a one-line change of the code makes it
+fail. ``tools/run_mutation.sh MODULE`` reruns the mutation analysis with them.
+"""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from pfnav.errors import InputError
+from pfnav.path_metrics import line_integral, resample, score_path
+
+
+# --- pfnav.path_metrics ------------------------------------------------------------------
+def quadratic_map(x):
+    """b(x) = x1^2: not affine, so the trapezoid rule's result depends on the step."""
+    return np.atleast_2d(x)[:, 0] ** 2
+
+
+def test_score_path_uses_its_step_and_counts_vertices():
+    path = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+    coarse = score_path(path, quadratic_map, step=0.5)
+    # trapezoid on [0, 1] with h = 0.5 of x^2: (0 + 2 * 0.25 + 1) * 0.5 / 2 = 0.375, then
+    # b = 1 along the vertical unit segment
+    assert coarse.cost == pytest.approx(0.375 + 1.0, abs=1e-12)
+    assert coarse.step == 0.5
+    assert coarse.n_vertices == 3
+    fine = score_path(path, quadratic_map)
+    assert fine.cost == pytest.approx(1.0 / 3.0 + 1.0, abs=1e-4)
+
+
+def test_a_segment_shorter_than_the_step_is_one_piece():
+    points, weights = resample([[0.0, 0.0], [0.004, 0.0], [0.004, 0.003]], step=0.01)
+    np.testing.assert_allclose(points, [[0.0, 0.0], [0.004, 0.0], [0.004, 0.003]])
+    np.testing.assert_allclose(weights, [0.002, 0.0035, 0.0015])
+
+
+def test_path_errors_name_the_path_and_the_bad_row():
+    bad = [[0.0, 0.0], [1.0, 0.0], [np.inf, 2.0], [3.0, 3.0]]
+    with pytest.raises(InputError, match=r"^path has a non-finite vertex \[inf, 2.0\] at row 2;"):
+        score_path(bad, quadratic_map)
+    with pytest.raises(InputError, match=r"^path has 1 point"):
+        score_path([[0.0, 0.0]], quadratic_map)
+
+
+def test_map_errors_name_the_number_of_points_and_the_quantity():
+    path = [[0.0, 0.0], [0.05, 0.0]]  # 6 nodes at step 0.01
+    with pytest.raises(InputError, match=r"shape \(6, 2\) for 6 points; expected \(6,\)"):
+        line_integral(path, lambda x: np.ones((np.atleast_2d(x).shape[0], 2)))
+    with pytest.raises(InputError, match=r"^traversability along the path has a negative"):
+        line_integral(path, lambda x: -np.ones(np.atleast_2d(x).shape[0]))
+
+
+# --- pfnav.markov: upwind_generator against a loop over the centres, face_outflow --------
+def reference_upwind_generator(basis, velocity, stencil):
+    """Dense generator built centre by centre from the rule of the docstring."""
+    p, n = basis.size, basis.dim
+    gen = np.zeros((p, p))
+    for k in range(p):
+        idx = np.array(np.unravel_index(k, basis.shape))
+        z = np.asarray(velocity[k], dtype=float) / np.asarray(basis.spacing)
+        moves = []
+        first = 0 if stencil == "axis" else 2
+        for i in range(first, n):
+            step = np.zeros(n, dtype=int)
+            step[i] = 1 if z[i] > 0 else -1
+            moves.append((step, abs(z[i])))
+        if stencil == "diagonal":
+            s = [1 if z[0] > 0 else -1, 1 if z[1] > 0 else -1]
+            diagonal_step = np.zeros(n, dtype=int)
+            diagonal_step[:2] = s
+            moves.append((diagonal_step, min(abs(z[0]), abs(z[1]))))
+            straight = np.zeros(n, dtype=int)
+            major = 0 if abs(z[0]) > abs(z[1]) else 1
+            straight[major] = s[major]
+            moves.append((straight, abs(abs(z[0]) - abs(z[1]))))
+        for step, rate in moves:
+            if rate == 0:
+                continue
+            gen[k, k] -= rate
+            target = idx + step
+            for i in basis.periodic:
+                target[i] %= basis.shape[i]
+            if all(0 <= target[i] < basis.shape[i] for i in range(n)):
+                gen[np.ravel_multi_index(tuple(target), basis.shape), k] += rate
+    return gen
+
+
+def plane_basis(periodic=()):
+    from pfnav.basis import GaussianRBFGrid
+    from pfnav.sets import Box
+
+    return GaussianRBFGrid(Box([0.0, -1.0], [2.0, 2.0], periodic=periodic), (5, 4))
+
+
+def car_basis():
+    from pfnav.basis import GaussianRBFGrid
+    from pfnav.sets import Box
+
+    return GaussianRBFGrid(Box([0.0, -1.0, -np.pi], [2.0, 2.0, np.pi], periodic=(2,)), (4, 5, 6))
+
+
+def mixed_velocities(basis, seed):
+    """Velocities of both signs, small (< 1 step/s) and large, exact zeros and exact ties
+    |z0| = |z1| of the two position components."""
+    rng = np.random.default_rng(seed)
+    v = rng.normal(scale=1.5, size=(basis.size, basis.dim)) * np.asarray(basis.spacing)
+    v[::7] *= 0.1
+    v[1::5, 0] = 0.0
+    v[2::6, 1] = 0.0
+    tie = np.arange(3, basis.size, 4)
+    v[tie, 1] = -v[tie, 0] / basis.spacing[0] * basis.spacing[1]
+    return v
+
+
+@pytest.mark.parametrize("stencil", ["axis", "diagonal"])
+@pytest.mark.parametrize("make_basis", [plane_basis, car_basis])
+def test_upwind_generator_equals_the_centre_by_centre_reference(make_basis, stencil):
+    from pfnav.markov import upwind_generator
+
+    basis = make_basis()
+    for seed in range(3):
+        v = mixed_velocities(basis, seed)
+        gen = upwind_generator(basis, v, stencil)
+        assert gen.shape == (basis.size, basis.size)
+        np.testing.assert_allclose(
+            gen.toarray(), reference_upwind_generator(basis, v, stencil), atol=1e-12
+        )
+        # the chain stores only moves: no zero rate off the diagonal
+        off = gen.tocoo()
+        assert np.all(off.data[off.row != off.col] > 0)
+
+
+def test_upwind_generator_wraps_a_periodic_position_coordinate_with_the_axis_stencil():
+    from pfnav.markov import upwind_generator
+
+    basis = plane_basis(periodic=(0,))
+    v = mixed_velocities(basis, 5)
+    gen = upwind_generator(basis, v, "axis")
+    np.testing.assert_allclose(
+        gen.toarray(), reference_upwind_generator(basis, v, "axis"), atol=1e-12
+    )
+
+
+def test_upwind_generator_defaults_to_the_diagonal_stencil():
+    from pfnav.markov import upwind_generator
+
+    basis = plane_basis()
+    v = mixed_velocities(basis, 1)
+    np.testing.assert_array_equal(
+        upwind_generator(basis, v).toarray(), upwind_generator(basis, v, "diagonal").toarray()
+    )
+
+
+@pytest.mark.parametrize("periodic", [(0,), (1,)])
+def test_diagonal_stencil_on_a_periodic_plane_is_rejected(periodic):
+    from pfnav.markov import upwind_generator
+
+    basis = plane_basis(periodic=periodic)
+    with pytest.raises(
+        InputError,
+        match=r"^stencil='diagonal' needs coordinates 0 and 1 to be the \(non-periodic\) position "
+        r"plane; expected stencil='axis' for this basis$",
+    ):
+        upwind_generator(basis, np.zeros((basis.size, 2)), "diagonal")
+
+
+def test_diagonal_stencil_on_a_line_is_rejected_and_bad_input_is_named():
+    from pfnav.basis import GaussianRBFGrid
+    from pfnav.markov import upwind_generator
+    from pfnav.sets import Box
+
+    line = GaussianRBFGrid(Box([0.0], [1.0]), (6,))
+    with pytest.raises(InputError, match=r"^stencil='diagonal' needs coordinates 0 and 1"):
+        upwind_generator(line, np.ones((6, 1)), "diagonal")
+    basis = plane_basis()
+    with pytest.raises(InputError, match=r"^velocity has shape \(20, 3\); expected \(20, 2\)$"):
+        upwind_generator(basis, np.zeros((20, 3)), "axis")
+    with pytest.raises(
+        InputError, match=r"^stencil='donor'; expected one of \('axis', 'diagonal'\)$"
+    ):
+        upwind_generator(basis, np.zeros((20, 2)), "donor")
+
+
+def test_face_outflow_of_an_analytic_generator():
+    from pfnav.markov import face_outflow
+
+    # column 0 conserves with round-off of a large rate, column 1 loses half its rate 2,
+    # column 2 conserves exactly, column 3 (not square-symmetric rows) loses all of rate 1
+    gen = sp.csr_matrix(
+        np.array(
+            [
+                [-100.0, 0.0, 0.0, 0.0],
+                [100.0 - 1e-12, -2.0, 3.0, 0.0],
+                [0.0, 1.0, -3.0, 0.0],
+                [0.0, 0.0, 0.0, -1.0],
+            ]
+        )
+    )
+    np.testing.assert_allclose(face_outflow(gen), [0.0, 1.0, 0.0, 1.0], rtol=0, atol=1e-15)
+
+
+def test_face_outflow_is_the_rate_through_the_faces_of_the_chain():
+    """A plane chain with uniform velocity +x: only the last column of centres leaks, at
+    the rate V / spacing."""
+    from pfnav.markov import face_outflow, upwind_generator
+
+    basis = plane_basis()
+    v = np.tile([0.3, 0.0], (basis.size, 1))
+    out = face_outflow(upwind_generator(basis, v, "axis")).reshape(basis.shape)
+    expected = np.zeros(basis.shape)
+    expected[-1, :] = 0.3 / basis.spacing[0]
+    np.testing.assert_allclose(out, expected, rtol=1e-12, atol=0)
+
+
+# --- pfnav.simulate: analytic closed loops ---------------------------------------------
+def _integrator_loop(feedback, x0, **kw):
+    from pfnav.dynamics import SingleIntegrator
+    from pfnav.sets import Box, Disc
+    from pfnav.simulate import simulate
+
+    args = dict(
+        domain=Box([-3, -3], [3, 3]),
+        target=Disc((0.0, 0.0), 0.1),
+        traversability=lambda x: np.sum(np.atleast_2d(x)[:, :2] ** 2, axis=1),
+        dt=0.01,
+        t_max=8.0,
+    )
+    args.update(kw)
+    return simulate(SingleIntegrator(), feedback, np.asarray(x0, dtype=float), **args)
+
+
+def test_rk4_on_a_linear_feedback_is_exact_and_the_metrics_are_its_integrals():
+    """u = -x: x(t) = x0 exp(-t) until |x| < 0.1. RK4 at dt = 0.01 is exact to ~1e-11;
+    every metric has a closed form on this trajectory, with b(x) = |x|^2."""
+    x0 = np.array([[2.0, 1.0], [1.0, -2.5], [-0.5, 0.2]])
+    res = _integrator_loop(lambda x: -x, x0)
+    dt = 0.01
+    r0 = np.linalg.norm(x0, axis=1)
+    t_hit = np.log(r0 / 0.1)
+    steps = np.ceil(t_hit / dt - 1e-9).astype(int)  # first sample inside the target
+    m = res.metrics
+    assert m["reached"].tolist() == [True, True, True]
+    assert not m["left_domain"].any() and not m["collided"].any()
+    np.testing.assert_allclose(m["time"], steps * dt, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(res.t[:5], dt * np.arange(5))
+    for i in range(3):
+        k = steps[i]
+        t = dt * np.arange(k + 1)
+        exact = x0[i] * np.exp(-t)[:, None]
+        np.testing.assert_allclose(res.states[i, : k + 1], exact, rtol=0, atol=1e-9)
+        assert np.isnan(res.states[i, k + 1 :]).all() and np.isnan(res.controls[i, k:]).all()
+        np.testing.assert_allclose(res.controls[i, :k], -exact[:-1], rtol=0, atol=1e-9)
+        r_end = r0[i] * np.exp(-t[-1])
+        assert m["path_length"][i] == pytest.approx(r0[i] - r_end, rel=1e-9)
+        # trapezoid rules of int b dt and int b ds, and the rectangle rule of the energy
+        b = (r0[i] * np.exp(-t)) ** 2
+        assert m["int_b_dt"][i] == pytest.approx(np.sum(b[1:] + b[:-1]) * dt / 2, rel=1e-8)
+        assert m["int_b_dt"][i] == pytest.approx(
+            r0[i] ** 2 * (1 - np.exp(-2 * t[-1])) / 2, rel=1e-4
+        )
+        assert m["int_b_ds"][i] == pytest.approx((r0[i] ** 3 - r_end**3) / 3, rel=1e-4)
+        assert m["energy"][i] == pytest.approx(np.sum(b[:-1]) * dt, rel=1e-8)
+        assert m["max_abs_u"][i] == pytest.approx(np.abs(x0[i]).max(), rel=1e-12)
+    assert np.isnan(m["max_curvature"]).all()  # a single integrator has no curvature
+
+
+def test_leaving_the_domain_and_starting_in_the_target_stop_the_trajectory():
+    """u = (1, 0): from x1 = 2.5 the state leaves X = [-3, 3]^2 after 0.5 s; a start in
+    the target has reached at t = 0 with zero metrics; a start that neither reaches nor
+    leaves runs to t_max."""
+    x0 = [[2.5, 1.0], [0.05, 0.0], [-2.9, 2.0]]
+    res = _integrator_loop(
+        lambda x: np.tile([1.0, 0.0], (len(x), 1)) * (x[:, :1] > -2.95), x0, t_max=2.0
+    )
+    m = res.metrics
+    assert m["reached"].tolist() == [False, True, False]
+    assert m["left_domain"].tolist() == [True, False, False]
+    assert m["time"][0] == pytest.approx(0.51, abs=1e-9)  # x1 = 3.01 > 3 at the 51st step
+    assert m["time"][1] == 0.0 and m["path_length"][1] == 0.0 and m["max_abs_u"][1] == 0.0
+    assert m["energy"][1] == 0.0 and np.isnan(res.controls[1]).all()
+    assert m["time"][2] == pytest.approx(2.0, abs=1e-9)
+    s = res.summary()
+    assert (s["n_trajectories"], s["n_reached"], s["n_left_domain"], s["n_collided"]) == (
+        3,
+        1,
+        1,
+        0,
+    )
+    assert s["max_abs_u"] == 1.0
+    assert s["mean_time"] == pytest.approx(m["time"].mean())
+    assert s["traversability_simulated"] == pytest.approx(m["int_b_dt"].mean())
+    assert s["traversability_simulated_sem"] == pytest.approx(
+        m["int_b_dt"].std(ddof=1) / np.sqrt(3)
+    )
+    assert s["mean_path_length"] == pytest.approx(m["path_length"].mean())
+    assert s["mean_int_b_ds"] == pytest.approx(m["int_b_ds"].mean())
+    assert s["mean_energy"] == pytest.approx(m["energy"].mean())
+    one = _integrator_loop(lambda x: -x, [[1.0, 1.0]]).summary()
+    assert one["traversability_simulated_sem"] == 0.0
+
+
+def test_process_noise_is_euler_maruyama_with_one_draw_per_trajectory_and_step():
+    """u = 0 and noise s: x_k = x_0 + s sqrt(dt) sum of the first k draws of row i of a
+    (N, n) standard normal per step, whichever trajectories are still running."""
+    s, dt, seed = np.array([0.3, 0.1]), 0.01, 7
+    x0 = np.array([[0.0, 0.0], [1.0, -1.0]])  # the first starts in the target: stops at once
+    res = _integrator_loop(
+        lambda x: np.zeros_like(x), x0, dt=dt, t_max=0.5, noise=s, noise_seed=seed
+    )
+    rng = np.random.default_rng(seed)
+    draws = np.stack([rng.standard_normal((2, 2)) for _ in range(50)])  # (K, N, n)
+    expected = x0[1] + s * np.sqrt(dt) * np.cumsum(draws[:, 1], axis=0)
+    np.testing.assert_allclose(res.states[1, 1:51], expected, rtol=0, atol=1e-12)
+    assert res.metrics["time"].tolist() == [0.0, pytest.approx(0.5)]
+
+
+def test_dubins_heading_wraps_and_curvature_is_the_turn_rate_over_the_speed():
+    from pfnav.dynamics import DubinsCar
+    from pfnav.sets import Box, Disc
+    from pfnav.simulate import simulate
+
+    res = simulate(
+        DubinsCar(),
+        lambda x: np.tile([1.0, 2.0], (len(x), 1)),  # a circle of radius 0.5, 2 rad/s
+        np.array([[0.0, 0.0, 3.0]]),
+        domain=Box([-3, -3, -np.pi], [3, 3, np.pi], periodic=(2,)),
+        target=Disc((2.5, 2.5), 0.1),
+        traversability=lambda x: np.ones(len(x)),
+        dt=0.01,
+        t_max=2.0,
+    )
+    th = res.states[0, :, 2]
+    assert np.all((th >= -np.pi) & (th < np.pi))
+    exact = (3.0 + 2.0 * res.t + np.pi) % (2 * np.pi) - np.pi
+    np.testing.assert_allclose(th, exact, atol=1e-9)
+    assert res.metrics["max_curvature"][0] == pytest.approx(2.0)
+    assert res.metrics["path_length"][0] == pytest.approx(2.0, rel=1e-4)
+
+
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        ({"dt": 0.0}, r"^dt=0\.0, t_max=8\.0; expected 0 < dt < t_max$"),
+        ({"t_max": 0.01}, r"^dt=0\.01, t_max=0\.01; expected 0 < dt < t_max$"),
+        ({"noise": 0.1}, r"^noise=0\.1 with noise_seed=None; expected an integer seed"),
+        ({"noise": 0.1, "noise_seed": 1.5}, r"noise_seed=1\.5; expected an integer seed"),
+    ],
+)
+def test_bad_simulation_settings_are_named(kw, match):
+    with pytest.raises(InputError, match=match):
+        _integrator_loop(lambda x: -x, [[1.0, 1.0]], **kw)
+
+
+def test_a_start_in_an_obstacle_is_named():
+    from pfnav.sets import Disc
+
+    with pytest.raises(
+        InputError,
+        match=r"^start \[1\.0, 1\.0\] lies inside the obstacle centred at \[1\.0, 0\.5\] with "
+        r"radius 0\.6; expected a free start$",
+    ):
+        _integrator_loop(lambda x: -x, [[2.0, 2.0], [1.0, 1.0]], obstacles=(Disc((1.0, 0.5), 0.6),))
+
+
+# --- pfnav.feedback: u = Psi w / Psi v ---------------------------------------------------
+def _feedback_case(form):
+    from pfnav.basis import GaussianRBFGrid
+    from pfnav.feedback import DensityFeedback
+    from pfnav.sets import Box
+
+    basis = GaussianRBFGrid(Box([0.0, 0.0], [1.0, 1.0]), (4, 3))
+    rng = np.random.default_rng(2)
+    v = rng.uniform(0.5, 2.0, basis.size)
+    v[3] = 0.0
+    w = rng.normal(size=(2, basis.size))
+    return basis, v, w, DensityFeedback(basis, v, w, form=form)
+
+
+def test_ratio_feedback_is_the_ratio_of_the_expansions_and_zero_where_undefined():
+    basis, v, w, fb = _feedback_case("ratio")
+    x = np.array([[0.1, 0.2], [0.5, 0.5], [0.9, 0.95], [40.0, 40.0], [-50.0, 3.0]])
+    psi = (
+        basis.evaluate(x).toarray() if hasattr(basis.evaluate(x), "toarray") else basis.evaluate(x)
+    )
+    den = psi @ v
+    assert np.all(den[:3] > 0) and np.all(den[3:] == 0)  # beyond every cut-off
+    u = fb(x)
+    assert u.shape == (5, 2)
+    np.testing.assert_allclose(u[:3], (psi[:3] @ w.T) / den[:3, None], rtol=1e-12)
+    assert np.all(u[3:] == 0.0)
+    assert fb.n_undefined == 2
+    fb(x[:1])
+    assert fb.n_undefined == 2  # counts only undefined evaluations
+    np.testing.assert_allclose(fb.density(x), den, rtol=1e-12)
+    assert fb.control_dim == 2 and fb.form == "ratio"
+
+
+def test_coefficient_feedback_sums_the_gains_with_zero_gain_where_v_is_zero():
+    basis, v, w, fb = _feedback_case("coefficient")
+    x = np.array([[0.1, 0.2], [0.34, 0.0], [0.9, 0.95]])
+    psi = basis.evaluate(x)
+    psi = psi.toarray() if hasattr(psi, "toarray") else psi
+    gain = w / np.where(v > 0, v, 1.0)
+    gain[:, 3] = 0.0
+    np.testing.assert_allclose(fb(x), psi @ gain.T, rtol=1e-12)
+    # a v_k below 1e-12 of max v counts as zero, one above does not
+    v2 = v.copy()
+    v2[5] = 1e-13 * v.max()
+    v2[6] = 1e-11 * v.max()
+    from pfnav.feedback import DensityFeedback
+
+    fb2 = DensityFeedback(basis, v2, w, form="coefficient")
+    g2 = fb2(np.array(basis.centres))
+    psi_c = basis.evaluate(np.array(basis.centres))
+    psi_c = psi_c.toarray() if hasattr(psi_c, "toarray") else psi_c
+    gain2 = np.where(v2 > 1e-12 * v2.max(), w / np.where(v2 > 0, v2, 1.0), 0.0)
+    np.testing.assert_allclose(g2, psi_c @ gain2.T, rtol=1e-10)
+
+
+def test_bad_feedback_input_is_named():
+    from pfnav.feedback import DensityFeedback
+
+    basis, v, w, _ = _feedback_case("ratio")
+    with pytest.raises(
+        InputError, match=r"^feedback form 'inverse'; expected one of \('ratio', 'coefficient'\)$"
+    ):
+        DensityFeedback(basis, v, w, form="inverse")
+    with pytest.raises(
+        InputError, match=r"^v has shape \(11,\) and w \(2, 12\); expected \(12,\) and \(m, 12\)$"
+    ):
+        DensityFeedback(basis, v[:-1], w)
+    with pytest.raises(InputError, match=r"^v has shape \(12,\) and w \(2, 11\); expected"):
+        DensityFeedback(basis, v, w[:, :-1])
