@@ -57,7 +57,7 @@ fi
 
 names_given=""
 if [ -n "${MUTATION_NAMES_FILE:-}" ]; then  # read before the scratch folder is replaced
-    names_given="$(awk '{print $1}' "$MUTATION_NAMES_FILE" | tr -d ':')"
+    names_given="$(grep -v ': killed' "$MUTATION_NAMES_FILE" | awk '{print $1}' | tr -d ':')"
 fi
 rm -rf "$work"
 mkdir -p "$work"
