@@ -61,7 +61,7 @@ def read_json(path):
 
 def save_model_npz(path, arrays: dict, matrices: dict, diagnostics: dict) -> None:
     """Atomically save dense ``arrays``, sparse ``matrices`` (as CSR parts ``<key>_data``,
-    ``<key>_indices``, ``<key>_indptr``) and scalar ``diagnostics`` (as ``diag_<key>``)."""
+    ``<key>_indices``, ``<key>_indptr``) and ``diagnostics`` (numbers or lists of numbers, as ``diag_<key>``)."""
     out = dict(arrays)
     for key, mat in matrices.items():
         mat = mat.tocsr()
@@ -80,4 +80,9 @@ def load_sparse(f, key: str, shape) -> sp.csr_matrix:
 
 
 def load_diagnostics(f) -> dict:
-    return {k[5:]: f[k].item() for k in f.files if k.startswith("diag_")}
+    # a diagnostic may be a list (e.g. the logged chain's median_diffusion): keep its shape
+    return {
+        k[5:]: f[k].item() if f[k].ndim == 0 else f[k].tolist()
+        for k in f.files
+        if k.startswith("diag_")
+    }

@@ -305,3 +305,31 @@ def test_chain_with_learned_diffusion():
     assert abs(noisy.drift - plain.drift - diffusion_generator(basis, d)).max() < 1e-12
     np.testing.assert_allclose(noisy.diagnostics["median_diffusion"], 0.045, rtol=0.1)
     assert noisy.diagnostics["min_offdiagonal"] >= 0
+
+
+def test_logged_chain_with_diffusion_round_trips_through_the_registry(tmp_path):
+    """The model the logged-drive stage saves (an upwind chain learnt from transitions,
+    with diffusion) loads back unchanged, diagnostics included."""
+    from pfnav.backends import load_model
+    from pfnav.experiments.dubins_logged import upwind_from_transitions
+
+    box = Box([-3, -3], [3, 3])
+    data = generate_snapshots(SingleIntegrator(), box, 8000, 0.01, 4, noise=0.3)
+    basis = GaussianRBFGrid(box, (6, 6))
+    model, _ = upwind_from_transitions(
+        basis, Transitions.from_snapshots(data), 1.0, stencil="axis", diffusion=True
+    )
+    model.save(tmp_path / "logged.npz")
+    back = load_model(tmp_path / "logged.npz")
+    assert type(back) is type(model) and back.method == model.method and back.dt == model.dt
+    assert np.array_equal(back.velocities, model.velocities)
+    for a, b in zip(
+        (back.drift, *back.forward, *back.backward),
+        (model.drift, *model.forward, *model.backward),
+        strict=True,
+    ):
+        assert (a != b).nnz == 0
+    import json
+
+    assert back.diagnostics == json.loads(json.dumps(model.diagnostics))
+    assert back.diagnostics["median_diffusion"] == model.diagnostics["median_diffusion"]
