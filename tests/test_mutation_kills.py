@@ -636,3 +636,106 @@ def test_read_solution_maps_the_block_values_onto_the_full_basis(program_case):
     assert not none.success and np.isnan(none.objective) and none.liouville_residual == np.inf
     assert np.isnan(none.collision_mass) and np.isnan(none.leak_mass)
     assert not none.v.any() and not none.w.any()
+
+
+# --- pfnav.simulate: second round (survivors of the first kill tests) ----------------------
+def test_metrics_columns_dtypes_and_shapes_are_the_documented_ones():
+    import time
+
+    t0 = time.perf_counter()
+    res = _integrator_loop(lambda x: -x, [[1.0, 1.0], [2.9, 0.0]], t_max=1.0)
+    assert 0 < res.seconds <= time.perf_counter() - t0  # the run's own duration
+    assert list(res.metrics.columns) == [
+        "reached",
+        "collided",
+        "left_domain",
+        "time",
+        "path_length",
+        "int_b_dt",
+        "int_b_ds",
+        "energy",
+        "max_abs_u",
+        "max_curvature",
+    ]
+    for col in ("reached", "collided", "left_domain"):
+        assert res.metrics[col].dtype == bool, col
+    k = len(res.t)
+    assert res.t[-1] == pytest.approx(1.0) and k == 101
+    assert res.states.shape == (2, k, 2) and res.controls.shape == (2, k, 2)
+    # two trajectories: the standard error uses both
+    m = res.metrics
+    assert res.summary()["traversability_simulated_sem"] == pytest.approx(
+        m["int_b_dt"].std(ddof=1) / np.sqrt(2)
+    )
+    assert res.summary()["traversability_simulated_sem"] > 0
+
+
+def test_the_default_step_and_horizon_and_no_progress_bar(capsys):
+    from pfnav.dynamics import SingleIntegrator
+    from pfnav.sets import Box, Disc
+    from pfnav.simulate import simulate
+
+    res = simulate(
+        SingleIntegrator(),
+        lambda x: np.zeros_like(x),
+        np.array([[0.0, 0.0]]),  # in the target: nothing to integrate
+        domain=Box([-1, -1], [1, 1]),
+        target=Disc((0.0, 0.0), 0.5),
+        traversability=lambda x: np.ones(len(x)),
+    )
+    np.testing.assert_allclose(res.t, 0.01 * np.arange(3001))
+    assert capsys.readouterr().err == ""
+
+
+def test_a_collision_with_any_of_several_obstacles_counts():
+    """The path along x2 = 0 crosses the first obstacle, not the last one."""
+    from pfnav.sets import Disc
+
+    res = _integrator_loop(
+        lambda x: np.tile([1.0, 0.0], (len(x), 1)),
+        [[-2.5, 0.0]],
+        target=Disc((2.5, 0.0), 0.3),
+        obstacles=(Disc((-1.0, 0.0), 0.3), Disc((0.0, 2.0), 0.3)),
+        t_max=6.0,
+    )
+    assert res.metrics["collided"].tolist() == [True]
+
+
+def test_one_step_trajectories_have_their_control_metrics():
+    """A start one step from the target: max |u| and (Dubins) the curvature of that step;
+    a Dubins start in the target has no curvature (NaN)."""
+    from pfnav.dynamics import DubinsCar
+    from pfnav.sets import Box, Disc
+    from pfnav.simulate import simulate
+
+    res = _integrator_loop(lambda x: np.tile([0.5, 0.0], (len(x), 1)), [[-0.104, 0.0]])
+    assert res.metrics["time"][0] == pytest.approx(0.01)
+    assert res.metrics["max_abs_u"][0] == 0.5
+    car = simulate(
+        DubinsCar(),
+        lambda x: np.tile([1.0, 0.5], (len(x), 1)),
+        np.array([[-0.205, 0.0, 0.0], [0.0, 0.0, 0.0]]),
+        domain=Box([-3, -3, -np.pi], [3, 3, np.pi], periodic=(2,)),
+        target=Disc((0.0, 0.0), 0.2),
+        traversability=lambda x: np.ones(len(x)),
+        dt=0.01,
+        t_max=1.0,
+    )
+    assert car.metrics["time"].tolist() == [pytest.approx(0.01), 0.0]
+    assert car.metrics["max_curvature"][0] == pytest.approx(0.5)
+    assert np.isnan(car.metrics["max_curvature"][1])
+
+
+def test_start_and_noise_errors_name_the_start_and_the_simulation_noise():
+    from pfnav.sets import Disc
+
+    with pytest.raises(InputError, match=r"^start has shape \(3,\); expected \(N, 2\)"):
+        _integrator_loop(lambda x: -x, [1.0, 1.0, 1.0])
+    with pytest.raises(InputError, match=r"^start \[4\.0, 0\.0\] lies outside the domain"):
+        _integrator_loop(lambda x: -x, [[4.0, 0.0]])
+    with pytest.raises(InputError, match=r"^simulation noise=-0\.1; expected a number >= 0"):
+        _integrator_loop(lambda x: -x, [[1.0, 1.0]], noise=-0.1, noise_seed=1)
+    with pytest.raises(InputError, match=r"expected an integer seed for the noise draws$"):
+        _integrator_loop(lambda x: -x, [[1.0, 1.0]], noise=0.1)
+    with pytest.raises(InputError, match=r"^start \[1\.234568, 1\.25\] lies inside the obstacle"):
+        _integrator_loop(lambda x: -x, [[1.2345678, 1.25]], obstacles=(Disc((1.2, 1.2), 0.3),))
