@@ -739,3 +739,35 @@ def test_start_and_noise_errors_name_the_start_and_the_simulation_noise():
         _integrator_loop(lambda x: -x, [[1.0, 1.0]], noise=0.1)
     with pytest.raises(InputError, match=r"^start \[1\.234568, 1\.25\] lies inside the obstacle"):
         _integrator_loop(lambda x: -x, [[1.2345678, 1.25]], obstacles=(Disc((1.2, 1.2), 0.3),))
+
+
+def test_feedback_at_small_densities_and_the_coefficient_threshold_scale_with_v():
+    """den = Psi v below 1 is still a density (u is the ratio there); the coefficient form's
+    'v_k = 0' threshold is relative to max v; zero v_k warn about nothing."""
+    import warnings
+
+    from pfnav.feedback import DensityFeedback
+
+    basis, v, w, _ = _feedback_case("ratio")
+    small = 1e-3 * v
+    fb = DensityFeedback(basis, small, w)
+    x = np.array([[0.1, 0.2], [0.5, 0.5]])
+    psi = basis.evaluate(x)
+    psi = psi.toarray() if hasattr(psi, "toarray") else psi
+    assert np.all(psi @ small < 1)
+    np.testing.assert_allclose(fb(x), (psi @ w.T) / (psi @ small)[:, None], rtol=1e-12)
+    big = 1e3 * v / v.max()  # max v = 1000: the threshold is 1e-9
+    big[5] = 1e-10  # below it: gain 0
+    w0 = w.copy()
+    w0[:, 3] = 0.0  # v_3 = 0 with w_3 = 0 (0/0) and v_3 = 0 elsewhere (w/0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        coef = DensityFeedback(basis, big, w0, form="coefficient")
+        centres = np.array(basis.centres)
+        pc = basis.evaluate(centres)
+        pc = pc.toarray() if hasattr(pc, "toarray") else pc
+        gain = np.where(big > 1e-9, w0 / np.where(big > 0, big, 1.0), 0.0)
+        np.testing.assert_allclose(coef(centres), pc @ gain.T, rtol=1e-10)
+        zero_v = v.copy()
+        zero_v[[3, 7]] = 0.0
+        DensityFeedback(basis, zero_v, w0, form="coefficient")
