@@ -561,8 +561,11 @@ def test_enforce_pointwise_clips_onto_the_bound_and_the_curvature_cone():
     bound = SimpleNamespace(curvature=None, control_bound=np.array([1.0, 0.5]))
     got = enforce_pointwise(bound, v, w)
     np.testing.assert_allclose(
-        got, [[0.5, -2.0 * r, 1.0 * r, 0.0], [0.5 * r, 1.0 * r, -0.5 * r, 0.0]]
+        got, [[0.5, -2.0 * r, 1.0 * r, 0.0], [0.5 * r, 1.0 * r, -0.5 * r, 0.0]], rtol=1e-14
     )
+    # the clip lands strictly inside |w_j| <= L_j v wherever it acts: the guarantee is exact
+    assert np.all(np.abs(got) <= bound.control_bound[:, None] * v[None, :])
+    assert np.abs(got[0, 1]) < 2.0 and np.abs(got[1, 0]) < 0.5
     assert w[0, 1] == -3.0  # the input is not changed
     cone = SimpleNamespace(curvature=2.0, control_bound=None)
     got = enforce_pointwise(cone, v, w)
