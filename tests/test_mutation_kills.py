@@ -1,0 +1,776 @@
+"""Tests written to kill the survivors of the mutation run (docs/mutation.md).
+
+Each test names the module it guards; every one is an analytic case or checks a message
+that a user reads (the key, the row, the count), so a one-line change of the code makes it
+fail. ``tools/run_mutation.sh MODULE`` reruns the mutation analysis with them.
+"""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from pfnav.errors import InputError
+from pfnav.path_metrics import line_integral, resample, score_path
+
+
+# --- pfnav.path_metrics ------------------------------------------------------------------
+def quadratic_map(x):
+    """b(x) = x1^2: not affine, so the trapezoid rule's result depends on the step."""
+    return np.atleast_2d(x)[:, 0] ** 2
+
+
+def test_score_path_uses_its_step_and_counts_vertices():
+    path = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+    coarse = score_path(path, quadratic_map, step=0.5)
+    # trapezoid on [0, 1] with h = 0.5 of x^2: (0 + 2 * 0.25 + 1) * 0.5 / 2 = 0.375, then
+    # b = 1 along the vertical unit segment
+    assert coarse.cost == pytest.approx(0.375 + 1.0, abs=1e-12)
+    assert coarse.step == 0.5
+    assert coarse.n_vertices == 3
+    fine = score_path(path, quadratic_map)
+    assert fine.cost == pytest.approx(1.0 / 3.0 + 1.0, abs=1e-4)
+
+
+def test_a_segment_shorter_than_the_step_is_one_piece():
+    points, weights = resample([[0.0, 0.0], [0.004, 0.0], [0.004, 0.003]], step=0.01)
+    np.testing.assert_allclose(points, [[0.0, 0.0], [0.004, 0.0], [0.004, 0.003]])
+    np.testing.assert_allclose(weights, [0.002, 0.0035, 0.0015])
+
+
+def test_path_errors_name_the_path_and_the_bad_row():
+    bad = [[0.0, 0.0], [1.0, 0.0], [np.inf, 2.0], [3.0, 3.0]]
+    with pytest.raises(InputError, match=r"^path has a non-finite vertex \[inf, 2.0\] at row 2;"):
+        score_path(bad, quadratic_map)
+    with pytest.raises(InputError, match=r"^path has 1 point"):
+        score_path([[0.0, 0.0]], quadratic_map)
+
+
+def test_map_errors_name_the_number_of_points_and_the_quantity():
+    path = [[0.0, 0.0], [0.05, 0.0]]  # 6 nodes at step 0.01
+    with pytest.raises(InputError, match=r"shape \(6, 2\) for 6 points; expected \(6,\)"):
+        line_integral(path, lambda x: np.ones((np.atleast_2d(x).shape[0], 2)))
+    with pytest.raises(InputError, match=r"^traversability along the path has a negative"):
+        line_integral(path, lambda x: -np.ones(np.atleast_2d(x).shape[0]))
+
+
+# --- pfnav.markov: upwind_generator against a loop over the centres, face_outflow --------
+def reference_upwind_generator(basis, velocity, stencil):
+    """Dense generator built centre by centre from the rule of the docstring."""
+    p, n = basis.size, basis.dim
+    gen = np.zeros((p, p))
+    for k in range(p):
+        idx = np.array(np.unravel_index(k, basis.shape))
+        z = np.asarray(velocity[k], dtype=float) / np.asarray(basis.spacing)
+        moves = []
+        first = 0 if stencil == "axis" else 2
+        for i in range(first, n):
+            step = np.zeros(n, dtype=int)
+            step[i] = 1 if z[i] > 0 else -1
+            moves.append((step, abs(z[i])))
+        if stencil == "diagonal":
+            s = [1 if z[0] > 0 else -1, 1 if z[1] > 0 else -1]
+            diagonal_step = np.zeros(n, dtype=int)
+            diagonal_step[:2] = s
+            moves.append((diagonal_step, min(abs(z[0]), abs(z[1]))))
+            straight = np.zeros(n, dtype=int)
+            major = 0 if abs(z[0]) > abs(z[1]) else 1
+            straight[major] = s[major]
+            moves.append((straight, abs(abs(z[0]) - abs(z[1]))))
+        for step, rate in moves:
+            if rate == 0:
+                continue
+            gen[k, k] -= rate
+            target = idx + step
+            for i in basis.periodic:
+                target[i] %= basis.shape[i]
+            if all(0 <= target[i] < basis.shape[i] for i in range(n)):
+                gen[np.ravel_multi_index(tuple(target), basis.shape), k] += rate
+    return gen
+
+
+def plane_basis(periodic=()):
+    from pfnav.basis import GaussianRBFGrid
+    from pfnav.sets import Box
+
+    return GaussianRBFGrid(Box([0.0, -1.0], [2.0, 2.0], periodic=periodic), (5, 4))
+
+
+def car_basis():
+    from pfnav.basis import GaussianRBFGrid
+    from pfnav.sets import Box
+
+    return GaussianRBFGrid(Box([0.0, -1.0, -np.pi], [2.0, 2.0, np.pi], periodic=(2,)), (4, 5, 6))
+
+
+def mixed_velocities(basis, seed):
+    """Velocities of both signs, small (< 1 step/s) and large, exact zeros and exact ties
+    |z0| = |z1| of the two position components."""
+    rng = np.random.default_rng(seed)
+    v = rng.normal(scale=1.5, size=(basis.size, basis.dim)) * np.asarray(basis.spacing)
+    v[::7] *= 0.1
+    v[1::5, 0] = 0.0
+    v[2::6, 1] = 0.0
+    tie = np.arange(3, basis.size, 4)
+    v[tie, 1] = -v[tie, 0] / basis.spacing[0] * basis.spacing[1]
+    return v
+
+
+@pytest.mark.parametrize("stencil", ["axis", "diagonal"])
+@pytest.mark.parametrize("make_basis", [plane_basis, car_basis])
+def test_upwind_generator_equals_the_centre_by_centre_reference(make_basis, stencil):
+    from pfnav.markov import upwind_generator
+
+    basis = make_basis()
+    for seed in range(3):
+        v = mixed_velocities(basis, seed)
+        gen = upwind_generator(basis, v, stencil)
+        assert gen.shape == (basis.size, basis.size)
+        np.testing.assert_allclose(
+            gen.toarray(), reference_upwind_generator(basis, v, stencil), atol=1e-12
+        )
+        # the chain stores only moves: no zero rate off the diagonal
+        off = gen.tocoo()
+        assert np.all(off.data[off.row != off.col] > 0)
+
+
+def test_upwind_generator_wraps_a_periodic_position_coordinate_with_the_axis_stencil():
+    from pfnav.markov import upwind_generator
+
+    basis = plane_basis(periodic=(0,))
+    v = mixed_velocities(basis, 5)
+    gen = upwind_generator(basis, v, "axis")
+    np.testing.assert_allclose(
+        gen.toarray(), reference_upwind_generator(basis, v, "axis"), atol=1e-12
+    )
+
+
+def test_upwind_generator_defaults_to_the_diagonal_stencil():
+    from pfnav.markov import upwind_generator
+
+    basis = plane_basis()
+    v = mixed_velocities(basis, 1)
+    np.testing.assert_array_equal(
+        upwind_generator(basis, v).toarray(), upwind_generator(basis, v, "diagonal").toarray()
+    )
+
+
+@pytest.mark.parametrize("periodic", [(0,), (1,)])
+def test_diagonal_stencil_on_a_periodic_plane_is_rejected(periodic):
+    from pfnav.markov import upwind_generator
+
+    basis = plane_basis(periodic=periodic)
+    with pytest.raises(
+        InputError,
+        match=r"^stencil='diagonal' needs coordinates 0 and 1 to be the \(non-periodic\) position "
+        r"plane; expected stencil='axis' for this basis$",
+    ):
+        upwind_generator(basis, np.zeros((basis.size, 2)), "diagonal")
+
+
+def test_diagonal_stencil_on_a_line_is_rejected_and_bad_input_is_named():
+    from pfnav.basis import GaussianRBFGrid
+    from pfnav.markov import upwind_generator
+    from pfnav.sets import Box
+
+    line = GaussianRBFGrid(Box([0.0], [1.0]), (6,))
+    with pytest.raises(InputError, match=r"^stencil='diagonal' needs coordinates 0 and 1"):
+        upwind_generator(line, np.ones((6, 1)), "diagonal")
+    basis = plane_basis()
+    with pytest.raises(InputError, match=r"^velocity has shape \(20, 3\); expected \(20, 2\)$"):
+        upwind_generator(basis, np.zeros((20, 3)), "axis")
+    with pytest.raises(
+        InputError, match=r"^stencil='donor'; expected one of \('axis', 'diagonal'\)$"
+    ):
+        upwind_generator(basis, np.zeros((20, 2)), "donor")
+
+
+def test_face_outflow_of_an_analytic_generator():
+    from pfnav.markov import face_outflow
+
+    # column 0 conserves with round-off of a large rate, column 1 loses half its rate 2,
+    # column 2 conserves exactly, column 3 (not square-symmetric rows) loses all of rate 1
+    gen = sp.csr_matrix(
+        np.array(
+            [
+                [-100.0, 0.0, 0.0, 0.0],
+                [100.0 - 1e-12, -2.0, 3.0, 0.0],
+                [0.0, 1.0, -3.0, 0.0],
+                [0.0, 0.0, 0.0, -1.0],
+            ]
+        )
+    )
+    np.testing.assert_allclose(face_outflow(gen), [0.0, 1.0, 0.0, 1.0], rtol=0, atol=1e-15)
+
+
+def test_face_outflow_is_the_rate_through_the_faces_of_the_chain():
+    """A plane chain with uniform velocity +x: only the last column of centres leaks, at
+    the rate V / spacing."""
+    from pfnav.markov import face_outflow, upwind_generator
+
+    basis = plane_basis()
+    v = np.tile([0.3, 0.0], (basis.size, 1))
+    out = face_outflow(upwind_generator(basis, v, "axis")).reshape(basis.shape)
+    expected = np.zeros(basis.shape)
+    expected[-1, :] = 0.3 / basis.spacing[0]
+    np.testing.assert_allclose(out, expected, rtol=1e-12, atol=0)
+
+
+# --- pfnav.simulate: analytic closed loops ---------------------------------------------
+def _integrator_loop(feedback, x0, **kw):
+    from pfnav.dynamics import SingleIntegrator
+    from pfnav.sets import Box, Disc
+    from pfnav.simulate import simulate
+
+    args = dict(
+        domain=Box([-3, -3], [3, 3]),
+        target=Disc((0.0, 0.0), 0.1),
+        traversability=lambda x: np.sum(np.atleast_2d(x)[:, :2] ** 2, axis=1),
+        dt=0.01,
+        t_max=8.0,
+    )
+    args.update(kw)
+    return simulate(SingleIntegrator(), feedback, np.asarray(x0, dtype=float), **args)
+
+
+def test_rk4_on_a_linear_feedback_is_exact_and_the_metrics_are_its_integrals():
+    """u = -x: x(t) = x0 exp(-t) until |x| < 0.1. RK4 at dt = 0.01 is exact to ~1e-11;
+    every metric has a closed form on this trajectory, with b(x) = |x|^2."""
+    x0 = np.array([[2.0, 1.0], [1.0, -2.5], [-0.5, 0.2]])
+    res = _integrator_loop(lambda x: -x, x0)
+    dt = 0.01
+    r0 = np.linalg.norm(x0, axis=1)
+    t_hit = np.log(r0 / 0.1)
+    steps = np.ceil(t_hit / dt - 1e-9).astype(int)  # first sample inside the target
+    m = res.metrics
+    assert m["reached"].tolist() == [True, True, True]
+    assert not m["left_domain"].any() and not m["collided"].any()
+    np.testing.assert_allclose(m["time"], steps * dt, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(res.t[:5], dt * np.arange(5))
+    for i in range(3):
+        k = steps[i]
+        t = dt * np.arange(k + 1)
+        exact = x0[i] * np.exp(-t)[:, None]
+        np.testing.assert_allclose(res.states[i, : k + 1], exact, rtol=0, atol=1e-9)
+        assert np.isnan(res.states[i, k + 1 :]).all() and np.isnan(res.controls[i, k:]).all()
+        np.testing.assert_allclose(res.controls[i, :k], -exact[:-1], rtol=0, atol=1e-9)
+        r_end = r0[i] * np.exp(-t[-1])
+        assert m["path_length"][i] == pytest.approx(r0[i] - r_end, rel=1e-9)
+        # trapezoid rules of int b dt and int b ds, and the rectangle rule of the energy
+        b = (r0[i] * np.exp(-t)) ** 2
+        assert m["int_b_dt"][i] == pytest.approx(np.sum(b[1:] + b[:-1]) * dt / 2, rel=1e-8)
+        assert m["int_b_dt"][i] == pytest.approx(
+            r0[i] ** 2 * (1 - np.exp(-2 * t[-1])) / 2, rel=1e-4
+        )
+        assert m["int_b_ds"][i] == pytest.approx((r0[i] ** 3 - r_end**3) / 3, rel=1e-4)
+        assert m["energy"][i] == pytest.approx(np.sum(b[:-1]) * dt, rel=1e-8)
+        assert m["max_abs_u"][i] == pytest.approx(np.abs(x0[i]).max(), rel=1e-12)
+    assert np.isnan(m["max_curvature"]).all()  # a single integrator has no curvature
+
+
+def test_leaving_the_domain_and_starting_in_the_target_stop_the_trajectory():
+    """u = (1, 0): from x1 = 2.5 the state leaves X = [-3, 3]^2 after 0.5 s; a start in
+    the target has reached at t = 0 with zero metrics; a start that neither reaches nor
+    leaves runs to t_max."""
+    x0 = [[2.5, 1.0], [0.05, 0.0], [-2.9, 2.0]]
+    res = _integrator_loop(
+        lambda x: np.tile([1.0, 0.0], (len(x), 1)) * (x[:, :1] > -2.95), x0, t_max=2.0
+    )
+    m = res.metrics
+    assert m["reached"].tolist() == [False, True, False]
+    assert m["left_domain"].tolist() == [True, False, False]
+    assert m["time"][0] == pytest.approx(0.51, abs=1e-9)  # x1 = 3.01 > 3 at the 51st step
+    assert m["time"][1] == 0.0 and m["path_length"][1] == 0.0 and m["max_abs_u"][1] == 0.0
+    assert m["energy"][1] == 0.0 and np.isnan(res.controls[1]).all()
+    assert m["time"][2] == pytest.approx(2.0, abs=1e-9)
+    s = res.summary()
+    assert (s["n_trajectories"], s["n_reached"], s["n_left_domain"], s["n_collided"]) == (
+        3,
+        1,
+        1,
+        0,
+    )
+    assert s["max_abs_u"] == 1.0
+    assert s["mean_time"] == pytest.approx(m["time"].mean())
+    assert s["traversability_simulated"] == pytest.approx(m["int_b_dt"].mean())
+    assert s["traversability_simulated_sem"] == pytest.approx(
+        m["int_b_dt"].std(ddof=1) / np.sqrt(3)
+    )
+    assert s["mean_path_length"] == pytest.approx(m["path_length"].mean())
+    assert s["mean_int_b_ds"] == pytest.approx(m["int_b_ds"].mean())
+    assert s["mean_energy"] == pytest.approx(m["energy"].mean())
+    one = _integrator_loop(lambda x: -x, [[1.0, 1.0]]).summary()
+    assert one["traversability_simulated_sem"] == 0.0
+
+
+def test_process_noise_is_euler_maruyama_with_one_draw_per_trajectory_and_step():
+    """u = 0 and noise s: x_k = x_0 + s sqrt(dt) sum of the first k draws of row i of a
+    (N, n) standard normal per step, whichever trajectories are still running."""
+    s, dt, seed = np.array([0.3, 0.1]), 0.01, 7
+    x0 = np.array([[0.0, 0.0], [1.0, -1.0]])  # the first starts in the target: stops at once
+    res = _integrator_loop(
+        lambda x: np.zeros_like(x), x0, dt=dt, t_max=0.5, noise=s, noise_seed=seed
+    )
+    rng = np.random.default_rng(seed)
+    draws = np.stack([rng.standard_normal((2, 2)) for _ in range(50)])  # (K, N, n)
+    expected = x0[1] + s * np.sqrt(dt) * np.cumsum(draws[:, 1], axis=0)
+    np.testing.assert_allclose(res.states[1, 1:51], expected, rtol=0, atol=1e-12)
+    assert res.metrics["time"].tolist() == [0.0, pytest.approx(0.5)]
+
+
+def test_dubins_heading_wraps_and_curvature_is_the_turn_rate_over_the_speed():
+    from pfnav.dynamics import DubinsCar
+    from pfnav.sets import Box, Disc
+    from pfnav.simulate import simulate
+
+    res = simulate(
+        DubinsCar(),
+        lambda x: np.tile([1.0, 2.0], (len(x), 1)),  # a circle of radius 0.5, 2 rad/s
+        np.array([[0.0, 0.0, 3.0]]),
+        domain=Box([-3, -3, -np.pi], [3, 3, np.pi], periodic=(2,)),
+        target=Disc((2.5, 2.5), 0.1),
+        traversability=lambda x: np.ones(len(x)),
+        dt=0.01,
+        t_max=2.0,
+    )
+    th = res.states[0, :, 2]
+    assert np.all((th >= -np.pi) & (th < np.pi))
+    exact = (3.0 + 2.0 * res.t + np.pi) % (2 * np.pi) - np.pi
+    np.testing.assert_allclose(th, exact, atol=1e-9)
+    assert res.metrics["max_curvature"][0] == pytest.approx(2.0)
+    assert res.metrics["path_length"][0] == pytest.approx(2.0, rel=1e-4)
+
+
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        ({"dt": 0.0}, r"^dt=0\.0, t_max=8\.0; expected 0 < dt < t_max$"),
+        ({"t_max": 0.01}, r"^dt=0\.01, t_max=0\.01; expected 0 < dt < t_max$"),
+        ({"noise": 0.1}, r"^noise=0\.1 with noise_seed=None; expected an integer seed"),
+        ({"noise": 0.1, "noise_seed": 1.5}, r"noise_seed=1\.5; expected an integer seed"),
+    ],
+)
+def test_bad_simulation_settings_are_named(kw, match):
+    with pytest.raises(InputError, match=match):
+        _integrator_loop(lambda x: -x, [[1.0, 1.0]], **kw)
+
+
+def test_a_start_in_an_obstacle_is_named():
+    from pfnav.sets import Disc
+
+    with pytest.raises(
+        InputError,
+        match=r"^start \[1\.0, 1\.0\] lies inside the obstacle centred at \[1\.0, 0\.5\] with "
+        r"radius 0\.6; expected a free start$",
+    ):
+        _integrator_loop(lambda x: -x, [[2.0, 2.0], [1.0, 1.0]], obstacles=(Disc((1.0, 0.5), 0.6),))
+
+
+# --- pfnav.feedback: u = Psi w / Psi v ---------------------------------------------------
+def _feedback_case(form):
+    from pfnav.basis import GaussianRBFGrid
+    from pfnav.feedback import DensityFeedback
+    from pfnav.sets import Box
+
+    basis = GaussianRBFGrid(Box([0.0, 0.0], [1.0, 1.0]), (4, 3))
+    rng = np.random.default_rng(2)
+    v = rng.uniform(0.5, 2.0, basis.size)
+    v[3] = 0.0
+    w = rng.normal(size=(2, basis.size))
+    return basis, v, w, DensityFeedback(basis, v, w, form=form)
+
+
+def test_ratio_feedback_is_the_ratio_of_the_expansions_and_zero_where_undefined():
+    basis, v, w, fb = _feedback_case("ratio")
+    x = np.array([[0.1, 0.2], [0.5, 0.5], [0.9, 0.95], [40.0, 40.0], [-50.0, 3.0]])
+    psi = (
+        basis.evaluate(x).toarray() if hasattr(basis.evaluate(x), "toarray") else basis.evaluate(x)
+    )
+    den = psi @ v
+    assert np.all(den[:3] > 0) and np.all(den[3:] == 0)  # beyond every cut-off
+    u = fb(x)
+    assert u.shape == (5, 2)
+    np.testing.assert_allclose(u[:3], (psi[:3] @ w.T) / den[:3, None], rtol=1e-12)
+    assert np.all(u[3:] == 0.0)
+    assert fb.n_undefined == 2
+    fb(x[:1])
+    assert fb.n_undefined == 2  # counts only undefined evaluations
+    np.testing.assert_allclose(fb.density(x), den, rtol=1e-12)
+    assert fb.control_dim == 2 and fb.form == "ratio"
+
+
+def test_coefficient_feedback_sums_the_gains_with_zero_gain_where_v_is_zero():
+    basis, v, w, fb = _feedback_case("coefficient")
+    x = np.array([[0.1, 0.2], [0.34, 0.0], [0.9, 0.95]])
+    psi = basis.evaluate(x)
+    psi = psi.toarray() if hasattr(psi, "toarray") else psi
+    gain = w / np.where(v > 0, v, 1.0)
+    gain[:, 3] = 0.0
+    np.testing.assert_allclose(fb(x), psi @ gain.T, rtol=1e-12)
+    # a v_k below 1e-12 of max v counts as zero, one above does not
+    v2 = v.copy()
+    v2[5] = 1e-13 * v.max()
+    v2[6] = 1e-11 * v.max()
+    from pfnav.feedback import DensityFeedback
+
+    fb2 = DensityFeedback(basis, v2, w, form="coefficient")
+    g2 = fb2(np.array(basis.centres))
+    psi_c = basis.evaluate(np.array(basis.centres))
+    psi_c = psi_c.toarray() if hasattr(psi_c, "toarray") else psi_c
+    gain2 = np.where(v2 > 1e-12 * v2.max(), w / np.where(v2 > 0, v2, 1.0), 0.0)
+    np.testing.assert_allclose(g2, psi_c @ gain2.T, rtol=1e-10)
+
+
+def test_bad_feedback_input_is_named():
+    from pfnav.feedback import DensityFeedback
+
+    basis, v, w, _ = _feedback_case("ratio")
+    with pytest.raises(
+        InputError, match=r"^feedback form 'inverse'; expected one of \('ratio', 'coefficient'\)$"
+    ):
+        DensityFeedback(basis, v, w, form="inverse")
+    with pytest.raises(
+        InputError, match=r"^v has shape \(11,\) and w \(2, 12\); expected \(12,\) and \(m, 12\)$"
+    ):
+        DensityFeedback(basis, v[:-1], w)
+    with pytest.raises(InputError, match=r"^v has shape \(12,\) and w \(2, 11\); expected"):
+        DensityFeedback(basis, v, w[:, :-1])
+
+
+# --- pfnav.program: constraints against a numpy reference, enforce_pointwise, read_solution
+def _program_problem(method, **kw):
+    from pfnav.backends import make_estimator
+    from pfnav.basis import GaussianRBFGrid
+    from pfnav.dynamics import SingleIntegrator, generate_snapshots
+    from pfnav.program import build_problem, initial_density
+    from pfnav.sets import Box, Disc
+    from pfnav.terrain import GaussianHills
+
+    domain = Box([-3, -3], [3, 3])
+    basis = GaussianRBFGrid(domain, (8, 8))
+    data = generate_snapshots(SingleIntegrator(), domain, 4000, 0.01, seed=1)
+    model = make_estimator(method, basis).fit(data).fetch_model()
+    args = dict(
+        initial=initial_density([Disc((-2.0, 0.0), 0.8)]),
+        target=Disc((2.0, 0.0), 0.8),
+        obstacles=[Disc((0.0, -1.0), 0.7)],
+        traversability=GaussianHills(((0.0, 0.5),), (1.0,), (0.8,), (-3, 3, -3, 3)),
+        gamma=None,
+        control_bound=[1.0, 0.7],
+        obstacle_margin=0.3,
+    )
+    args.update(kw)
+    return build_problem(basis, model, **args)
+
+
+PROGRAM_CASES = {
+    "galerkin": ("ansdmd", {}),
+    "chain": (
+        "upwind",
+        {"collision_budget": 0.03, "leak_budget": 0.02, "boundary_layers": 1, "obstacle_layers": 1},
+    ),
+    "chain_curvature": ("upwind", {"curvature": 0.4, "collision_budget": 0.01}),
+}
+
+
+@pytest.fixture(scope="module", params=sorted(PROGRAM_CASES))
+def program_case(request):
+    method, kw = PROGRAM_CASES[request.param]
+    return request.param, _program_problem(method, **kw)
+
+
+def reference_violations(problem, v, fluxes):
+    """Every constraint of ``constraints`` as its violation, from the module docstrings of
+    pfnav.program and pfnav.markov, in numpy (an entry 0 where it holds)."""
+    pos = lambda a: np.maximum(np.asarray(a, dtype=float), 0.0)  # noqa: E731
+    out = [pos(-v)]  # v >= 0
+    flow = problem.drift @ v + sum(
+        bl.generator @ w for bl, w in zip(problem.blocks, fluxes, strict=True)
+    )
+    out.append(np.abs(-flow - problem.m))  # -(M0 v + sum_b M_b w_b) = m
+    out += [pos(-w) for bl, w in zip(problem.blocks, fluxes, strict=True) if bl.sign != 0]
+    speed = {}
+    for bl, w in zip(problem.blocks, fluxes, strict=True):
+        # the flux magnitude of control j: the signed flux, or w+ + w- of the chain
+        speed[bl.control] = speed.get(bl.control, 0.0) + w
+    signed = {bl.control for bl in problem.blocks if bl.sign == 0}
+    if problem.control_bound is not None:
+        for j in range(problem.n_controls):
+            s = np.abs(speed[j]) if j in signed else speed[j]
+            out.append(pos(s - problem.control_bound[j] * v))
+    if problem.curvature is not None:
+        net0 = sum(
+            bl.direction * w
+            for bl, w in zip(problem.blocks, fluxes, strict=True)
+            if bl.control == 0
+        )
+        turn = np.abs(speed[1]) if 1 in signed else speed[1]
+        out += [pos(-net0), pos(problem.curvature * turn - net0)]
+    for rows in problem.no_approach:
+        normal = rows.drift * v[rows.index]
+        for coef, w in zip(rows.blocks, fluxes, strict=True):
+            normal = normal + coef * w[rows.index]
+        out.append(pos(normal))
+    if problem.counts_losses:
+        mass = problem.m.sum()
+        coll = problem.collision[0] @ v + sum(
+            problem.collision[i + 1] @ w for i, w in enumerate(fluxes)
+        )
+        leak = problem.drift_outflow @ v + sum(
+            bl.outflow @ w for bl, w in zip(problem.blocks, fluxes, strict=True)
+        )
+        out += [pos(coll - problem.collision_budget * mass), pos(leak - problem.leak_budget * mass)]
+    return np.sort(np.concatenate([np.atleast_1d(a) for a in out]))
+
+
+def test_constraints_are_the_documented_ones_at_arbitrary_points(program_case):
+    """At random points (most constraints violated, by generic amounts) the violations of
+    ``constraints`` are those of the numpy reference, entry for entry."""
+    from pfnav.program import ProgramVariables, constraints
+
+    name, problem = program_case
+    if name == "chain":
+        assert problem.no_approach, "the case must exercise the no-approach rows"
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        x = ProgramVariables.create(problem)
+        na = x.v.shape[0]
+        x.v.value = rng.normal(0.5, 1.0, na)
+        for w in x.fluxes:
+            w.value = rng.normal(0.2, 1.0, na)
+        fluxes = [w.value for w in x.fluxes]
+        for dense in (False, True):
+            got = np.sort(
+                np.concatenate(
+                    [np.atleast_1d(c.violation()) for c in constraints(problem, x, dense)]
+                )
+            )
+            want = reference_violations(problem, x.v.value, fluxes)
+            assert got.shape == want.shape, (name, got.shape, want.shape)
+            np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12)
+            assert np.count_nonzero(want) > na  # the points really violate many constraints
+
+
+def test_enforce_pointwise_clips_onto_the_bound_and_the_curvature_cone():
+    from types import SimpleNamespace
+
+    from pfnav.program import ROUNDING, enforce_pointwise
+
+    r = 1 - ROUNDING
+    v = np.array([1.0, 2.0, 1.0, 0.0])
+    w = np.array([[0.5, -3.0, 2.0, 1.0], [0.5, 1.0, -1.5, 1.0]])
+    bound = SimpleNamespace(curvature=None, control_bound=np.array([1.0, 0.5]))
+    got = enforce_pointwise(bound, v, w)
+    np.testing.assert_allclose(
+        got, [[0.5, -2.0 * r, 1.0 * r, 0.0], [0.5 * r, 1.0 * r, -0.5 * r, 0.0]], rtol=1e-14
+    )
+    # the clip lands strictly inside |w_j| <= L_j v wherever it acts: the guarantee is exact
+    assert np.all(np.abs(got) <= bound.control_bound[:, None] * v[None, :])
+    assert np.abs(got[0, 1]) < 2.0 and np.abs(got[1, 0]) < 0.5
+    assert w[0, 1] == -3.0  # the input is not changed
+    cone = SimpleNamespace(curvature=2.0, control_bound=None)
+    got = enforce_pointwise(cone, v, w)
+    # w0 >= 0, then |w1| <= r w0 / C
+    np.testing.assert_allclose(got, [[0.5, 0.0, 2.0, 1.0], [0.25 * r, 0.0, -1.0 * r, 0.5 * r]])
+    both = SimpleNamespace(curvature=2.0, control_bound=np.array([1.0, 0.5]))
+    got = enforce_pointwise(both, v, w)
+    np.testing.assert_allclose(got, [[0.5, 0.0, 1.0 * r, 0.0], [0.25 * r, 0.0, -0.5 * r, 0.0]])
+
+
+def test_read_solution_maps_the_block_values_onto_the_full_basis(program_case):
+    from types import SimpleNamespace
+
+    from pfnav.program import ProgramVariables, enforce_pointwise, read_solution
+
+    name, problem = program_case
+    rng = np.random.default_rng(5)
+    x = ProgramVariables.create(problem)
+    na = x.v.shape[0]
+    v = rng.uniform(-0.1, 1.0, na)
+    x.v.value = v
+    vals = []
+    for w in x.fluxes:
+        w.value = rng.normal(0.3, 0.5, na)
+        vals.append(w.value)
+    prob = SimpleNamespace(status="optimal", value=4.25)
+    sol = read_solution(problem, prob, x, "CLARABEL", {"solve": 0.5})
+    idx = problem.active
+    vv = np.maximum(v, 0.0)
+    clipped = [
+        w if bl.sign == 0 else np.maximum(w, 0.0)
+        for bl, w in zip(problem.blocks, vals, strict=True)
+    ]
+    v_full = np.zeros(problem.n_basis)
+    v_full[idx] = vv
+    w_full = np.zeros((problem.n_controls, problem.n_basis))
+    for bl, w in zip(problem.blocks, clipped, strict=True):
+        w_full[bl.control, idx] += bl.direction * w
+    np.testing.assert_array_equal(sol.v, v_full)
+    np.testing.assert_allclose(sol.w, enforce_pointwise(problem, v_full, w_full), rtol=1e-12)
+    assert sol.status == "optimal" and sol.success and sol.solver == "CLARABEL"
+    assert sol.objective == 4.25
+    flow = problem.drift @ vv + sum(
+        bl.generator @ w for bl, w in zip(problem.blocks, clipped, strict=True)
+    )
+    assert sol.liouville_residual == pytest.approx(np.abs(-flow - problem.m).max(), rel=1e-12)
+    vf = v_full[problem.free]
+    assert sol.traversability == pytest.approx(problem.d2 @ vf, rel=1e-12)
+    assert sol.obstacle_mass == pytest.approx(problem.d1 @ vf, rel=1e-12, abs=1e-15)
+    assert sol.expected_time == pytest.approx(problem.c @ vf, rel=1e-12)
+    assert sol.timings["solve"] == 0.5 and set(problem.timings) <= set(sol.timings)
+    if problem.counts_losses:
+        mass = problem.m.sum()
+        coll = problem.collision[0] @ vv + sum(
+            problem.collision[i + 1] @ w for i, w in enumerate(clipped)
+        )
+        leak = problem.drift_outflow @ vv + sum(
+            bl.outflow @ w for bl, w in zip(problem.blocks, clipped, strict=True)
+        )
+        assert sol.collision_mass == pytest.approx(coll / mass, rel=1e-12)
+        assert sol.leak_mass == pytest.approx(leak / mass, rel=1e-12)
+        assert sol.collision_mass > 0 and sol.leak_mass > 0
+    else:
+        assert sol.collision_mass == 0.0 and sol.leak_mass == 0.0
+    # a status other than optimal is no success; no values at all: zeros and no residual
+    assert not read_solution(
+        problem, SimpleNamespace(status="optimal_inaccurate", value=1.0), x, "S", {}
+    ).success
+    empty = ProgramVariables.create(problem)
+    none = read_solution(problem, SimpleNamespace(status="infeasible", value=None), empty, "S", {})
+    assert not none.success and np.isnan(none.objective) and none.liouville_residual == np.inf
+    assert np.isnan(none.collision_mass) and np.isnan(none.leak_mass)
+    assert not none.v.any() and not none.w.any()
+
+
+# --- pfnav.simulate: second round (survivors of the first kill tests) ----------------------
+def test_metrics_columns_dtypes_and_shapes_are_the_documented_ones():
+    import time
+
+    t0 = time.perf_counter()
+    res = _integrator_loop(lambda x: -x, [[1.0, 1.0], [2.9, 0.0]], t_max=1.0)
+    assert 0 < res.seconds <= time.perf_counter() - t0  # the run's own duration
+    assert list(res.metrics.columns) == [
+        "reached",
+        "collided",
+        "left_domain",
+        "time",
+        "path_length",
+        "int_b_dt",
+        "int_b_ds",
+        "energy",
+        "max_abs_u",
+        "max_curvature",
+    ]
+    for col in ("reached", "collided", "left_domain"):
+        assert res.metrics[col].dtype == bool, col
+    k = len(res.t)
+    assert res.t[-1] == pytest.approx(1.0) and k == 101
+    assert res.states.shape == (2, k, 2) and res.controls.shape == (2, k, 2)
+    # two trajectories: the standard error uses both
+    m = res.metrics
+    assert res.summary()["traversability_simulated_sem"] == pytest.approx(
+        m["int_b_dt"].std(ddof=1) / np.sqrt(2)
+    )
+    assert res.summary()["traversability_simulated_sem"] > 0
+
+
+def test_the_default_step_and_horizon_and_no_progress_bar(capsys):
+    from pfnav.dynamics import SingleIntegrator
+    from pfnav.sets import Box, Disc
+    from pfnav.simulate import simulate
+
+    res = simulate(
+        SingleIntegrator(),
+        lambda x: np.zeros_like(x),
+        np.array([[0.0, 0.0]]),  # in the target: nothing to integrate
+        domain=Box([-1, -1], [1, 1]),
+        target=Disc((0.0, 0.0), 0.5),
+        traversability=lambda x: np.ones(len(x)),
+    )
+    np.testing.assert_allclose(res.t, 0.01 * np.arange(3001))
+    assert capsys.readouterr().err == ""
+
+
+def test_a_collision_with_any_of_several_obstacles_counts():
+    """The path along x2 = 0 crosses the first obstacle, not the last one."""
+    from pfnav.sets import Disc
+
+    res = _integrator_loop(
+        lambda x: np.tile([1.0, 0.0], (len(x), 1)),
+        [[-2.5, 0.0]],
+        target=Disc((2.5, 0.0), 0.3),
+        obstacles=(Disc((-1.0, 0.0), 0.3), Disc((0.0, 2.0), 0.3)),
+        t_max=6.0,
+    )
+    assert res.metrics["collided"].tolist() == [True]
+
+
+def test_one_step_trajectories_have_their_control_metrics():
+    """A start one step from the target: max |u| and (Dubins) the curvature of that step;
+    a Dubins start in the target has no curvature (NaN)."""
+    from pfnav.dynamics import DubinsCar
+    from pfnav.sets import Box, Disc
+    from pfnav.simulate import simulate
+
+    res = _integrator_loop(lambda x: np.tile([0.5, 0.0], (len(x), 1)), [[-0.104, 0.0]])
+    assert res.metrics["time"][0] == pytest.approx(0.01)
+    assert res.metrics["max_abs_u"][0] == 0.5
+    car = simulate(
+        DubinsCar(),
+        lambda x: np.tile([1.0, 0.5], (len(x), 1)),
+        np.array([[-0.205, 0.0, 0.0], [0.0, 0.0, 0.0]]),
+        domain=Box([-3, -3, -np.pi], [3, 3, np.pi], periodic=(2,)),
+        target=Disc((0.0, 0.0), 0.2),
+        traversability=lambda x: np.ones(len(x)),
+        dt=0.01,
+        t_max=1.0,
+    )
+    assert car.metrics["time"].tolist() == [pytest.approx(0.01), 0.0]
+    assert car.metrics["max_curvature"][0] == pytest.approx(0.5)
+    assert np.isnan(car.metrics["max_curvature"][1])
+
+
+def test_start_and_noise_errors_name_the_start_and_the_simulation_noise():
+    from pfnav.sets import Disc
+
+    with pytest.raises(InputError, match=r"^start has shape \(3,\); expected \(N, 2\)"):
+        _integrator_loop(lambda x: -x, [1.0, 1.0, 1.0])
+    with pytest.raises(InputError, match=r"^start \[4\.0, 0\.0\] lies outside the domain"):
+        _integrator_loop(lambda x: -x, [[4.0, 0.0]])
+    with pytest.raises(InputError, match=r"^simulation noise=-0\.1; expected a number >= 0"):
+        _integrator_loop(lambda x: -x, [[1.0, 1.0]], noise=-0.1, noise_seed=1)
+    with pytest.raises(InputError, match=r"expected an integer seed for the noise draws$"):
+        _integrator_loop(lambda x: -x, [[1.0, 1.0]], noise=0.1)
+    with pytest.raises(InputError, match=r"^start \[1\.234568, 1\.25\] lies inside the obstacle"):
+        _integrator_loop(lambda x: -x, [[1.2345678, 1.25]], obstacles=(Disc((1.2, 1.2), 0.3),))
+
+
+def test_feedback_at_small_densities_and_the_coefficient_threshold_scale_with_v():
+    """den = Psi v below 1 is still a density (u is the ratio there); the coefficient form's
+    'v_k = 0' threshold is relative to max v; zero v_k warn about nothing."""
+    import warnings
+
+    from pfnav.feedback import DensityFeedback
+
+    basis, v, w, _ = _feedback_case("ratio")
+    small = 1e-3 * v
+    fb = DensityFeedback(basis, small, w)
+    x = np.array([[0.1, 0.2], [0.5, 0.5]])
+    psi = basis.evaluate(x)
+    psi = psi.toarray() if hasattr(psi, "toarray") else psi
+    assert np.all(psi @ small < 1)
+    np.testing.assert_allclose(fb(x), (psi @ w.T) / (psi @ small)[:, None], rtol=1e-12)
+    big = 1e3 * v / v.max()  # max v = 1000: the threshold is 1e-9
+    big[5] = 1e-10  # below it: gain 0
+    w0 = w.copy()
+    w0[:, 3] = 0.0  # v_3 = 0 with w_3 = 0 (0/0) and v_3 = 0 elsewhere (w/0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        coef = DensityFeedback(basis, big, w0, form="coefficient")
+        centres = np.array(basis.centres)
+        pc = basis.evaluate(centres)
+        pc = pc.toarray() if hasattr(pc, "toarray") else pc
+        gain = np.where(big > 1e-9, w0 / np.where(big > 0, big, 1.0), 0.0)
+        np.testing.assert_allclose(coef(centres), pc @ gain.T, rtol=1e-10)
+        zero_v = v.copy()
+        zero_v[[3, 7]] = 0.0
+        DensityFeedback(basis, zero_v, w0, form="coefficient")

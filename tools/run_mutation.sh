@@ -1,0 +1,127 @@
+#!/usr/bin/env bash
+# Mutation run (mutmut 3) over one core module, restricted to the fast unit tests that
+# exercise it. Reproduces the record in docs/mutation.md; never part of the default tests.
+#
+#   tools/run_mutation.sh MODULE [MUTANT_GLOB ...]
+#
+# MODULE is one of: simulate feedback program markov soundness path_metrics.
+# MUTATION_NAMES_FILE=f reruns the mutants named in f (one per line, e.g. survivors.txt).
+# MUTATION_SAMPLE=k keeps every k-th mutant of the selection (a sample, for big modules).
+# MUTANT_GLOB restricts the run to some mutants (mutmut names them
+# pfnav.<module>.x_<function>__mutmut_<n>, methods pfnav.<module>.xǁ<Class>ǁ<method>__mutmut_<n>);
+# for program and markov the record uses the defaults listed below (the functions of the
+# brief, not the whole file).
+#
+# The run happens in a scratch copy of the tracked files ($MUTATION_DIR, default
+# /tmp/pfnav-mutation/MODULE) so the worktree never gets a mutants/ folder. It runs under
+# `nice` with one worker (the machine is shared); the survivors are printed at the end and
+# written to $MUTATION_DIR/survivors.txt. Needs mutmut (pip install -e ".[dev]").
+set -euo pipefail
+
+module="${1:?usage: tools/run_mutation.sh MODULE [MUTANT_GLOB ...]}"
+shift
+root="$(cd "$(dirname "$0")/.." && pwd)"
+work="${MUTATION_DIR:-/tmp/pfnav-mutation/$module}"
+
+# tests per module: fast unit tests that call the module (and the mutation-kill tests)
+case "$module" in
+simulate)
+    tests='"tests/test_closed_loop.py", "tests/test_mutation_kills.py", "-m", "not slow"'
+    default_glob=() ;;
+feedback)
+    tests='"tests/test_closed_loop.py", "tests/test_program.py", "tests/test_mutation_kills.py", "-m", "not slow"'
+    default_glob=() ;;
+program)
+    tests='"tests/test_program.py", "tests/test_mutation_kills.py", "-m", "not slow"'
+    default_glob=("pfnav.program.x_constraints__mutmut_*" "pfnav.program.x_enforce_pointwise__mutmut_*"
+        "pfnav.program.x_read_solution__mutmut_*") ;;
+markov)
+    tests='"tests/test_markov_chain.py", "tests/test_mutation_kills.py", "-m", "not slow"'
+    default_glob=("pfnav.markov.x_upwind_generator__mutmut_*" "pfnav.markov.x_face_outflow__mutmut_*") ;;
+soundness)
+    tests='"tests/test_soundness.py", "tests/test_mutation_kills.py", "-m", "not slow"'
+    # check_scenario (glue that runs a whole scenario per test) is left out: too slow
+    default_glob=("*GeodesicField*" "*x__grid_cells__*" "*x_geodesic_distance__*" "*x_max_speed__*"
+        "*x_max_speed_rule__*" "*x_lower_bound__*" "*x_soundness_report__*" "*x_cost_ratio_fmm__*") ;;
+path_metrics)
+    tests='"tests/test_path_metrics.py", "tests/test_mutation_kills.py", "-m", "not slow"'
+    default_glob=() ;;
+*)
+    echo "unknown module '$module'; expected one of: simulate feedback program markov soundness path_metrics" >&2
+    exit 2 ;;
+esac
+globs=("$@")
+if [ ${#globs[@]} -eq 0 ] && [ ${#default_glob[@]} -gt 0 ]; then
+    globs=("${default_glob[@]}")
+fi
+
+names_given=""
+if [ -n "${MUTATION_NAMES_FILE:-}" ]; then  # read before the scratch folder is replaced
+    names_given="$(grep -v ': killed' "$MUTATION_NAMES_FILE" | awk '{print $1}' | tr -d ':')"
+fi
+rm -rf "$work"
+mkdir -p "$work"
+(cd "$root" && git ls-files -z | xargs -0 tar cf - 2>/dev/null) | tar xf - -C "$work"
+# the tests of the worktree (possibly uncommitted) are the ones to measure
+cp "$root"/tests/*.py "$work/tests/"
+# MUTATION_BASELINE=1 leaves tests/test_mutation_kills.py out (the survivors before it existed)
+if [ -n "${MUTATION_BASELINE:-}" ]; then
+    rm -f "$work/tests/test_mutation_kills.py"
+fi
+cd "$work"
+# replace the project's pytest options (nbval, notebooks) by a plain unit-test run
+python - "$module" "$tests" <<'EOF'
+import re, sys
+import os
+module, tests = sys.argv[1], sys.argv[2]
+# a test file not (yet) there is left out, so a baseline runs before the kill tests exist
+tests = ", ".join(
+    a for a in (s.strip() for s in tests.split(","))
+    if not a.startswith('"tests/') or os.path.exists(a.strip('"'))
+)
+text = open("pyproject.toml").read()
+text = re.sub(r'addopts = ".*"\n', 'addopts = "-p no:cacheprovider"\n', text)
+text = re.sub(r'testpaths = \[.*\]\n', 'testpaths = ["tests"]\n', text)
+text += f"""
+[tool.mutmut]
+source_paths = ["pfnav"]
+only_mutate = ["pfnav/{module}.py"]
+also_copy = ["conftest.py", "config", "data", "pfnav"]
+pytest_add_cli_args_test_selection = [{tests}]
+pytest_add_cli_args = ["-q", "-x"]
+"""
+open("pyproject.toml", "w").write(text)
+EOF
+unset PYTHONPATH
+export MPLBACKEND=Agg
+# pass 1 generates the mutants only (a filter that matches none stops it before any test)
+nice -n 10 mutmut run --max-children 1 "generate-only" >/dev/null 2>&1 || true
+# the selection: the globs (default: every mutant of the module), every SAMPLE-th of them
+python - "$module" "${MUTATION_SAMPLE:-1}" "${globs[@]}" > selected.txt <<'PY'
+import fnmatch, json, sys
+module, every, globs = sys.argv[1], int(sys.argv[2]), sys.argv[3:] or ["*"]
+names = json.load(open(f"mutants/pfnav/{module}.py.meta"))["exit_code_by_key"]
+chosen = [n for n in names if any(fnmatch.fnmatchcase(n, g) for g in globs)]
+print("\n".join(chosen[::every]))
+PY
+if [ -n "$names_given" ]; then  # rerun exactly these (e.g. an earlier run's survivors)
+    echo "$names_given" > selected.txt
+fi
+echo "mutants selected: $(wc -l < selected.txt) (every ${MUTATION_SAMPLE:-1}-th of the selection)"
+start=$(date +%s)
+/usr/bin/time -f "mutation run: %U s user + %S s system CPU, %e s wall" \
+    nice -n 10 mutmut run --max-children 1 $(cat selected.txt) | tail -2
+echo "wall seconds: $(( $(date +%s) - start )); load: $(cut -d' ' -f1-3 /proc/loadavg)"
+mutmut results --all true > all_results.txt || true
+python - <<'PY'
+chosen = set(open("selected.txt").read().split())
+with open("all_results.txt") as f, open("results.txt", "w") as out:
+    for line in f:
+        if line.split(":")[0].strip() in chosen:
+            out.write(line)
+PY
+echo "status counts of the selection:"
+awk '{print $NF}' results.txt | sort | uniq -c
+grep ': survived' results.txt > survivors.txt || true
+echo "survivors ($(wc -l < survivors.txt)):"
+cat survivors.txt
