@@ -13,6 +13,7 @@ cell averages for the chain's cell times)::
     s.t.  -(M0 v + sum_b M_b w_b) = m           (Liouville rows)
           d2 v <= gamma                         (expected accumulated traversability)
           s_j <= L_j v                          (so |u_j(x)| <= L_j everywhere)
+          |(s_1, ..., s_m)|_2 <= L v            (optional speed bound: |u(x)|_2 <= L)
           u_1 v >= 0,  C s_2 <= u_1 v           (optional curvature, forward motion)
           nu . V(c_k) u_k <= 0                  (no-approach rows next to faces/obstacles)
           v_k = w_bk = 0 for centres in the inflated obstacles,  v >= 0,  w_b >= 0 (b split)
@@ -123,6 +124,8 @@ class NavigationProblem:
     control_bound: np.ndarray | None
     control_weight: np.ndarray
     n_controls: int
+    #: Euclidean bound L on the control vector, |u|_2 <= L (None: no such bound)
+    speed_bound: float | None = None
     q_weight: float = 1.0
     curvature: float | None = None
     no_approach: tuple = ()
@@ -236,9 +239,13 @@ def _vector(value, m_ctrl: int, name: str, default=None):
     return out
 
 
-def _check_settings(gamma, curvature, collision_budget, leak_budget, loss_penalty, layers):
+def _check_settings(
+    gamma, curvature, collision_budget, leak_budget, loss_penalty, layers, speed_bound=None
+):
     if gamma is not None and not (np.isfinite(gamma) and gamma > 0):
         raise InputError(f"gamma={gamma!r}; expected a positive finite number or None")
+    if speed_bound is not None and not (np.isfinite(speed_bound) and speed_bound > 0):
+        raise InputError(f"speed_bound={speed_bound!r}; expected a positive finite number or None")
     if curvature is not None and not curvature > 0:
         raise InputError(f"curvature C={curvature!r}; expected a positive number or None")
     for name, val in (("collision_budget", collision_budget), ("leak_budget", leak_budget)):
@@ -262,6 +269,7 @@ def build_problem(
     gamma: float | None,
     control_bound=None,
     control_weight=None,
+    speed_bound: float | None = None,
     q_weight: float = 1.0,
     obstacle_margin: float = 0.0,
     sink_margin: float = 0.0,
@@ -286,6 +294,11 @@ def build_problem(
     those within ``obstacle_layers`` spacings of an inflated obstacle (normal: towards the
     obstacle's centre), with the model's *learned* velocities. ``collision_budget``,
     ``leak_budget``, ``loss_penalty``: the chain's accounting of lost mass (module docstring).
+    ``speed_bound`` L: ``|(s_1, ..., s_m)|_2 <= L v`` per centre, one vectorised cone, so the
+    ratio feedback has ``|u(x)|_2 <= L`` (for the planar single integrator the speed is at
+    most L in every direction, unlike the box ``|u_j| <= L_j`` whose fastest direction is a
+    diagonal). On the chain ``s_j = w_j+ + w_j-`` bounds the net flux ``|w_j+ - w_j-|`` and
+    the rate the chain actually moves mass at.
     """
     t0 = time.perf_counter()
     if model.n_basis != basis.size:
@@ -298,6 +311,7 @@ def build_problem(
         leak_budget,
         loss_penalty,
         {"boundary_layers": boundary_layers, "obstacle_layers": obstacle_layers},
+        speed_bound,
     )
     bound = _vector(control_bound, m_ctrl, "control_bound")
     weight = _vector(control_weight, m_ctrl, "control_weight", np.ones(m_ctrl))
@@ -383,6 +397,7 @@ def build_problem(
         control_bound=bound,
         control_weight=weight,
         n_controls=m_ctrl,
+        speed_bound=None if speed_bound is None else float(speed_bound),
         q_weight=float(q_weight),
         curvature=None if curvature is None else float(curvature),
         no_approach=rows_na,
@@ -487,9 +502,12 @@ def lost_mass(problem: NavigationProblem, x: ProgramVariables):
     return coll, leak
 
 
-def constraints(problem: NavigationProblem, x: ProgramVariables, dense: bool = False) -> list:
+def constraints(
+    problem: NavigationProblem, x: ProgramVariables, dense: bool = False, speed_cone: bool = True
+) -> list:
     """Every constraint but the cost cone and gamma (shared by solve, the reference and
-    the smallest-gamma LP)."""
+    the smallest-gamma LP). ``speed_cone=False`` leaves out the speed bound's cone (the
+    reference states it per centre)."""
     cons = [x.v >= 0, -flow_expression(problem, x, dense) == problem.m]
     cons += [w >= 0 for bl, w in zip(problem.blocks, x.fluxes, strict=True) if bl.sign != 0]
     signed = {bl.control for bl in problem.blocks if bl.sign == 0}
@@ -498,6 +516,9 @@ def constraints(problem: NavigationProblem, x: ProgramVariables, dense: bool = F
             s = x.speed(problem, j)
             lim = problem.control_bound[j] * x.v
             cons += [cp.abs(s) <= lim] if j in signed else [s <= lim]
+    if problem.speed_bound is not None and speed_cone:
+        speeds = cp.vstack([x.speed(problem, j) for j in range(problem.n_controls)])
+        cons.append(cp.SOC(problem.speed_bound * x.v, speeds, axis=0))
     if problem.curvature is not None:
         forward = x.net(problem, 0)
         turn = x.speed(problem, 1)
@@ -561,6 +582,10 @@ def enforce_pointwise(problem: NavigationProblem, v: np.ndarray, w: np.ndarray) 
     if problem.control_bound is not None:
         lim = (1 - ROUNDING) * problem.control_bound[:, None] * v[None, :]
         w = np.clip(w, -lim, lim)
+    if problem.speed_bound is not None:  # scaling keeps the box and the curvature cone
+        norm = np.linalg.norm(w, axis=0)
+        lim = (1 - ROUNDING) * problem.speed_bound * v
+        w = w * np.where(norm > lim, lim / np.where(norm > 0, norm, 1.0), 1.0)[None, :]
     return w
 
 
@@ -658,13 +683,17 @@ def solve_reference(
     x = ProgramVariables.create(problem)
     act = problem.active_mask
     na, mctrl = int(act.sum()), problem.n_controls
-    cons = constraints(problem, x, dense=True)
+    cons = constraints(problem, x, dense=True, speed_cone=False)
+    speeds = [x.speed(problem, j) for j in range(mctrl)]
+    if problem.speed_bound is not None:
+        for k in range(na):
+            magnitude = cp.norm(cp.hstack([speeds[j][k] for j in range(mctrl)]), 2)
+            cons.append(magnitude <= problem.speed_bound * x.v[k])
     if problem.gamma is not None:
         d2 = problem.d2[act]
         cons.append(sum(d2[k] * x.v[k] for k in range(na)) <= problem.gamma * (1 - GAMMA_SLACK))
     c, qm = problem.c[act], problem.q_moment[act]
     cost = problem.q_weight * sum(qm[k] * x.v[k] for k in range(na)) + _loss_charge(problem, x)
-    speeds = [x.speed(problem, j) for j in range(mctrl)]
     for k in range(na):
         scaled = cp.hstack(
             [np.sqrt(problem.control_weight[j]) * speeds[j][k] for j in range(mctrl)]

@@ -2,7 +2,8 @@
 
 For a start ``x0``, ``T(x0)`` is the smallest ``∫ b ds`` of any path from ``x0`` to the
 target that stays in the domain and out of the obstacles (the geodesic distance of the
-metric ``b |dx|``). A vehicle whose planar speed is at most ``v_max`` accumulates
+metric ``b |dx|``). A vehicle whose planar speed is at most ``v_max`` (:func:`max_speed`: from the box bound
+``|u_j| <= L_j`` and the Euclidean speed bound ``|u|_2 <= L``) accumulates
 ``∫ b dt >= ∫ b ds / v_max >= T(x0) / v_max``, so for a unit-mass initial density ``h0``
 
     lower_bound = E_h0[T(x0)] / v_max <= E_h0[∫ b dt]   (for every feedback).
@@ -221,6 +222,9 @@ def geodesic_distance(
 
 #: planar speed bound of each vehicle from its control bound: kind -> fn(bound) -> v_max
 MAX_SPEED: dict[str, Callable[[np.ndarray], float]] = {}
+#: vehicle kinds whose planar speed is at most the Euclidean norm |u|_2 of the control (so a
+#: speed bound |u|_2 <= L bounds it by L): x' = u, and the Dubins car's |u1| <= |u|_2
+SPEED_AT_MOST_CONTROL_NORM = ("single_integrator", "dubins")
 
 
 def max_speed_rule(kind: str):
@@ -243,12 +247,25 @@ def _dubins_speed(bound: np.ndarray) -> float:
     return float(bound[0])
 
 
-def max_speed(kind: str, control_bound) -> float:
-    """Largest planar speed a control bound ``|u_j| <= L_j`` allows for vehicle ``kind``."""
+def max_speed(kind: str, control_bound, speed_bound: float | None = None) -> float:
+    """Largest planar speed a control bound ``|u_j| <= L_j`` and an optional speed bound
+    ``|u|_2 <= L`` (:func:`pfnav.program.build_problem`'s ``speed_bound``) allow for
+    vehicle ``kind``: the smaller of the two."""
     if kind not in MAX_SPEED:
         raise InputError(
             f"dynamics kind {kind!r} has no planar speed bound; expected one of {sorted(MAX_SPEED)}"
         )
+    if speed_bound is not None:
+        if not (np.isfinite(speed_bound) and speed_bound > 0):
+            raise InputError(f"speed_bound {speed_bound!r}; expected a positive finite number")
+        if kind not in SPEED_AT_MOST_CONTROL_NORM:
+            raise InputError(
+                f"dynamics kind {kind!r}: its planar speed is not known to be at most |u|_2; "
+                f"expected one of {SPEED_AT_MOST_CONTROL_NORM} with a speed_bound"
+            )
+        if control_bound is None:
+            return float(speed_bound)
+        return min(float(speed_bound), max_speed(kind, control_bound))
     if control_bound is None:
         raise InputError(
             "control_bound None: without a control bound the speed is unbounded and no lower "
@@ -344,7 +361,8 @@ def check_scenario(
     Parameters
     ----------
     scenario : pfnav.scenario.Scenario
-        Its config's ``dynamics.kind`` and ``program.control_bound`` give ``v_max``.
+        Its config's ``dynamics.kind``, ``program.control_bound`` and
+        ``program.speed_bound`` give ``v_max``.
     predicted : float or None
         The program's predicted ``E[∫ b dt]`` (``d2 v``); None (no solution): only the
         bound is computed, ``relaxation_ratio`` is nan and ``sound`` False.
@@ -366,7 +384,8 @@ def check_scenario(
     from pfnav.program import sample_initial  # the program's h0 sampler (cvxpy-heavy module)
 
     cfg = scenario.config
-    v_max = max_speed(cfg["dynamics"]["kind"], cfg["program"].get("control_bound"))
+    p = cfg["program"]
+    v_max = max_speed(cfg["dynamics"]["kind"], p.get("control_bound"), p.get("speed_bound"))
     field = geodesic_distance(
         scenario.traversability,
         scenario.extent,

@@ -242,3 +242,12 @@ def test_pipeline_summary_carries_a_sound_relaxation(tmp_path):
     assert np.all(res["metrics"]["int_b_dt"].to_numpy() >= per_run)
     assert set(summary["stages"]) == {"snapshots", "operators", "solution", "simulation"}
     assert all(summary["stages"][k]["peak_rss_mb"] > 0 for k in summary["stages"])
+
+
+def test_max_speed_with_a_speed_bound():
+    assert max_speed("single_integrator", [1.0, 1.0], 1.0) == pytest.approx(1.0)
+    assert max_speed("single_integrator", [0.5, 0.5], 1.0) == pytest.approx(np.sqrt(0.5))
+    assert max_speed("single_integrator", None, 2.0) == 2.0
+    assert max_speed("dubins", [3.0, 3.0], 2.0) == 2.0  # |u1| <= |u|_2
+    with pytest.raises(InputError, match="speed_bound -1"):
+        max_speed("single_integrator", [1.0, 1.0], -1.0)

@@ -110,6 +110,9 @@ properties:
         type: array
         items: {$ref: "defs.schema.yaml#/$defs/positive"}
         minItems: 1
+      speed_bound:
+        description: "Euclidean bound L of |u|_2 <= L (planar speed of the single integrator); null: none"
+        oneOf: [{type: "null"}, {$ref: "defs.schema.yaml#/$defs/positive"}]
       q_weight: {$ref: "defs.schema.yaml#/$defs/nonnegative"}
       obstacle_margin: {type: number}
       sink_margin: {type: number}
