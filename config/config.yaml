@@ -493,22 +493,42 @@ suite:                        # seeded random scenarios (issue 9): pfnav.scenari
       program: {boundary_layers: 2, initial_fit: nonnegative, unit_cost_weights: false}
 
 scale:                        # issue 10: seconds, memory and path quality against the basis size
-  maps: {astar: astar}        # map name -> the config section it is taken from (pfnav.experiments.scale.MAPS)
+  maps:                       # map name (pfnav.experiments.scale.MAPS) -> where its scene comes from
+    astar:                    # the A* comparison's map b2 from start A
+      section: astar
+      start: 0                # index into astar.sets.initial (start A)
+      quadrature_per_spacing: 2
+      fmm_grid_spacing: 0.01  # m; fast-marching reference and the scoring grid (601 x 601)
+      simulation: {dt: 0.01, t_max: 40.0, seed: 3, feedback: ratio}
+    jacksboro:                # the terrains experiment's DEM (km), its start and goal
+      section: terrains
+      scenario: dem
+      start_radius: 1.0       # km: h0 uniform on this disc around the start, the same at every P
+      data_dt: 0.01
+      quadrature_per_spacing: 4   # b varies on the DEM's 75-93 m cells
+      fmm_grid_spacing: 0.05  # km (600 x 638 nodes)
+      simulation: {dt: 0.05, t_max: 200.0}   # 0.05 km a step at 1 km/s (d / 6 at 100^2)
   backends: [upwind]
-  start: 0                    # index into the map's sets.initial (astar: start A)
   sides: [25, 50, 100]        # P = side^2 centres: the workflow's figures/table_scale.csv
   sides_large: [200, 300]     # its own target, figures/table_scale_large.csv (minutes each)
   samples_per_rbf: 30         # snapshots per centre
   seed: 5
   bandwidth: 0.5              # velocity kernel, units of sigma (as the Dubins chain)
   stencil: diagonal
-  program:
-    gamma: 10.0               # the A* comparison's (paper's) gamma: inactive (d2 v ~ 1.8)
-    gamma_over_fmm: null      # a number > 1: gamma = it x fast marching's int b ds from the start
+  program:                    # the program of every case (keys of pfnav.program.build_problem)
+    # a tight budget: gamma = 1.05 x the program's own smallest feasible gamma (an LP), so
+    # the program minimises E[int b dt] rather than trading time against control effort;
+    # with |u|_2 <= 1 the speed is the same in every direction and int b dt = int b ds at
+    # full speed (with only the box |u_j| <= 1 the diagonal is sqrt 2 faster)
+    gamma: null               # used when neither rule below is set (null: no budget)
+    gamma_over_min: 1.05      # gamma = this x minimum_gamma (null: off)
+    gamma_over_fmm: null      # gamma = this x fast marching's int b ds from the start (null: off)
+    control_bound: [1.0, 1.0]
+    speed_bound: 1.0          # |u|_2 <= 1 (null: the box alone)
     boundary_layers: 1
-    quadrature_per_spacing: 2
+  fmm: {b_floor: 1.0e-3, order: 2}   # fast marching (b floored at 1e-3 max b: b = 0 on the A* target)
+  soundness: {cells: 401, grid_error_spacings: 1.5, h0_samples: 4000}   # relaxation ratio (pfnav.soundness)
   n_trajectories: 20          # closed loops from samples of h0 (simulated vs predicted)
-  fmm_grid_spacing: 0.01      # m; fast-marching reference and the scoring grid (601 x 601)
 
 dubins_logged:               # Example 2 learned from a log of random-policy drives (issue 13)
   seed: 0                     # drive starts, controls and noise

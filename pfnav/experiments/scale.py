@@ -29,6 +29,7 @@ predicted, against P) (:func:`save_fig_scale`, :func:`save_fig_convergence`).
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -36,7 +37,8 @@ import numpy as np
 import pandas as pd
 
 from pfnav.dynamics import generate_snapshots
-from pfnav.errors import InputError
+from pfnav.errors import InfeasibleProblemError, InputError
+from pfnav.experiments.terrains import scenario_values, terrain_of
 from pfnav.feedback import DensityFeedback
 from pfnav.io import atomic_path, read_json, write_json_atomic
 from pfnav.markov import UpwindMarkovEstimator
@@ -45,14 +47,15 @@ from pfnav.pipeline import log, problem_for, run_closed_loop
 from pfnav.planners import fast_marching
 from pfnav.plotting import save_figure
 from pfnav.profiling import StageProfile
-from pfnav.program import solve_checked
-from pfnav.scenario import Scenario, merge
+from pfnav.program import minimum_gamma, solve_checked
+from pfnav.scenario import Scenario, merge, terrain_kind
 from pfnav.simulate import simulate
+from pfnav.soundness import check_scenario
 from pfnav.terrain import GridTraversability, sample_on_grid
 
 EXPERIMENT = "scale"
 #: Stages of a case that make up its total, in order.
-STAGES = ("data", "operators", "assembly", "solve", "simulate")
+STAGES = ("data", "operators", "assembly", "min_gamma", "solve", "simulate")
 #: Columns of figures/table_scale.csv.
 COLUMNS = (
     "map",
@@ -66,17 +69,23 @@ COLUMNS = (
     "peak_rss_mb",
     *(f"peak_mb_{s}" for s in STAGES),
     "solver_seconds",
+    "speed_bound",
+    "min_gamma",
     "gamma",
     "predicted",
     "simulated",
+    "lower_bound",
+    "relaxation_ratio",
     "reached",
     "int_b_ds",
     "fmm_int_b_ds",
     "cost_ratio_fmm",
+    "h0_cost_ratio_fmm",
+    "fmm_coarse_ratio",
 )
 
 
-# -- maps: name -> builder(scale_cfg, experiments_cfg, side) returning (case cfg, start) -----
+# -- maps: name -> builder(map_cfg, sources, side) returning (case cfg, start) ------------
 MAPS: dict[str, Callable] = {}
 
 
@@ -90,47 +99,146 @@ def scale_map(name: str):
     return register
 
 
+def map_sources(scale_cfg: dict, config: dict, map_name: str) -> dict:
+    """The part of the full ``config`` that map ``map_name``'s scene is taken from
+    (``{section: config[section]}``, or only the scenario ``scale.maps[map].scenario`` of
+    it): the workflow passes no more than this to a case."""
+    spec = map_spec(scale_cfg, map_name)
+    section = spec["section"]
+    if section not in config:
+        raise InputError(f"scale.maps.{map_name}.section {section!r}; expected a config section")
+    if spec.get("scenario") is None:
+        return {section: config[section]}
+    return {section: {spec["scenario"]: config[section][spec["scenario"]]}}
+
+
+def map_spec(scale_cfg: dict, map_name: str) -> dict:
+    if map_name not in MAPS:
+        raise InputError(f"scale map {map_name!r}; expected one of {sorted(MAPS)}")
+    if map_name not in scale_cfg["maps"]:
+        raise InputError(
+            f"scale map {map_name!r} is not in scale.maps; expected one of {sorted(scale_cfg['maps'])}"
+        )
+    return scale_cfg["maps"][map_name]
+
+
+def case_program(scale_cfg: dict, spec: dict) -> dict:
+    """The program keys of a case: ``scale.program`` without the scale-only gamma rules,
+    the map's ``quadrature_per_spacing``; the chain reads neither h0's projection nor
+    unit cost weights."""
+    p = {k: v for k, v in scale_cfg["program"].items() if k not in GAMMA_RULES}
+    p["quadrature_per_spacing"] = int(spec["quadrature_per_spacing"])
+    p["initial_fit"] = None  # the chain's source is h0's mass per cell
+    p["unit_cost_weights"] = False
+    return p
+
+
+def chain_settings(scale_cfg: dict, side: int) -> dict:
+    """The case's basis, data, seed and operators (the upwind chain) keys."""
+    return {
+        "basis": {"shape": [side, side]},
+        "data": {"n_samples": int(scale_cfg["samples_per_rbf"]) * side * side},
+        "seed": int(scale_cfg["seed"]),
+        "operators": {
+            "method": "upwind",
+            "bandwidth": float(scale_cfg["bandwidth"]),
+            "stencil": scale_cfg["stencil"],
+        },
+    }
+
+
 @scale_map("astar")
-def astar_case(scale_cfg: dict, base: dict, side: int) -> tuple[dict, np.ndarray]:
+def astar_case(scale_cfg: dict, sources: dict, side: int) -> tuple[dict, np.ndarray]:
     """The A* comparison's map b2 with ``side^2`` centres and one start's h0 disc.
 
-    ``base`` is the config section ``astar``; the case keeps its dynamics, domain, target,
-    terrain and program, and replaces the basis, the data size, the backend and the
-    program keys that the chain does not read.
+    ``sources["astar"]`` is the config section ``astar``; the case keeps its dynamics,
+    domain, target and terrain and replaces the basis, the data size, the backend, the
+    program (``scale.program``) and the simulation's step.
     """
-    start = int(scale_cfg["start"])
+    spec = map_spec(scale_cfg, "astar")
+    base = sources[spec["section"]]
+    start = int(spec["start"])
     initial = base["sets"]["initial"]
     if not 0 <= start < len(initial):
         raise InputError(
-            f"scale.start {start}; expected an index into astar.sets.initial (0..{len(initial) - 1})"
+            f"scale.maps.astar.start {start}; expected an index into "
+            f"{spec['section']}.sets.initial (0..{len(initial) - 1})"
         )
-    p = scale_cfg["program"]
     cfg = merge(
-        base,
+        {k: v for k, v in base.items() if k != "program"},
         {
-            "basis": {"shape": [side, side]},
-            "data": {"n_samples": int(scale_cfg["samples_per_rbf"]) * side * side},
-            "seed": int(scale_cfg["seed"]),
-            "operators": {
-                "method": "upwind",
-                "bandwidth": float(scale_cfg["bandwidth"]),
-                "stencil": scale_cfg["stencil"],
-            },
+            **chain_settings(scale_cfg, side),
             "sets": {"initial": [initial[start]]},
-            "program": {
-                "initial_fit": None,  # the chain's source is h0 at the centres
-                "unit_cost_weights": None,
-                "gamma": p["gamma"],
-                "boundary_layers": int(p["boundary_layers"]),
-                "quadrature_per_spacing": int(p["quadrature_per_spacing"]),
+            "simulation": {
+                **spec["simulation"],
+                "n_trajectories": int(scale_cfg["n_trajectories"]),
             },
-            "simulation": {"n_trajectories": int(scale_cfg["n_trajectories"])},
         },
     )
+    cfg["program"] = case_program(scale_cfg, spec)
     return cfg, np.array(initial[start]["centre"], dtype=float)
 
 
+#: keys of a terrains scenario that describe its grid (its ``kind`` becomes ``grid_kind``)
+GRID_KEYS = ("source", "file", "extent", "orientation", "weights", "window", "normalise_max")
+
+
+def terrain_spec(scenario: dict) -> dict:
+    """The grid keys of a ``terrains`` scenario, for a ``dem`` terrain of a case."""
+    out = {k: scenario[k] for k in GRID_KEYS if k in scenario}
+    if "kind" in scenario:
+        out["grid_kind"] = scenario["kind"]
+    return out
+
+
+@terrain_kind("dem")
+def dem_traversability(spec: dict, extent, target):
+    """b of a terrain grid (``source: jacksboro`` or a ``file``), bilinear, from its
+    elevation, slope and roughness (:func:`pfnav.experiments.terrains.scenario_values`)."""
+    grid_spec = {k: v for k, v in spec.items() if k != "kind"}
+    if "grid_kind" in grid_spec:
+        grid_spec["kind"] = grid_spec.pop("grid_kind")
+    grid = terrain_of(grid_spec)
+    return GridTraversability(scenario_values(grid_spec, grid), grid.extent)
+
+
+@scale_map("jacksboro")
+def jacksboro_case(scale_cfg: dict, sources: dict, side: int) -> tuple[dict, np.ndarray]:
+    """The Jacksboro DEM of the terrains experiment (``terrains.<scenario>``: its source,
+    weights, window, start and goal) for the single integrator on its whole extent (km),
+    h0 uniform on a disc of ``start_radius`` around the start."""
+    spec = map_spec(scale_cfg, "jacksboro")
+    dem = sources[spec["section"]][spec["scenario"]]
+    extent = terrain_of(dem).extent
+    start = np.array(dem["start"], dtype=float)
+    radius = float(spec["start_radius"])
+    if not radius > 0:
+        raise InputError(f"scale.maps.jacksboro.start_radius {radius!r}; expected a number > 0")
+    cfg = {
+        "dynamics": {"kind": "single_integrator"},
+        "domain": {"lower": [extent[0], extent[2]], "upper": [extent[1], extent[3]]},
+        **chain_settings(scale_cfg, side),
+        "sets": {
+            "initial": [{"centre": start.tolist(), "radius": radius}],
+            "target": {"centre": list(dem["goal"]), "radius": float(dem["paper"]["goal_radius"])},
+            "obstacles": [],
+        },
+        "terrain": {"kind": "dem", **terrain_spec(dem)},
+        "program": case_program(scale_cfg, spec),
+        "simulation": {
+            **spec["simulation"],
+            "n_trajectories": int(scale_cfg["n_trajectories"]),
+            "seed": int(scale_cfg["seed"]),
+            "feedback": "ratio",
+        },
+    }
+    cfg["data"].update(dt=float(spec["data_dt"]), sampling="sobol")
+    return cfg, start
+
+
 BACKENDS = ("upwind",)
+#: scale.program keys that set gamma from a measured value (only one may be set)
+GAMMA_RULES = ("gamma_over_min", "gamma_over_fmm")
 
 
 def case_name(map_name: str, backend: str, side: int) -> str:
@@ -138,12 +246,15 @@ def case_name(map_name: str, backend: str, side: int) -> str:
 
 
 # -- the program: the one call into pfnav.markov's program builder and solver ----------------
-def solve_program(cfg: dict, sc: Scenario, model, profile: StageProfile):
-    """Assemble and solve the chain's program, as two measured stages.
+def solve_program(cfg: dict, sc: Scenario, model, profile: StageProfile, gamma_rule=None):
+    """Assemble and solve the chain's program, as measured stages.
 
     The only place this experiment builds and solves a program
     (:func:`pfnav.pipeline.problem_for` -> :func:`pfnav.program.build_problem` and
     :func:`pfnav.program.solve_checked`, the one program of every backend).
+    ``gamma_rule = ("gamma_over_min", f)``: gamma is ``f`` times the program's own smallest
+    feasible gamma (:func:`pfnav.program.minimum_gamma`, an LP: stage ``min_gamma``);
+    ``("gamma", g)``: gamma ``g`` (None: no budget).
 
     Returns
     -------
@@ -151,19 +262,33 @@ def solve_program(cfg: dict, sc: Scenario, model, profile: StageProfile):
     timings : dict
         The builder's and the solver's own timings (``assemble``, ``solve``,
         ``cvxpy_total``...), seconds.
+    min_gamma : float or None
+        The smallest feasible gamma when the rule needed it.
     """
     solver = cfg["program"].get("solver", "CLARABEL")
     options = dict(cfg["program"].get("solver_options") or {})
+    rule, value = gamma_rule if gamma_rule is not None else ("gamma", cfg["program"].get("gamma"))
+    min_gamma = None
     with profile.stage("assembly"):
-        problem = problem_for(cfg, sc, model)
+        problem = problem_for(cfg, sc, model, gamma=None if rule == "gamma_over_min" else value)
+    if rule == "gamma_over_min":
+        with profile.stage("min_gamma"):
+            min_gamma = minimum_gamma(problem, solver, options)
+        if min_gamma is None:
+            raise InfeasibleProblemError(
+                f"{sc.name}: the program has no feasible point at any gamma (the smallest-gamma "
+                "LP failed); expected a reachable target",
+                "infeasible",
+            )
+        problem = replace(problem, gamma=float(value) * min_gamma)
     with profile.stage("solve"):
         solution = solve_checked(problem, solver, solver_options=options)
     timings = {**{f"problem_{k}": float(v) for k, v in problem.timings.items()}}
     timings.update({f"solution_{k}": float(v) for k, v in solution.timings.items()})
-    return solution, timings
+    return solution, timings, min_gamma, problem.gamma
 
 
-def fmm_reference(cfg: dict, sc: Scenario, start: np.ndarray, spacing: float):
+def fmm_reference(scale_cfg: dict, sc: Scenario, start: np.ndarray, spacing: float):
     """Fast marching on a grid of ``spacing`` over the domain, and that grid's map.
 
     Returns ``(PlannedPath, GridTraversability)``; every path of the case is scored on the
@@ -173,60 +298,64 @@ def fmm_reference(cfg: dict, sc: Scenario, start: np.ndarray, spacing: float):
     shape = tuple(int(round((hi[i] - lo[i]) / spacing)) + 1 for i in range(2))
     extent = (lo[0], hi[0], lo[1], hi[1])
     values = sample_on_grid(sc.traversability, extent, shape)
-    c = cfg["comparison"]
+    f = scale_cfg["fmm"]
     path = fast_marching(
         values,
         extent,
         start,
         sc.target.centre,
         sc.target.radius,
-        b_floor=float(c["fmm_b_floor"]),
-        order=int(c["fmm_order"]),
+        b_floor=float(f["b_floor"]),
+        order=int(f["order"]),
     )
     return path, GridTraversability(values, extent)
 
 
-def run_case(scale_cfg: dict, experiments: dict, map_name: str, backend: str, side: int) -> dict:
-    """Run one case end to end; returns its record (JSON-ready)."""
-    if map_name not in MAPS:
-        raise InputError(f"scale map {map_name!r}; expected one of {sorted(MAPS)}")
-    if backend not in BACKENDS:
-        raise InputError(f"scale backend {backend!r}; expected one of {BACKENDS}")
-    side = int(side)
-    if side < 2:
-        raise InputError(f"scale side {side}; expected at least 2 centres a side")
-    name = case_name(map_name, backend, side)
-    base = experiments[scale_cfg["maps"][map_name]]
-    cfg, start = MAPS[map_name](scale_cfg, base, side)
-    sc = Scenario.from_config(cfg, name)
-    profile = StageProfile(log=lambda line: log(EXPERIMENT, f"{name}: {line}"))
-    with profile.stage("data"):
-        data = generate_snapshots(
-            sc.dynamics,
-            sc.domain,
-            int(cfg["data"]["n_samples"]),
-            float(cfg["data"]["dt"]),
-            seed=int(cfg["seed"]),
-            sampling=cfg["data"].get("sampling", "sobol"),
+def gamma_rule(scale_cfg: dict):
+    """``(key, value)`` of the case's gamma: ``gamma_over_min``, ``gamma_over_fmm`` or
+    ``gamma`` (at most one of the two rules may be set)."""
+    p = scale_cfg["program"]
+    rules = [(k, p.get(k)) for k in GAMMA_RULES if p.get(k) is not None]
+    if len(rules) > 1:
+        raise InputError(
+            f"scale.program sets {[k for k, _ in rules]}; expected at most one of {GAMMA_RULES}"
         )
-    with profile.stage("operators"):
-        model = (
-            UpwindMarkovEstimator(
-                sc.basis, float(cfg["operators"]["bandwidth"]), cfg["operators"]["stencil"]
+    if not rules:
+        return ("gamma", p.get("gamma"))
+    key, factor = rules[0]
+    if not (np.isfinite(factor) and factor > 1):
+        raise InputError(f"scale.program.{key} {factor!r}; expected a number > 1")
+    return (key, float(factor))
+
+
+def build_case(scale_cfg: dict, sources: dict, map_name: str, side: int, name: str):
+    """``(cfg, scenario, start)`` of one case."""
+    cfg, start = MAPS[map_name](scale_cfg, sources, side)
+    return cfg, Scenario.from_config(cfg, name), start
+
+
+def fit_chain(cfg: dict, sc: Scenario, profile: StageProfile, data=None):
+    """Stages ``data`` (``cfg["data"]["n_samples"]`` snapshots over the domain, unless
+    ``data`` is given) and ``operators`` (the upwind chain); returns the model."""
+    if data is None:
+        with profile.stage("data"):
+            data = generate_snapshots(
+                sc.dynamics,
+                sc.domain,
+                int(cfg["data"]["n_samples"]),
+                float(cfg["data"]["dt"]),
+                seed=int(cfg["seed"]),
+                sampling=cfg["data"].get("sampling", "sobol"),
             )
-            .fit(data)
-            .model_
+    with profile.stage("operators"):
+        est = UpwindMarkovEstimator(
+            sc.basis, float(cfg["operators"]["bandwidth"]), cfg["operators"]["stencil"]
         )
-    del data
-    with profile.stage("fast_marching"):
-        fmm, b_grid = fmm_reference(cfg, sc, start, float(scale_cfg["fmm_grid_spacing"]))
-    fmm_cost = score_path(fmm.path, b_grid).cost
-    factor = scale_cfg["program"].get("gamma_over_fmm")
-    if factor is not None:  # an active budget: a little above the continuous optimum
-        if not (np.isfinite(factor) and factor > 1):
-            raise InputError(f"scale.program.gamma_over_fmm {factor!r}; expected a number > 1")
-        cfg = merge(cfg, {"program": {"gamma": float(factor) * fmm_cost}})
-    solution, timings = solve_program(cfg, sc, model, profile)
+        return est.fit(data).model_
+
+
+def closed_loops(cfg: dict, sc: Scenario, solution, start, profile: StageProfile):
+    """Stage ``simulate``: the closed loop from the start point and from samples of h0."""
     s = cfg["simulation"]
     with profile.stage("simulate"):
         fb = DensityFeedback(sc.basis, solution.v, solution.w, form=s.get("feedback", "ratio"))
@@ -242,10 +371,73 @@ def run_case(scale_cfg: dict, experiments: dict, map_name: str, backend: str, si
             t_max=float(s["t_max"]),
         )
         from_h0 = run_closed_loop(cfg, sc, solution.v, solution.w)
+    return from_start, from_h0
+
+
+def quality_record(scale_cfg, sc, solution, from_start, from_h0, fmm_cost, b_grid) -> dict:
+    """Path quality of a solved case: the closed loop against fast marching and the
+    prediction against the soundness bound (:mod:`pfnav.soundness`)."""
     states = from_start.states[0]
     path = states[~np.isnan(states[:, 0]), :2]
     pf_cost = score_path(path, b_grid).cost
+    snd = scale_cfg["soundness"]
+    check = check_scenario(
+        sc,
+        float(solution.traversability),
+        from_h0.metrics,
+        from_h0.states[:, 0],
+        cells=int(snd["cells"]),
+        grid_error_spacings=float(snd["grid_error_spacings"]),
+        h0_samples=int(snd["h0_samples"]),
+        seed=int(scale_cfg["seed"]),
+    )
+    return {
+        "predicted": float(solution.traversability),
+        "simulated": float(from_h0.metrics["int_b_dt"].mean()),
+        "simulated_int_b_ds": float(from_h0.metrics["int_b_ds"].mean()),
+        "reached_h0": int(from_h0.metrics["reached"].sum()),
+        "n_h0": int(len(from_h0.metrics)),
+        "reached": bool(from_start.metrics.iloc[0]["reached"]),
+        "int_b_ds": float(pf_cost),
+        "fmm_int_b_ds": float(fmm_cost),
+        "cost_ratio_fmm": float(pf_cost / fmm_cost),
+        "lower_bound": check["lower_bound"],
+        "relaxation_ratio": check["relaxation_ratio"],
+        "v_max": check["v_max"],
+        "h0_cost_ratio_fmm": check["cost_ratio_fmm"],
+    }
+
+
+def run_case(scale_cfg: dict, experiments: dict, map_name: str, backend: str, side: int) -> dict:
+    """Run one case end to end; returns its record (JSON-ready).
+
+    ``experiments`` holds the config sections the map is taken from (the full config or
+    :func:`map_sources`).
+    """
+    map_spec(scale_cfg, map_name)
+    if backend not in BACKENDS:
+        raise InputError(f"scale backend {backend!r}; expected one of {BACKENDS}")
+    side = int(side)
+    if side < 2:
+        raise InputError(f"scale side {side}; expected at least 2 centres a side")
+    rule = gamma_rule(scale_cfg)
+    name = case_name(map_name, backend, side)
+    cfg, sc, start = build_case(scale_cfg, experiments, map_name, side, name)
+    profile = StageProfile(log=lambda line: log(EXPERIMENT, f"{name}: {line}"))
+    model = fit_chain(cfg, sc, profile)
+    spacing = float(map_spec(scale_cfg, map_name)["fmm_grid_spacing"])
+    with profile.stage("fast_marching"):
+        fmm, b_grid = fmm_reference(scale_cfg, sc, start, spacing)
+        # the baseline's own grid error: the same march on a grid twice as coarse
+        fmm_coarse, _ = fmm_reference(scale_cfg, sc, start, 2 * spacing)
+    fmm_cost = score_path(fmm.path, b_grid).cost
+    if rule[0] == "gamma_over_fmm":  # ties gamma to the baseline it is scored against
+        rule = ("gamma", rule[1] * fmm_cost)
+    solution, timings, min_gamma, gamma = solve_program(cfg, sc, model, profile, rule)
+    from_start, from_h0 = closed_loops(cfg, sc, solution, start, profile)
+    quality = quality_record(scale_cfg, sc, solution, from_start, from_h0, fmm_cost, b_grid)
     stages = profile.summary()
+    total = [k for k in STAGES if k in stages]
     return {
         "map": map_name,
         "backend": backend,
@@ -253,23 +445,19 @@ def run_case(scale_cfg: dict, experiments: dict, map_name: str, backend: str, si
         "n_rbf": int(sc.basis.size),
         "n_samples": int(cfg["data"]["n_samples"]),
         "stages": stages,
-        "seconds_total": float(sum(stages[k]["seconds"] for k in STAGES)),
-        "cpu_seconds_total": float(sum(stages[k]["cpu_seconds"] for k in STAGES)),
-        "peak_rss_mb": float(max(stages[k]["peak_rss_mb"] for k in STAGES)),
+        "seconds_total": float(sum(stages[k]["seconds"] for k in total)),
+        "cpu_seconds_total": float(sum(stages[k]["cpu_seconds"] for k in total)),
+        "peak_rss_mb": float(max(stages[k]["peak_rss_mb"] for k in total)),
         "timings": timings,
         "status": solution.status,
-        "predicted": float(solution.traversability),
-        "simulated": float(from_h0.metrics["int_b_dt"].mean()),
-        "reached_h0": int(from_h0.metrics["reached"].sum()),
-        "n_h0": int(len(from_h0.metrics)),
-        "reached": bool(from_start.metrics.iloc[0]["reached"]),
-        "int_b_ds": float(pf_cost),
-        "fmm_int_b_ds": float(fmm_cost),
+        **quality,
         "fmm_reached": bool(fmm.reached),
-        "cost_ratio_fmm": float(pf_cost / fmm_cost),
+        "fmm_coarse_ratio": float(score_path(fmm_coarse.path, b_grid).cost / fmm_cost),
         "start": start.tolist(),
-        "gamma": cfg["program"]["gamma"],
-        "gamma_over_fmm": factor,
+        "gamma": gamma,
+        "gamma_rule": rule[0] if min_gamma is None else "gamma_over_min",
+        "min_gamma": min_gamma,
+        "speed_bound": cfg["program"].get("speed_bound"),
     }
 
 
@@ -283,7 +471,8 @@ def stage_case(
         EXPERIMENT,
         f"{case_name(map_name, backend, side)}: {record['seconds_total']:.1f} s, peak "
         f"{record['peak_rss_mb']:.0f} MB, int b ds {record['int_b_ds']:.4g} = "
-        f"{record['cost_ratio_fmm']:.3f} x fast marching",
+        f"{record['cost_ratio_fmm']:.3f} x fast marching, relaxation ratio "
+        f"{record['relaxation_ratio']:.3f}",
     )
     return record
 
@@ -291,22 +480,15 @@ def stage_case(
 def case_row(record: dict) -> dict:
     """One row of the table from a case record."""
     row = {k: record[k] for k in ("map", "backend", "side", "n_rbf", "n_samples")}
-    for s in STAGES:
-        row[f"seconds_{s}"] = record["stages"][s]["seconds"]
-        row[f"peak_mb_{s}"] = record["stages"][s]["peak_mb"]
+    nan = float("nan")
+    for s in STAGES:  # min_gamma only with scale.program.gamma_over_min
+        row[f"seconds_{s}"] = record["stages"].get(s, {}).get("seconds", nan)
+        row[f"peak_mb_{s}"] = record["stages"].get(s, {}).get("peak_mb", nan)
     row["seconds_total"] = record["seconds_total"]
     row["cpu_seconds_total"] = record["cpu_seconds_total"]
     row["peak_rss_mb"] = record["peak_rss_mb"]
     row["solver_seconds"] = record["timings"].get("solution_solve", float("nan"))
-    for k in (
-        "gamma",
-        "predicted",
-        "simulated",
-        "reached",
-        "int_b_ds",
-        "fmm_int_b_ds",
-        "cost_ratio_fmm",
-    ):
+    for k in COLUMNS[COLUMNS.index("speed_bound") :]:
         row[k] = record[k]
     return {c: row[c] for c in COLUMNS}
 
@@ -336,7 +518,7 @@ def fig_scale(table: pd.DataFrame):
     fig, (ax_t, ax_m) = plt.subplots(1, 2, figsize=(11, 4.2))
     for (map_name, backend), g in table.groupby(["map", "backend"]):
         p = g["n_rbf"].to_numpy()
-        for s, marker in zip(("total", *STAGES), "o^sDvx", strict=True):
+        for s, marker in zip(("total", *STAGES), "o^sDv<x", strict=True):
             y = g[f"seconds_{s}"].to_numpy()
             ax_t.loglog(
                 p,
@@ -357,18 +539,20 @@ def fig_scale(table: pd.DataFrame):
 
 
 def fig_convergence(table: pd.DataFrame):
-    """∫ b ds of the closed loop over fast marching, and simulated over predicted, vs P."""
-    fig, ax = plt.subplots(figsize=(6, 4.2))
-    for (map_name, backend), g in table.groupby(["map", "backend"]):
-        p = g["n_rbf"].to_numpy()
-        ax.semilogx(p, g["cost_ratio_fmm"], "o-", label=f"{map_name}/{backend}: ∫b ds / FMM")
-        ax.semilogx(
-            p, g["simulated"] / g["predicted"], "s--", label=f"{map_name}/{backend}: sim / pred"
-        )
-    ax.axhline(1.0, color="k", lw=0.8)
-    ax.set(xlabel="centres P", ylabel="ratio", title="convergence with resolution")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
+    """Per map: ∫ b ds of the closed loop over fast marching, the relaxation ratio
+    (predicted over the soundness lower bound) and simulated over predicted, against P."""
+    maps = sorted(table["map"].unique())
+    fig, axes = plt.subplots(1, len(maps), figsize=(5.5 * len(maps), 4.2), squeeze=False)
+    for ax, map_name in zip(axes[0], maps, strict=True):
+        for backend, g in table[table["map"] == map_name].groupby("backend"):
+            p = g["n_rbf"].to_numpy()
+            ax.semilogx(p, g["cost_ratio_fmm"], "o-", label=f"{backend}: ∫b ds / FMM (from start)")
+            ax.semilogx(p, g["relaxation_ratio"], "s-", label=f"{backend}: predicted / lower bound")
+            ax.semilogx(p, g["simulated"] / g["predicted"], "^--", label=f"{backend}: sim / pred")
+        ax.axhline(1.0, color="k", lw=0.8)
+        ax.set(xlabel="centres P", ylabel="ratio", title=f"{map_name}: convergence with P")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
     fig.tight_layout()
     return fig
 

@@ -27,8 +27,8 @@ rule scale_case:
         side=r"\d+",
     params:
         scale=SCALE,
-        # only the config section the case's map is taken from
-        experiments=lambda wc: {SCALE["maps"][wc.map]: config[SCALE["maps"][wc.map]]},
+        # only the config section (or scenario of it) the case's map is taken from
+        experiments=lambda wc: scale_experiment.map_sources(SCALE, config, wc.map),
     resources:
         **res("heavy"),
     run:

@@ -7,7 +7,6 @@ additionalProperties: false
 required:
 - maps
 - backends
-- start
 - sides
 - sides_large
 - samples_per_rbf
@@ -15,15 +14,14 @@ required:
 - bandwidth
 - stencil
 - program
+- fmm
+- soundness
 - n_trajectories
-- fmm_grid_spacing
 properties:
   maps:
     description: 'see config.yaml: scale.maps'
   backends:
     description: 'see config.yaml: scale.backends'
-  start:
-    description: 'see config.yaml: scale.start'
   sides:
     description: 'see config.yaml: scale.sides'
   sides_large:
@@ -37,8 +35,27 @@ properties:
   stencil:
     description: 'see config.yaml: scale.stencil'
   program:
-    description: 'see config.yaml: scale.program'
+    description: 'see config.yaml: scale.program (keys of pfnav.program.build_problem and the
+      scale-only gamma rules gamma_over_min, gamma_over_fmm)'
+    type: object
+    properties:
+      gamma:
+        oneOf: [{type: "null"}, {$ref: "defs.schema.yaml#/$defs/positive"}]
+      gamma_over_min:
+        oneOf: [{type: "null"}, {type: number, exclusiveMinimum: 1}]
+      gamma_over_fmm:
+        oneOf: [{type: "null"}, {type: number, exclusiveMinimum: 1}]
+      control_bound:
+        oneOf:
+          - {type: "null"}
+          - {type: array, items: {$ref: "defs.schema.yaml#/$defs/positive"}, minItems: 1}
+      speed_bound:
+        description: "Euclidean bound L of |u|_2 <= L; null: none"
+        oneOf: [{type: "null"}, {$ref: "defs.schema.yaml#/$defs/positive"}]
+      boundary_layers: {$ref: "defs.schema.yaml#/$defs/nonnegative_integer"}
+  fmm:
+    description: 'see config.yaml: scale.fmm'
+  soundness:
+    description: 'see config.yaml: scale.soundness'
   n_trajectories:
     description: 'see config.yaml: scale.n_trajectories'
-  fmm_grid_spacing:
-    description: 'see config.yaml: scale.fmm_grid_spacing'
