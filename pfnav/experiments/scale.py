@@ -421,6 +421,7 @@ def run_case(scale_cfg: dict, experiments: dict, map_name: str, backend: str, si
     if side < 2:
         raise InputError(f"scale side {side}; expected at least 2 centres a side")
     rule = gamma_rule(scale_cfg)
+    rule_name = rule[0]
     name = case_name(map_name, backend, side)
     cfg, sc, start = build_case(scale_cfg, experiments, map_name, side, name)
     profile = StageProfile(log=lambda line: log(EXPERIMENT, f"{name}: {line}"))
@@ -455,7 +456,7 @@ def run_case(scale_cfg: dict, experiments: dict, map_name: str, backend: str, si
         "fmm_coarse_ratio": float(score_path(fmm_coarse.path, b_grid).cost / fmm_cost),
         "start": start.tolist(),
         "gamma": gamma,
-        "gamma_rule": rule[0] if min_gamma is None else "gamma_over_min",
+        "gamma_rule": rule_name,
         "min_gamma": min_gamma,
         "speed_bound": cfg["program"].get("speed_bound"),
     }
