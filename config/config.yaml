@@ -529,6 +529,13 @@ scale:                        # issue 10: seconds, memory and path quality again
   fmm: {b_floor: 1.0e-3, order: 2}   # fast marching (b floored at 1e-3 max b: b = 0 on the A* target)
   soundness: {cells: 401, grid_error_spacings: 1.5, h0_samples: 4000}   # relaxation ratio (pfnav.soundness)
   n_trajectories: 20          # closed loops from samples of h0 (simulated vs predicted)
+  refinement:                 # solve coarse, refine in its corridor (pfnav.refinement), both maps
+    pairs: [[25, 50], [25, 100], [50, 100]]   # [coarse side, fine side]: figures/table_refinement.csv
+    density_fraction: 0.01    # corridor: coarse cells with v >= 1 % of max v ...
+    dilation_cells: 3         # ... grown by 3 fine cells ...
+    b_variation: 0.2          # ... plus fine centres where b spans >= 20 % of its range over 3 x 3 cells
+    variation_reach_cells: 6  #     within 6 fine cells of the coarse support
+    sprinkle_per_cell: 1.0    # snapshots per wall cell (every velocity window needs one)
 
 dubins_logged:               # Example 2 learned from a log of random-policy drives (issue 13)
   seed: 0                     # drive starts, controls and noise

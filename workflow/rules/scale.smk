@@ -26,7 +26,8 @@ rule scale_case:
         backend=r"[a-z0-9]+",
         side=r"\d+",
     params:
-        scale=SCALE,
+        # what a case reads: not the sides, nor the refinement settings
+        scale={k: v for k, v in SCALE.items() if k not in ("sides", "sides_large", "refinement")},
         # only the config section (or scenario of it) the case's map is taken from
         experiments=lambda wc: scale_experiment.map_sources(SCALE, config, wc.map),
     resources:
@@ -88,3 +89,63 @@ rule fig_convergence:
         **res("light"),
     run:
         scale_experiment.save_fig_convergence(input[0], output[0])
+
+
+# Resolution where it matters (pfnav.refinement): solve on coarse^2 centres, then on fine^2
+# centres restricted to the corridor the coarse density uses; figures/table_refinement.csv
+# sets each against the uniform grids of scale.sides at equal CPU seconds.
+def refined_cases():
+    return [
+        f"results/scale/refined/{scale_experiment.refined_name(m, b, c, f)}.json"
+        for m in SCALE["maps"]
+        for b in SCALE["backends"]
+        for c, f in SCALE["refinement"]["pairs"]
+    ]
+
+
+rule scale_refined_case:
+    output:
+        "results/scale/refined/{map}_{backend}_{coarse}_{fine}.json",
+    wildcard_constraints:
+        map=r"[a-z0-9]+",
+        backend=r"[a-z0-9]+",
+        coarse=r"\d+",
+        fine=r"\d+",
+    params:
+        scale=SCALE,
+        experiments=lambda wc: scale_experiment.map_sources(SCALE, config, wc.map),
+    resources:
+        **res("heavy"),
+    run:
+        scale_experiment.stage_refined_case(
+            params.scale,
+            params.experiments,
+            wildcards.map,
+            wildcards.backend,
+            int(wildcards.coarse),
+            int(wildcards.fine),
+            output[0],
+        )
+
+
+rule table_refinement:
+    input:
+        uniform=scale_cases(SCALE["sides"]),
+        refined=refined_cases(),
+    output:
+        "figures/table_refinement.csv",
+    resources:
+        **res("light"),
+    run:
+        scale_experiment.stage_table_refinement(input.uniform, input.refined, output[0])
+
+
+rule fig_refinement:
+    input:
+        "figures/table_refinement.csv",
+    output:
+        "figures/fig_refinement.png",
+    resources:
+        **res("light"),
+    run:
+        scale_experiment.save_fig_refinement(input[0], output[0])

@@ -17,6 +17,7 @@ required:
 - fmm
 - soundness
 - n_trajectories
+- refinement
 properties:
   maps:
     description: 'see config.yaml: scale.maps'
@@ -59,3 +60,17 @@ properties:
     description: 'see config.yaml: scale.soundness'
   n_trajectories:
     description: 'see config.yaml: scale.n_trajectories'
+  refinement:
+    description: 'see config.yaml: scale.refinement (pfnav.refinement.RefinementSettings checks the values)'
+    type: object
+    additionalProperties: false
+    required: [pairs]
+    properties:
+      pairs:
+        type: array
+        items: {type: array, items: {type: integer, minimum: 2}, minItems: 2, maxItems: 2}
+      density_fraction: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+      dilation_cells: {$ref: "defs.schema.yaml#/$defs/nonnegative_integer"}
+      b_variation: {$ref: "defs.schema.yaml#/$defs/positive"}
+      variation_reach_cells: {$ref: "defs.schema.yaml#/$defs/nonnegative_integer"}
+      sprinkle_per_cell: {$ref: "defs.schema.yaml#/$defs/positive"}
