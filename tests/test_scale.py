@@ -125,6 +125,10 @@ def test_tight_gamma_and_speed_bound_on_the_jacksboro_dem(experiments):
     # the case's map is the terrains DEM (km): its extent and start
     assert rec["start"] == experiments["terrains"]["dem"]["start"]
     assert rec["fmm_int_b_ds"] > 1.0
+    # the diagnostic of the excess: the chain's optimum = resolution of b x the chain itself
+    assert rec["program_ratio"] == pytest.approx(rec["chain_ratio"] * rec["b_resolution_ratio"])
+    assert rec["program_ratio"] == pytest.approx(rec["min_gamma"] / rec["optimum_h0"])
+    assert rec["program_ratio"] > 0.97  # no chain beats the optimum
 
 
 def test_map_sources_are_narrow():

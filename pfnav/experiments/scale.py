@@ -35,6 +35,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from scipy.ndimage import uniform_filter
 
 from pfnav.dynamics import generate_snapshots
 from pfnav.errors import InfeasibleProblemError, InputError
@@ -47,11 +48,11 @@ from pfnav.pipeline import log, problem_for, run_closed_loop
 from pfnav.planners import fast_marching
 from pfnav.plotting import save_figure
 from pfnav.profiling import StageProfile
-from pfnav.program import minimum_gamma, solve_checked
+from pfnav.program import minimum_gamma, sample_initial, solve_checked
 from pfnav.refinement import CorridorWall, RefinementSettings, corridor_mask, corridor_samples
 from pfnav.scenario import Scenario, merge, terrain_kind
 from pfnav.simulate import simulate
-from pfnav.soundness import check_scenario
+from pfnav.soundness import check_scenario, geodesic_distance
 from pfnav.terrain import GridTraversability, sample_on_grid
 
 EXPERIMENT = "scale"
@@ -83,6 +84,10 @@ COLUMNS = (
     "cost_ratio_fmm",
     "h0_cost_ratio_fmm",
     "fmm_coarse_ratio",
+    "optimum_h0",
+    "program_ratio",
+    "b_resolution_ratio",
+    "chain_ratio",
 )
 
 
@@ -413,6 +418,47 @@ def quality_record(scale_cfg, sc, solution, from_start, from_h0, fmm_cost, b_gri
     }
 
 
+def resolution_diagnostic(
+    scale_cfg: dict, sc: Scenario, map_name: str, min_gamma, v_max: float
+) -> dict:
+    """Where the program's excess over the optimum comes from (measured, per case).
+
+    ``optimum_h0``: ``E_h0[T]``, the optimal ``∫ b ds`` from h0 (fast marching,
+    :func:`pfnav.soundness.geodesic_distance`); ``optimum_h0_cell_average``: the same on the
+    map averaged over boxes of one chain spacing (what the chain's cell weights ``d2`` can
+    see of ``b``). Their ratio ``b_resolution_ratio`` is the part of the excess due to
+    the resolution of ``b``; ``chain_ratio = v_max min_gamma / optimum_h0_cell_average``
+    the part due to the chain itself (its stencil, numerical diffusion, the sink's edge);
+    ``program_ratio = v_max min_gamma / optimum_h0`` is their product.
+    """
+    spacing = float(map_spec(scale_cfg, map_name)["fmm_grid_spacing"])
+    snd = scale_cfg["soundness"]
+    lo, hi = sc.domain.lower, sc.domain.upper
+    extent = (lo[0], hi[0], lo[1], hi[1])
+    shape = tuple(int(round((hi[i] - lo[i]) / spacing)) + 1 for i in range(2))
+    values = sample_on_grid(sc.traversability, extent, shape)
+    size = [max(1, int(round(sc.basis.spacing[i] / spacing))) for i in range(2)]
+    averaged = np.maximum(uniform_filter(values, size=size, mode="nearest"), 0.0)
+    x0 = sample_initial(sc.initial, sc.domain, int(snd["h0_samples"]), int(scale_cfg["seed"]))
+    optimum = []
+    for vals in (values, averaged):
+        field = geodesic_distance(
+            GridTraversability(vals, extent), extent, sc.target, sc.obstacles, int(snd["cells"])
+        )
+        optimum.append(float(np.mean(field.estimate_at(x0))))
+    out = {
+        "optimum_h0": optimum[0],
+        "optimum_h0_cell_average": optimum[1],
+        "b_resolution_ratio": optimum[1] / optimum[0],
+        "chain_ratio": None,
+        "program_ratio": None,
+    }
+    if min_gamma is not None:
+        out["chain_ratio"] = v_max * float(min_gamma) / optimum[1]
+        out["program_ratio"] = v_max * float(min_gamma) / optimum[0]
+    return out
+
+
 def check_case(scale_cfg: dict, map_name: str, backend: str, side) -> int:
     """Validate a case's map, backend and side; returns the side as an int."""
     map_spec(scale_cfg, map_name)
@@ -463,6 +509,7 @@ def run_case(scale_cfg: dict, experiments: dict, map_name: str, backend: str, si
     solution, timings, min_gamma, gamma = solve_program(cfg, sc, model, profile, rule)
     from_start, from_h0 = closed_loops(cfg, sc, solution, start, profile)
     quality = quality_record(scale_cfg, sc, solution, from_start, from_h0, fmm_cost, b_grid)
+    quality.update(resolution_diagnostic(scale_cfg, sc, map_name, min_gamma, quality["v_max"]))
     stages = profile.summary()
     total = [k for k in STAGES if k in stages]
     return {
@@ -576,6 +623,12 @@ def fig_convergence(table: pd.DataFrame):
             ax.semilogx(p, g["cost_ratio_fmm"], "o-", label=f"{backend}: ∫b ds / FMM (from start)")
             ax.semilogx(p, g["relaxation_ratio"], "s-", label=f"{backend}: predicted / lower bound")
             ax.semilogx(p, g["simulated"] / g["predicted"], "^--", label=f"{backend}: sim / pred")
+            # why: the chain's own optimum over the optimum, and the part of it that is
+            # the resolution of b (the optimum on b averaged over the chain's cells)
+            ax.semilogx(p, g["program_ratio"], "d:", label=f"{backend}: min gamma / E_h0[T]")
+            ax.semilogx(
+                p, g["b_resolution_ratio"], "x:", label="E_h0[T] on cell-averaged b / E_h0[T]"
+            )
         ax.axhline(1.0, color="k", lw=0.8)
         ax.set(xlabel="centres P", ylabel="ratio", title=f"{map_name}: convergence with P")
         ax.grid(True, which="both", alpha=0.3)
@@ -620,6 +673,9 @@ REFINEMENT_COLUMNS = (
     "fmm_int_b_ds",
     "cost_ratio_fmm",
     "h0_cost_ratio_fmm",
+    "program_ratio",
+    "b_resolution_ratio",
+    "chain_ratio",
 )
 
 
@@ -704,6 +760,7 @@ def run_refined_case(
     quality = quality_record(
         scale_cfg, sc, solution, from_start, from_h0, fmm["fmm_int_b_ds"], b_grid
     )
+    quality.update(resolution_diagnostic(scale_cfg, sc, map_name, min_gamma, quality["v_max"]))
     stages, coarse_stages = profile.summary(), coarse_profile.summary()
     every = [*coarse_stages.values(), *stages.values()]
     return {
