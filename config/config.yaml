@@ -535,7 +535,7 @@ scale:                        # issue 10: seconds, memory and path quality again
     dilation_cells: 3         # ... grown by 3 fine cells ...
     b_variation: 0.2          # ... plus fine centres where b spans >= 20 % of its range over 3 x 3 cells
     variation_reach_cells: 6  #     within 6 fine cells of the coarse support
-    sprinkle_per_cell: 1.0    # snapshots per wall cell (every velocity window needs one)
+    sprinkle_per_cell: 1      # snapshots kept per wall cell (every velocity window needs one)
 
 dubins_logged:               # Example 2 learned from a log of random-policy drives (issue 13)
   seed: 0                     # drive starts, controls and noise

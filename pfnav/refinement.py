@@ -21,9 +21,9 @@ The corridor (:func:`corridor_mask`), on the fine grid of centres:
 - plus the initial discs (all of h0's mass must have a cell) and the target's centres.
 
 Only the corridor needs data: :func:`corridor_samples` keeps the snapshots that lie in
-the corridor grown by the kernel's reach and a thin sprinkle elsewhere (the velocity
-estimate needs a sample within every centre's window; the walls' velocities are never
-used).
+the corridor grown by the kernel's reach and the first few of every wall cell (the
+velocity estimate needs a sample within every centre's window; the walls' velocities are
+never used).
 """
 
 from __future__ import annotations
@@ -74,7 +74,7 @@ class RefinementSettings:
     dilation_cells: int = 3
     b_variation: float = 0.2
     variation_reach_cells: int = 6
-    sprinkle_per_cell: float = 1.0
+    sprinkle_per_cell: int = 1
 
     def __post_init__(self):
         if not (np.isfinite(self.density_fraction) and 0 < self.density_fraction < 1):
@@ -87,19 +87,22 @@ class RefinementSettings:
                 raise InputError(f"{name} {val!r}; expected an integer >= 0")
         if not (np.isfinite(self.b_variation) and self.b_variation > 0):
             raise InputError(f"b_variation {self.b_variation!r}; expected a number > 0")
-        if not (np.isfinite(self.sprinkle_per_cell) and self.sprinkle_per_cell > 0):
+        if int(self.sprinkle_per_cell) != self.sprinkle_per_cell or self.sprinkle_per_cell < 1:
             raise InputError(
-                f"sprinkle_per_cell {self.sprinkle_per_cell!r}; expected a number > 0 (every "
+                f"sprinkle_per_cell {self.sprinkle_per_cell!r}; expected an integer >= 1 (every "
                 "centre's velocity window needs a sample)"
             )
 
     @classmethod
     def from_config(cls, spec: dict) -> RefinementSettings:
-        keys = ("density_fraction", "dilation_cells", "b_variation", "variation_reach_cells")
-        kw = {k: spec[k] for k in keys if k in spec}
-        if "sprinkle_per_cell" in spec:
-            kw["sprinkle_per_cell"] = float(spec["sprinkle_per_cell"])
-        return cls(**kw)
+        keys = (
+            "density_fraction",
+            "dilation_cells",
+            "b_variation",
+            "variation_reach_cells",
+            "sprinkle_per_cell",
+        )
+        return cls(**{k: spec[k] for k in keys if k in spec})
 
 
 def corridor_mask(
@@ -206,27 +209,29 @@ class CorridorWall:
 
 
 def corridor_samples(
-    data: SnapshotData,
-    fine: GaussianRBFGrid,
-    mask,
-    *,
-    samples_per_cell: float,
-    sprinkle_per_cell: float,
-    seed: int,
+    data: SnapshotData, fine: GaussianRBFGrid, mask, *, sprinkle_per_cell: int
 ) -> SnapshotData:
     """The snapshots the corridor's velocity estimates need.
 
     Keeps every sample whose nearest fine centre is within the kernel's reach (the
-    basis cut-off, in cells) of the corridor, and outside it a seeded random subset of
-    ``sprinkle_per_cell / samples_per_cell`` of the samples (about ``sprinkle_per_cell``
-    per wall cell), so that every centre's window holds a sample.
+    basis cut-off, in cells) of the corridor, so the estimates at the corridor's centres
+    are those of the full data; elsewhere the first ``sprinkle_per_cell`` samples of each
+    wall cell (the centre's own nearest-centre cell), so that every centre's window holds
+    a sample (the walls' velocities are never used).
     """
+    k = int(sprinkle_per_cell)
+    if k != sprinkle_per_cell or k < 1:
+        raise InputError(f"sprinkle_per_cell {sprinkle_per_cell!r}; expected an integer >= 1")
     mask = np.asarray(mask, dtype=bool).reshape(fine.shape)
     reach = int(np.max(np.ceil(fine.cutoff * fine.sigma / fine.spacing)))
     grown = binary_dilation(mask, np.ones((3, 3), dtype=bool), iterations=max(reach, 1))
     idx = nearest_cell(fine, data.x)
     near = grown[idx[:, 0], idx[:, 1]]
-    keep_rate = min(1.0, float(sprinkle_per_cell) / float(samples_per_cell))
-    rng = np.random.default_rng(int(seed))
-    keep = near | (rng.random(data.x.shape[0]) < keep_rate)
+    cell = np.ravel_multi_index((idx[:, 0], idx[:, 1]), fine.shape)
+    order = np.argsort(cell, kind="stable")
+    sorted_cells = cell[order]
+    first = np.searchsorted(sorted_cells, sorted_cells, side="left")
+    rank = np.empty(cell.size, dtype=int)
+    rank[order] = np.arange(cell.size) - first
+    keep = near | (rank < k)
     return SnapshotData(x=data.x[keep], y=data.y[:, keep], dt=data.dt)

@@ -80,7 +80,7 @@ def straight():
     settings = RefinementSettings(dilation_cells=2)
     mask = corridor_mask(coarse, sol_c.v, fine, constant, settings=settings, keep=(START, TARGET))
     full = generate_snapshots(SingleIntegrator(), DOMAIN, 30 * fine.size, 0.01, seed=1)
-    data = corridor_samples(full, fine, mask, samples_per_cell=30, sprinkle_per_cell=1.0, seed=0)
+    data = corridor_samples(full, fine, mask, sprinkle_per_cell=1)
     _, model_f = chain(31, data)
     wall = CorridorWall(fine, mask)
     g_f, problem_f, sol_f = tight_solve(fine, model_f, (wall,))
@@ -172,6 +172,8 @@ def test_bad_refinement_input_is_named(straight):
         RefinementSettings(density_fraction=1.5)
     with pytest.raises(InputError, match="dilation_cells -1"):
         RefinementSettings(dilation_cells=-1)
+    with pytest.raises(InputError, match="sprinkle_per_cell 0.5"):
+        RefinementSettings(sprinkle_per_cell=0.5)
     with pytest.raises(InputError, match="no mass"):
         corridor_mask(coarse, np.zeros(coarse.size), fine, constant)
     with pytest.raises(InputError, match=r"v has shape \(3,\)"):

@@ -3,27 +3,44 @@
 One *case* is a map, a backend and a number of centres ``P = side^2``. The case runs the
 whole chain, each stage measured by :mod:`pfnav.profiling` (wall-clock and CPU seconds,
 peak resident memory): ``data`` (``samples_per_rbf * P`` snapshots), ``operators`` (the
-upwind Markov chain, :class:`pfnav.markov.UpwindMarkovEstimator`), ``assembly`` and
-``solve`` (the program, through :func:`solve_program` only), ``simulate`` (the closed
-loop from the start point and from samples of h0). The fast-marching baseline
-(:func:`pfnav.planners.fast_marching` on a grid of ``fmm_grid_spacing``) runs before the
-program and is measured too, but is not part of the total. With
-``program.gamma_over_fmm`` set, gamma is that factor times fast marching's ∫ b ds from
-the start (an active traversability budget) instead of ``program.gamma``.
+upwind Markov chain, :class:`pfnav.markov.UpwindMarkovEstimator`), ``assembly``,
+``min_gamma`` (the program's own smallest feasible gamma, an LP, with
+``program.gamma_over_min``) and ``solve`` (the program, through :func:`solve_program`
+only), ``simulate`` (the closed loop from the start point and from samples of h0). The
+fast-marching baseline (:func:`pfnav.planners.fast_marching` on a grid of the map's
+``fmm_grid_spacing``) runs before the program and is measured too, but is not part of
+the total.
 
-Maps (registry :data:`MAPS`): ``astar``, the A* comparison's b2 (config section
-``astar``: its terrain, domain and target, start A = ``sets.initial[start]``).
+Gamma (``scale.program``, at most one rule): ``gamma_over_min`` f: gamma = f x the
+program's own smallest feasible gamma (a tight budget that does not depend on the
+baseline); ``gamma_over_fmm`` f: f x fast marching's ∫ b ds from the start (ties the
+program to the baseline it is scored against); else ``gamma``. ``speed_bound``
+(:func:`pfnav.program.build_problem`): ``|u|_2 <= L``, so that at full speed
+∫ b dt = ∫ b ds / L in every direction.
+
+Maps (registry :data:`MAPS`, config ``scale.maps``): ``astar``, the A* comparison's b2
+(config section ``astar``: its terrain, domain and target, start A); ``jacksboro``, the
+terrains experiment's DEM (``terrains.dem``: matplotlib's Jacksboro DEM, b from
+elevation, slope and roughness, its start and goal, km).
 
 Per case the record holds ``predicted`` (``d2 v``, the program's E[∫ b dt] for h0),
 ``simulated`` (mean closed-loop ∫ b dt over samples of h0), ``int_b_ds`` (∫ b ds of the
-closed loop from the start point) and ``cost_ratio_fmm`` (that over fast marching's
-∫ b ds, both scored on the same fine grid by :func:`pfnav.path_metrics.score_path`).
+closed loop from the start point), ``cost_ratio_fmm`` (that over fast marching's ∫ b ds,
+both scored on the same fine grid by :func:`pfnav.path_metrics.score_path`), the
+relaxation ratio (predicted over the soundness lower bound, :mod:`pfnav.soundness`) and
+the diagnostic of the excess (:func:`resolution_diagnostic`).
+
+Refinement (:func:`run_refined_case`, :mod:`pfnav.refinement`): solve on ``coarse^2``
+centres, then on ``fine^2`` centres restricted to the corridor the coarse solution uses;
+``figures/table_refinement.csv`` and ``figures/fig_refinement.png`` set it against the
+uniform grids at equal CPU seconds.
 
 Artefacts: ``results/scale/{map}_{backend}_{side}.json`` per case
-(:func:`stage_case`), ``figures/table_scale.csv`` (:func:`stage_table`),
-``figures/fig_scale.png`` (time and memory against P, log-log, fitted slopes) and
-``figures/fig_convergence.png`` (∫ b ds over fast marching, and simulated over
-predicted, against P) (:func:`save_fig_scale`, :func:`save_fig_convergence`).
+(:func:`stage_case`), ``results/scale/refined/{map}_{backend}_{coarse}_{fine}.json``
+(:func:`stage_refined_case`), ``figures/table_scale.csv`` (:func:`stage_table`),
+``figures/fig_scale.png`` (time and memory against P, log-log, fitted slopes),
+``figures/fig_convergence.png`` (per map: ∫ b ds over fast marching, the relaxation
+ratio, simulated over predicted and the diagnostic, against P).
 """
 
 from __future__ import annotations
@@ -743,14 +760,7 @@ def run_refined_case(
             seed=int(cfg["seed"]),
             sampling=cfg["data"].get("sampling", "sobol"),
         )
-        data = corridor_samples(
-            data,
-            sc.basis,
-            mask,
-            samples_per_cell=float(scale_cfg["samples_per_rbf"]),
-            sprinkle_per_cell=settings.sprinkle_per_cell,
-            seed=int(cfg["seed"]),
-        )
+        data = corridor_samples(data, sc.basis, mask, sprinkle_per_cell=settings.sprinkle_per_cell)
     model = fit_chain(cfg, sc, profile, data=data)
     walled = replace(sc, obstacles=(*sc.obstacles, wall))
     solution, timings, min_gamma, gamma = solve_program(cfg, walled, model, profile, rule)

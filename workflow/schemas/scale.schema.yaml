@@ -73,4 +73,4 @@ properties:
       dilation_cells: {$ref: "defs.schema.yaml#/$defs/nonnegative_integer"}
       b_variation: {$ref: "defs.schema.yaml#/$defs/positive"}
       variation_reach_cells: {$ref: "defs.schema.yaml#/$defs/nonnegative_integer"}
-      sprinkle_per_cell: {$ref: "defs.schema.yaml#/$defs/positive"}
+      sprinkle_per_cell: {$ref: "defs.schema.yaml#/$defs/positive_integer"}
