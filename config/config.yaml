@@ -516,16 +516,19 @@ scale:                        # issue 10: seconds, memory and path quality again
   bandwidth: 0.5              # velocity kernel, units of sigma (as the Dubins chain)
   stencil: diagonal
   program:                    # the program of every case (keys of pfnav.program.build_problem)
-    # a tight budget: gamma = 1.05 x the program's own smallest feasible gamma (an LP), so
+    # a tight budget: gamma = 1.01 x the program's own smallest feasible gamma (an LP), so
     # the program minimises E[int b dt] rather than trading time against control effort;
     # with |u|_2 <= 1 the speed is the same in every direction and int b dt = int b ds at
-    # full speed (with only the box |u_j| <= 1 the diagonal is sqrt 2 faster)
+    # full speed (with only the box |u_j| <= 1 the diagonal is sqrt 2 faster). Measured,
+    # A* map at 50^2: 1.05 x leaves the closed loop 5.1 % above fast marching (the program
+    # spends the slack on control effort), 1.01 x 1.6 %
     gamma: null               # used when neither rule below is set (null: no budget)
-    gamma_over_min: 1.05      # gamma = this x minimum_gamma (null: off)
+    gamma_over_min: 1.01      # gamma = this x minimum_gamma (null: off)
     gamma_over_fmm: null      # gamma = this x fast marching's int b ds from the start (null: off)
     control_bound: [1.0, 1.0]
     speed_bound: 1.0          # |u|_2 <= 1 (null: the box alone)
     boundary_layers: 1
+    solver_options: {tol_feas: 1.0e-7}   # measured: at 200^2 the tight solve stalls just above 1e-8
   fmm: {b_floor: 1.0e-3, order: 2}   # fast marching (b floored at 1e-3 max b: b = 0 on the A* target)
   soundness: {cells: 401, grid_error_spacings: 1.5, h0_samples: 4000}   # relaxation ratio (pfnav.soundness)
   n_trajectories: 20          # closed loops from samples of h0 (simulated vs predicted)

@@ -799,6 +799,7 @@ def run_refined_case(
         "gamma_rule": rule[0],
         "min_gamma": min_gamma,
         "speed_bound": cfg["program"].get("speed_bound"),
+        "solver_options": cfg["program"].get("solver_options"),
         "settings": {k: getattr(settings, k) for k in settings.__dataclass_fields__},
     }
 
