@@ -534,6 +534,7 @@ scale:                        # issue 10: seconds, memory and path quality again
   n_trajectories: 20          # closed loops from samples of h0 (simulated vs predicted)
   refinement:                 # solve coarse, refine in its corridor (pfnav.refinement), both maps
     pairs: [[25, 50], [25, 100], [50, 100]]   # [coarse side, fine side]: figures/table_refinement.csv
+    pairs_large: [[50, 200]]  # added in figures/table_refinement_large.csv (minutes each)
     density_fraction: 0.01    # corridor: coarse cells with v >= 1 % of max v ...
     dilation_cells: 3         # ... grown by 3 fine cells ...
     b_variation: 0.2          # ... plus fine centres where b spans >= 20 % of its range over 3 x 3 cells

@@ -93,14 +93,20 @@ rule fig_convergence:
 
 # Resolution where it matters (pfnav.refinement): solve on coarse^2 centres, then on fine^2
 # centres restricted to the corridor the coarse density uses; figures/table_refinement.csv
-# sets each against the uniform grids of scale.sides at equal CPU seconds.
-def refined_cases():
+# sets each pair of scale.refinement.pairs against the uniform grids of scale.sides at
+# equal CPU seconds; figures/table_refinement_large.csv adds scale.refinement.pairs_large.
+def refined_cases(pairs):
     return [
         f"results/scale/refined/{scale_experiment.refined_name(m, b, c, f)}.json"
         for m in SCALE["maps"]
         for b in SCALE["backends"]
-        for c, f in SCALE["refinement"]["pairs"]
+        for c, f in pairs
     ]
+
+
+def refinement_pairs(size):
+    r = SCALE["refinement"]
+    return r["pairs"] + (r["pairs_large"] if size else [])
 
 
 rule scale_refined_case:
@@ -112,7 +118,15 @@ rule scale_refined_case:
         coarse=r"\d+",
         fine=r"\d+",
     params:
-        scale=SCALE,
+        # what a refined case reads: not the lists of sides and pairs
+        scale={
+            **{k: v for k, v in SCALE.items() if k not in ("sides", "sides_large", "refinement")},
+            "refinement": {
+                k: v
+                for k, v in SCALE["refinement"].items()
+                if k not in ("pairs", "pairs_large")
+            },
+        },
         experiments=lambda wc: scale_experiment.map_sources(SCALE, config, wc.map),
     resources:
         **res("heavy"),
@@ -131,9 +145,11 @@ rule scale_refined_case:
 rule table_refinement:
     input:
         uniform=scale_cases(SCALE["sides"]),
-        refined=refined_cases(),
+        refined=lambda wc: refined_cases(refinement_pairs(wc.size)),
     output:
-        "figures/table_refinement.csv",
+        "figures/table_refinement{size}.csv",
+    wildcard_constraints:
+        size=r"(_large)?",
     resources:
         **res("light"),
     run:
@@ -142,9 +158,11 @@ rule table_refinement:
 
 rule fig_refinement:
     input:
-        "figures/table_refinement.csv",
+        "figures/table_refinement{size}.csv",
     output:
-        "figures/fig_refinement.png",
+        "figures/fig_refinement{size}.png",
+    wildcard_constraints:
+        size=r"(_large)?",
     resources:
         **res("light"),
     run:

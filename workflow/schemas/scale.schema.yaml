@@ -64,9 +64,12 @@ properties:
     description: 'see config.yaml: scale.refinement (pfnav.refinement.RefinementSettings checks the values)'
     type: object
     additionalProperties: false
-    required: [pairs]
+    required: [pairs, pairs_large]
     properties:
       pairs:
+        type: array
+        items: {type: array, items: {type: integer, minimum: 2}, minItems: 2, maxItems: 2}
+      pairs_large:
         type: array
         items: {type: array, items: {type: integer, minimum: 2}, minItems: 2, maxItems: 2}
       density_fraction: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
