@@ -3,40 +3,60 @@
 One *case* is a map, a backend and a number of centres ``P = side^2``. The case runs the
 whole chain, each stage measured by :mod:`pfnav.profiling` (wall-clock and CPU seconds,
 peak resident memory): ``data`` (``samples_per_rbf * P`` snapshots), ``operators`` (the
-upwind Markov chain, :class:`pfnav.markov.UpwindMarkovEstimator`), ``assembly`` and
-``solve`` (the program, through :func:`solve_program` only), ``simulate`` (the closed
-loop from the start point and from samples of h0). The fast-marching baseline
-(:func:`pfnav.planners.fast_marching` on a grid of ``fmm_grid_spacing``) runs before the
-program and is measured too, but is not part of the total. With
-``program.gamma_over_fmm`` set, gamma is that factor times fast marching's ∫ b ds from
-the start (an active traversability budget) instead of ``program.gamma``.
+upwind Markov chain, :class:`pfnav.markov.UpwindMarkovEstimator`), ``assembly``,
+``min_gamma`` (the program's own smallest feasible gamma, an LP, with
+``program.gamma_over_min``) and ``solve`` (the program, through :func:`solve_program`
+only), ``simulate`` (the closed loop from the start point and from samples of h0). The
+fast-marching baseline (:func:`pfnav.planners.fast_marching` on a grid of the map's
+``fmm_grid_spacing``) runs before the program and is measured too, but is not part of
+the total.
 
-Maps (registry :data:`MAPS`): ``astar``, the A* comparison's b2 (config section
-``astar``: its terrain, domain and target, start A = ``sets.initial[start]``).
+Gamma (``scale.program``, at most one rule): ``gamma_over_min`` f: gamma = f x the
+program's own smallest feasible gamma (a tight budget that does not depend on the
+baseline); ``gamma_over_fmm`` f: f x fast marching's ∫ b ds from the start (ties the
+program to the baseline it is scored against); else ``gamma``. ``speed_bound``
+(:func:`pfnav.program.build_problem`): ``|u|_2 <= L``, so that at full speed
+∫ b dt = ∫ b ds / L in every direction.
+
+Maps (registry :data:`MAPS`, config ``scale.maps``): ``astar``, the A* comparison's b2
+(config section ``astar``: its terrain, domain and target, start A); ``jacksboro``, the
+terrains experiment's DEM (``terrains.dem``: matplotlib's Jacksboro DEM, b from
+elevation, slope and roughness, its start and goal, km).
 
 Per case the record holds ``predicted`` (``d2 v``, the program's E[∫ b dt] for h0),
 ``simulated`` (mean closed-loop ∫ b dt over samples of h0), ``int_b_ds`` (∫ b ds of the
-closed loop from the start point) and ``cost_ratio_fmm`` (that over fast marching's
-∫ b ds, both scored on the same fine grid by :func:`pfnav.path_metrics.score_path`).
+closed loop from the start point), ``cost_ratio_fmm`` (that over fast marching's ∫ b ds,
+both scored on the same fine grid by :func:`pfnav.path_metrics.score_path`), the
+relaxation ratio (predicted over the soundness lower bound, :mod:`pfnav.soundness`) and
+the diagnostic of the excess (:func:`resolution_diagnostic`).
+
+Refinement (:func:`run_refined_case`, :mod:`pfnav.refinement`): solve on ``coarse^2``
+centres, then on ``fine^2`` centres restricted to the corridor the coarse solution uses;
+``figures/table_refinement.csv`` and ``figures/fig_refinement.png`` set it against the
+uniform grids at equal CPU seconds.
 
 Artefacts: ``results/scale/{map}_{backend}_{side}.json`` per case
-(:func:`stage_case`), ``figures/table_scale.csv`` (:func:`stage_table`),
-``figures/fig_scale.png`` (time and memory against P, log-log, fitted slopes) and
-``figures/fig_convergence.png`` (∫ b ds over fast marching, and simulated over
-predicted, against P) (:func:`save_fig_scale`, :func:`save_fig_convergence`).
+(:func:`stage_case`), ``results/scale/refined/{map}_{backend}_{coarse}_{fine}.json``
+(:func:`stage_refined_case`), ``figures/table_scale.csv`` (:func:`stage_table`),
+``figures/fig_scale.png`` (time and memory against P, log-log, fitted slopes),
+``figures/fig_convergence.png`` (per map: ∫ b ds over fast marching, the relaxation
+ratio, simulated over predicted and the diagnostic, against P).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from scipy.ndimage import uniform_filter
 
 from pfnav.dynamics import generate_snapshots
-from pfnav.errors import InputError
+from pfnav.errors import InfeasibleProblemError, InputError
+from pfnav.experiments.terrains import scenario_values, terrain_of
 from pfnav.feedback import DensityFeedback
 from pfnav.io import atomic_path, read_json, write_json_atomic
 from pfnav.markov import UpwindMarkovEstimator
@@ -45,14 +65,16 @@ from pfnav.pipeline import log, problem_for, run_closed_loop
 from pfnav.planners import fast_marching
 from pfnav.plotting import save_figure
 from pfnav.profiling import StageProfile
-from pfnav.program import solve_checked
-from pfnav.scenario import Scenario, merge
+from pfnav.program import minimum_gamma, sample_initial, solve_checked
+from pfnav.refinement import CorridorWall, RefinementSettings, corridor_mask, corridor_samples
+from pfnav.scenario import Scenario, merge, terrain_kind
 from pfnav.simulate import simulate
+from pfnav.soundness import check_scenario, geodesic_distance
 from pfnav.terrain import GridTraversability, sample_on_grid
 
 EXPERIMENT = "scale"
 #: Stages of a case that make up its total, in order.
-STAGES = ("data", "operators", "assembly", "solve", "simulate")
+STAGES = ("data", "operators", "assembly", "min_gamma", "solve", "simulate")
 #: Columns of figures/table_scale.csv.
 COLUMNS = (
     "map",
@@ -66,17 +88,27 @@ COLUMNS = (
     "peak_rss_mb",
     *(f"peak_mb_{s}" for s in STAGES),
     "solver_seconds",
+    "speed_bound",
+    "min_gamma",
     "gamma",
     "predicted",
     "simulated",
+    "lower_bound",
+    "relaxation_ratio",
     "reached",
     "int_b_ds",
     "fmm_int_b_ds",
     "cost_ratio_fmm",
+    "h0_cost_ratio_fmm",
+    "fmm_coarse_ratio",
+    "optimum_h0",
+    "program_ratio",
+    "b_resolution_ratio",
+    "chain_ratio",
 )
 
 
-# -- maps: name -> builder(scale_cfg, experiments_cfg, side) returning (case cfg, start) -----
+# -- maps: name -> builder(map_cfg, sources, side) returning (case cfg, start) ------------
 MAPS: dict[str, Callable] = {}
 
 
@@ -90,47 +122,146 @@ def scale_map(name: str):
     return register
 
 
+def map_sources(scale_cfg: dict, config: dict, map_name: str) -> dict:
+    """The part of the full ``config`` that map ``map_name``'s scene is taken from
+    (``{section: config[section]}``, or only the scenario ``scale.maps[map].scenario`` of
+    it): the workflow passes no more than this to a case."""
+    spec = map_spec(scale_cfg, map_name)
+    section = spec["section"]
+    if section not in config:
+        raise InputError(f"scale.maps.{map_name}.section {section!r}; expected a config section")
+    if spec.get("scenario") is None:
+        return {section: config[section]}
+    return {section: {spec["scenario"]: config[section][spec["scenario"]]}}
+
+
+def map_spec(scale_cfg: dict, map_name: str) -> dict:
+    if map_name not in MAPS:
+        raise InputError(f"scale map {map_name!r}; expected one of {sorted(MAPS)}")
+    if map_name not in scale_cfg["maps"]:
+        raise InputError(
+            f"scale map {map_name!r} is not in scale.maps; expected one of {sorted(scale_cfg['maps'])}"
+        )
+    return scale_cfg["maps"][map_name]
+
+
+def case_program(scale_cfg: dict, spec: dict) -> dict:
+    """The program keys of a case: ``scale.program`` without the scale-only gamma rules,
+    the map's ``quadrature_per_spacing``; the chain reads neither h0's projection nor
+    unit cost weights."""
+    p = {k: v for k, v in scale_cfg["program"].items() if k not in GAMMA_RULES}
+    p["quadrature_per_spacing"] = int(spec["quadrature_per_spacing"])
+    p["initial_fit"] = None  # the chain's source is h0's mass per cell
+    p["unit_cost_weights"] = False
+    return p
+
+
+def chain_settings(scale_cfg: dict, side: int) -> dict:
+    """The case's basis, data, seed and operators (the upwind chain) keys."""
+    return {
+        "basis": {"shape": [side, side]},
+        "data": {"n_samples": int(scale_cfg["samples_per_rbf"]) * side * side},
+        "seed": int(scale_cfg["seed"]),
+        "operators": {
+            "method": "upwind",
+            "bandwidth": float(scale_cfg["bandwidth"]),
+            "stencil": scale_cfg["stencil"],
+        },
+    }
+
+
 @scale_map("astar")
-def astar_case(scale_cfg: dict, base: dict, side: int) -> tuple[dict, np.ndarray]:
+def astar_case(scale_cfg: dict, sources: dict, side: int) -> tuple[dict, np.ndarray]:
     """The A* comparison's map b2 with ``side^2`` centres and one start's h0 disc.
 
-    ``base`` is the config section ``astar``; the case keeps its dynamics, domain, target,
-    terrain and program, and replaces the basis, the data size, the backend and the
-    program keys that the chain does not read.
+    ``sources["astar"]`` is the config section ``astar``; the case keeps its dynamics,
+    domain, target and terrain and replaces the basis, the data size, the backend, the
+    program (``scale.program``) and the simulation's step.
     """
-    start = int(scale_cfg["start"])
+    spec = map_spec(scale_cfg, "astar")
+    base = sources[spec["section"]]
+    start = int(spec["start"])
     initial = base["sets"]["initial"]
     if not 0 <= start < len(initial):
         raise InputError(
-            f"scale.start {start}; expected an index into astar.sets.initial (0..{len(initial) - 1})"
+            f"scale.maps.astar.start {start}; expected an index into "
+            f"{spec['section']}.sets.initial (0..{len(initial) - 1})"
         )
-    p = scale_cfg["program"]
     cfg = merge(
-        base,
+        {k: v for k, v in base.items() if k != "program"},
         {
-            "basis": {"shape": [side, side]},
-            "data": {"n_samples": int(scale_cfg["samples_per_rbf"]) * side * side},
-            "seed": int(scale_cfg["seed"]),
-            "operators": {
-                "method": "upwind",
-                "bandwidth": float(scale_cfg["bandwidth"]),
-                "stencil": scale_cfg["stencil"],
-            },
+            **chain_settings(scale_cfg, side),
             "sets": {"initial": [initial[start]]},
-            "program": {
-                "initial_fit": None,  # the chain's source is h0 at the centres
-                "unit_cost_weights": None,
-                "gamma": p["gamma"],
-                "boundary_layers": int(p["boundary_layers"]),
-                "quadrature_per_spacing": int(p["quadrature_per_spacing"]),
+            "simulation": {
+                **spec["simulation"],
+                "n_trajectories": int(scale_cfg["n_trajectories"]),
             },
-            "simulation": {"n_trajectories": int(scale_cfg["n_trajectories"])},
         },
     )
+    cfg["program"] = case_program(scale_cfg, spec)
     return cfg, np.array(initial[start]["centre"], dtype=float)
 
 
+#: keys of a terrains scenario that describe its grid (its ``kind`` becomes ``grid_kind``)
+GRID_KEYS = ("source", "file", "extent", "orientation", "weights", "window", "normalise_max")
+
+
+def terrain_spec(scenario: dict) -> dict:
+    """The grid keys of a ``terrains`` scenario, for a ``dem`` terrain of a case."""
+    out = {k: scenario[k] for k in GRID_KEYS if k in scenario}
+    if "kind" in scenario:
+        out["grid_kind"] = scenario["kind"]
+    return out
+
+
+@terrain_kind("dem")
+def dem_traversability(spec: dict, extent, target):
+    """b of a terrain grid (``source: jacksboro`` or a ``file``), bilinear, from its
+    elevation, slope and roughness (:func:`pfnav.experiments.terrains.scenario_values`)."""
+    grid_spec = {k: v for k, v in spec.items() if k != "kind"}
+    if "grid_kind" in grid_spec:
+        grid_spec["kind"] = grid_spec.pop("grid_kind")
+    grid = terrain_of(grid_spec)
+    return GridTraversability(scenario_values(grid_spec, grid), grid.extent)
+
+
+@scale_map("jacksboro")
+def jacksboro_case(scale_cfg: dict, sources: dict, side: int) -> tuple[dict, np.ndarray]:
+    """The Jacksboro DEM of the terrains experiment (``terrains.<scenario>``: its source,
+    weights, window, start and goal) for the single integrator on its whole extent (km),
+    h0 uniform on a disc of ``start_radius`` around the start."""
+    spec = map_spec(scale_cfg, "jacksboro")
+    dem = sources[spec["section"]][spec["scenario"]]
+    extent = terrain_of(dem).extent
+    start = np.array(dem["start"], dtype=float)
+    radius = float(spec["start_radius"])
+    if not radius > 0:
+        raise InputError(f"scale.maps.jacksboro.start_radius {radius!r}; expected a number > 0")
+    cfg = {
+        "dynamics": {"kind": "single_integrator"},
+        "domain": {"lower": [extent[0], extent[2]], "upper": [extent[1], extent[3]]},
+        **chain_settings(scale_cfg, side),
+        "sets": {
+            "initial": [{"centre": start.tolist(), "radius": radius}],
+            "target": {"centre": list(dem["goal"]), "radius": float(dem["paper"]["goal_radius"])},
+            "obstacles": [],
+        },
+        "terrain": {"kind": "dem", **terrain_spec(dem)},
+        "program": case_program(scale_cfg, spec),
+        "simulation": {
+            **spec["simulation"],
+            "n_trajectories": int(scale_cfg["n_trajectories"]),
+            "seed": int(scale_cfg["seed"]),
+            "feedback": "ratio",
+        },
+    }
+    cfg["data"].update(dt=float(spec["data_dt"]), sampling="sobol")
+    return cfg, start
+
+
 BACKENDS = ("upwind",)
+#: scale.program keys that set gamma from a measured value (only one may be set)
+GAMMA_RULES = ("gamma_over_min", "gamma_over_fmm")
 
 
 def case_name(map_name: str, backend: str, side: int) -> str:
@@ -138,12 +269,15 @@ def case_name(map_name: str, backend: str, side: int) -> str:
 
 
 # -- the program: the one call into pfnav.markov's program builder and solver ----------------
-def solve_program(cfg: dict, sc: Scenario, model, profile: StageProfile):
-    """Assemble and solve the chain's program, as two measured stages.
+def solve_program(cfg: dict, sc: Scenario, model, profile: StageProfile, gamma_rule=None):
+    """Assemble and solve the chain's program, as measured stages.
 
     The only place this experiment builds and solves a program
     (:func:`pfnav.pipeline.problem_for` -> :func:`pfnav.program.build_problem` and
     :func:`pfnav.program.solve_checked`, the one program of every backend).
+    ``gamma_rule = ("gamma_over_min", f)``: gamma is ``f`` times the program's own smallest
+    feasible gamma (:func:`pfnav.program.minimum_gamma`, an LP: stage ``min_gamma``);
+    ``("gamma", g)``: gamma ``g`` (None: no budget).
 
     Returns
     -------
@@ -151,19 +285,37 @@ def solve_program(cfg: dict, sc: Scenario, model, profile: StageProfile):
     timings : dict
         The builder's and the solver's own timings (``assemble``, ``solve``,
         ``cvxpy_total``...), seconds.
+        ``n_active``: the program's centres (free and outside every obstacle or wall).
+    min_gamma : float or None
+        The smallest feasible gamma when the rule needed it.
+    gamma : float or None
+        The budget solved with.
     """
     solver = cfg["program"].get("solver", "CLARABEL")
     options = dict(cfg["program"].get("solver_options") or {})
+    rule, value = gamma_rule if gamma_rule is not None else ("gamma", cfg["program"].get("gamma"))
+    min_gamma = None
     with profile.stage("assembly"):
-        problem = problem_for(cfg, sc, model)
+        problem = problem_for(cfg, sc, model, gamma=None if rule == "gamma_over_min" else value)
+    if rule == "gamma_over_min":
+        with profile.stage("min_gamma"):
+            min_gamma = minimum_gamma(problem, solver, options)
+        if min_gamma is None:
+            raise InfeasibleProblemError(
+                f"{sc.name}: the program has no feasible point at any gamma (the smallest-gamma "
+                "LP failed); expected a reachable target",
+                "infeasible",
+            )
+        problem = replace(problem, gamma=float(value) * min_gamma)
     with profile.stage("solve"):
         solution = solve_checked(problem, solver, solver_options=options)
     timings = {**{f"problem_{k}": float(v) for k, v in problem.timings.items()}}
     timings.update({f"solution_{k}": float(v) for k, v in solution.timings.items()})
-    return solution, timings
+    timings["n_active"] = int(problem.active_mask.sum())
+    return solution, timings, min_gamma, problem.gamma
 
 
-def fmm_reference(cfg: dict, sc: Scenario, start: np.ndarray, spacing: float):
+def fmm_reference(scale_cfg: dict, sc: Scenario, start: np.ndarray, spacing: float):
     """Fast marching on a grid of ``spacing`` over the domain, and that grid's map.
 
     Returns ``(PlannedPath, GridTraversability)``; every path of the case is scored on the
@@ -173,60 +325,64 @@ def fmm_reference(cfg: dict, sc: Scenario, start: np.ndarray, spacing: float):
     shape = tuple(int(round((hi[i] - lo[i]) / spacing)) + 1 for i in range(2))
     extent = (lo[0], hi[0], lo[1], hi[1])
     values = sample_on_grid(sc.traversability, extent, shape)
-    c = cfg["comparison"]
+    f = scale_cfg["fmm"]
     path = fast_marching(
         values,
         extent,
         start,
         sc.target.centre,
         sc.target.radius,
-        b_floor=float(c["fmm_b_floor"]),
-        order=int(c["fmm_order"]),
+        b_floor=float(f["b_floor"]),
+        order=int(f["order"]),
     )
     return path, GridTraversability(values, extent)
 
 
-def run_case(scale_cfg: dict, experiments: dict, map_name: str, backend: str, side: int) -> dict:
-    """Run one case end to end; returns its record (JSON-ready)."""
-    if map_name not in MAPS:
-        raise InputError(f"scale map {map_name!r}; expected one of {sorted(MAPS)}")
-    if backend not in BACKENDS:
-        raise InputError(f"scale backend {backend!r}; expected one of {BACKENDS}")
-    side = int(side)
-    if side < 2:
-        raise InputError(f"scale side {side}; expected at least 2 centres a side")
-    name = case_name(map_name, backend, side)
-    base = experiments[scale_cfg["maps"][map_name]]
-    cfg, start = MAPS[map_name](scale_cfg, base, side)
-    sc = Scenario.from_config(cfg, name)
-    profile = StageProfile(log=lambda line: log(EXPERIMENT, f"{name}: {line}"))
-    with profile.stage("data"):
-        data = generate_snapshots(
-            sc.dynamics,
-            sc.domain,
-            int(cfg["data"]["n_samples"]),
-            float(cfg["data"]["dt"]),
-            seed=int(cfg["seed"]),
-            sampling=cfg["data"].get("sampling", "sobol"),
+def gamma_rule(scale_cfg: dict):
+    """``(key, value)`` of the case's gamma: ``gamma_over_min``, ``gamma_over_fmm`` or
+    ``gamma`` (at most one of the two rules may be set)."""
+    p = scale_cfg["program"]
+    rules = [(k, p.get(k)) for k in GAMMA_RULES if p.get(k) is not None]
+    if len(rules) > 1:
+        raise InputError(
+            f"scale.program sets {[k for k, _ in rules]}; expected at most one of {GAMMA_RULES}"
         )
-    with profile.stage("operators"):
-        model = (
-            UpwindMarkovEstimator(
-                sc.basis, float(cfg["operators"]["bandwidth"]), cfg["operators"]["stencil"]
+    if not rules:
+        return ("gamma", p.get("gamma"))
+    key, factor = rules[0]
+    if not (np.isfinite(factor) and factor > 1):
+        raise InputError(f"scale.program.{key} {factor!r}; expected a number > 1")
+    return (key, float(factor))
+
+
+def build_case(scale_cfg: dict, sources: dict, map_name: str, side: int, name: str):
+    """``(cfg, scenario, start)`` of one case."""
+    cfg, start = MAPS[map_name](scale_cfg, sources, side)
+    return cfg, Scenario.from_config(cfg, name), start
+
+
+def fit_chain(cfg: dict, sc: Scenario, profile: StageProfile, data=None):
+    """Stages ``data`` (``cfg["data"]["n_samples"]`` snapshots over the domain, unless
+    ``data`` is given) and ``operators`` (the upwind chain); returns the model."""
+    if data is None:
+        with profile.stage("data"):
+            data = generate_snapshots(
+                sc.dynamics,
+                sc.domain,
+                int(cfg["data"]["n_samples"]),
+                float(cfg["data"]["dt"]),
+                seed=int(cfg["seed"]),
+                sampling=cfg["data"].get("sampling", "sobol"),
             )
-            .fit(data)
-            .model_
+    with profile.stage("operators"):
+        est = UpwindMarkovEstimator(
+            sc.basis, float(cfg["operators"]["bandwidth"]), cfg["operators"]["stencil"]
         )
-    del data
-    with profile.stage("fast_marching"):
-        fmm, b_grid = fmm_reference(cfg, sc, start, float(scale_cfg["fmm_grid_spacing"]))
-    fmm_cost = score_path(fmm.path, b_grid).cost
-    factor = scale_cfg["program"].get("gamma_over_fmm")
-    if factor is not None:  # an active budget: a little above the continuous optimum
-        if not (np.isfinite(factor) and factor > 1):
-            raise InputError(f"scale.program.gamma_over_fmm {factor!r}; expected a number > 1")
-        cfg = merge(cfg, {"program": {"gamma": float(factor) * fmm_cost}})
-    solution, timings = solve_program(cfg, sc, model, profile)
+        return est.fit(data).model_
+
+
+def closed_loops(cfg: dict, sc: Scenario, solution, start, profile: StageProfile):
+    """Stage ``simulate``: the closed loop from the start point and from samples of h0."""
     s = cfg["simulation"]
     with profile.stage("simulate"):
         fb = DensityFeedback(sc.basis, solution.v, solution.w, form=s.get("feedback", "ratio"))
@@ -242,10 +398,137 @@ def run_case(scale_cfg: dict, experiments: dict, map_name: str, backend: str, si
             t_max=float(s["t_max"]),
         )
         from_h0 = run_closed_loop(cfg, sc, solution.v, solution.w)
+    return from_start, from_h0
+
+
+def quality_record(scale_cfg, sc, solution, from_start, from_h0, fmm_cost, b_grid) -> dict:
+    """Path quality of a solved case: the closed loop against fast marching and the
+    prediction against the soundness bound (:mod:`pfnav.soundness`)."""
     states = from_start.states[0]
     path = states[~np.isnan(states[:, 0]), :2]
     pf_cost = score_path(path, b_grid).cost
+    snd = scale_cfg["soundness"]
+    check = check_scenario(
+        sc,
+        float(solution.traversability),
+        from_h0.metrics,
+        from_h0.states[:, 0],
+        cells=int(snd["cells"]),
+        grid_error_spacings=float(snd["grid_error_spacings"]),
+        h0_samples=int(snd["h0_samples"]),
+        seed=int(scale_cfg["seed"]),
+    )
+    return {
+        "predicted": float(solution.traversability),
+        "simulated": float(from_h0.metrics["int_b_dt"].mean()),
+        "simulated_int_b_ds": float(from_h0.metrics["int_b_ds"].mean()),
+        "reached_h0": int(from_h0.metrics["reached"].sum()),
+        "n_h0": int(len(from_h0.metrics)),
+        "reached": bool(from_start.metrics.iloc[0]["reached"]),
+        "int_b_ds": float(pf_cost),
+        "fmm_int_b_ds": float(fmm_cost),
+        "cost_ratio_fmm": float(pf_cost / fmm_cost),
+        "lower_bound": check["lower_bound"],
+        "relaxation_ratio": check["relaxation_ratio"],
+        "v_max": check["v_max"],
+        "h0_cost_ratio_fmm": check["cost_ratio_fmm"],
+    }
+
+
+def resolution_diagnostic(
+    scale_cfg: dict, sc: Scenario, map_name: str, min_gamma, v_max: float
+) -> dict:
+    """Where the program's excess over the optimum comes from (measured, per case).
+
+    ``optimum_h0``: ``E_h0[T]``, the optimal ``∫ b ds`` from h0 (fast marching,
+    :func:`pfnav.soundness.geodesic_distance`); ``optimum_h0_cell_average``: the same on the
+    map averaged over boxes of one chain spacing (what the chain's cell weights ``d2`` can
+    see of ``b``). Their ratio ``b_resolution_ratio`` is the part of the excess due to
+    the resolution of ``b``; ``chain_ratio = v_max min_gamma / optimum_h0_cell_average``
+    the part due to the chain itself (its stencil, numerical diffusion, the sink's edge);
+    ``program_ratio = v_max min_gamma / optimum_h0`` is their product.
+    """
+    spacing = float(map_spec(scale_cfg, map_name)["fmm_grid_spacing"])
+    snd = scale_cfg["soundness"]
+    lo, hi = sc.domain.lower, sc.domain.upper
+    extent = (lo[0], hi[0], lo[1], hi[1])
+    shape = tuple(int(round((hi[i] - lo[i]) / spacing)) + 1 for i in range(2))
+    values = sample_on_grid(sc.traversability, extent, shape)
+    size = [max(1, int(round(sc.basis.spacing[i] / spacing))) for i in range(2)]
+    averaged = np.maximum(uniform_filter(values, size=size, mode="nearest"), 0.0)
+    x0 = sample_initial(sc.initial, sc.domain, int(snd["h0_samples"]), int(scale_cfg["seed"]))
+    optimum = []
+    for vals in (values, averaged):
+        field = geodesic_distance(
+            GridTraversability(vals, extent), extent, sc.target, sc.obstacles, int(snd["cells"])
+        )
+        optimum.append(float(np.mean(field.estimate_at(x0))))
+    out = {
+        "optimum_h0": optimum[0],
+        "optimum_h0_cell_average": optimum[1],
+        "b_resolution_ratio": optimum[1] / optimum[0],
+        "chain_ratio": None,
+        "program_ratio": None,
+    }
+    if min_gamma is not None:
+        out["chain_ratio"] = v_max * float(min_gamma) / optimum[1]
+        out["program_ratio"] = v_max * float(min_gamma) / optimum[0]
+    return out
+
+
+def check_case(scale_cfg: dict, map_name: str, backend: str, side) -> int:
+    """Validate a case's map, backend and side; returns the side as an int."""
+    map_spec(scale_cfg, map_name)
+    if backend not in BACKENDS:
+        raise InputError(f"scale backend {backend!r}; expected one of {BACKENDS}")
+    if int(side) != side or int(side) < 2:
+        raise InputError(f"scale side {side}; expected at least 2 centres a side")
+    return int(side)
+
+
+def fmm_baseline(scale_cfg: dict, sc: Scenario, start, map_name: str) -> dict:
+    """Fast marching from the start on the map's grid and on one twice as coarse (the
+    baseline's own grid error), both scored on the fine grid's map.
+
+    Returns ``fmm_int_b_ds``, ``fmm_reached``, ``fmm_coarse_ratio`` and ``scoring_map``
+    (the :class:`GridTraversability` every path of the case is scored on).
+    """
+    spacing = float(map_spec(scale_cfg, map_name)["fmm_grid_spacing"])
+    fmm, b_grid = fmm_reference(scale_cfg, sc, start, spacing)
+    coarse, _ = fmm_reference(scale_cfg, sc, start, 2 * spacing)
+    cost = score_path(fmm.path, b_grid).cost
+    return {
+        "fmm_int_b_ds": float(cost),
+        "fmm_reached": bool(fmm.reached),
+        "fmm_coarse_ratio": float(score_path(coarse.path, b_grid).cost / cost),
+        "scoring_map": b_grid,
+    }
+
+
+def run_case(scale_cfg: dict, experiments: dict, map_name: str, backend: str, side: int) -> dict:
+    """Run one case end to end; returns its record (JSON-ready).
+
+    ``experiments`` holds the config sections the map is taken from (the full config or
+    :func:`map_sources`).
+    """
+    side = check_case(scale_cfg, map_name, backend, side)
+    rule = gamma_rule(scale_cfg)
+    rule_name = rule[0]
+    name = case_name(map_name, backend, side)
+    cfg, sc, start = build_case(scale_cfg, experiments, map_name, side, name)
+    profile = StageProfile(log=lambda line: log(EXPERIMENT, f"{name}: {line}"))
+    model = fit_chain(cfg, sc, profile)
+    with profile.stage("fast_marching"):
+        fmm = fmm_baseline(scale_cfg, sc, start, map_name)
+    fmm_cost, b_grid = fmm["fmm_int_b_ds"], fmm.pop("scoring_map")
+    if rule[0] == "gamma_over_fmm":  # ties gamma to the baseline it is scored against
+        rule = ("gamma", rule[1] * fmm_cost)
+    solution, timings, min_gamma, gamma = solve_program(cfg, sc, model, profile, rule)
+    from_start, from_h0 = closed_loops(cfg, sc, solution, start, profile)
+    quality = quality_record(scale_cfg, sc, solution, from_start, from_h0, fmm_cost, b_grid)
+    quality.update(resolution_diagnostic(scale_cfg, sc, map_name, min_gamma, quality["v_max"]))
     stages = profile.summary()
+    total = [k for k in STAGES if k in stages]
     return {
         "map": map_name,
         "backend": backend,
@@ -253,23 +536,19 @@ def run_case(scale_cfg: dict, experiments: dict, map_name: str, backend: str, si
         "n_rbf": int(sc.basis.size),
         "n_samples": int(cfg["data"]["n_samples"]),
         "stages": stages,
-        "seconds_total": float(sum(stages[k]["seconds"] for k in STAGES)),
-        "cpu_seconds_total": float(sum(stages[k]["cpu_seconds"] for k in STAGES)),
-        "peak_rss_mb": float(max(stages[k]["peak_rss_mb"] for k in STAGES)),
+        "seconds_total": float(sum(stages[k]["seconds"] for k in total)),
+        "cpu_seconds_total": float(sum(stages[k]["cpu_seconds"] for k in total)),
+        "peak_rss_mb": float(max(stages[k]["peak_rss_mb"] for k in total)),
         "timings": timings,
+        "n_active": timings["n_active"],
         "status": solution.status,
-        "predicted": float(solution.traversability),
-        "simulated": float(from_h0.metrics["int_b_dt"].mean()),
-        "reached_h0": int(from_h0.metrics["reached"].sum()),
-        "n_h0": int(len(from_h0.metrics)),
-        "reached": bool(from_start.metrics.iloc[0]["reached"]),
-        "int_b_ds": float(pf_cost),
-        "fmm_int_b_ds": float(fmm_cost),
-        "fmm_reached": bool(fmm.reached),
-        "cost_ratio_fmm": float(pf_cost / fmm_cost),
+        **quality,
+        **fmm,
         "start": start.tolist(),
-        "gamma": cfg["program"]["gamma"],
-        "gamma_over_fmm": factor,
+        "gamma": gamma,
+        "gamma_rule": rule_name,
+        "min_gamma": min_gamma,
+        "speed_bound": cfg["program"].get("speed_bound"),
     }
 
 
@@ -283,7 +562,8 @@ def stage_case(
         EXPERIMENT,
         f"{case_name(map_name, backend, side)}: {record['seconds_total']:.1f} s, peak "
         f"{record['peak_rss_mb']:.0f} MB, int b ds {record['int_b_ds']:.4g} = "
-        f"{record['cost_ratio_fmm']:.3f} x fast marching",
+        f"{record['cost_ratio_fmm']:.3f} x fast marching, relaxation ratio "
+        f"{record['relaxation_ratio']:.3f}",
     )
     return record
 
@@ -291,22 +571,15 @@ def stage_case(
 def case_row(record: dict) -> dict:
     """One row of the table from a case record."""
     row = {k: record[k] for k in ("map", "backend", "side", "n_rbf", "n_samples")}
-    for s in STAGES:
-        row[f"seconds_{s}"] = record["stages"][s]["seconds"]
-        row[f"peak_mb_{s}"] = record["stages"][s]["peak_mb"]
+    nan = float("nan")
+    for s in STAGES:  # min_gamma only with scale.program.gamma_over_min
+        row[f"seconds_{s}"] = record["stages"].get(s, {}).get("seconds", nan)
+        row[f"peak_mb_{s}"] = record["stages"].get(s, {}).get("peak_mb", nan)
     row["seconds_total"] = record["seconds_total"]
     row["cpu_seconds_total"] = record["cpu_seconds_total"]
     row["peak_rss_mb"] = record["peak_rss_mb"]
     row["solver_seconds"] = record["timings"].get("solution_solve", float("nan"))
-    for k in (
-        "gamma",
-        "predicted",
-        "simulated",
-        "reached",
-        "int_b_ds",
-        "fmm_int_b_ds",
-        "cost_ratio_fmm",
-    ):
+    for k in COLUMNS[COLUMNS.index("speed_bound") :]:
         row[k] = record[k]
     return {c: row[c] for c in COLUMNS}
 
@@ -336,7 +609,7 @@ def fig_scale(table: pd.DataFrame):
     fig, (ax_t, ax_m) = plt.subplots(1, 2, figsize=(11, 4.2))
     for (map_name, backend), g in table.groupby(["map", "backend"]):
         p = g["n_rbf"].to_numpy()
-        for s, marker in zip(("total", *STAGES), "o^sDvx", strict=True):
+        for s, marker in zip(("total", *STAGES), "o^sDv<x", strict=True):
             y = g[f"seconds_{s}"].to_numpy()
             ax_t.loglog(
                 p,
@@ -357,18 +630,26 @@ def fig_scale(table: pd.DataFrame):
 
 
 def fig_convergence(table: pd.DataFrame):
-    """∫ b ds of the closed loop over fast marching, and simulated over predicted, vs P."""
-    fig, ax = plt.subplots(figsize=(6, 4.2))
-    for (map_name, backend), g in table.groupby(["map", "backend"]):
-        p = g["n_rbf"].to_numpy()
-        ax.semilogx(p, g["cost_ratio_fmm"], "o-", label=f"{map_name}/{backend}: ∫b ds / FMM")
-        ax.semilogx(
-            p, g["simulated"] / g["predicted"], "s--", label=f"{map_name}/{backend}: sim / pred"
-        )
-    ax.axhline(1.0, color="k", lw=0.8)
-    ax.set(xlabel="centres P", ylabel="ratio", title="convergence with resolution")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
+    """Per map: ∫ b ds of the closed loop over fast marching, the relaxation ratio
+    (predicted over the soundness lower bound) and simulated over predicted, against P."""
+    maps = sorted(table["map"].unique())
+    fig, axes = plt.subplots(1, len(maps), figsize=(5.5 * len(maps), 4.2), squeeze=False)
+    for ax, map_name in zip(axes[0], maps, strict=True):
+        for backend, g in table[table["map"] == map_name].groupby("backend"):
+            p = g["n_rbf"].to_numpy()
+            ax.semilogx(p, g["cost_ratio_fmm"], "o-", label=f"{backend}: ∫b ds / FMM (from start)")
+            ax.semilogx(p, g["relaxation_ratio"], "s-", label=f"{backend}: predicted / lower bound")
+            ax.semilogx(p, g["simulated"] / g["predicted"], "^--", label=f"{backend}: sim / pred")
+            # why: the chain's own optimum over the optimum, and the part of it that is
+            # the resolution of b (the optimum on b averaged over the chain's cells)
+            ax.semilogx(p, g["program_ratio"], "d:", label=f"{backend}: min gamma / E_h0[T]")
+            ax.semilogx(
+                p, g["b_resolution_ratio"], "x:", label="E_h0[T] on cell-averaged b / E_h0[T]"
+            )
+        ax.axhline(1.0, color="k", lw=0.8)
+        ax.set(xlabel="centres P", ylabel="ratio", title=f"{map_name}: convergence with P")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
     fig.tight_layout()
     return fig
 
@@ -387,3 +668,217 @@ def save_fig_convergence(table_csv, out) -> None:
 
 def case_path(results_dir, map_name: str, backend: str, side: int) -> Path:
     return Path(results_dir) / f"{case_name(map_name, backend, side)}.json"
+
+
+# -- resolution where it matters: coarse solve, then a fine grid in its corridor -------------
+#: Columns of figures/table_refinement.csv.
+REFINEMENT_COLUMNS = (
+    "map",
+    "method",
+    "coarse_side",
+    "side",
+    "n_rbf",
+    "n_active",
+    "corridor_fraction",
+    "cpu_seconds_total",
+    "seconds_total",
+    "peak_rss_mb",
+    "predicted",
+    "simulated",
+    "relaxation_ratio",
+    "int_b_ds",
+    "fmm_int_b_ds",
+    "cost_ratio_fmm",
+    "h0_cost_ratio_fmm",
+    "program_ratio",
+    "b_resolution_ratio",
+    "chain_ratio",
+)
+
+
+def refined_name(map_name: str, backend: str, coarse: int, fine: int) -> str:
+    return f"{map_name}_{backend}_{int(coarse)}_{int(fine)}"
+
+
+def refined_path(results_dir, map_name: str, backend: str, coarse: int, fine: int) -> Path:
+    return Path(results_dir) / "refined" / f"{refined_name(map_name, backend, coarse, fine)}.json"
+
+
+def run_refined_case(
+    scale_cfg: dict, experiments: dict, map_name: str, backend: str, coarse: int, fine: int
+) -> dict:
+    """Solve on ``coarse^2`` centres, then on ``fine^2`` centres restricted to the corridor
+    the coarse solution uses (:mod:`pfnav.refinement`); returns the record of the fine
+    solve, its seconds counting both solves (``coarse_stages`` and ``stages``).
+
+    The fine program's data are the corridor's snapshots (:func:`corridor_samples`), its
+    walls an obstacle of the program (:class:`CorridorWall`, no inflow allowed); the
+    closed loop, the soundness bound and fast marching see the map's own obstacles only.
+    """
+    coarse = check_case(scale_cfg, map_name, backend, coarse)
+    fine = check_case(scale_cfg, map_name, backend, fine)
+    if fine <= coarse:
+        raise InputError(f"refinement {coarse} -> {fine}; expected a finer side than {coarse}")
+    settings = RefinementSettings.from_config(scale_cfg["refinement"])
+    name = refined_name(map_name, backend, coarse, fine)
+    rule = gamma_rule(scale_cfg)
+    if rule[0] == "gamma_over_fmm":
+        raise InputError(
+            "scale.program.gamma_over_fmm with refinement; expected gamma_over_min or gamma"
+        )
+    program = scale_cfg["program"]
+    if program.get("obstacle_layers") or program.get("collision_budget"):
+        raise InputError(
+            "refinement needs obstacle_layers = 0 and collision_budget = 0 (no mass may enter "
+            "the corridor's walls); expected neither set in scale.program"
+        )
+
+    coarse_profile = StageProfile(log=lambda line: log(EXPERIMENT, f"{name} coarse: {line}"))
+    cfg_c, sc_c, start = build_case(scale_cfg, experiments, map_name, coarse, f"{name}/coarse")
+    model_c = fit_chain(cfg_c, sc_c, coarse_profile)
+    sol_c, _, _, _ = solve_program(cfg_c, sc_c, model_c, coarse_profile, rule)
+    del model_c
+
+    profile = StageProfile(log=lambda line: log(EXPERIMENT, f"{name} fine: {line}"))
+    cfg, sc, _ = build_case(scale_cfg, experiments, map_name, fine, name)
+    with profile.stage("corridor"):
+        mask = corridor_mask(
+            sc_c.basis,
+            sol_c.v,
+            sc.basis,
+            sc.traversability,
+            settings=settings,
+            keep=(*sc.initial, sc.target),
+        )
+        wall = CorridorWall(sc.basis, mask)
+    with profile.stage("data"):
+        data = generate_snapshots(
+            sc.dynamics,
+            sc.domain,
+            int(cfg["data"]["n_samples"]),
+            float(cfg["data"]["dt"]),
+            seed=int(cfg["seed"]),
+            sampling=cfg["data"].get("sampling", "sobol"),
+        )
+        data = corridor_samples(data, sc.basis, mask, sprinkle_per_cell=settings.sprinkle_per_cell)
+    model = fit_chain(cfg, sc, profile, data=data)
+    walled = replace(sc, obstacles=(*sc.obstacles, wall))
+    solution, timings, min_gamma, gamma = solve_program(cfg, walled, model, profile, rule)
+    from_start, from_h0 = closed_loops(cfg, sc, solution, start, profile)
+    fmm = fmm_baseline(scale_cfg, sc, start, map_name)
+    b_grid = fmm.pop("scoring_map")
+    quality = quality_record(
+        scale_cfg, sc, solution, from_start, from_h0, fmm["fmm_int_b_ds"], b_grid
+    )
+    quality.update(resolution_diagnostic(scale_cfg, sc, map_name, min_gamma, quality["v_max"]))
+    stages, coarse_stages = profile.summary(), coarse_profile.summary()
+    every = [*coarse_stages.values(), *stages.values()]
+    return {
+        "map": map_name,
+        "backend": backend,
+        "method": "refined",
+        "coarse_side": coarse,
+        "side": fine,
+        "n_rbf": int(sc.basis.size),
+        "n_active": timings["n_active"],
+        "n_corridor": wall.n_inside,
+        "corridor_fraction": wall.n_inside / sc.basis.size,
+        "n_samples": int(data.x.shape[0]),
+        "stages": stages,
+        "coarse_stages": coarse_stages,
+        "seconds_total": float(sum(r["seconds"] for r in every)),
+        "cpu_seconds_total": float(sum(r["cpu_seconds"] for r in every)),
+        "peak_rss_mb": float(max(r["peak_rss_mb"] for r in every)),
+        "timings": timings,
+        "status": solution.status,
+        **quality,
+        **fmm,
+        "coarse_predicted": float(sol_c.traversability),
+        "start": start.tolist(),
+        "gamma": gamma,
+        "gamma_rule": rule[0],
+        "min_gamma": min_gamma,
+        "speed_bound": cfg["program"].get("speed_bound"),
+        "solver_options": cfg["program"].get("solver_options"),
+        "settings": {k: getattr(settings, k) for k in settings.__dataclass_fields__},
+    }
+
+
+def stage_refined_case(
+    scale_cfg: dict, experiments: dict, map_name: str, backend: str, coarse, fine, out_json
+) -> dict:
+    """Run one refined case and write its record (atomically)."""
+    record = run_refined_case(scale_cfg, experiments, map_name, backend, coarse, fine)
+    write_json_atomic(out_json, record)
+    log(
+        EXPERIMENT,
+        f"{refined_name(map_name, backend, coarse, fine)}: {record['cpu_seconds_total']:.1f} "
+        f"CPU s, {record['n_active']} of {record['n_rbf']} centres, int b ds "
+        f"{record['cost_ratio_fmm']:.3f} x fast marching, relaxation ratio "
+        f"{record['relaxation_ratio']:.3f}",
+    )
+    return record
+
+
+def refinement_row(record: dict) -> dict:
+    """A row of the refinement table from a uniform or a refined case record."""
+    row = {k: record.get(k) for k in REFINEMENT_COLUMNS}
+    row["method"] = record.get("method", "uniform")
+    if row["method"] == "uniform":
+        row["coarse_side"] = None
+        row["corridor_fraction"] = 1.0
+    return row
+
+
+def stage_table_refinement(case_jsons, refined_jsons, out_csv) -> pd.DataFrame:
+    """``figures/table_refinement.csv``: uniform grids and refined corridors, one row each,
+    sorted by map, method and CPU seconds."""
+    if not refined_jsons:
+        raise InputError("no refined cases; expected at least one refined case record")
+    records = [read_json(p) for p in (*case_jsons, *refined_jsons)]
+    table = pd.DataFrame([refinement_row(r) for r in records], columns=list(REFINEMENT_COLUMNS))
+    table = table.sort_values(["map", "method", "cpu_seconds_total"]).reset_index(drop=True)
+    with atomic_path(out_csv) as tmp:
+        table.to_csv(tmp, index=False, float_format="%.6g")
+    return table
+
+
+def fig_refinement(table: pd.DataFrame):
+    """Per map: ∫ b ds over fast marching against CPU seconds, uniform grids and refined
+    corridors (labelled coarse -> fine side)."""
+    maps = sorted(table["map"].unique())
+    fig, axes = plt.subplots(1, len(maps), figsize=(5.5 * len(maps), 4.2), squeeze=False)
+    for ax, map_name in zip(axes[0], maps, strict=True):
+        t = table[table["map"] == map_name]
+        for method, marker in (("uniform", "o-"), ("refined", "s")):
+            g = t[t["method"] == method].sort_values("cpu_seconds_total")
+            ax.semilogx(g["cpu_seconds_total"], g["cost_ratio_fmm"], marker, label=method)
+            for _, r in g.iterrows():
+                label = (
+                    f"{int(r['side'])}"
+                    if method == "uniform"
+                    else f"{int(r['coarse_side'])}->{int(r['side'])}"
+                )
+                ax.annotate(
+                    label,
+                    (r["cpu_seconds_total"], r["cost_ratio_fmm"]),
+                    fontsize=7,
+                    xytext=(3, 3),
+                    textcoords="offset points",
+                )
+        ax.axhline(1.0, color="k", lw=0.8)
+        ax.set(
+            xlabel="CPU seconds (data to closed loop)",
+            ylabel="∫ b ds / fast marching",
+            title=f"{map_name}: refinement vs uniform grids",
+        )
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def save_fig_refinement(table_csv, out) -> None:
+    fig = fig_refinement(pd.read_csv(table_csv))
+    save_figure(fig, out)
+    plt.close(fig)

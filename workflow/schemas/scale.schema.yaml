@@ -7,7 +7,6 @@ additionalProperties: false
 required:
 - maps
 - backends
-- start
 - sides
 - sides_large
 - samples_per_rbf
@@ -15,15 +14,15 @@ required:
 - bandwidth
 - stencil
 - program
+- fmm
+- soundness
 - n_trajectories
-- fmm_grid_spacing
+- refinement
 properties:
   maps:
     description: 'see config.yaml: scale.maps'
   backends:
     description: 'see config.yaml: scale.backends'
-  start:
-    description: 'see config.yaml: scale.start'
   sides:
     description: 'see config.yaml: scale.sides'
   sides_large:
@@ -37,8 +36,44 @@ properties:
   stencil:
     description: 'see config.yaml: scale.stencil'
   program:
-    description: 'see config.yaml: scale.program'
+    description: 'see config.yaml: scale.program (keys of pfnav.program.build_problem and the
+      scale-only gamma rules gamma_over_min, gamma_over_fmm)'
+    type: object
+    properties:
+      gamma:
+        oneOf: [{type: "null"}, {$ref: "defs.schema.yaml#/$defs/positive"}]
+      gamma_over_min:
+        oneOf: [{type: "null"}, {type: number, exclusiveMinimum: 1}]
+      gamma_over_fmm:
+        oneOf: [{type: "null"}, {type: number, exclusiveMinimum: 1}]
+      control_bound:
+        oneOf:
+          - {type: "null"}
+          - {type: array, items: {$ref: "defs.schema.yaml#/$defs/positive"}, minItems: 1}
+      speed_bound:
+        description: "Euclidean bound L of |u|_2 <= L; null: none"
+        oneOf: [{type: "null"}, {$ref: "defs.schema.yaml#/$defs/positive"}]
+      boundary_layers: {$ref: "defs.schema.yaml#/$defs/nonnegative_integer"}
+  fmm:
+    description: 'see config.yaml: scale.fmm'
+  soundness:
+    description: 'see config.yaml: scale.soundness'
   n_trajectories:
     description: 'see config.yaml: scale.n_trajectories'
-  fmm_grid_spacing:
-    description: 'see config.yaml: scale.fmm_grid_spacing'
+  refinement:
+    description: 'see config.yaml: scale.refinement (pfnav.refinement.RefinementSettings checks the values)'
+    type: object
+    additionalProperties: false
+    required: [pairs, pairs_large]
+    properties:
+      pairs:
+        type: array
+        items: {type: array, items: {type: integer, minimum: 2}, minItems: 2, maxItems: 2}
+      pairs_large:
+        type: array
+        items: {type: array, items: {type: integer, minimum: 2}, minItems: 2, maxItems: 2}
+      density_fraction: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+      dilation_cells: {$ref: "defs.schema.yaml#/$defs/nonnegative_integer"}
+      b_variation: {$ref: "defs.schema.yaml#/$defs/positive"}
+      variation_reach_cells: {$ref: "defs.schema.yaml#/$defs/nonnegative_integer"}
+      sprinkle_per_cell: {$ref: "defs.schema.yaml#/$defs/positive_integer"}
