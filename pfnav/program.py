@@ -38,6 +38,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from pfnav.basis import GaussianRBFGrid
+from pfnav.conic import conic_program, solve_conic
 from pfnav.discretisation import discretisation, initial_coefficients
 from pfnav.errors import InfeasibleProblemError, InputError
 from pfnav.flow_terms import FluxBlock, OperatorModel
@@ -62,6 +63,8 @@ __all__ = [
     "solve",
     "solve_checked",
     "solve_reference",
+    "solution_from_values",
+    "solve_via",
 ]
 
 
@@ -568,17 +571,32 @@ def read_solution(
     problem: NavigationProblem, prob: cp.Problem, x: ProgramVariables, solver: str, timings
 ) -> NavigationSolution:
     """The frozen result of a solved cvxpy program on ``problem``."""
-    status = prob.status
-    ok = status in SUCCESS and x.v.value is not None
+    values = None
+    if x.v.value is not None:
+        values = (x.v.value, [w.value for w in x.fluxes])
+    objective = float(prob.value) if prob.value is not None else float("nan")
+    return solution_from_values(problem, prob.status, objective, values, solver, timings)
+
+
+def solution_from_values(
+    problem: NavigationProblem, status: str, objective: float, values, solver: str, timings
+) -> NavigationSolution:
+    """The frozen result from a solver's status, objective and primal values.
+
+    ``values`` is ``(v, [w_b])`` on the active centres (one array per flux block, as the
+    solver returned them) or None when the solver returned no point. Shared by the cvxpy
+    build and the direct conic path (:mod:`pfnav.conic`), so both read back alike.
+    """
+    ok = status in SUCCESS and values is not None
     p = problem.n_basis
     v_full, w_full = np.zeros(p), np.zeros((problem.n_controls, p))
     resid, coll, leak = np.inf, float("nan"), float("nan")
-    if x.v.value is not None:
+    if values is not None:
         idx = problem.active
-        vv = np.maximum(x.v.value, 0.0)
+        vv = np.maximum(values[0], 0.0)
         vals = [
-            w.value if bl.sign == 0 else np.maximum(w.value, 0.0)
-            for bl, w in zip(problem.blocks, x.fluxes, strict=True)
+            w if bl.sign == 0 else np.maximum(w, 0.0)
+            for bl, w in zip(problem.blocks, values[1], strict=True)
         ]
         v_full[idx] = vv
         for bl, val in zip(problem.blocks, vals, strict=True):
@@ -605,7 +623,7 @@ def read_solution(
         status=status,
         success=bool(ok),
         solver=solver,
-        objective=float(prob.value) if prob.value is not None else float("nan"),
+        objective=objective,
         traversability=float(problem.d2 @ vf),
         obstacle_mass=float(problem.d1 @ vf),
         expected_time=float(problem.c @ vf),
@@ -616,18 +634,58 @@ def read_solution(
     )
 
 
+#: how :func:`solve` builds the program: directly in Clarabel's conic form, or through cvxpy
+VIAS = ("conic", "cvxpy")
+
+
+def solve_via(solver: str, via: str | None) -> str:
+    """The build :func:`solve` uses: ``via`` if given, else ``"conic"`` for Clarabel (the
+    direct path exists for Clarabel only) and ``"cvxpy"`` for any other solver."""
+    if via is None:
+        return "conic" if solver == "CLARABEL" else "cvxpy"
+    if via not in VIAS:
+        raise InputError(f"via={via!r}; expected one of {VIAS}")
+    if via == "conic" and solver != "CLARABEL":
+        raise InputError(f"via='conic' calls Clarabel directly; got solver={solver!r}")
+    return via
+
+
 def solve(
     problem: NavigationProblem,
     solver: str = "CLARABEL",
     verbose: bool = False,
     solver_options: dict | None = None,
+    via: str | None = None,
 ) -> NavigationSolution:
     """Solve the program with sparse generators and one vectorised cone for the cost.
 
-    ``solver_options`` go to the solver (e.g. Clarabel's ``tol_feas``: on coarse chains the
-    primal residual can stall just above Clarabel's default 1e-8, which cvxpy reports as
-    ``optimal_inaccurate``; the residual reached is recorded as ``liouville_residual``).
+    ``via`` (:func:`solve_via`): ``"conic"`` (the default for Clarabel) assembles the
+    program's conic form directly (:mod:`pfnav.conic`) and calls ``clarabel``;
+    ``"cvxpy"`` builds it through cvxpy (the reference of the fast path; any solver cvxpy
+    knows). ``solver_options`` may also carry ``via``. ``solver_options`` go to the solver
+    (e.g. Clarabel's ``tol_feas``: on coarse chains the primal residual can stall just
+    above Clarabel's default 1e-8, which is reported as ``optimal_inaccurate``; the
+    residual reached is recorded as ``liouville_residual``).
     """
+    options = dict(solver_options or {})
+    via = solve_via(solver, via if via is not None else options.pop("via", None))
+    options.pop("via", None)
+    gamma_bound = None if problem.gamma is None else problem.gamma * (1 - GAMMA_SLACK)
+    if via == "conic":
+        t0 = time.perf_counter()
+        program = conic_program(problem, gamma_bound)
+        assembled = time.perf_counter() - t0
+        if verbose:
+            options["verbose"] = True
+        res = solve_conic(program, options)
+        values = None if res.x is None else program.split(res.x)
+        timings = {
+            "conic_assemble": assembled,
+            "solve": res.timings["solve"],
+            "clarabel_setup": res.timings["setup"],
+            "iterations": res.iterations,
+        }
+        return solution_from_values(problem, res.status, res.objective, values, solver, timings)
     x = ProgramVariables.create(problem)
     act = problem.active_mask
     na, mctrl = int(act.sum()), problem.n_controls
@@ -647,7 +705,7 @@ def solve(
         + _loss_charge(problem, x)
     )
     prob = cp.Problem(cp.Minimize(objective), cons)
-    timings = run_solver(prob, solver, verbose, solver_options)
+    timings = run_solver(prob, solver, verbose, options)
     return read_solution(problem, prob, x, solver, timings)
 
 
@@ -676,12 +734,23 @@ def solve_reference(
 
 
 def minimum_gamma(
-    problem: NavigationProblem, solver: str = "CLARABEL", solver_options: dict | None = None
+    problem: NavigationProblem,
+    solver: str = "CLARABEL",
+    solver_options: dict | None = None,
+    via: str | None = None,
 ) -> float | None:
-    """Smallest ``d2 v`` over the program's other constraints (an LP); None if infeasible."""
+    """Smallest ``d2 v`` over the program's other constraints (an LP); None if infeasible.
+
+    ``via`` as for :func:`solve`."""
+    options = dict(solver_options or {})
+    via = solve_via(solver, via if via is not None else options.pop("via", None))
+    options.pop("via", None)
+    if via == "conic":
+        res = solve_conic(conic_program(problem, None, objective="traversability"), options)
+        return float(res.objective) if res.status in SUCCESS else None
     x = ProgramVariables.create(problem)
     prob = cp.Problem(cp.Minimize(problem.d2[problem.active_mask] @ x.v), constraints(problem, x))
-    run_solver(prob, solver, False, solver_options)
+    run_solver(prob, solver, False, options)
     return float(prob.value) if prob.status in SUCCESS else None
 
 
@@ -690,13 +759,14 @@ def solve_checked(
     solver: str = "CLARABEL",
     verbose: bool = False,
     solver_options: dict | None = None,
+    via: str | None = None,
 ) -> NavigationSolution:
     """:func:`solve`, raising :class:`InfeasibleProblemError` (with the smallest feasible
     gamma when gamma is what makes it infeasible) instead of returning a failed result."""
-    result = solve(problem, solver=solver, verbose=verbose, solver_options=solver_options)
+    result = solve(problem, solver, verbose, solver_options, via)
     if not result.success:
         min_gamma = None
         if problem.gamma is not None and result.status.startswith("infeasible"):
-            min_gamma = minimum_gamma(problem, solver, solver_options)
+            min_gamma = minimum_gamma(problem, solver, solver_options, via)
         result.check(problem.gamma, min_gamma)
     return result

@@ -1,0 +1,154 @@
+"""The direct conic path (pfnav.conic) against the cvxpy build of the same program, on
+every backend, both Galerkin forms and every constraint kind; and its guard against
+constraint kinds it does not know."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from pfnav.backends import BACKENDS, make_estimator
+from pfnav.basis import GaussianRBFGrid
+from pfnav.conic import conic_program
+from pfnav.dynamics import SingleIntegrator, generate_snapshots
+from pfnav.errors import InputError
+from pfnav.program import (
+    NavigationProblem,
+    build_problem,
+    initial_density,
+    minimum_gamma,
+    solve,
+    solve_via,
+)
+from pfnav.sets import Box, Disc
+from pfnav.terrain import GaussianHills, ZeroOnTarget
+
+DOMAIN = Box([-3, -3], [3, 3])
+TARGET = Disc((2.0, 0.0), 0.8)
+#: (backend, estimator options): every backend, the Galerkin ones in both forms
+MODELS = [
+    (name, {"form": form})
+    for name in sorted(BACKENDS)
+    if name != "upwind"
+    for form in ("moment", "coefficient")
+] + [("upwind", {})]
+#: program variants: every constraint kind the program has
+VARIANTS = {
+    "plain": {},
+    "gamma": {"gamma": "mid"},
+    "curvature": {"curvature": 0.05, "initial_fit": "nonnegative"},
+    "no_approach": {"boundary_layers": 1, "obstacle_layers": 1},
+}
+CHAIN_ONLY = {"budgets": {"collision_budget": 0.05, "leak_budget": 0.05, "loss_penalty": 10.0}}
+
+
+@pytest.fixture(scope="module")
+def data():
+    return generate_snapshots(SingleIntegrator(), DOMAIN, 4000, 0.01, seed=3)
+
+
+_MODELS = {}
+
+
+def model(method, options, data, basis):
+    key = (method, tuple(sorted(options.items())))
+    if key not in _MODELS:
+        _MODELS[key] = make_estimator(method, basis, **options).fit(data).fetch_model()
+    return _MODELS[key]
+
+
+def problem_for(method, options, data, **kw):
+    basis = GaussianRBFGrid(DOMAIN, (7, 7))
+    ops = model(method, options, data, basis)
+    b = ZeroOnTarget(GaussianHills(((0.0, 0.5),), (1.0,), (0.8,), (-3, 3, -3, 3)), TARGET, 0.5)
+    args = dict(
+        initial=initial_density([Disc((-2.0, 0.0), 0.8)]),
+        target=TARGET,
+        obstacles=[Disc((0.0, -1.5), 0.6)],
+        traversability=b,
+        gamma=None,
+        control_bound=1.5,
+        obstacle_margin=0.3,
+    )
+    args.update(kw)
+    if ops.discretisation == "cells":
+        args.pop("initial_fit", None)
+    return build_problem(basis, ops, **args)
+
+
+def assert_same(fast, ref):
+    assert fast.status == ref.status
+    assert fast.success == ref.success
+    if not ref.success:
+        return
+    assert fast.objective == pytest.approx(ref.objective, rel=1e-5, abs=1e-7)
+    scale = max(float(np.abs(ref.v).max()), 1e-12)
+    np.testing.assert_allclose(fast.v, ref.v, atol=2e-4 * scale)
+    np.testing.assert_allclose(fast.w, ref.w, atol=2e-4 * max(scale, np.abs(ref.w).max()))
+    assert fast.traversability == pytest.approx(ref.traversability, rel=1e-4, abs=1e-7)
+    assert fast.liouville_residual < 1e-6
+
+
+@pytest.mark.parametrize("variant", [*VARIANTS, *CHAIN_ONLY])
+@pytest.mark.parametrize("method,options", MODELS, ids=[f"{m}-{o}" for m, o in MODELS])
+def test_conic_path_matches_cvxpy(method, options, variant, data):
+    if variant in CHAIN_ONLY and method != "upwind":
+        pytest.skip("budgets are the chain's (Galerkin programs keep the lost mass)")
+    kw = dict({**VARIANTS, **CHAIN_ONLY}[variant])
+    if kw.get("gamma") == "mid":
+        free = problem_for(method, options, data)
+        lo = minimum_gamma(free, via="cvxpy")
+        assert minimum_gamma(free, via="conic") == pytest.approx(lo, rel=1e-4, abs=1e-8)
+        kw["gamma"] = 0.5 * (solve(free, via="cvxpy").traversability + lo)
+    problem = problem_for(method, options, data, **kw)
+    fast = solve(problem, via="conic", solver_options={"tol_feas": 1e-7})
+    ref = solve(problem, via="cvxpy", solver_options={"tol_feas": 1e-7})
+    # NSDMD's moment form under the curvature limit is infeasible: both must say so
+    assert ref.status in ("optimal", "infeasible"), ref.status
+    assert_same(fast, ref)
+
+
+@pytest.mark.parametrize("method,options", [("ansdmd", {"form": "moment"}), ("upwind", {})])
+def test_infeasible_instance_is_infeasible_on_both_paths(method, options, data):
+    free = problem_for(method, options, data)
+    lo = minimum_gamma(free, via="conic")
+    problem = problem_for(method, options, data, gamma=0.5 * lo)
+    fast, ref = solve(problem, via="conic"), solve(problem, via="cvxpy")
+    assert ref.status == "infeasible"
+    assert fast.status == ref.status
+    assert not fast.success and fast.objective == ref.objective == np.inf
+
+
+def test_unknown_constraint_kind_raises(data):
+    problem = problem_for("upwind", {}, data)
+    extended = dataclasses.make_dataclass(
+        "Extended",
+        [("speed_limit", object, dataclasses.field(default=None))],
+        bases=(NavigationProblem,),
+        frozen=True,
+    )
+    fields = {f.name: getattr(problem, f.name) for f in dataclasses.fields(problem)}
+    conic_program(extended(**fields), None)  # at its default it changes nothing
+    with pytest.raises(InputError, match="speed_limit"):
+        conic_program(extended(**fields, speed_limit=1.0), None)
+
+
+def test_via_is_checked():
+    assert solve_via("CLARABEL", None) == "conic"
+    assert solve_via("SCS", None) == "cvxpy"
+    with pytest.raises(InputError, match="via"):
+        solve_via("CLARABEL", "fast")
+    with pytest.raises(InputError, match="solver='SCS'"):
+        solve_via("SCS", "conic")
+
+
+def test_conic_form_drops_only_the_implied_v_rows(data):
+    problem = problem_for("upwind", {}, data, boundary_layers=1)
+    na = int(problem.active_mask.sum())
+    cost = conic_program(problem, 1.0)
+    lp = conic_program(problem, None, objective="traversability")
+    assert cost.n_zero == lp.n_zero == problem.rows.size
+    # the LP has v >= 0 (na rows); the cost program has the gamma row instead
+    assert lp.n_nonneg == cost.n_nonneg - 1 + na
+    assert cost.n_soc == na and cost.soc_dim == problem.n_controls + 2
+    assert cost.A.shape == (cost.n_zero + cost.n_nonneg + na * cost.soc_dim, cost.q.size)
