@@ -10,7 +10,7 @@ objective; :mod:`pfnav.program`'s docstring states it) as the data of Clarabel's
 and calls ``clarabel.DefaultSolver`` on it. The unknowns, in this order, are ``v``, one
 flux per :class:`pfnav.flow_terms.FluxBlock` and the cost epigraph ``t`` (each of length
 ``n_active``); the minimum-gamma LP (:func:`conic_program` with ``objective="traversability"``)
-has no ``t`` and no cones but the linear ones.
+has no ``t`` and no cost cones.
 
 One redundant row of the cvxpy build is left out: ``v >= 0`` follows from the cost cone
 ``(t + v, 2 sqrt(R) s, t - v) in SOC`` (``t + v >= |t - v|``). The LP keeps it.
@@ -77,6 +77,7 @@ KNOWN_FIELDS = frozenset(
         "control_bound",
         "control_weight",
         "n_controls",
+        "speed_bound",
         "q_weight",
         "curvature",
         "no_approach",
@@ -123,8 +124,10 @@ class ConicProgram:
     b : ndarray (n_rows,)
     n_zero, n_nonneg : int
         Rows of the zero cone (first) and of the non-negative cone (next).
-    n_soc, soc_dim : int
-        Number and dimension of the second-order cones (last rows, ``soc_dim`` each).
+    socs : tuple of (count, dim)
+        The second-order cones after those rows, in order: ``count`` cones of dimension
+        ``dim`` each (the cost cones ``(t + v, 2 sqrt(R) s, t - v)``, then the speed bound's
+        ``(L v, s)``).
     n_active, n_blocks : int
         Layout of ``x``: ``v``, the ``n_blocks`` fluxes, then ``t`` (cost only), each
         ``n_active`` long.
@@ -135,8 +138,7 @@ class ConicProgram:
     b: np.ndarray
     n_zero: int
     n_nonneg: int
-    n_soc: int
-    soc_dim: int
+    socs: tuple
     n_active: int
     n_blocks: int
 
@@ -241,13 +243,22 @@ def conic_program(problem, gamma_bound: float | None, objective: str = "cost") -
 
     parts = [eq, *ineq]
     rhs = [b_eq, *h]
-    n_soc = soc_dim = 0
+    socs = []
+    mctrl = problem.n_controls
+
+    def add_cones(components):
+        """Rows of one cone per active centre from its components (each ``(na, nx)``);
+        as Clarabel's ``A`` of ``s = b - A x`` (``b = 0``), cone k's rows consecutive."""
+        stacked = sp.vstack(components, format="csr")
+        dim = len(components)
+        order = np.arange(dim * na).reshape(dim, na).T.ravel()
+        parts.append(-stacked[order])
+        rhs.append(np.zeros(dim * na))
+        socs.append((na, dim))
+
     q = np.zeros(nx)
     if cost:
-        # (t + v, 2 sqrt(R_j) s_j, t - v) in SOC, per active centre; A = -(that), b = 0
-        mctrl = problem.n_controls
-        soc_dim = mctrl + 2
-        n_soc = na
+        # (t + v, 2 sqrt(R_j) s_j, t - v) in SOC, per active centre
         comp = [row(eye, [None] * nb, eye)]
         for j in range(mctrl):
             scale = 2.0 * np.sqrt(problem.control_weight[j])
@@ -255,11 +266,7 @@ def conic_program(problem, gamma_bound: float | None, objective: str = "cost") -
                 row(None, [None if p is None else scale * p for p in per_control(j, False)])
             )
         comp.append(row(eye, [None] * nb, -eye))
-        # interleave: cone k holds rows (comp[0][k], comp[1][k], ..., comp[-1][k])
-        stacked = sp.vstack(comp, format="csr")
-        order = np.arange(soc_dim * na).reshape(soc_dim, na).T.ravel()
-        parts.append(-stacked[order])
-        rhs.append(np.zeros(soc_dim * na))
+        add_cones(comp)
         q[:na] = problem.q_weight * problem.q_moment[act]
         q[(nb + 1) * na :] = problem.c[act]
         if problem.counts_losses and problem.loss_penalty != 0:
@@ -269,6 +276,9 @@ def conic_program(problem, gamma_bound: float | None, objective: str = "cost") -
                 q[(i + 1) * na : (i + 2) * na] += charge * (problem.collision[i + 1] + bl.outflow)
     else:
         q[:na] = problem.d2[act]
+    if problem.speed_bound is not None:  # |(s_1, ..., s_m)|_2 <= L v
+        speeds = [row(None, per_control(j, net=False)) for j in range(mctrl)]
+        add_cones([row(problem.speed_bound * eye, [None] * nb), *speeds])
     A = sp.vstack(parts, format="csc")
     A.sum_duplicates()
     A.eliminate_zeros()
@@ -278,8 +288,7 @@ def conic_program(problem, gamma_bound: float | None, objective: str = "cost") -
         b=np.concatenate(rhs),
         n_zero=eq.shape[0],
         n_nonneg=int(sum(m.shape[0] for m in ineq)),
-        n_soc=n_soc,
-        soc_dim=soc_dim,
+        socs=tuple(socs),
         n_active=na,
         n_blocks=nb,
     )
@@ -336,7 +345,8 @@ def solve_conic(program: ConicProgram, settings: dict | None = None) -> ConicRes
         cones.append(clarabel.ZeroConeT(program.n_zero))
     if program.n_nonneg:
         cones.append(clarabel.NonnegativeConeT(program.n_nonneg))
-    cones += [clarabel.SecondOrderConeT(program.soc_dim)] * program.n_soc
+    for count, dim in program.socs:
+        cones += [clarabel.SecondOrderConeT(dim)] * count
     n = program.q.size
     t0 = time.perf_counter()
     solver = clarabel.DefaultSolver(

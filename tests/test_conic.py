@@ -38,6 +38,8 @@ VARIANTS = {
     "gamma": {"gamma": "mid"},
     "curvature": {"curvature": 0.05, "initial_fit": "nonnegative"},
     "no_approach": {"boundary_layers": 1, "obstacle_layers": 1},
+    "speed_bound": {"speed_bound": 1.2},
+    "speed_bound_gamma": {"speed_bound": 1.2, "gamma": "mid"},
 }
 CHAIN_ONLY = {"budgets": {"collision_budget": 0.05, "leak_budget": 0.05, "loss_penalty": 10.0}}
 
@@ -96,7 +98,7 @@ def test_conic_path_matches_cvxpy(method, options, variant, data):
         pytest.skip("budgets are the chain's (Galerkin programs keep the lost mass)")
     kw = dict({**VARIANTS, **CHAIN_ONLY}[variant])
     if kw.get("gamma") == "mid":
-        free = problem_for(method, options, data)
+        free = problem_for(method, options, data, **{k: v for k, v in kw.items() if k != "gamma"})
         lo = minimum_gamma(free, via="cvxpy")
         assert minimum_gamma(free, via="conic") == pytest.approx(lo, rel=1e-4, abs=1e-8)
         kw["gamma"] = 0.5 * (solve(free, via="cvxpy").traversability + lo)
@@ -150,5 +152,10 @@ def test_conic_form_drops_only_the_implied_v_rows(data):
     assert cost.n_zero == lp.n_zero == problem.rows.size
     # the LP has v >= 0 (na rows); the cost program has the gamma row instead
     assert lp.n_nonneg == cost.n_nonneg - 1 + na
-    assert cost.n_soc == na and cost.soc_dim == problem.n_controls + 2
-    assert cost.A.shape == (cost.n_zero + cost.n_nonneg + na * cost.soc_dim, cost.q.size)
+    assert cost.socs == ((na, problem.n_controls + 2),) and lp.socs == ()
+    assert cost.A.shape == (
+        cost.n_zero + cost.n_nonneg + na * (problem.n_controls + 2),
+        cost.q.size,
+    )
+    with_speed = conic_program(dataclasses.replace(problem, speed_bound=2.0), None)
+    assert with_speed.socs == ((na, problem.n_controls + 2), (na, problem.n_controls + 1))
