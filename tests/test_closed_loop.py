@@ -104,3 +104,37 @@ def test_a_trajectory_entering_an_obstacle_is_counted_as_collided():
     assert res.summary()["n_collided"] == 2
     # entering is recorded, not stopped: the first trajectory still reaches the target
     assert res.metrics["reached"].tolist() == [True, False, False]
+
+
+@pytest.mark.parametrize(
+    "shape,periodic",
+    [((9, 7), ()), ((6, 5, 8), (2,)), ((5, 4, 4), (2,))],  # the last wraps onto itself
+)
+@pytest.mark.parametrize("form", ["ratio", "coefficient"])
+def test_stencil_feedback_equals_the_sparse_basis_evaluation(shape, periodic, form):
+    from pfnav.basis import GaussianRBFGrid
+    from pfnav.sets import Box
+
+    dim = len(shape)
+    lower, upper = [-2.0, -1.0, -np.pi][:dim], [2.0, 3.0, np.pi][:dim]
+    basis = GaussianRBFGrid(Box(lower, upper, periodic=periodic), shape, cutoff=3.0)
+    rng = np.random.default_rng(0)
+    v = rng.random(basis.size) * (rng.random(basis.size) < 0.6)  # zeros: undefined points
+    v[: basis.size // 3] = 0.0
+    w = rng.normal(size=(2, basis.size)) * v
+    lo, hi = np.array(lower), np.array(upper)
+    x = lo + rng.random((400, dim)) * (hi - lo)
+    x[:5, 0] = lo[0]  # on the faces and the first centres
+    x[5:10, 1] = hi[1]
+    fast = DensityFeedback(basis, v, w, form=form, evaluation="stencil")
+    ref = DensityFeedback(basis, v, w, form=form, evaluation="sparse")
+    np.testing.assert_allclose(fast(x), ref(x), rtol=1e-12, atol=1e-14)
+    assert fast.n_undefined == ref.n_undefined
+    if form == "ratio":
+        assert ref.n_undefined > 0  # the test covers points where the law is undefined
+
+
+def test_feedback_evaluation_is_checked(example1):
+    basis = example1["scenario"].basis
+    with pytest.raises(InputError, match="evaluation"):
+        DensityFeedback(basis, np.ones(basis.size), np.ones((2, basis.size)), evaluation="fast")
