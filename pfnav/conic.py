@@ -12,8 +12,13 @@ flux per :class:`pfnav.flow_terms.FluxBlock` and the cost epigraph ``t`` (each o
 ``n_active``); the minimum-gamma LP (:func:`conic_program` with ``objective="traversability"``)
 has no ``t`` and no cost cones.
 
-One redundant row of the cvxpy build is left out: ``v >= 0`` follows from the cost cone
-``(t + v, 2 sqrt(R) s, t - v) in SOC`` (``t + v >= |t - v|``). The LP keeps it.
+Two things of the cvxpy build are stated differently, the program staying the same:
+``v >= 0`` is left out of the cost program (it follows from the cost cone
+``(t + v, 2 sqrt(R) s, t - v) in SOC``: ``t + v >= |t - v|``; the LP keeps it), and a zero
+loss budget (``collision <= 0`` or ``leak <= 0``, a sum of non-negative terms) fixes every
+flux with a positive coefficient in it at 0, so those fluxes are left out instead of the
+row being kept: the row has no interior, and with it Clarabel's iterations cost 2-4x more
+(measured on Example 2).
 
 The builder knows every field of :class:`pfnav.program.NavigationProblem` it reads
 (:data:`KNOWN_FIELDS`); a problem with any other field set to something but its default
@@ -129,8 +134,11 @@ class ConicProgram:
         ``dim`` each (the cost cones ``(t + v, 2 sqrt(R) s, t - v)``, then the speed bound's
         ``(L v, s)``).
     n_active, n_blocks : int
-        Layout of ``x``: ``v``, the ``n_blocks`` fluxes, then ``t`` (cost only), each
-        ``n_active`` long.
+        Layout of the full ``x`` (``n_x``): ``v``, the ``n_blocks`` fluxes, then ``t``
+        (cost only), each ``n_active`` long.
+    columns : ndarray
+        The columns of the full ``x`` the solver sees (a zero loss budget fixes the fluxes
+        that would lose mass at 0; they are left out).
     """
 
     q: np.ndarray
@@ -141,11 +149,15 @@ class ConicProgram:
     socs: tuple
     n_active: int
     n_blocks: int
+    columns: np.ndarray
+    n_x: int
 
     def split(self, x: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
-        """``(v, [w_b])`` from a primal point ``x``."""
+        """``(v, [w_b])`` from a primal point ``x`` (the dropped columns are 0)."""
+        full = np.zeros(self.n_x)
+        full[self.columns] = x
         na = self.n_active
-        return x[:na], [x[(i + 1) * na : (i + 2) * na] for i in range(self.n_blocks)]
+        return full[:na], [full[(i + 1) * na : (i + 2) * na] for i in range(self.n_blocks)]
 
 
 def conic_program(problem, gamma_bound: float | None, objective: str = "cost") -> ConicProgram:
@@ -216,6 +228,11 @@ def conic_program(problem, gamma_bound: float | None, objective: str = "cost") -
         if 1 in signed:
             add(row(None, [_add(_neg(a), f) for a, f in zip(turn, neg_forward, strict=True)]), 0.0)
     for rows in problem.no_approach:
+        if len(rows.blocks) != nb:
+            raise InputError(
+                f"no-approach rows carry {len(rows.blocks)} flux coefficients; expected one per "
+                f"flux block ({nb})"
+            )
         pick = sp.csr_matrix(
             (np.ones(rows.index.size), (np.arange(rows.index.size), rows.index)),
             shape=(rows.index.size, na),
@@ -227,17 +244,26 @@ def conic_program(problem, gamma_bound: float | None, objective: str = "cost") -
             ),
             0.0,
         )
+    zero_columns = np.zeros(nx, dtype=bool)  # fluxes a zero budget forces to 0
     if problem.counts_losses:
         mass = float(problem.m.sum())
         coll = problem.collision
-        add(
-            row(coll[0][None, :], [coll[i + 1][None, :] for i in range(nb)]),
-            problem.collision_budget * mass,
+        losses = (
+            (coll[0], [coll[i + 1] for i in range(nb)], problem.collision_budget),
+            (problem.drift_outflow, [bl.outflow for bl in blocks], problem.leak_budget),
         )
-        add(
-            row(problem.drift_outflow[None, :], [bl.outflow[None, :] for bl in blocks]),
-            problem.leak_budget * mass,
-        )
+        for on_v, on_w, budget in losses:
+            if budget == 0:
+                # a sum of non-negative terms <= 0: every flux with a positive coefficient
+                # is 0. Dropping those columns instead of keeping the row leaves the
+                # program the same and gives it an interior (the row has none: measured on
+                # Example 2, 2x the interior-point iterations' cost, see the README)
+                for i, c in enumerate(on_w):
+                    zero_columns[(i + 1) * na : (i + 2) * na] |= c > 0
+                if np.any(on_v > 0):
+                    add(row(on_v[None, :], [None] * nb), 0.0)
+            else:
+                add(row(on_v[None, :], [c[None, :] for c in on_w]), budget * mass)
     if cost and gamma_bound is not None:
         add(row(problem.d2[act][None, :], [None] * nb), gamma_bound)
 
@@ -279,18 +305,31 @@ def conic_program(problem, gamma_bound: float | None, objective: str = "cost") -
     if problem.speed_bound is not None:  # |(s_1, ..., s_m)|_2 <= L v
         speeds = [row(None, per_control(j, net=False)) for j in range(mctrl)]
         add_cones([row(problem.speed_bound * eye, [None] * nb), *speeds])
-    A = sp.vstack(parts, format="csc")
+    columns = np.flatnonzero(~zero_columns)
+    A = sp.vstack(parts, format="csr")[:, columns]
     A.sum_duplicates()
     A.eliminate_zeros()
+    b = np.concatenate(rhs)
+    n_zero = eq.shape[0]
+    n_nonneg = int(sum(m.shape[0] for m in ineq))
+    # non-negative rows left empty by the dropped columns say 0 <= b_i: drop them (a row
+    # fixed on the cone's boundary would leave the interior-point method no interior)
+    empty = np.zeros(A.shape[0], dtype=bool)
+    empty[n_zero : n_zero + n_nonneg] = np.diff(A.indptr)[n_zero : n_zero + n_nonneg] == 0
+    if np.any(b[empty] < 0):
+        raise InputError("a linear row of the program reads 0 <= negative; expected b >= 0 there")
+    keep = ~empty
     return ConicProgram(
-        q=q,
-        A=A,
-        b=np.concatenate(rhs),
-        n_zero=eq.shape[0],
-        n_nonneg=int(sum(m.shape[0] for m in ineq)),
+        q=q[columns],
+        A=A[keep].tocsc(),
+        b=b[keep],
+        n_zero=n_zero,
+        n_nonneg=n_nonneg - int(empty.sum()),
         socs=tuple(socs),
         n_active=na,
         n_blocks=nb,
+        columns=columns,
+        n_x=nx,
     )
 
 

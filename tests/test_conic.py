@@ -159,3 +159,18 @@ def test_conic_form_drops_only_the_implied_v_rows(data):
     )
     with_speed = conic_program(dataclasses.replace(problem, speed_bound=2.0), None)
     assert with_speed.socs == ((na, problem.n_controls + 2), (na, problem.n_controls + 1))
+
+
+def test_zero_budgets_drop_the_losing_fluxes_and_lose_nothing(data):
+    problem = problem_for("upwind", {}, data, boundary_layers=1)
+    assert problem.collision_budget == problem.leak_budget == 0.0
+    program = conic_program(problem, None)
+    assert program.columns.size < program.n_x  # the fluxes that would lose mass are out
+    lossy = dataclasses.replace(problem, collision_budget=1e-9, leak_budget=1e-9)
+    assert conic_program(lossy, None).columns.size == program.n_x
+    fast = solve(problem, via="conic")
+    assert fast.status == "optimal"
+    assert fast.collision_mass == 0.0 and fast.leak_mass == 0.0  # exactly: the columns are out
+    ref = solve(problem, via="cvxpy")  # the row form meets the budget to the solver's tolerance
+    assert ref.collision_mass < 1e-5 and ref.leak_mass < 1e-5
+    assert fast.objective == pytest.approx(ref.objective, rel=1e-4)
