@@ -6,8 +6,10 @@ Usage: ``python benchmarks/bench_dubins.py [--runs dubins dubins_curvature] [--s
 Each run goes through the generic pipeline (``pfnav.pipeline.run_experiment``) in a fresh
 temporary folder with the full config of config/config.yaml: snapshots, operators (upwind
 Markov chain), solve (two for ``dubins``, which also solves without gamma), closed loop
-(200 starts). Target (issue 3): data through simulation under 60 s on this 2-core machine.
-Wall time includes writing the artefacts; the stage times are those the pipeline records.
+(200 starts). Target (issue 10): data through simulation under 10 s on this 2-core machine
+(issue 3's was 60 s). Wall time includes writing the artefacts; the stage times are those
+the pipeline records; CPU seconds (``time.process_time``) and the load average are printed
+beside them, since wall time on the shared machine is inflated by other jobs.
 
 ``--seeds``: after each run, the closed loop again from other start samples (the solution
 is reused), to show how much the reach / collision numbers depend on the starts drawn.
@@ -28,7 +30,7 @@ from pfnav.experiments.dubins import RUNS, done_criteria
 from pfnav.pipeline import artefacts, run_closed_loop, run_experiment
 from pfnav.scenario import Scenario, load_config, merge
 
-TARGET_SECONDS = 60.0
+TARGET_SECONDS = 10.0  # issue 10, item 6 (issue 3's was 60 s)
 #: the A-NSDMD variant of ``dubins``: the program keys of Example 1 (pfnav.program)
 ANSDMD = {
     "operators": {"method": "ansdmd", "regularization": 0.0, "drop_tolerance": 1.0e-3},
@@ -99,10 +101,11 @@ def main(argv=None) -> None:
             results_dir = os.path.join(
                 tmp, name.split()[0] + ("_ansdmd" if "A-NSDMD" in name else "")
             )
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             s = run_experiment(cfg, results_dir, name)
-            wall = time.perf_counter() - t0
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
             print(line(name, s, wall), flush=True)
+            print(f"{'':<17} CPU {cpu:.2f} s, load average {os.getloadavg()[0]:.2f}", flush=True)
             if "A-NSDMD" not in name:
                 failed = [k for k, ok in done_criteria(s).items() if not ok]
                 print(

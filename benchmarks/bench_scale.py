@@ -39,18 +39,25 @@ the budget is on ∫ b dt, and the box bound |u_j| <= 1 allows speeds up to sqrt
 from __future__ import annotations
 
 import argparse
+import os
 
 import yaml
 
-from pfnav.experiments.scale import STAGES, run_case
+from pfnav.experiments.scale import STAGES, loglog_slope, run_case
 from pfnav.scenario import merge
 
 CONFIG = "config/config.yaml"
 
 
+def stage(record: dict, name: str) -> dict:
+    """A stage's measurement (zeros for a stage the case did not run, e.g. min_gamma
+    without ``gamma_over_min``)."""
+    return record["stages"].get(name, {"seconds": 0.0, "cpu_seconds": 0.0, "peak_rss_mb": 0.0})
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sides", type=int, nargs="+", default=[25, 50, 100])
+    parser.add_argument("--sides", type=int, nargs="+", default=[25, 50, 100, 200, 300])
     parser.add_argument("--map", default="astar")
     parser.add_argument("--backend", default="upwind")
     parser.add_argument("--gamma-over-fmm", type=float, default=None)
@@ -60,21 +67,39 @@ def main(argv=None) -> None:
     scale_cfg = cfg["scale"]
     if args.gamma_over_fmm is not None:
         scale_cfg = merge(scale_cfg, {"program": {"gamma_over_fmm": args.gamma_over_fmm}})
-    head = "".join(f"{s:>20}" for s in STAGES)
-    print(f"{'P':>8}{head}{'peak MB':>9}{'solver s':>9}{'pred':>7}{'sim':>7}{'/FMM':>7}")
-    print(f"{'':>8}" + "".join(f"{'wall / CPU s':>20}" for _ in STAGES))
+    print(f"{os.cpu_count()} cores; load average before: {os.getloadavg()[0]:.2f}", flush=True)
+    head = "".join(f"{s:>26}" for s in STAGES)
+    print(f"{'P':>8}{head}{'total wall/CPU s':>20}{'peak MB':>9}{'iters':>6}{'/FMM':>7}")
+    print(f"{'':>8}" + "".join(f"{'wall / CPU s / MB':>26}" for _ in STAGES))
+    rows = []
     for side in args.sides:
         r = run_case(scale_cfg, cfg, args.map, args.backend, side)
         cells = "".join(
-            f"{r['stages'][s]['seconds']:>11.2f} /{r['stages'][s]['cpu_seconds']:>7.2f}"
+            f"{stage(r, s)['seconds']:>10.2f} /{stage(r, s)['cpu_seconds']:>7.2f} /"
+            f"{stage(r, s)['peak_rss_mb']:>5.0f}"
             for s in STAGES
         )
         print(
-            f"{r['n_rbf']:>8}{cells}{r['peak_rss_mb']:>9.0f}"
-            f"{r['timings'].get('solution_solve', float('nan')):>9.2f}"
-            f"{r['predicted']:>7.3f}{r['simulated']:>7.3f}{r['cost_ratio_fmm']:>7.3f}",
+            f"{r['n_rbf']:>8}{cells}{r['seconds_total']:>11.1f} /{r['cpu_seconds_total']:>7.1f}"
+            f"{r['peak_rss_mb']:>9.0f}{r['timings'].get('solution_iterations', float('nan')):>6.0f}"
+            f"{r['cost_ratio_fmm']:>7.3f}   (load {os.getloadavg()[0]:.1f})",
             flush=True,
         )
+        rows.append(r)
+    p = [r["n_rbf"] for r in rows]
+    big = [i for i, n in enumerate(p) if n >= 10_000]
+    for label, values in (
+        ("total wall", [r["seconds_total"] for r in rows]),
+        ("total CPU", [r["cpu_seconds_total"] for r in rows]),
+        ("solve CPU", [stage(r, "solve")["cpu_seconds"] for r in rows]),
+        ("peak RSS", [r["peak_rss_mb"] for r in rows]),
+    ):
+        tail = loglog_slope([p[i] for i in big], [values[i] for i in big])
+        print(
+            f"slope of {label:<10} against P: {loglog_slope(p, values):.2f} over all sides, "
+            f"{tail:.2f} from 10^4 on (target <= 1.5)"
+        )
+    print(f"load average after: {os.getloadavg()[0]:.2f}")
 
 
 if __name__ == "__main__":
