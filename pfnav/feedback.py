@@ -15,8 +15,10 @@ within the basis' cutoff of each point with dense arrays of shape ``(N, stencil)
 ``"sparse"`` builds the sparse ``Psi(x)`` (:meth:`GaussianRBFGrid.evaluate`) and multiplies.
 Both compute the same sums (the same terms, the same cutoff); the stencil form avoids
 building a sparse matrix at every call of the closed loop, which cost 9.9 of 17 s of the
-simulate stage at 10^4 centres (20 trajectories). tests/test_closed_loop.py checks that
-they agree.
+simulate stage at 10^4 centres (20 trajectories; the stage went from 8.4 to 2.4 s CPU).
+Measured per call (CPU): 0.69 against 1.10 ms for 20 points of the Dubins basis (5^3
+stencil), 2.6 against 2.4 ms for 200 points. tests/test_closed_loop.py checks that they
+agree.
 """
 
 from __future__ import annotations
@@ -68,9 +70,8 @@ class StencilWeights:
             flat = flat * n + idx.reshape(shape)
             r2 = r2 + z2.reshape(shape)
             valid = valid & ok.reshape(shape)
-        keep = valid & (r2 <= basis.cutoff**2)
-        weight = np.where(keep, np.exp(-0.5 * r2), 0.0).reshape(n_points, -1)
-        return flat.reshape(n_points, -1), weight
+        r2 = np.where(valid & (r2 <= basis.cutoff**2), r2, np.inf).reshape(n_points, -1)
+        return flat.reshape(n_points, -1), np.exp(-0.5 * r2)  # exp(-inf) = 0: outside
 
 
 class DensityFeedback:
@@ -109,8 +110,8 @@ class DensityFeedback:
         if form == "coefficient":
             with np.errstate(divide="ignore", invalid="ignore"):
                 self._gain = np.where(v > 1e-12 * v.max(), w / v, 0.0)
-        # one table (P, m + 1): the stencil form gathers v and w in one indexing
-        self._table = np.concatenate([self.w.T, self.v[:, None]], axis=1)
+        # columns w_1..w_m, v (and the gains): contiguous for the stencil form's gathers
+        self._table = np.ascontiguousarray(np.concatenate([self.w.T, self.v[:, None]], axis=1))
 
     @property
     def control_dim(self) -> int:
@@ -121,9 +122,11 @@ class DensityFeedback:
         if self._stencil is not None:
             x = as_points(x, self.basis.dim, "points")
             index, weight = self._stencil(x)
+            # one column at a time: 1-d gathers are cheaper than one (N, S, m + 1) gather
+            table = self._gain.T if self.form == "coefficient" else self._table
+            sums = np.stack([(weight * col[index]).sum(axis=1) for col in table.T], axis=1)
             if self.form == "coefficient":
-                return np.einsum("ns,nsm->nm", weight, self._gain.T[index])
-            sums = np.einsum("ns,nsm->nm", weight, self._table[index])
+                return sums
             num, den = sums[:, :-1], sums[:, -1]
         else:
             psi = self.basis.evaluate(x)
