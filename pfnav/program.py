@@ -24,8 +24,11 @@ so is its net inflow); the chain drops them and *counts* what flows into them
 (``leak <= leak_budget * mass``), charging the lost mass ``loss_penalty`` per unit.
 
 The cost is one vectorised second-order cone ``t_k v_k >= sum_j R_j s_jk^2``.
-:func:`solve_reference` states the same program term by term (dense, a Python loop of
-``quad_over_lin``) and is the test oracle of :func:`solve`.
+:func:`solve` assembles the program's conic form directly in scipy.sparse and calls Clarabel
+(:mod:`pfnav.conic`, ``via="conic"``, the default for Clarabel), or builds it through cvxpy
+(``via="cvxpy"``, any solver); :func:`solve_reference` states the same program term by
+term (dense, a Python loop of ``quad_over_lin``) and is the test oracle of the cvxpy build,
+which is the oracle of the conic path (tests/test_conic.py).
 """
 
 from __future__ import annotations
@@ -165,7 +168,9 @@ class NavigationSolution:
     obstacle_mass : float     ``d1 v`` (mass of rho in the obstacles; ideally 0)
     expected_time : float     ``c v`` = predicted mean time to reach N_eps(XT)
     liouville_residual : float  ``max |-(M0 v + sum M_b w_b) - m|``
-    timings : dict            seconds: ``assemble``, ``solve``, ``cvxpy_total``
+    timings : dict            seconds: ``assemble``, ``solve`` (the solver's own), and
+                              ``cvxpy_total`` (cvxpy build) or ``conic_assemble``,
+                              ``clarabel_setup`` and ``iterations`` (conic path)
     collision_mass, leak_mass : float
         Predicted fraction of the initial mass entering the obstacles / leaving ``X``
         (counted by the chain; 0 for a Galerkin model, which keeps that mass).
