@@ -174,3 +174,10 @@ def test_zero_budgets_drop_the_losing_fluxes_and_lose_nothing(data):
     ref = solve(problem, via="cvxpy")  # the row form meets the budget to the solver's tolerance
     assert ref.collision_mass < 1e-5 and ref.leak_mass < 1e-5
     assert fast.objective == pytest.approx(ref.objective, rel=1e-4)
+
+
+def test_solver_options_select_the_build(data):
+    # a config selects the cvxpy build with program.solver_options: {via: cvxpy}
+    problem = problem_for("upwind", {}, data)
+    assert "cvxpy_total" in solve(problem, solver_options={"via": "cvxpy"}).timings
+    assert "conic_assemble" in solve(problem).timings
