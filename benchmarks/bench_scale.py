@@ -11,29 +11,24 @@ The workflow's ``figures/table_scale.csv`` holds the same columns
 (``snakemake figures/table_scale.csv``; ``figures/table_scale_large.csv`` adds 200^2
 and 300^2).
 
-Measured (the 2-core machine shared with ~6 other jobs, load 10-12: wall clock inflated
-~4x over CPU), A* map, start A, gamma = 10, 30 snapshots per centre, CPU seconds per
-stage (wall clock in ``figures/table_scale.csv``):
+Measured after issue 10's solver work (H9; the 2-core machine shared with ~6 other jobs,
+load 7.6-8.8: wall clock inflated 3-4x over CPU), A* map, start A, the config's ``scale``
+program (gamma = 1.05 x the smallest feasible gamma, an LP; |u|_2 <= 1), 30 snapshots per
+centre, CPU seconds per stage (wall / CPU / peak RSS per stage are printed):
 
-=======  ======  =========  ========  =======  ========  ========  =========
-P        data    operators  assembly  solve    simulate  peak RSS  ∫b ds/FMM
-=======  ======  =========  ========  =======  ========  ========  =========
-2 500    0.05    0.30       0.34      2.61     3.83      251 MB    1.342
-10 000   0.10    0.84       2.19      13.1     5.61      331 MB    1.343
-40 000   0.44    2.77       14.5      310      9.76      801 MB    1.343
-=======  ======  =========  ========  =======  ========  ========  =========
+=======  ======  =========  ========  =========  =======  ========  ========  =====  =========
+P        data    operators  assembly  min_gamma  solve    simulate  peak RSS  iters  ∫b ds/FMM
+=======  ======  =========  ========  =========  =======  ========  ========  =====  =========
+625      0.05    0.08       0.02      0.27       0.51     2.11      205 MB    29     1.055
+2 500    0.01    0.21       0.03      1.54       2.56     1.66      262 MB    33     1.051
+10 000   0.04    0.58       0.09      12.4       22.0     2.64      328 MB    56     1.050
+=======  ======  =========  ========  =========  =======  ========  ========  =====  =========
 
-At 40 000 centres Clarabel's own time was 1 275 s wall (310 s CPU): the solve grows as
-P^2.3 between 10^4 and 4 x 10^4 and is the only stage off the P^1.5 target; 90 000
-centres was stopped after the deadline (projected ~2 000 s CPU for the solve). The
-assembly's time is mostly one sparse LU (SuperLU ``spsolve``, 6.0 of 6.8 s at 10^4) of
-the P x P Gram matrix for the Galerkin h0 projection in ``pfnav.program.build_problem``,
-which the chain does not use (it takes h0 at the centres, ``nodal_source``).
-
-With an active budget (``--gamma-over-fmm 1.03``, gamma = 1.631): predicted 1.631 at every
-P, simulated 1.568 / 1.619 / 1.622 and ∫ b ds over fast marching 1.273 / 1.283 / 1.283 at
-P = 625 / 2 500 / 10 000: the excess does not shrink with resolution (see the report:
-the budget is on ∫ b dt, and the box bound |u_j| <= 1 allows speeds up to sqrt 2).
+Total 3.0 / 6.0 / 37.7 s CPU (10.6 / 18.5 / 142 s wall under that load). The two
+interior-point solves (the min-gamma LP and the program, both Clarabel through
+:mod:`pfnav.conic`) are 91 % of the CPU at 10^4; Clarabel's KKT factorisation (QDLDL) and
+its iterative-refinement solves are ~2/3 of their time. Before this work the same case took
+15.1 s (LP) + 28.5 s (program, 73 iterations) + 8.4 s (simulate) CPU.
 """
 
 from __future__ import annotations
