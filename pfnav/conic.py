@@ -253,9 +253,10 @@ def conic_program(problem, gamma_bound: float | None, objective: str = "cost") -
             (problem.drift_outflow, [bl.outflow for bl in blocks], problem.leak_budget),
         )
         for on_v, on_w, budget in losses:
-            if budget == 0:
-                # a sum of non-negative terms <= 0: every flux with a positive coefficient
-                # is 0. Dropping those columns instead of keeping the row leaves the
+            one_signed = np.all(on_v >= 0) and all(np.all(c >= 0) for c in on_w)
+            if budget == 0 and one_signed:
+                # a sum of non-negative terms (v, w >= 0 and coefficients >= 0, as the
+                # chain's are) <= 0: every flux with a positive coefficient is 0. Dropping those columns instead of keeping the row leaves the
                 # program the same and gives it an interior (the row has none: measured on
                 # Example 2, 2x the interior-point iterations' cost, see the README)
                 for i, c in enumerate(on_w):
