@@ -65,4 +65,6 @@ rule all:
         "figures/table_scale.csv",
         "figures/fig_scale.png",
         "figures/fig_convergence.png",
+        "figures/table_refinement.csv",
+        "figures/fig_refinement.png",
         "results/notebooks/06_robustness.ipynb",

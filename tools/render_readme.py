@@ -23,6 +23,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -477,24 +478,113 @@ def scale(figures: Path) -> str:
                 f"{r.map}",
                 f"{r.n_rbf:.0f}",
                 f"{r.seconds_data:.2f} / {r.seconds_operators:.2f} / {r.seconds_assembly:.2f} / "
-                f"{r.seconds_solve:.1f} / {r.seconds_simulate:.1f}",
+                f"{r.seconds_min_gamma:.1f} / {r.seconds_solve:.1f} / {r.seconds_simulate:.1f}",
                 f"{r.seconds_total:.1f} ({r.cpu_seconds_total:.1f} CPU)",
+                f"{r.peak_rss_mb:.0f}",
+                f"{fmt(r.predicted)} vs {fmt(r.simulated)}",
+                fmt(r.relaxation_ratio, ".2f"),
+                f"{fmt(r.program_ratio, '.3f')} = {fmt(r.b_resolution_ratio, '.3f')} x "
+                f"{fmt(r.chain_ratio, '.3f')}",
+                fmt(r.cost_ratio_fmm, ".3f"),
+            ]
+        )
+    head = (
+        "Measured (workflow run, `figures/table_scale.csv`, upwind chain, gamma = "
+        "`gamma_over_min` x the smallest feasible gamma, |u|_2 <= 1):\n\n"
+    )
+    header = [
+        "map",
+        "centres P",
+        "seconds: data / operators / assembly / smallest gamma / solve / simulate",
+        "total seconds",
+        "peak RSS MB",
+        "E[∫ b dt] predicted vs simulated",
+        "relaxation ratio",
+        "smallest gamma over the optimum = b's resolution x the chain",
+        "closed loop's ∫ b ds over fast marching",
+    ]
+    return head + md_table(header, rows) + scale_summary(t)
+
+
+def loglog_slope(p, y) -> float:
+    """Least-squares slope of ``log y`` against ``log p``."""
+    return float(np.polyfit(np.log(np.asarray(p, float)), np.log(np.asarray(y, float)), 1)[0])
+
+
+def scale_summary(t: pd.DataFrame) -> str:
+    """Per map: the excess over fast marching at the coarsest and finest P, and the fitted
+    slopes of CPU seconds against P."""
+    lines = []
+    for name, rows in t.groupby("map", sort=False):
+        rows = rows.sort_values("n_rbf")
+        lo, hi = rows.iloc[0], rows.iloc[-1]
+        lines.append(
+            f"`{name}`: the closed loop's ∫ b ds is {pct_above(lo.int_b_ds, lo.fmm_int_b_ds)} "
+            f"over fast marching at {lo.n_rbf:.0f} centres and "
+            f"{pct_above(hi.int_b_ds, hi.fmm_int_b_ds)} at {hi.n_rbf:.0f}; CPU seconds grow as "
+            f"P^{loglog_slope(rows.n_rbf, rows.cpu_seconds_total):.2f} over the sweep "
+            f"(P^{loglog_slope(rows.n_rbf.iloc[-2:], rows.cpu_seconds_total.iloc[-2:]):.2f} "
+            f"between the two largest), peak memory {rows.peak_rss_mb.max():.0f} MB."
+        )
+    return "\n" + "\n".join(f"- {line}" for line in lines) + "\n"
+
+
+def refinement_summary(t: pd.DataFrame) -> str:
+    """Per map: the cheapest refined row that matches the finest uniform grid's excess."""
+    lines = []
+    for name, rows in t.groupby("map", sort=False):
+        uni = rows[rows["method"] == "uniform"].sort_values("n_rbf").iloc[-1]
+        ref = rows[(rows["method"] == "refined") & (rows["side"] == uni.side)]
+        if ref.empty:
+            continue
+        r = ref.sort_values("cpu_seconds_total").iloc[0]
+        lines.append(
+            f"`{name}`: refined {r.coarse_side:.0f}^2 -> {r.side:.0f}^2 reaches "
+            f"{r.cost_ratio_fmm:.3f} x fast marching in {r.cpu_seconds_total:.1f} CPU s "
+            f"({100 * r.cpu_seconds_total / uni.cpu_seconds_total:.0f} % of the uniform "
+            f"{uni.side:.0f}^2 grid's {uni.cpu_seconds_total:.1f} CPU s for "
+            f"{uni.cost_ratio_fmm:.3f}), with {100 * r.corridor_fraction:.0f} % of its centres."
+        )
+    return "\n" + "\n".join(f"- {line}" for line in lines) + "\n"
+
+
+@table("refinement")
+def refinement(figures: Path) -> str:
+    t = read_csv(figures, "table_refinement.csv")
+    rows = []
+    for r in t.itertuples():
+        method = (
+            f"refined {r.coarse_side:.0f}^2 -> {r.side:.0f}^2"
+            if r.method == "refined"
+            else f"uniform {r.side:.0f}^2"
+        )
+        rows.append(
+            [
+                f"{r.map}",
+                method,
+                f"{r.n_active:.0f} ({100 * r.corridor_fraction:.0f} %)",
+                f"{r.cpu_seconds_total:.1f}",
+                f"{r.seconds_total:.1f}",
                 f"{r.peak_rss_mb:.0f}",
                 f"{fmt(r.predicted)} vs {fmt(r.simulated)}",
                 fmt(r.cost_ratio_fmm, ".3f"),
             ]
         )
-    head = "Measured (workflow run, `figures/table_scale.csv`, upwind chain):\n\n"
+    head = (
+        "Measured (workflow run, `figures/table_refinement.csv`; a refined row's seconds "
+        "include its coarse solve):\n\n"
+    )
     header = [
         "map",
-        "centres P",
-        "seconds: data / operators / assembly / solve / simulate",
-        "total seconds",
+        "grid",
+        "active centres (share of the fine grid)",
+        "CPU s",
+        "wall s",
         "peak RSS MB",
         "E[∫ b dt] predicted vs simulated",
-        "∫ b ds over fast marching",
+        "closed loop's ∫ b ds over fast marching",
     ]
-    return head + md_table(header, rows)
+    return head + md_table(header, rows) + refinement_summary(t)
 
 
 # -- logged drives and noise (issue 13) --------------------------------------------------------
