@@ -587,6 +587,27 @@ def refinement(figures: Path) -> str:
     return head + md_table(header, rows) + refinement_summary(t)
 
 
+@table("refinement_large")
+def refinement_large(figures: Path) -> str:
+    t = read_csv(figures, "table_refinement_large.csv")
+    small = read_csv(figures, "table_refinement.csv")
+    extra = t[t["method"] == "refined"].merge(
+        small[small["method"] == "refined"][["map", "coarse_side", "side"]],
+        how="left",
+        indicator=True,
+    )
+    extra = extra[extra["_merge"] == "left_only"]
+    lines = [
+        f"`{r.map}`, refined {r.coarse_side:.0f}^2 -> {r.side:.0f}^2: "
+        f"{r.cost_ratio_fmm:.3f} x fast marching, {r.n_active:.0f} active centres "
+        f"({100 * r.corridor_fraction:.0f} % of the fine grid), {r.cpu_seconds_total:.1f} CPU s, "
+        f"{r.seconds_total:.1f} s wall, peak {r.peak_rss_mb:.0f} MB"
+        for r in extra.itertuples()
+    ]
+    head = "The large refinement target (workflow run, `figures/table_refinement_large.csv`):\n"
+    return head + "\n" + "\n".join(f"- {line}" for line in lines) + "\n"
+
+
 # -- logged drives and noise (issue 13) --------------------------------------------------------
 @table("dubins_logged")
 def dubins_logged(figures: Path) -> str:
