@@ -72,6 +72,7 @@ def test_transitions_reject_bad_values():
         Transitions(x, np.zeros((2, 1)), x, 0.1)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("suffix", [".csv", ".npz"])
 def test_log_round_trip_gives_the_drives_transitions(tmp_path, car_drives, suffix):
     path = tmp_path / f"log{suffix}"
@@ -172,6 +173,7 @@ def test_random_policy_drives_stay_in_bounds_and_domain(car_drives):
     assert car_drives.n_transitions > 0.8 * 16000 * 10
 
 
+@pytest.mark.slow
 def test_learned_f_and_g_are_the_true_ones_where_coverage_is_good(car_log):
     basis = GaussianRBFGrid(CAR, (9, 9, 8))
     bw = 0.5

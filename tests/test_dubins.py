@@ -321,6 +321,7 @@ def test_curvature_bound_holds_pointwise_on_a_dense_grid(tiny_curvature):
     assert DubinsCar().curvature(u[moving]).max() > 0.9 / C
 
 
+@pytest.mark.slow
 def test_curvature_option_of_the_ansdmd_program_holds_pointwise():
     """The core program's curvature option (A-NSDMD operators), on a coarse basis."""
     dom = Box([-3, -3, -PI], [3, 3, PI], periodic=(2,))

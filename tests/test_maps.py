@@ -237,6 +237,7 @@ def _one_line_error(code, err, out, pattern):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_plan_on_a_projected_geotiff_writes_geojson_in_its_crs(tmp_path, capsys):
     import json
 
@@ -296,6 +297,7 @@ def test_plan_on_a_projected_geotiff_writes_geojson_in_its_crs(tmp_path, capsys)
     )
 
 
+@pytest.mark.slow
 def test_plan_on_a_ros_map(tmp_path, capsys):
     import json
 
@@ -323,6 +325,7 @@ def test_plan_on_a_ros_map(tmp_path, capsys):
     )
 
 
+@pytest.mark.slow
 def test_lonlat_points_on_a_geographic_geotiff(tmp_path, capsys):
     import json
 

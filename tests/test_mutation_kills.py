@@ -558,7 +558,7 @@ def test_enforce_pointwise_clips_onto_the_bound_and_the_curvature_cone():
     r = 1 - ROUNDING
     v = np.array([1.0, 2.0, 1.0, 0.0])
     w = np.array([[0.5, -3.0, 2.0, 1.0], [0.5, 1.0, -1.5, 1.0]])
-    bound = SimpleNamespace(curvature=None, control_bound=np.array([1.0, 0.5]))
+    bound = SimpleNamespace(curvature=None, control_bound=np.array([1.0, 0.5]), speed_bound=None)
     got = enforce_pointwise(bound, v, w)
     np.testing.assert_allclose(
         got, [[0.5, -2.0 * r, 1.0 * r, 0.0], [0.5 * r, 1.0 * r, -0.5 * r, 0.0]], rtol=1e-14
@@ -567,13 +567,20 @@ def test_enforce_pointwise_clips_onto_the_bound_and_the_curvature_cone():
     assert np.all(np.abs(got) <= bound.control_bound[:, None] * v[None, :])
     assert np.abs(got[0, 1]) < 2.0 and np.abs(got[1, 0]) < 0.5
     assert w[0, 1] == -3.0  # the input is not changed
-    cone = SimpleNamespace(curvature=2.0, control_bound=None)
+    cone = SimpleNamespace(curvature=2.0, control_bound=None, speed_bound=None)
     got = enforce_pointwise(cone, v, w)
     # w0 >= 0, then |w1| <= r w0 / C
     np.testing.assert_allclose(got, [[0.5, 0.0, 2.0, 1.0], [0.25 * r, 0.0, -1.0 * r, 0.5 * r]])
-    both = SimpleNamespace(curvature=2.0, control_bound=np.array([1.0, 0.5]))
+    both = SimpleNamespace(curvature=2.0, control_bound=np.array([1.0, 0.5]), speed_bound=None)
     got = enforce_pointwise(both, v, w)
     np.testing.assert_allclose(got, [[0.5, 0.0, 1.0 * r, 0.0], [0.25 * r, 0.0, -0.5 * r, 0.0]])
+    # |w|_2 <= r L v: a column above it is scaled onto it (direction kept), one below is kept
+    speed = SimpleNamespace(curvature=None, control_bound=None, speed_bound=1.0)
+    got = enforce_pointwise(speed, v, w)
+    norms = np.linalg.norm(w, axis=0)
+    want = w * np.minimum(1.0, r * v / norms)[None, :]
+    np.testing.assert_allclose(got, want, rtol=1e-14)
+    assert np.all(np.linalg.norm(got, axis=0) <= v)
 
 
 def test_read_solution_maps_the_block_values_onto_the_full_basis(program_case):

@@ -161,6 +161,7 @@ def test_pure_pursuit_tracks_a_path_with_the_single_integrator():
     np.testing.assert_allclose(np.linalg.norm(follower(np.array([[0.0, -2.0]])), axis=1), 1.0)
 
 
+@pytest.mark.slow
 def test_pure_pursuit_drives_the_dubins_car_along_the_path():
     follower = PurePursuit([L_PATH], lookahead=0.5, speed=1.0, turn_bound=3.0)
     starts = np.array([[-2.0, -2.0, 0.0], [-2.0, -1.7, PI], [-1.8, -2.2, PI / 2]])

@@ -68,6 +68,7 @@ def test_ansdmd_conserves_mass(integrator_ops):
         assert np.abs(np.asarray(mat.sum(axis=0))).max() < 1e-6
 
 
+@pytest.mark.slow
 def test_rotation_drift_generator(basis, interior):
     """xdot = (-x2, x1) is divergence-free: the P-F generator is -f . grad rho."""
     system = LinearSystem([[0.0, -1.0], [1.0, 0.0]], np.eye(2))

@@ -172,6 +172,7 @@ def _tiny_config(n_starts):
     return cfg
 
 
+@pytest.mark.slow
 @needs_ompl
 def test_experiment_end_to_end_on_example_2(tmp_path):
     """Two starts per run with RRT-Connect; the starts are pfnav's closed-loop starts; a

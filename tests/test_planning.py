@@ -50,6 +50,7 @@ def jacksboro_geotiff(tmp_path_factory):
     return path, np.array([e0, n0]), max(g.spacing)
 
 
+@pytest.mark.slow
 def test_jacksboro_geotiff_in_utm_plans_the_npz_path(jacksboro_geotiff, tmp_path):
     tif, origin, cell_km = jacksboro_geotiff
     npz = cbook.get_sample_data("jacksboro_fault_dem.npz", asfileobj=False)
@@ -111,6 +112,7 @@ def _bad(argv, capsys, out, pattern):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_dubins_with_a_turning_radius_reaches_within_its_curvature(hill_csv, tmp_path):
     out = tmp_path / "car"
     argv = ["plan", "--terrain", hill_csv, "--extent", 0, 6, 0, 6, "--goal-radius", 1.2]
@@ -137,6 +139,7 @@ def test_dubins_with_a_turning_radius_reaches_within_its_curvature(hill_csv, tmp
     assert kappa[data[:, 5] != 0].max() <= 2.0
 
 
+@pytest.mark.slow
 def test_point_vehicle_on_the_upwind_chain(hill_csv, tmp_path):
     out = tmp_path / "chain"
     argv = ["plan", "--terrain", hill_csv, "--extent", 0, 6, 0, 6, "--goal-radius", 1.2]

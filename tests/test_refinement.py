@@ -104,6 +104,7 @@ def straight():
     }
 
 
+@pytest.mark.slow
 def test_corridor_contains_the_coarse_support(straight):
     coarse, fine, mask = straight["coarse"], straight["fine"], straight["mask"]
     v = straight["sol_c"].v
@@ -123,6 +124,7 @@ def test_corridor_contains_the_coarse_support(straight):
     assert 0.05 < mask.mean() < 0.85  # the chain spreads h0 (radius 0.6) on 11 x 11 cells
 
 
+@pytest.mark.slow
 def test_walls_keep_the_fine_solution_in_the_corridor(straight):
     fine, mask, sol = straight["fine"], straight["mask"], straight["sol_f"]
     assert sol.success
@@ -144,6 +146,7 @@ def test_walls_keep_the_fine_solution_in_the_corridor(straight):
     assert wall.contains(np.array([[9.5, 0.5]]))[0]  # far off the diagonal
 
 
+@pytest.mark.slow
 def test_refinement_does_not_make_the_straight_run_worse(straight):
     exact = B0 * (np.linalg.norm(TARGET.centre - START.centre) - TARGET.radius)
     coarse_cost = from_start(straight["coarse"], straight["sol_c"])
@@ -204,6 +207,7 @@ TINY["maps"] = {
 }
 
 
+@pytest.mark.slow
 def test_refined_case_record_and_table(tmp_path):
     experiments = {"astar": load_config(experiment="astar")}
     uniform = scale.case_path(tmp_path, "astar", "upwind", 13)

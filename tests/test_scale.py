@@ -65,6 +65,7 @@ def case_files(experiments, tmp_path_factory):
     return paths
 
 
+@pytest.mark.slow
 def test_case_record_adds_up(case_files):
     from pfnav.io import read_json
 
@@ -93,6 +94,7 @@ def test_case_record_adds_up(case_files):
         assert rec["fmm_coarse_ratio"] > 0.97
 
 
+@pytest.mark.slow
 def test_table_and_figures(case_files, tmp_path):
     out = tmp_path / "table_scale.csv"
     table = scale.stage_table(case_files[::-1], out)
@@ -110,6 +112,7 @@ def tight(**program):
     return {**TINY, "program": {**TINY["program"], **program}}
 
 
+@pytest.mark.slow
 def test_tight_gamma_and_speed_bound_on_the_jacksboro_dem(experiments):
     cfg = tight(gamma_over_min=1.05, speed_bound=1.0)
     rec = scale.run_case(cfg, experiments, "jacksboro", "upwind", 13)
@@ -138,6 +141,7 @@ def test_map_sources_are_narrow():
     assert scale.map_sources(TINY, full, "astar") == {"astar": full["astar"]}
 
 
+@pytest.mark.slow
 def test_gamma_relative_to_fast_marching_is_active(experiments):
     rec = scale.run_case(tight(gamma_over_fmm=1.1), experiments, "astar", "upwind", 17)
     assert rec["gamma"] == pytest.approx(1.1 * rec["fmm_int_b_ds"])

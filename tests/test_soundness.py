@@ -213,6 +213,7 @@ def test_check_scenario_fields_for_a_summary(capsys):
     assert low["relaxation_ratio"] == pytest.approx(0.5) and "warning" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_pipeline_summary_carries_a_sound_relaxation(tmp_path):
     """Every pipeline summary reports the bound; on a small Example 1 no closed-loop run
     accumulates less than its own start's bound and the prediction is above the bound."""

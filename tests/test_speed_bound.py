@@ -52,6 +52,7 @@ def dense_grid(n=150, lo=-3.0, hi=3.0):
     return np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["ansdmd", "upwind"])
 def test_speed_cone_matches_the_reference_and_binds(method):
     basis, problem = small_problem(method)
@@ -126,6 +127,7 @@ def straight_run():
     return out
 
 
+@pytest.mark.slow
 def test_straight_run_with_the_speed_bound_is_distance_times_b_over_L(straight_run):
     exact, h = straight_run["exact"], straight_run["h"]
     run = straight_run["speed"]
@@ -138,6 +140,7 @@ def test_straight_run_with_the_speed_bound_is_distance_times_b_over_L(straight_r
     assert 0.99 * exact <= run["simulated"] <= exact + tol
 
 
+@pytest.mark.slow
 def test_box_bound_alone_runs_diagonally_faster_than_L(straight_run):
     """Without the speed bound a budget on int b dt does not pin down int b ds: along the
     diagonal the box |u_j| <= L allows speed sqrt(2) L."""

@@ -52,6 +52,7 @@ def small_suite(tmp_path_factory):
     return settings, out, rows
 
 
+@pytest.mark.slow
 def test_scenario_summary_is_consistent_and_the_bound_holds_per_trajectory(small_suite):
     settings, out, rows = small_suite
     for seed in rows:
@@ -75,6 +76,7 @@ def test_scenario_summary_is_consistent_and_the_bound_holds_per_trajectory(small
         assert rec["cost_ratio_fmm"] >= 0.98  # no closed loop beats the optimum
 
 
+@pytest.mark.slow
 def test_rerun_replaces_the_old_run(small_suite):
     settings, out, rows = small_suite
     stale = out / "rerun"
@@ -93,6 +95,7 @@ def test_rerun_replaces_the_old_run(small_suite):
     assert len(load_results(stale / "run")["metrics"]) == 4
 
 
+@pytest.mark.slow
 def test_table_and_figure(small_suite, tmp_path):
     _, out, rows = small_suite
     paths = [out / f"single_integrator/upwind/{s}/summary.json" for s in (1, 0)]

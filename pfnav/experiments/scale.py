@@ -56,7 +56,7 @@ from scipy.ndimage import uniform_filter
 
 from pfnav.dynamics import generate_snapshots
 from pfnav.errors import InfeasibleProblemError, InputError
-from pfnav.experiments.terrains import scenario_values, terrain_of
+from pfnav.experiments.terrains import terrain_of
 from pfnav.feedback import DensityFeedback
 from pfnav.io import atomic_path, read_json, write_json_atomic
 from pfnav.markov import UpwindMarkovEstimator
@@ -67,7 +67,7 @@ from pfnav.plotting import save_figure
 from pfnav.profiling import StageProfile
 from pfnav.program import minimum_gamma, sample_initial, solve_checked
 from pfnav.refinement import CorridorWall, RefinementSettings, corridor_mask, corridor_samples
-from pfnav.scenario import Scenario, merge, terrain_kind
+from pfnav.scenario import Scenario, merge
 from pfnav.simulate import simulate
 from pfnav.soundness import check_scenario, geodesic_distance
 from pfnav.terrain import GridTraversability, sample_on_grid
@@ -202,27 +202,23 @@ def astar_case(scale_cfg: dict, sources: dict, side: int) -> tuple[dict, np.ndar
     return cfg, np.array(initial[start]["centre"], dtype=float)
 
 
-#: keys of a terrains scenario that describe its grid (its ``kind`` becomes ``grid_kind``)
-GRID_KEYS = ("source", "file", "extent", "orientation", "weights", "window", "normalise_max")
-
-
 def terrain_spec(scenario: dict) -> dict:
-    """The grid keys of a ``terrains`` scenario, for a ``dem`` terrain of a case."""
-    out = {k: scenario[k] for k in GRID_KEYS if k in scenario}
-    if "kind" in scenario:
-        out["grid_kind"] = scenario["kind"]
+    """The ``terrain`` section of a case for a ``terrains`` scenario: the registered kinds
+    of :mod:`pfnav.terrain_io` (``jacksboro_dem`` for matplotlib's DEM, ``grid_file`` for
+    a file), with the scenario's weights and window, so b is the terrains experiment's."""
+    features = {k: scenario[k] for k in ("weights", "window") if k in scenario}
+    if scenario.get("source") == "jacksboro":
+        if scenario.get("normalise_max"):
+            raise InputError("a jacksboro scenario with normalise_max; expected it off")
+        return {"kind": "jacksboro_dem", **features}
+    if "file" not in scenario:
+        raise InputError(f"terrains scenario {scenario!r}; expected 'source: jacksboro' or 'file'")
+    out = {"kind": "grid_file", "path": scenario["file"], **features}
+    for key, name in (("kind", "grid_kind"), ("extent", "extent"), ("orientation", "orientation"),
+                      ("normalise_max", "normalise_max")):  # fmt: skip
+        if key in scenario:
+            out[name] = scenario[key]
     return out
-
-
-@terrain_kind("dem")
-def dem_traversability(spec: dict, extent, target):
-    """b of a terrain grid (``source: jacksboro`` or a ``file``), bilinear, from its
-    elevation, slope and roughness (:func:`pfnav.experiments.terrains.scenario_values`)."""
-    grid_spec = {k: v for k, v in spec.items() if k != "kind"}
-    if "grid_kind" in grid_spec:
-        grid_spec["kind"] = grid_spec.pop("grid_kind")
-    grid = terrain_of(grid_spec)
-    return GridTraversability(scenario_values(grid_spec, grid), grid.extent)
 
 
 @scale_map("jacksboro")
@@ -246,7 +242,7 @@ def jacksboro_case(scale_cfg: dict, sources: dict, side: int) -> tuple[dict, np.
             "target": {"centre": list(dem["goal"]), "radius": float(dem["paper"]["goal_radius"])},
             "obstacles": [],
         },
-        "terrain": {"kind": "dem", **terrain_spec(dem)},
+        "terrain": terrain_spec(dem),
         "program": case_program(scale_cfg, spec),
         "simulation": {
             **spec["simulation"],
