@@ -215,13 +215,16 @@ def initial_states(cfg: dict, sc: Scenario) -> np.ndarray:
     return sample_initial(sc.initial, sc.domain, int(s["n_trajectories"]), int(s["seed"]))
 
 
-def run_closed_loop(cfg: dict, sc: Scenario, v, w, progress=False) -> ClosedLoopResult:
+def run_closed_loop(cfg: dict, sc: Scenario, v, w, progress=False, starts=None) -> ClosedLoopResult:
+    """The closed loop of the feedback of ``(v, w)`` on the scenario, with the config's
+    ``simulation`` settings, from ``starts`` (shape ``(N, n)``; default: the config's
+    samples of h0, :func:`initial_states`)."""
     s = cfg["simulation"]
     fb = DensityFeedback(sc.basis, v, w, form=s.get("feedback", "ratio"))
     return simulate(
         sc.dynamics,
         fb,
-        initial_states(cfg, sc),
+        initial_states(cfg, sc) if starts is None else starts,
         domain=sc.domain,
         target=sc.target,
         obstacles=sc.obstacles,

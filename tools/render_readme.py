@@ -23,8 +23,9 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
+
+from pfnav.experiments.scale import loglog_slope  # the slope fig_scale draws
 
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
@@ -504,11 +505,6 @@ def scale(figures: Path) -> str:
         "closed loop's ∫ b ds over fast marching",
     ]
     return head + md_table(header, rows) + scale_summary(t)
-
-
-def loglog_slope(p, y) -> float:
-    """Least-squares slope of ``log y`` against ``log p``."""
-    return float(np.polyfit(np.log(np.asarray(p, float)), np.log(np.asarray(y, float)), 1)[0])
 
 
 def scale_summary(t: pd.DataFrame) -> str:

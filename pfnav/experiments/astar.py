@@ -35,7 +35,6 @@ import pandas as pd
 from matplotlib.patches import Circle
 
 from pfnav.errors import InputError
-from pfnav.feedback import DensityFeedback
 from pfnav.io import atomic_path, read_json, save_npz_atomic, write_json_atomic
 from pfnav.operators import TransferOperators
 from pfnav.path_metrics import score_path
@@ -51,7 +50,6 @@ from pfnav.planners import astar_paper, fast_marching, grid_optimum
 from pfnav.plotting import draw_terrain, save_figure
 from pfnav.program import minimum_gamma, solve_checked
 from pfnav.scenario import Scenario, merge
-from pfnav.simulate import simulate
 from pfnav.terrain import GridTraversability, sample_on_grid
 
 EXPERIMENT = "astar"
@@ -130,19 +128,7 @@ def run_pf(cfg: dict, sc: Scenario, ops: TransferOperators, start: np.ndarray, g
     solver = cfg["program"].get("solver", "CLARABEL")
     t0 = time.perf_counter()
     sol = solve_checked(problem_for(cfg, sc, ops, gamma=gamma), solver=solver)
-    s = cfg["simulation"]
-    fb = DensityFeedback(sc.basis, sol.v, sol.w, form=s.get("feedback", "ratio"))
-    res = simulate(
-        sc.dynamics,
-        fb,
-        start[None, :],
-        domain=sc.domain,
-        target=sc.target,
-        obstacles=sc.obstacles,
-        traversability=sc.traversability,
-        dt=float(s["dt"]),
-        t_max=float(s["t_max"]),
-    )
+    res = run_closed_loop(cfg, sc, sol.v, sol.w, starts=start[None, :])
     seconds = time.perf_counter() - t0
     check = run_closed_loop(cfg, sc, sol.v, sol.w)  # samples of h0: predicted vs simulated
     m = res.metrics.iloc[0]

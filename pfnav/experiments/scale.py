@@ -57,7 +57,6 @@ from scipy.ndimage import uniform_filter
 from pfnav.dynamics import generate_snapshots
 from pfnav.errors import InfeasibleProblemError, InputError
 from pfnav.experiments.terrains import terrain_of
-from pfnav.feedback import DensityFeedback
 from pfnav.io import atomic_path, read_json, write_json_atomic
 from pfnav.markov import UpwindMarkovEstimator
 from pfnav.path_metrics import score_path
@@ -68,7 +67,6 @@ from pfnav.profiling import StageProfile
 from pfnav.program import minimum_gamma, sample_initial, solve_checked
 from pfnav.refinement import CorridorWall, RefinementSettings, corridor_mask, corridor_samples
 from pfnav.scenario import Scenario, merge
-from pfnav.simulate import simulate
 from pfnav.soundness import check_scenario, geodesic_distance
 from pfnav.terrain import GridTraversability, sample_on_grid
 
@@ -379,20 +377,8 @@ def fit_chain(cfg: dict, sc: Scenario, profile: StageProfile, data=None):
 
 def closed_loops(cfg: dict, sc: Scenario, solution, start, profile: StageProfile):
     """Stage ``simulate``: the closed loop from the start point and from samples of h0."""
-    s = cfg["simulation"]
     with profile.stage("simulate"):
-        fb = DensityFeedback(sc.basis, solution.v, solution.w, form=s.get("feedback", "ratio"))
-        from_start = simulate(
-            sc.dynamics,
-            fb,
-            start[None, :],
-            domain=sc.domain,
-            target=sc.target,
-            obstacles=sc.obstacles,
-            traversability=sc.traversability,
-            dt=float(s["dt"]),
-            t_max=float(s["t_max"]),
-        )
+        from_start = run_closed_loop(cfg, sc, solution.v, solution.w, starts=start[None, :])
         from_h0 = run_closed_loop(cfg, sc, solution.v, solution.w)
     return from_start, from_h0
 
@@ -651,15 +637,11 @@ def fig_convergence(table: pd.DataFrame):
 
 
 def save_fig_scale(table_csv, out) -> None:
-    fig = fig_scale(pd.read_csv(table_csv))
-    save_figure(fig, out)
-    plt.close(fig)
+    save_figure(fig_scale(pd.read_csv(table_csv)), out)  # save_figure closes it
 
 
 def save_fig_convergence(table_csv, out) -> None:
-    fig = fig_convergence(pd.read_csv(table_csv))
-    save_figure(fig, out)
-    plt.close(fig)
+    save_figure(fig_convergence(pd.read_csv(table_csv)), out)  # save_figure closes it
 
 
 def case_path(results_dir, map_name: str, backend: str, side: int) -> Path:
@@ -875,6 +857,4 @@ def fig_refinement(table: pd.DataFrame):
 
 
 def save_fig_refinement(table_csv, out) -> None:
-    fig = fig_refinement(pd.read_csv(table_csv))
-    save_figure(fig, out)
-    plt.close(fig)
+    save_figure(fig_refinement(pd.read_csv(table_csv)), out)  # save_figure closes it
