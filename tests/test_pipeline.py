@@ -240,3 +240,19 @@ def test_scene_from_reuses_the_owners_snapshots_and_operators(tmp_path, fast_cfg
     assert other["traversability_predicted"] == summary["traversability_predicted"]
     with pytest.raises(InputError, match="has no scene_from"):
         run_experiment(fast_cfg, tmp_path / "x", "x", scene_dir=tmp_path / "owner")
+
+
+def test_backend_comparison_runs_an_experiment_that_shares_its_owners_scene(tmp_path, fast_cfg):
+    """A backend run replaces the operators, so an experiment with scene_from (its owner's
+    operators) is run on its own folder (results/backends/<experiment>/<backend>), not
+    stopped for the owner's artefacts there (the bug a --forceall run met on
+    dubins_curvature)."""
+    from pfnav.experiments.backends import backend_config, run_backend
+
+    reuser = merge(fast_cfg, {"scene_from": "owner"})
+    entry = {"operators": dict(fast_cfg["operators"])}
+    assert "scene_from" not in backend_config(reuser, entry)
+    summary = run_backend(reuser, entry, tmp_path / "reuser" / "backend", "reuser/backend")
+    own = artefacts(tmp_path / "reuser" / "backend")
+    assert own["snapshots"].exists() and own["operators"].exists()
+    assert summary["n_trajectories"] == fast_cfg["simulation"]["n_trajectories"]

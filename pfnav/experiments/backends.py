@@ -35,6 +35,9 @@ def backend_config(experiment_cfg: Mapping, entry: Mapping) -> dict:
         )
     cfg = merge(dict(experiment_cfg), {"program": dict(entry.get("program") or {})})
     cfg["operators"] = dict(entry["operators"])
+    # scene_from shares the owner's operators, but here the operators are the backend's:
+    # every backend run computes its own (the owner's config gives the same snapshots)
+    cfg.pop("scene_from", None)
     # the comparison needs one solve per backend: the unconstrained rerun is the figure's
     cfg["program"]["compare_unconstrained"] = False
     return cfg
