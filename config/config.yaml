@@ -528,7 +528,13 @@ scale:                        # issue 10: seconds, memory and path quality again
     control_bound: [1.0, 1.0]
     speed_bound: 1.0          # |u|_2 <= 1 (null: the box alone)
     boundary_layers: 1
-    solver_options: {tol_feas: 1.0e-7}   # measured: at 200^2 the tight solve stalls just above 1e-8
+    # the chain's program with zero loss budgets is an MDP: policy iteration (pfnav.mdp)
+    # solves it exactly with a duality-gap certificate, O(P^1.2) measured against Clarabel's
+    # interior point (~P^2.1 beyond 10^4; its LP alone took 230 CPU s at 200^2)
+    solver_options: {via: policy_iteration}
+  reference_solve:            # the same program again by Clarabel on the small sides (not in the total)
+    max_side: 100             # cases of at most 100^2 centres
+    solver_options: {via: conic, tol_feas: 1.0e-7}   # at 200^2 Clarabel's tight solve stalls just above 1e-8
   fmm: {b_floor: 1.0e-3, order: 2}   # fast marching (b floored at 1e-3 max b: b = 0 on the A* target)
   soundness: {cells: 401, grid_error_spacings: 1.5, h0_samples: 4000}   # relaxation ratio (pfnav.soundness)
   n_trajectories: 20          # closed loops from samples of h0 (simulated vs predicted)

@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import cvxpy as cp
 import numpy as np
@@ -46,6 +46,7 @@ from pfnav.conic import conic_program, solve_conic
 from pfnav.discretisation import discretisation, initial_coefficients
 from pfnav.errors import InfeasibleProblemError, InputError
 from pfnav.flow_terms import FluxBlock, OperatorModel
+from pfnav.mdp import minimum_gamma_pi, solve_policy_iteration
 from pfnav.sets import Box, Disc
 
 SUCCESS = ("optimal",)
@@ -174,6 +175,8 @@ class NavigationSolution:
     collision_mass, leak_mass : float
         Predicted fraction of the initial mass entering the obstacles / leaving ``X``
         (counted by the chain; 0 for a Galerkin model, which keeps that mass).
+    certificate : dict
+        Optimality certificate of the solver, where it gives one (policy iteration).
     """
 
     v: np.ndarray
@@ -189,6 +192,9 @@ class NavigationSolution:
     timings: dict
     collision_mass: float = 0.0
     leak_mass: float = 0.0
+    #: the solver's optimality certificate where it gives one (policy iteration: the gamma
+    #: row's ``multiplier``, ``dual_bound`` <= optimum, ``gap``, ``bellman_residual``)
+    certificate: dict = field(default_factory=dict)
 
     def check(self, gamma: float | None = None, min_gamma: float | None = None) -> None:
         """Raise :class:`InfeasibleProblemError` unless the solve succeeded."""
@@ -664,58 +670,26 @@ def solution_from_values(
     )
 
 
-#: how :func:`solve` builds the program: directly in Clarabel's conic form, or through cvxpy
-VIAS = ("conic", "cvxpy")
+def _solve_conic(problem, solver, verbose, options, gamma_bound) -> NavigationSolution:
+    """The program's conic form assembled directly and solved by ``clarabel`` (:mod:`pfnav.conic`)."""
+    t0 = time.perf_counter()
+    program = conic_program(problem, gamma_bound)
+    assembled = time.perf_counter() - t0
+    if verbose:
+        options["verbose"] = True
+    res = solve_conic(program, options)
+    values = None if res.x is None else program.split(res.x)
+    timings = {
+        "conic_assemble": assembled,
+        "solve": res.timings["solve"],
+        "clarabel_setup": res.timings["setup"],
+        "iterations": res.iterations,
+    }
+    return solution_from_values(problem, res.status, res.objective, values, solver, timings)
 
 
-def solve_via(solver: str, via: str | None) -> str:
-    """The build :func:`solve` uses: ``via`` if given, else ``"conic"`` for Clarabel (the
-    direct path exists for Clarabel only) and ``"cvxpy"`` for any other solver."""
-    if via is None:
-        return "conic" if solver == "CLARABEL" else "cvxpy"
-    if via not in VIAS:
-        raise InputError(f"via={via!r}; expected one of {VIAS}")
-    if via == "conic" and solver != "CLARABEL":
-        raise InputError(f"via='conic' calls Clarabel directly; got solver={solver!r}")
-    return via
-
-
-def solve(
-    problem: NavigationProblem,
-    solver: str = "CLARABEL",
-    verbose: bool = False,
-    solver_options: dict | None = None,
-    via: str | None = None,
-) -> NavigationSolution:
-    """Solve the program with sparse generators and one vectorised cone for the cost.
-
-    ``via`` (:func:`solve_via`): ``"conic"`` (the default for Clarabel) assembles the
-    program's conic form directly (:mod:`pfnav.conic`) and calls ``clarabel``;
-    ``"cvxpy"`` builds it through cvxpy (the reference of the fast path; any solver cvxpy
-    knows). ``solver_options`` may also carry ``via``. ``solver_options`` go to the solver
-    (e.g. Clarabel's ``tol_feas``: on coarse chains the primal residual can stall just
-    above Clarabel's default 1e-8, which is reported as ``optimal_inaccurate``; the
-    residual reached is recorded as ``liouville_residual``).
-    """
-    options = dict(solver_options or {})
-    via = solve_via(solver, via if via is not None else options.pop("via", None))
-    options.pop("via", None)
-    gamma_bound = None if problem.gamma is None else problem.gamma * (1 - GAMMA_SLACK)
-    if via == "conic":
-        t0 = time.perf_counter()
-        program = conic_program(problem, gamma_bound)
-        assembled = time.perf_counter() - t0
-        if verbose:
-            options["verbose"] = True
-        res = solve_conic(program, options)
-        values = None if res.x is None else program.split(res.x)
-        timings = {
-            "conic_assemble": assembled,
-            "solve": res.timings["solve"],
-            "clarabel_setup": res.timings["setup"],
-            "iterations": res.iterations,
-        }
-        return solution_from_values(problem, res.status, res.objective, values, solver, timings)
+def _solve_cvxpy(problem, solver, verbose, options, gamma_bound) -> NavigationSolution:
+    """The program built through cvxpy (any solver cvxpy knows)."""
     x = ProgramVariables.create(problem)
     act = problem.active_mask
     na, mctrl = int(act.sum()), problem.n_controls
@@ -737,6 +711,113 @@ def solve(
     prob = cp.Problem(cp.Minimize(objective), cons)
     timings = run_solver(prob, solver, verbose, options)
     return read_solution(problem, prob, x, solver, timings)
+
+
+def _solve_policy_iteration(problem, solver, verbose, options, gamma_bound) -> NavigationSolution:
+    """The chain's program as an MDP, solved by policy iteration (:mod:`pfnav.mdp`)."""
+    res = solve_policy_iteration(problem, gamma_bound, options)
+    values = None if res.v is None else (res.v, res.fluxes)
+    timings = {**res.timings, "iterations": res.iterations}
+    certificate = {
+        "multiplier": res.multiplier,
+        "dual_bound": res.dual_bound,
+        "gap": res.gap,
+        "bellman_residual": res.bellman_residual,
+    }
+    sol = solution_from_values(
+        problem, res.status, res.objective, values, POLICY_ITERATION, timings
+    )
+    return replace(sol, certificate=certificate)
+
+
+def _minimum_gamma_conic(problem, solver, options):
+    res = solve_conic(conic_program(problem, None, objective="traversability"), options)
+    return float(res.objective) if res.status in SUCCESS else None
+
+
+def _minimum_gamma_cvxpy(problem, solver, options):
+    x = ProgramVariables.create(problem)
+    prob = cp.Problem(cp.Minimize(problem.d2[problem.active_mask] @ x.v), constraints(problem, x))
+    run_solver(prob, solver, False, options)
+    return float(prob.value) if prob.status in SUCCESS else None
+
+
+def _minimum_gamma_policy_iteration(problem, solver, options):
+    res = minimum_gamma_pi(problem, options)
+    return float(res.objective) if res.status in SUCCESS else None
+
+
+#: the solver name a policy-iteration solution reports
+POLICY_ITERATION = "POLICY_ITERATION"
+
+
+@dataclass(frozen=True)
+class SolvePath:
+    """One way of solving the program: the program and its smallest-gamma LP."""
+
+    name: str
+    solve: Callable
+    minimum_gamma: Callable
+    #: the path works with this cvxpy solver name only (None: any)
+    only_solver: str | None = None
+
+
+#: how :func:`solve` solves the program: its conic form directly with Clarabel, through
+#: cvxpy (any solver), or, for the chain with zero loss budgets, as an MDP by policy iteration
+SOLVE_PATHS = {
+    p.name: p
+    for p in (
+        SolvePath("conic", _solve_conic, _minimum_gamma_conic, "CLARABEL"),
+        SolvePath("cvxpy", _solve_cvxpy, _minimum_gamma_cvxpy),
+        SolvePath("policy_iteration", _solve_policy_iteration, _minimum_gamma_policy_iteration),
+    )
+}
+VIAS = tuple(SOLVE_PATHS)
+
+
+def solve_via(solver: str, via: str | None) -> str:
+    """The path :func:`solve` uses: ``via`` if given, else ``"conic"`` for Clarabel (the
+    direct path exists for Clarabel only) and ``"cvxpy"`` for any other solver.
+    ``"policy_iteration"`` ignores ``solver`` (it is pfnav's own, :mod:`pfnav.mdp`)."""
+    if via is None:
+        return "conic" if solver == "CLARABEL" else "cvxpy"
+    if via not in SOLVE_PATHS:
+        raise InputError(f"via={via!r}; expected one of {VIAS}")
+    only = SOLVE_PATHS[via].only_solver
+    if only is not None and solver != only:
+        raise InputError(f"via={via!r} calls {only} directly; got solver={solver!r}")
+    return via
+
+
+def _split_via(solver, via, solver_options):
+    options = dict(solver_options or {})
+    via = solve_via(solver, via if via is not None else options.pop("via", None))
+    options.pop("via", None)
+    return SOLVE_PATHS[via], options
+
+
+def solve(
+    problem: NavigationProblem,
+    solver: str = "CLARABEL",
+    verbose: bool = False,
+    solver_options: dict | None = None,
+    via: str | None = None,
+) -> NavigationSolution:
+    """Solve the program with sparse generators and one vectorised cone for the cost.
+
+    ``via`` (:data:`SOLVE_PATHS`, :func:`solve_via`): ``"conic"`` (the default for Clarabel)
+    assembles the program's conic form directly (:mod:`pfnav.conic`) and calls ``clarabel``;
+    ``"cvxpy"`` builds it through cvxpy (the reference of the fast path; any solver cvxpy
+    knows); ``"policy_iteration"`` solves the chain's program with zero loss budgets as a
+    Markov decision problem (:mod:`pfnav.mdp`; the same optimum, tested against the conic
+    path, with a duality gap in ``certificate``). ``solver_options`` may also carry ``via``.
+    ``solver_options`` go to the solver (e.g. Clarabel's ``tol_feas``: on coarse chains the
+    primal residual can stall just above Clarabel's default 1e-8, which is reported as
+    ``optimal_inaccurate``; the residual reached is recorded as ``liouville_residual``).
+    """
+    path, options = _split_via(solver, via, solver_options)
+    gamma_bound = None if problem.gamma is None else problem.gamma * (1 - GAMMA_SLACK)
+    return path.solve(problem, solver, verbose, options, gamma_bound)
 
 
 def solve_reference(
@@ -773,19 +854,10 @@ def minimum_gamma(
     solver_options: dict | None = None,
     via: str | None = None,
 ) -> float | None:
-    """Smallest ``d2 v`` over the program's other constraints (an LP); None if infeasible.
-
-    ``via`` as for :func:`solve`."""
-    options = dict(solver_options or {})
-    via = solve_via(solver, via if via is not None else options.pop("via", None))
-    options.pop("via", None)
-    if via == "conic":
-        res = solve_conic(conic_program(problem, None, objective="traversability"), options)
-        return float(res.objective) if res.status in SUCCESS else None
-    x = ProgramVariables.create(problem)
-    prob = cp.Problem(cp.Minimize(problem.d2[problem.active_mask] @ x.v), constraints(problem, x))
-    run_solver(prob, solver, False, options)
-    return float(prob.value) if prob.status in SUCCESS else None
+    """Smallest ``d2 v`` over the program's other constraints (an LP; on the policy-iteration
+    path the linear MDP); None if infeasible. ``via`` as for :func:`solve`."""
+    path, options = _split_via(solver, via, solver_options)
+    return path.minimum_gamma(problem, solver, options)
 
 
 def solve_checked(

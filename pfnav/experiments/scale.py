@@ -86,6 +86,11 @@ COLUMNS = (
     "peak_rss_mb",
     *(f"peak_mb_{s}" for s in STAGES),
     "solver_seconds",
+    "solver_gap",
+    "objective",
+    "reference_seconds",
+    "reference_cpu_seconds",
+    "objective_vs_reference",
     "speed_bound",
     "min_gamma",
     "gamma",
@@ -263,7 +268,9 @@ def case_name(map_name: str, backend: str, side: int) -> str:
 
 
 # -- the program: the one call into pfnav.markov's program builder and solver ----------------
-def solve_program(cfg: dict, sc: Scenario, model, profile: StageProfile, gamma_rule=None):
+def solve_program(
+    cfg: dict, sc: Scenario, model, profile: StageProfile, gamma_rule=None, reference=None
+):
     """Assemble and solve the chain's program, as measured stages.
 
     The only place this experiment builds and solves a program
@@ -271,7 +278,9 @@ def solve_program(cfg: dict, sc: Scenario, model, profile: StageProfile, gamma_r
     :func:`pfnav.program.solve_checked`, the one program of every backend).
     ``gamma_rule = ("gamma_over_min", f)``: gamma is ``f`` times the program's own smallest
     feasible gamma (:func:`pfnav.program.minimum_gamma`, an LP: stage ``min_gamma``);
-    ``("gamma", g)``: gamma ``g`` (None: no budget).
+    ``("gamma", g)``: gamma ``g`` (None: no budget). ``reference`` (``scale.reference_solve``):
+    on cases of at most ``max_side^2`` centres the same program again by that path
+    (:func:`reference_solve`).
 
     Returns
     -------
@@ -291,6 +300,7 @@ def solve_program(cfg: dict, sc: Scenario, model, profile: StageProfile, gamma_r
     min_gamma = None
     with profile.stage("assembly"):
         problem = problem_for(cfg, sc, model, gamma=None if rule == "gamma_over_min" else value)
+    free = problem
     if rule == "gamma_over_min":
         with profile.stage("min_gamma"):
             min_gamma = minimum_gamma(problem, solver, options)
@@ -305,8 +315,30 @@ def solve_program(cfg: dict, sc: Scenario, model, profile: StageProfile, gamma_r
         solution = solve_checked(problem, solver, solver_options=options)
     timings = {**{f"problem_{k}": float(v) for k, v in problem.timings.items()}}
     timings.update({f"solution_{k}": float(v) for k, v in solution.timings.items()})
+    timings.update({f"certificate_{k}": float(v) for k, v in solution.certificate.items()})
     timings["n_active"] = int(problem.active_mask.sum())
+    if reference is not None and sc.basis.size <= int(reference["max_side"]) ** 2:
+        timings.update(reference_solve(reference, free, problem, rule, value, profile))
     return solution, timings, min_gamma, problem.gamma
+
+
+def reference_solve(reference: dict, free, problem, rule, value, profile: StageProfile) -> dict:
+    """Stage ``reference_solve`` (not in the total): the same program (and its smallest gamma)
+    by the reference path ``reference["solver_options"]`` (e.g. Clarabel), so the table shows
+    the sweep's solver against it on the sides both can solve."""
+    options = dict(reference.get("solver_options") or {})
+    solver = reference.get("solver", "CLARABEL")
+    out = {}
+    with profile.stage("reference_solve"):
+        if rule == "gamma_over_min":
+            out["reference_min_gamma"] = minimum_gamma(free, solver, options)
+            # the program at the reference's own smallest gamma x f: the same rule
+            problem = replace(problem, gamma=float(value) * out["reference_min_gamma"])
+        ref = solve_checked(problem, solver, solver_options=options)
+    out["reference_objective"] = float(ref.objective)
+    out["reference_traversability"] = float(ref.traversability)
+    out["reference_solver"] = ref.solver
+    return out
 
 
 def fmm_reference(scale_cfg: dict, sc: Scenario, start: np.ndarray, spacing: float):
@@ -505,7 +537,9 @@ def run_case(scale_cfg: dict, experiments: dict, map_name: str, backend: str, si
     fmm_cost, b_grid = fmm["fmm_int_b_ds"], fmm.pop("scoring_map")
     if rule[0] == "gamma_over_fmm":  # ties gamma to the baseline it is scored against
         rule = ("gamma", rule[1] * fmm_cost)
-    solution, timings, min_gamma, gamma = solve_program(cfg, sc, model, profile, rule)
+    solution, timings, min_gamma, gamma = solve_program(
+        cfg, sc, model, profile, rule, scale_cfg.get("reference_solve")
+    )
     from_start, from_h0 = closed_loops(cfg, sc, solution, start, profile)
     quality = quality_record(scale_cfg, sc, solution, from_start, from_h0, fmm_cost, b_grid)
     quality.update(resolution_diagnostic(scale_cfg, sc, map_name, min_gamma, quality["v_max"]))
@@ -524,6 +558,8 @@ def run_case(scale_cfg: dict, experiments: dict, map_name: str, backend: str, si
         "timings": timings,
         "n_active": timings["n_active"],
         "status": solution.status,
+        "solver": solution.solver,
+        "objective": float(solution.objective),
         **quality,
         **fmm,
         "start": start.tolist(),
@@ -560,7 +596,16 @@ def case_row(record: dict) -> dict:
     row["seconds_total"] = record["seconds_total"]
     row["cpu_seconds_total"] = record["cpu_seconds_total"]
     row["peak_rss_mb"] = record["peak_rss_mb"]
-    row["solver_seconds"] = record["timings"].get("solution_solve", float("nan"))
+    timings = record["timings"]
+    row["solver_seconds"] = timings.get("solution_solve", nan)
+    row["solver_gap"] = timings.get("certificate_gap", nan)
+    row["reference_seconds"] = record["stages"].get("reference_solve", {}).get("seconds", nan)
+    row["reference_cpu_seconds"] = (
+        record["stages"].get("reference_solve", {}).get("cpu_seconds", nan)
+    )
+    ref = timings.get("reference_objective", nan)
+    row["objective"] = record.get("objective", nan)
+    row["objective_vs_reference"] = row["objective"] / ref - 1 if np.isfinite(ref) else nan
     for k in COLUMNS[COLUMNS.index("speed_bound") :]:
         row[k] = record[k]
     return {c: row[c] for c in COLUMNS}
@@ -769,6 +814,8 @@ def run_refined_case(
         "peak_rss_mb": float(max(r["peak_rss_mb"] for r in every)),
         "timings": timings,
         "status": solution.status,
+        "solver": solution.solver,
+        "objective": float(solution.objective),
         **quality,
         **fmm,
         "coarse_predicted": float(sol_c.traversability),

@@ -120,7 +120,7 @@ rule scale_refined_case:
     params:
         # what a refined case reads: not the lists of sides and pairs
         scale={
-            **{k: v for k, v in SCALE.items() if k not in ("sides", "sides_large", "refinement")},
+            **{k: v for k, v in SCALE.items() if k not in ("sides", "sides_large", "refinement", "reference_solve")},
             "refinement": {
                 k: v
                 for k, v in SCALE["refinement"].items()

@@ -14,6 +14,7 @@ required:
 - bandwidth
 - stencil
 - program
+- reference_solve
 - fmm
 - soundness
 - n_trajectories
@@ -54,6 +55,18 @@ properties:
         description: "Euclidean bound L of |u|_2 <= L; null: none"
         oneOf: [{type: "null"}, {$ref: "defs.schema.yaml#/$defs/positive"}]
       boundary_layers: {$ref: "defs.schema.yaml#/$defs/nonnegative_integer"}
+  reference_solve:
+    description: 'see config.yaml: scale.reference_solve (the program again by a reference path on
+      the small sides)'
+    oneOf:
+      - {type: "null"}
+      - type: object
+        additionalProperties: false
+        required: [max_side, solver_options]
+        properties:
+          max_side: {type: integer, minimum: 2}
+          solver: {type: string}
+          solver_options: {type: object}
   fmm:
     description: 'see config.yaml: scale.fmm'
   soundness:

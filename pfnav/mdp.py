@@ -1,0 +1,682 @@
+"""The chain's navigation program as a Markov decision problem, solved by policy iteration.
+
+On the upwind Markov chain (:mod:`pfnav.markov`) with zero loss budgets the program of
+:mod:`pfnav.program` is a *constrained Markov decision problem*. Write every flux as a rate
+times the cell time, ``w_bk = a_bk v_k`` (``a_bk >= 0`` the rate block ``b`` moves mass out
+of centre ``k`` at), and ``s_jk = sum_{b of control j} a_bk``. Then ``G(a) = M0 + sum_b M_b
+diag(a_b)`` is the generator of the chain under the policy ``a`` and the program reads::
+
+    min_a   sum_k v_k r_k(a_k)           s.t.  -G(a) v = m,   d2 v <= gamma
+    r_k(a) = q_weight q_k + c_k sum_j R_j s_jk^2
+    a_k in A = {a >= 0 : s_j <= L_j, |s|_2 <= L}     (box, optional speed bound)
+
+(``c_k sum_j R_j s_jk^2 v_k`` is the program's ``c_k sum_j R_j w_jk^2 / v_k``). With a
+multiplier ``lambda >= 0`` on the gamma row it is an unconstrained MDP with running cost
+``r + lambda d2``, whose value ``V`` (expected cost to go from each centre) solves the
+discrete Hamilton-Jacobi-Bellman equation
+
+    0 = min_{a in A}  r_k(a) + lambda d2_k + (G(a)^T V)_k        for every centre k.
+
+:func:`solve_policy_iteration` solves it by Howard's policy iteration: *evaluate* a policy (one
+sparse LU of ``G(a)``: ``G(a)^T V = -(r + lambda d2)``, and the primal ``G(a) v = -m`` with the
+same factors), *improve* it centre by centre (the minimum over ``A`` has a closed form:
+one block per control, ``s_j = clip(-e_j / (2 (c_k R_j + mu)), 0, L_j)`` with ``mu`` the speed
+bound's multiplier found by bisection), repeat. The multiplier is found by a safeguarded
+secant search on ``d2 v(lambda) = gamma`` (``d2 v`` decreases with ``lambda``), each step
+warm-started from the last policy. The smallest feasible gamma (:func:`minimum_gamma_pi`) is
+the same iteration with ``r = d2`` and no quadratic term (a linear MDP).
+
+Certificate: by weak duality ``m^T V_lambda - lambda gamma`` is a lower bound of the
+program's optimum whenever ``V_lambda`` solves the HJB equation, so every solve reports
+``dual_bound`` and ``gap`` (objective minus bound) beside the Bellman residual. Each step
+costs one sparse LU of a ``P x P`` matrix with ~5 non-zeros per column, against Clarabel's
+KKT system of ~18 ``P`` unknowns.
+
+What is not an MDP is refused with :class:`pfnav.errors.InputError` (use the conic path): a
+Galerkin model (no cell accounting), non-zero loss budgets (coupling rows), the curvature
+cone, and no-approach rows that can bind. A no-approach row is dropped only when it is
+implied by the rest (its drift coefficient <= 0 and every flux it could bind has been
+removed by a zero budget or has a coefficient <= 0).
+
+Centres from which no allowed move leads to the sink hold no mass in any feasible point; the
+solver drops them (and every move into them) and reports the program infeasible when h0 has
+mass there.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from pfnav.errors import InputError
+
+#: options of :func:`solve_policy_iteration` (``program.solver_options`` with
+#: ``via: policy_iteration``) and their defaults
+OPTIONS = {
+    "max_iter": 200,  # policy iterations per multiplier (and for the smallest-gamma MDP)
+    "bellman_rtol": 1e-10,  # stop when the HJB residual x expected time <= this x objective
+    "gap_rtol": 1e-8,  # the multiplier search stops when objective - dual bound <= this x objective
+    "max_multiplier_steps": 200,
+}
+#: a coefficient below this (relative to the row's largest) counts as zero
+ZERO = 1e-12
+
+
+def check_options(options: dict | None) -> dict:
+    """The solver's options with defaults; unknown keys raise :class:`InputError`."""
+    out = dict(OPTIONS)
+    for key, value in (options or {}).items():
+        if key not in OPTIONS:
+            raise InputError(f"policy-iteration option {key!r}; expected one of {sorted(OPTIONS)}")
+        if not (np.isfinite(value) and value > 0):
+            raise InputError(f"policy-iteration option {key}={value!r}; expected a positive number")
+        out[key] = type(OPTIONS[key])(value)
+    return out
+
+
+@dataclass(frozen=True)
+class ChainMDP:
+    """The program of a chain model as an MDP on the centres that can reach the sink.
+
+    Attributes
+    ----------
+    keep : ndarray (n,) of int
+        Active centres (indices into the program's active variables) the MDP lives on.
+    drift : csc_matrix (n, n)
+    blocks : tuple of csc_matrix (n, n)
+        ``M_b`` restricted to ``keep``.
+    allowed : ndarray (n_blocks, n) of bool
+        Block ``b`` may move mass out of centre ``k``.
+    block_control : ndarray (n_blocks,) of int
+    quadratic : ndarray (n_controls, n)
+        ``c_k R_j``.
+    base : ndarray (n,)
+        ``q_weight q_k`` (the running cost that does not depend on the policy).
+    d2, m : ndarray (n,)
+    control_bound : ndarray (n_controls,)     ``L_j`` (inf: none)
+    speed_bound : float or None
+    n_active : int
+    """
+
+    keep: np.ndarray
+    drift: sp.csc_matrix
+    blocks: tuple
+    allowed: np.ndarray
+    block_control: np.ndarray
+    quadratic: np.ndarray
+    base: np.ndarray
+    d2: np.ndarray
+    m: np.ndarray
+    control_bound: np.ndarray
+    speed_bound: float | None
+    n_active: int
+    unreachable_mass: float
+
+    @property
+    def n(self) -> int:
+        return self.keep.size
+
+    @property
+    def n_controls(self) -> int:
+        return self.quadratic.shape[0]
+
+    @cached_property
+    def _entries(self):
+        """COO entries of the drift and of every block, for :meth:`generator`."""
+        coos = [self.drift.tocoo()] + [b.tocoo() for b in self.blocks]
+        rows = np.concatenate([c.row for c in coos])
+        cols = np.concatenate([c.col for c in coos])
+        return rows, cols, [(c.data, c.col) for c in coos]
+
+    def generator(self, rates: np.ndarray) -> sp.csc_matrix:
+        """``G(a) = M0 + sum_b M_b diag(a_b)``, shape ``(n, n)``."""
+        rows, cols, parts = self._entries
+        scales = [None, *rates]
+        vals = np.concatenate(
+            [
+                data if sc is None else data * sc[col]
+                for (data, col), sc in zip(parts, scales, strict=True)
+            ]
+        )
+        nonzero = vals != 0  # blocks at rate 0 add no entries (no fill in the LU)
+        return sp.csc_matrix(
+            (vals[nonzero], (rows[nonzero], cols[nonzero])), shape=(self.n, self.n)
+        )
+
+
+def chain_mdp(problem) -> ChainMDP:
+    """The MDP of a :class:`pfnav.program.NavigationProblem` on a chain model.
+
+    Raises :class:`InputError` when the program is not an MDP (module docstring).
+    """
+    if not problem.counts_losses or problem.discretisation != "cells":
+        raise InputError(
+            "policy iteration solves the chain's program (cell times, counted losses); got a "
+            f"{problem.discretisation!r} model; expected via='conic' for it"
+        )
+    if any(bl.sign == 0 for bl in problem.blocks):
+        raise InputError("policy iteration needs one-signed flux blocks; expected the chain's")
+    if problem.curvature is not None:
+        raise InputError(
+            f"policy iteration does not solve the curvature cone (curvature={problem.curvature:g});"
+            " expected via='conic'"
+        )
+    for name, budget in (
+        ("collision_budget", problem.collision_budget),
+        ("leak_budget", problem.leak_budget),
+    ):
+        if budget != 0:
+            raise InputError(
+                f"policy iteration needs zero loss budgets (a non-zero budget couples the "
+                f"centres); got {name}={budget:g}; expected 0 or via='conic'"
+            )
+    na = int(problem.active_mask.sum())
+    nb = len(problem.blocks)
+    coll = problem.collision
+    # a zero budget forbids every move that loses mass (as pfnav.conic drops those columns)
+    allowed = np.ones((nb, na), dtype=bool)
+    for b, bl in enumerate(problem.blocks):
+        allowed[b] &= ~((coll[b + 1] > 0) | (bl.outflow > 0))
+    trapped = (coll[0] > 0) | (problem.drift_outflow > 0)  # the drift alone loses mass here
+    for rows in problem.no_approach:
+        scale = max(
+            float(np.abs(rows.blocks).max(initial=0.0)),
+            float(np.abs(rows.drift).max(initial=0.0)),
+            1.0,
+        )
+        binds = (rows.blocks > ZERO * scale) & allowed[:, rows.index]
+        if np.any(rows.drift > ZERO * scale) or np.any(binds):
+            k = rows.index[np.flatnonzero(binds.any(axis=0) | (rows.drift > ZERO * scale))[0]]
+            raise InputError(
+                "policy iteration cannot state a no-approach row that can bind (active centre "
+                f"{int(k)}: a flux that may move towards the face or obstacle); expected "
+                "boundary_layers / obstacle_layers whose rows the removed fluxes imply, or "
+                "via='conic'"
+            )
+    if problem.control_bound is None and problem.speed_bound is None:
+        bound = np.full(problem.n_controls, np.inf)
+    else:
+        bound = (
+            np.asarray(problem.control_bound, dtype=float)
+            if problem.control_bound is not None
+            else np.full(problem.n_controls, np.inf)
+        )
+    act = problem.active_mask
+    gens = [problem.drift.tocsc()] + [bl.generator.tocsc() for bl in problem.blocks]
+    keep = reachable_centres(gens, allowed, trapped)
+    # moves into dropped centres are forbidden (mass there never reaches the sink)
+    outside = ~keep
+    for b, gen in enumerate(gens[1:]):
+        allowed[b] &= ~spills(gen, outside)
+    idx = np.flatnonzero(keep)
+    m = np.asarray(problem.m, dtype=float)
+
+    def sub(gen):
+        return gen[idx][:, idx].tocsc()
+
+    block_control = np.array([bl.control for bl in problem.blocks])
+    quadratic = problem.c[act][idx][None, :] * np.asarray(problem.control_weight)[:, None]
+    return ChainMDP(
+        keep=idx,
+        drift=sub(gens[0]),
+        blocks=tuple(sub(g) for g in gens[1:]),
+        allowed=allowed[:, idx],
+        block_control=block_control,
+        quadratic=quadratic,
+        base=problem.q_weight * problem.q_moment[act][idx],
+        d2=problem.d2[act][idx],
+        m=m[idx],
+        control_bound=bound,
+        speed_bound=problem.speed_bound,
+        n_active=na,
+        unreachable_mass=float(m[outside].sum()),
+    )
+
+
+def spills(gen: sp.csc_matrix, outside: np.ndarray) -> np.ndarray:
+    """Columns of ``gen`` that move mass into a centre of ``outside``, shape ``(n,)``."""
+    into = gen[outside]
+    return np.asarray((into > 0).sum(axis=0)).ravel() > 0
+
+
+def reachable_centres(gens, allowed: np.ndarray, trapped: np.ndarray) -> np.ndarray:
+    """Centres from which an allowed policy reaches the sink with probability one.
+
+    A centre qualifies when some allowed block moves mass from it to the sink (its column
+    sums below zero: mass leaves the chain's rows) or to a qualifying centre, and neither the
+    drift nor that block sends mass to a centre that does not qualify (fixed point).
+    ``gens``: drift first, then the blocks, all ``(n, n)``.
+    """
+    n = gens[0].shape[0]
+    keep = ~trapped
+    while True:
+        outside = ~keep
+        usable = [allowed[b] & keep & ~spills(g, outside) for b, g in enumerate(gens[1:])]
+        drift_ok = keep & ~spills(gens[0], outside)
+        # reach the sink: backwards search over the usable moves
+        reached = np.zeros(n, dtype=bool)
+        for b, g in enumerate(gens[1:]):
+            to_sink = np.asarray(g.sum(axis=0)).ravel() < -ZERO * np.abs(g.diagonal())
+            reached |= usable[b] & to_sink
+        drift_sink = np.asarray(gens[0].sum(axis=0)).ravel() < -ZERO * np.abs(gens[0].diagonal())
+        reached |= drift_ok & drift_sink
+        moves = sum(
+            (g.multiply(g > 0) - sp.diags(g.diagonal().clip(min=0))) @ sp.diags(u.astype(float))
+            for g, u in zip(gens[1:], usable, strict=True)
+        )
+        moves = (moves + gens[0].multiply(gens[0] > 0) @ sp.diags(drift_ok.astype(float))).tocsr()
+        moves.setdiag(0)
+        moves.eliminate_zeros()
+        frontier = reached.copy()
+        while frontier.any():
+            # centres with a usable move into the frontier
+            new = np.asarray(moves[frontier].sum(axis=0)).ravel() > 0
+            new &= ~reached & drift_ok
+            reached |= new
+            frontier = new
+        new_keep = keep & reached & drift_ok
+        if np.array_equal(new_keep, keep):
+            return keep
+        keep = new_keep
+
+
+@dataclass(frozen=True)
+class PolicyIterationResult:
+    """What :func:`solve_policy_iteration` returned (frozen, like ``OptimizeResult``).
+
+    status : str           ``optimal``, ``infeasible`` or ``user_limit``
+    objective : float      the program's objective at the point returned
+    v : ndarray (n_active,) or None        cell times on the program's active centres
+    fluxes : list of ndarray (n_active,) or None   one per flux block
+    multiplier : float     lambda of the gamma row (0 when it does not bind)
+    dual_bound : float     ``m^T V - lambda gamma``: a lower bound of the optimum
+    gap : float            objective - dual_bound
+    bellman_residual : float   largest HJB residual of the last value (per unit time)
+    iterations : int       policy evaluations (sparse LUs) in all
+    timings : dict         seconds: ``reach``, ``solve``
+    """
+
+    status: str
+    objective: float
+    v: np.ndarray | None
+    fluxes: list | None
+    multiplier: float
+    dual_bound: float
+    gap: float
+    bellman_residual: float
+    iterations: int
+    timings: dict
+
+
+@dataclass(frozen=True)
+class PolicyValue:
+    """One evaluated policy: rates ``(n_blocks, n)``, value ``V``, cell times ``v``."""
+
+    rates: np.ndarray
+    value: np.ndarray
+    v: np.ndarray
+    running: np.ndarray
+
+
+def best_rates(
+    mdp: ChainMDP, value: np.ndarray, quadratic: np.ndarray, bisection_steps: int = 80
+) -> tuple[np.ndarray, np.ndarray]:
+    """The per-centre minimiser of ``sum_j W_j s_j^2 + sum_b a_b (M_b^T V)_b`` over ``A``.
+
+    One block per control carries the rate: the allowed block with the smallest coefficient
+    ``e_j`` (the quadratic and the constraints see only ``s_j``). ``s_j = clip(-e_j /
+    (2 (W_j + mu)), 0, L_j)``, ``mu >= 0`` the speed bound's multiplier (bisection; 0 when
+    ``|s|_2 <= L`` without it). ``W = 0`` (the linear MDP) gives ``s_j = L_j`` where
+    ``e_j < 0``. Returns the rates ``(n_blocks, n)`` and the minimum ``(n,)``.
+    """
+    nb, n = len(mdp.blocks), mdp.n
+    coef = np.full((nb, n), np.inf)
+    for b, block in enumerate(mdp.blocks):
+        coef[b] = np.where(mdp.allowed[b], block.T @ value, np.inf)
+    mctrl = mdp.n_controls
+    chosen = np.zeros((mctrl, n), dtype=int)
+    e = np.zeros((mctrl, n))
+    for j in range(mctrl):
+        blocks_j = np.flatnonzero(mdp.block_control == j)
+        pick = np.argmin(coef[blocks_j], axis=0)
+        chosen[j] = blocks_j[pick]
+        e[j] = np.minimum(coef[blocks_j][pick, np.arange(n)], 0.0)  # inf (none allowed) -> 0
+    lim = mdp.control_bound[:, None]
+
+    def speeds(mu):
+        w = quadratic + mu
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = np.where(w > 0, -e / (2.0 * w), np.where(e < 0, np.inf, 0.0))
+        return np.clip(s, 0.0, lim)
+
+    s = speeds(np.zeros(n))
+    if mdp.speed_bound is not None:
+        s = onto_speed_ball(s, e, quadratic, lim, mdp.speed_bound, bisection_steps)
+    if np.any(~np.isfinite(s)):
+        raise InputError(
+            "a rate is unbounded: the linear MDP needs a control_bound or a speed_bound"
+        )
+    rates = np.zeros((nb, n))
+    for j in range(mctrl):
+        rates[chosen[j], np.arange(n)] = s[j]
+    minimum = (quadratic * s**2).sum(axis=0) + (e * s).sum(axis=0)
+    return rates, minimum
+
+
+def _norm(s: np.ndarray) -> np.ndarray:
+    return np.sqrt(np.einsum("jk,jk->k", s, s))
+
+
+def onto_speed_ball(s, e, quadratic, lim, speed, bisection_steps=80):
+    """The minimiser of ``sum_j W_j s_j^2 + e_j s_j`` over ``0 <= s_j <= L_j``, ``|s|_2 <= L``,
+    given ``s`` the minimiser without the ball; shapes ``(m, n)``.
+
+    Where the ball binds, ``s_j = clip(-e_j / (2 (W_j + mu)), 0, L_j)`` with ``mu > 0``. With
+    equal ``W_j`` at a centre and the ball inside the box (``L <= min L_j``) that is ``L`` times
+    the direction of ``-min(e, 0)`` exactly; elsewhere ``mu`` is found by bisection.
+    """
+    over = _norm(s) > speed
+    if not np.any(over):
+        return s
+    s = s.copy()
+    e_over, w_over = e[:, over], quadratic[:, over]
+    lim_over = np.broadcast_to(lim, s.shape)[:, over]
+    equal = np.all(w_over == w_over[:1], axis=0) & np.all(lim_over >= speed, axis=0)
+    ray = -np.minimum(e_over[:, equal], 0.0)
+    closed = speed * ray / _norm(ray)
+    rest = ~equal
+    if np.any(rest):
+        e_r, w_r, lim_r = e_over[:, rest], w_over[:, rest], lim_over[:, rest]
+        lo = np.zeros(int(rest.sum()))
+        hi = _norm(e_r) / (2.0 * speed)  # |s(mu)| <= |e| / (2 mu)
+        for _ in range(bisection_steps):
+            mid = 0.5 * (lo + hi)
+            too_fast = _norm(np.clip(-e_r / (2.0 * (w_r + mid)), 0.0, lim_r)) > speed
+            lo = np.where(too_fast, mid, lo)
+            hi = np.where(too_fast, hi, mid)
+        s_r = np.clip(-e_r / (2.0 * (w_r + hi)), 0.0, lim_r)
+        norm = _norm(s_r)
+        # hi is feasible up to the bisection's width: scale onto the ball exactly
+        s_r *= np.where(norm > speed, speed / np.where(norm > 0, norm, 1.0), 1.0)
+    block = np.empty_like(e_over)
+    block[:, equal] = closed
+    if np.any(rest):
+        block[:, rest] = s_r
+    s[:, over] = block
+    return s
+
+
+def initial_policy(mdp: ChainMDP) -> np.ndarray:
+    """A proper policy: at each centre the allowed block that moves mass one step closer to
+    the sink (in moves) at the largest rate the constraints allow, shape ``(n_blocks, n)``."""
+    n, nb = mdp.n, len(mdp.blocks)
+    dist = np.full(n, np.inf)
+    to_sink = [np.asarray(g.sum(axis=0)).ravel() < -ZERO * np.abs(g.diagonal()) for g in mdp.blocks]
+    choice = np.full(n, -1)
+    for b in range(nb):
+        hit = mdp.allowed[b] & to_sink[b] & (choice < 0)
+        choice[hit] = b
+    drift_sink = np.asarray(mdp.drift.sum(axis=0)).ravel() < -ZERO * np.abs(mdp.drift.diagonal())
+    dist[(choice >= 0) | drift_sink] = 0
+    offdiag = []
+    for g in mdp.blocks:
+        o = g.multiply(g > 0).tocsc()
+        o.setdiag(0)
+        o.eliminate_zeros()
+        offdiag.append(o)
+    level = 0
+    while True:
+        frontier = dist == level
+        if not frontier.any():
+            break
+        for b, o in enumerate(offdiag):
+            hit = (np.asarray(o[frontier].sum(axis=0)).ravel() > 0) & mdp.allowed[b]
+            hit &= ~np.isfinite(dist)
+            choice[hit] = b
+            dist[hit] = level + 1
+        level += 1
+    rates = np.zeros((nb, n))
+    has = choice >= 0
+    j = mdp.block_control[choice[has]]
+    rate = mdp.control_bound[j]
+    if mdp.speed_bound is not None:
+        rate = np.minimum(rate, mdp.speed_bound)
+    rate = np.where(np.isfinite(rate), rate, 1.0)
+    rates[choice[has], np.flatnonzero(has)] = rate
+    return rates
+
+
+def evaluate(
+    mdp: ChainMDP, rates: np.ndarray, running_base: np.ndarray, quadratic: np.ndarray
+) -> PolicyValue:
+    """Value and cell times of the policy ``rates``: one sparse LU of ``G(a)`` (COLAMD
+    ordering; ordering the centres by value instead, so that ``G(a)`` is nearly triangular,
+    was measured 17x slower at 10^4 centres: SuperLU's pivoting fills it)."""
+    s = np.zeros((mdp.n_controls, mdp.n))
+    np.add.at(s, mdp.block_control, rates)
+    running = running_base + (quadratic * s**2).sum(axis=0)
+    lu = spla.splu(mdp.generator(rates), permc_spec="COLAMD")
+    value = lu.solve(-running, trans="T")
+    v = lu.solve(-mdp.m)
+    return PolicyValue(rates, value, v, running)
+
+
+def policy_iteration(
+    mdp: ChainMDP,
+    running_base: np.ndarray,
+    quadratic: np.ndarray,
+    start: np.ndarray,
+    options: dict,
+) -> tuple[PolicyValue, float, int, bool]:
+    """Howard's iteration from the proper policy ``start``.
+
+    A centre changes its action only where that lowers its HJB term by more than round-off
+    (so a flat, cost-free region keeps the start's proper moves). Returns the last evaluated
+    policy, its HJB residual (largest per-centre improvement left, per unit time), the
+    number of evaluations and whether it converged.
+    """
+    current = evaluate(mdp, start, running_base, quadratic)
+    for it in range(1, int(options["max_iter"]) + 1):
+        rates, minimum = best_rates(mdp, current.value, quadratic)
+        q_new = running_base + minimum + mdp.drift.T @ current.value
+        scale = np.abs(current.running) + np.abs(mdp.drift.T @ current.value) + 1e-300
+        better = q_new < -1e-12 * scale
+        residual = float(np.max(-np.minimum(q_new, 0.0)))
+        expected_time = float(current.v.sum())
+        objective = float(current.running @ current.v)
+        if residual * expected_time <= options["bellman_rtol"] * max(abs(objective), 1e-300) or (
+            not better.any()
+        ):
+            return current, residual, it, True
+        rates = np.where(better[None, :], rates, current.rates)
+        current = evaluate(mdp, rates, running_base, quadratic)
+    return current, residual, it, False
+
+
+def _full(mdp: ChainMDP, x: np.ndarray) -> np.ndarray:
+    out = np.zeros(mdp.n_active)
+    out[mdp.keep] = x
+    return out
+
+
+@dataclass(frozen=True)
+class ProgramPoint:
+    """A feasible point of the program on the MDP's centres: ``v`` ``(n,)`` and one flux per
+    block ``(n_blocks, n)`` (a policy's occupation, or a mixture of two)."""
+
+    v: np.ndarray
+    fluxes: np.ndarray
+
+    @classmethod
+    def of(cls, pv: PolicyValue) -> ProgramPoint:
+        return cls(pv.v, pv.rates * pv.v[None, :])
+
+    def mix(self, other: ProgramPoint, theta: float) -> ProgramPoint:
+        return ProgramPoint(
+            theta * self.v + (1 - theta) * other.v,
+            theta * self.fluxes + (1 - theta) * other.fluxes,
+        )
+
+    def cost(self, mdp: ChainMDP) -> float:
+        """The program's objective ``q_weight q v + sum_k c_k sum_j R_j s_jk^2 / v_k``."""
+        s = np.zeros((mdp.n_controls, mdp.n))
+        np.add.at(s, mdp.block_control, self.fluxes)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            quad = np.where(self.v > 0, (mdp.quadratic * s**2).sum(axis=0) / self.v, 0.0)
+        return float(mdp.base @ self.v + quad.sum())
+
+
+def _result(mdp, status, point, dual, multiplier, residual, iterations, timings):
+    cost = point.cost(mdp)
+    return PolicyIterationResult(
+        status=status,
+        objective=cost,
+        v=_full(mdp, point.v),
+        fluxes=[_full(mdp, f) for f in point.fluxes],
+        multiplier=float(multiplier),
+        dual_bound=float(dual),
+        gap=cost - float(dual),
+        bellman_residual=residual,
+        iterations=iterations,
+        timings=timings,
+    )
+
+
+def _infeasible(mdp, iterations, timings, multiplier=0.0):
+    return PolicyIterationResult(
+        "infeasible", np.inf, None, None, multiplier, np.nan, np.nan, np.nan, iterations, timings
+    )
+
+
+def minimum_gamma_pi(problem, options: dict | None = None) -> PolicyIterationResult:
+    """Smallest ``d2 v`` over the program's constraints: the linear MDP with running cost
+    ``d2`` (``objective`` of the result; ``multiplier`` is 0)."""
+    opts = check_options(options)
+    t0 = time.perf_counter()
+    mdp = chain_mdp(problem)
+    t1 = time.perf_counter()
+    if mdp.unreachable_mass > 0 or not np.any(mdp.m > 0):
+        return _infeasible(mdp, 0, {"reach": t1 - t0, "solve": 0.0})
+    zero = np.zeros_like(mdp.quadratic)
+    pv, residual, its, ok = policy_iteration(mdp, mdp.d2, zero, initial_policy(mdp), opts)
+    timings = {"reach": t1 - t0, "solve": time.perf_counter() - t1}
+    traversability = float(mdp.d2 @ pv.v)
+    dual = float(mdp.m @ pv.value)
+    return PolicyIterationResult(
+        status="optimal" if ok else "user_limit",
+        objective=traversability,
+        v=_full(mdp, pv.v),
+        fluxes=[_full(mdp, pv.rates[b] * pv.v) for b in range(len(mdp.blocks))],
+        multiplier=0.0,
+        dual_bound=dual,
+        gap=traversability - dual,
+        bellman_residual=residual,
+        iterations=its,
+        timings=timings,
+    )
+
+
+def solve_policy_iteration(
+    problem, gamma_bound: float | None, options: dict | None = None
+) -> PolicyIterationResult:
+    """Solve the chain's program (module docstring) with ``d2 v <= gamma_bound`` (None: no
+    gamma row) by policy iteration and a search for the gamma row's multiplier.
+
+    The search keeps a bracket ``lambda_lo < lambda_hi`` with ``d2 v > gamma`` at the low
+    end and ``<=`` at the high end. Where the best route switches (two routes round an
+    obstacle), ``d2 v(lambda)`` jumps and the program's optimum *mixes* the two policies'
+    occupations (the program is linear in ``v, w`` and its cost jointly convex): the point
+    returned is the mixture of the bracket's ends that meets ``d2 v = gamma``, which is
+    optimal to within the gap to the best Lagrangian bound ``m^T V_lambda - lambda gamma``
+    of the bracket's ends. The search stops when that gap is below ``gap_rtol`` of the
+    objective.
+    """
+    opts = check_options(options)
+    t0 = time.perf_counter()
+    mdp = chain_mdp(problem)
+    t1 = time.perf_counter()
+    timings = {"reach": t1 - t0}
+    if mdp.unreachable_mass > 0 or not np.any(mdp.m > 0):
+        timings["solve"] = 0.0
+        return _infeasible(mdp, 0, timings)
+    total_its = 0
+
+    def at(multiplier, start: PolicyValue | None):
+        nonlocal total_its
+        rates = initial_policy(mdp) if start is None else start.rates
+        pv, res, its, ok = policy_iteration(
+            mdp, mdp.base + multiplier * mdp.d2, mdp.quadratic, rates, opts
+        )
+        total_its += its
+        return pv, res, ok
+
+    def done(status, point, dual, multiplier, residual):
+        timings["solve"] = time.perf_counter() - t1
+        return _result(mdp, status, point, dual, multiplier, residual, total_its, timings)
+
+    pv, residual, ok = at(0.0, None)
+    phi = float(mdp.d2 @ pv.v)
+    dual0 = float(mdp.m @ pv.value)
+    if gamma_bound is None or phi <= gamma_bound or not ok:
+        return done("optimal" if ok else "user_limit", ProgramPoint.of(pv), dual0, 0.0, residual)
+
+    def lagrangian(multiplier, value):
+        return float(mdp.m @ value) - multiplier * gamma_bound
+
+    # bracket: lambda_lo infeasible (d2 v > bound), lambda_hi feasible
+    lo, phi_lo, pv_lo = 0.0, phi, pv
+    best_dual = dual0 - 0.0  # lambda = 0 is a Lagrangian bound too
+    lam = max(float(pv.running @ pv.v), 1e-300) / phi
+    steps = 0
+    while True:
+        pv_hi, res_hi, ok = at(lam, pv_lo)
+        steps += 1
+        if not ok:
+            return done("user_limit", ProgramPoint.of(pv_hi), best_dual, lam, res_hi)
+        phi_hi = float(mdp.d2 @ pv_hi.v)
+        best_dual = max(best_dual, lagrangian(lam, pv_hi.value))
+        if phi_hi <= gamma_bound:
+            break
+        if steps > 60:  # lambda grew by 10^60: gamma is below what any policy reaches
+            least = minimum_gamma_pi(problem, options)
+            total_its += least.iterations
+            if least.status == "optimal" and least.objective > gamma_bound:
+                timings["solve"] = time.perf_counter() - t1
+                return _infeasible(mdp, total_its, timings, lam)
+            return done("user_limit", ProgramPoint.of(pv_hi), best_dual, lam, res_hi)
+        lo, phi_lo, pv_lo = lam, phi_hi, pv_hi
+        lam *= 10.0
+    hi = lam
+    use_secant = True
+    while True:
+        theta = (gamma_bound - phi_hi) / (phi_lo - phi_hi)  # in [0, 1): weight of the low end
+        point = ProgramPoint.of(pv_lo).mix(ProgramPoint.of(pv_hi), theta)
+        cost = point.cost(mdp)
+        if cost - best_dual <= opts["gap_rtol"] * abs(cost):
+            return done("optimal", point, best_dual, hi, res_hi)
+        if steps >= opts["max_multiplier_steps"]:
+            return done("user_limit", point, best_dual, hi, res_hi)
+        # secant on (lambda, d2 v) between the bracket's ends, bisection every other step
+        trial = 0.5 * (lo + hi) if lo > 0 else hi / 10.0
+        if use_secant and phi_lo != phi_hi:
+            secant = lo + (phi_lo - gamma_bound) * (hi - lo) / (phi_lo - phi_hi)
+            if lo < secant < hi:
+                trial = secant
+        use_secant = not use_secant
+        if not (lo < trial < hi):  # the bracket is as narrow as floating point allows
+            return done("optimal_inaccurate", point, best_dual, hi, res_hi)
+        pv_t, res_t, ok = at(trial, pv_hi)
+        steps += 1
+        if not ok:
+            return done("user_limit", ProgramPoint.of(pv_t), best_dual, trial, res_t)
+        phi_t = float(mdp.d2 @ pv_t.v)
+        best_dual = max(best_dual, lagrangian(trial, pv_t.value))
+        if phi_t <= gamma_bound:
+            hi, phi_hi, pv_hi, res_hi = trial, phi_t, pv_t, res_t
+        else:
+            lo, phi_lo, pv_lo = trial, phi_t, pv_t
