@@ -52,6 +52,7 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from scipy.sparse.csgraph import dijkstra
 
 from pfnav.errors import InputError
 
@@ -252,33 +253,14 @@ def reachable_centres(gens, allowed: np.ndarray, trapped: np.ndarray) -> np.ndar
     drift nor that block sends mass to a centre that does not qualify (fixed point).
     ``gens``: drift first, then the blocks, all ``(n, n)``.
     """
-    n = gens[0].shape[0]
     keep = ~trapped
     while True:
         outside = ~keep
         usable = [allowed[b] & keep & ~spills(g, outside) for b, g in enumerate(gens[1:])]
         drift_ok = keep & ~spills(gens[0], outside)
-        # reach the sink: backwards search over the usable moves
-        reached = np.zeros(n, dtype=bool)
-        for b, g in enumerate(gens[1:]):
-            to_sink = np.asarray(g.sum(axis=0)).ravel() < -ZERO * np.abs(g.diagonal())
-            reached |= usable[b] & to_sink
-        drift_sink = np.asarray(gens[0].sum(axis=0)).ravel() < -ZERO * np.abs(gens[0].diagonal())
-        reached |= drift_ok & drift_sink
-        moves = sum(
-            (g.multiply(g > 0) - sp.diags(g.diagonal().clip(min=0))) @ sp.diags(u.astype(float))
-            for g, u in zip(gens[1:], usable, strict=True)
-        )
-        moves = (moves + gens[0].multiply(gens[0] > 0) @ sp.diags(drift_ok.astype(float))).tocsr()
-        moves.setdiag(0)
-        moves.eliminate_zeros()
-        frontier = reached.copy()
-        while frontier.any():
-            # centres with a usable move into the frontier
-            new = np.asarray(moves[frontier].sum(axis=0)).ravel() > 0
-            new &= ~reached & drift_ok
-            reached |= new
-            frontier = new
+        use = [drift_ok, *usable]
+        sources = np.any([leaves_chain(g) & u for g, u in zip(gens, use, strict=True)], axis=0)
+        reached = np.isfinite(moves_to(gens, use, sources))
         new_keep = keep & reached & drift_ok
         if np.array_equal(new_keep, keep):
             return keep
@@ -415,31 +397,15 @@ def initial_policy(mdp: ChainMDP) -> np.ndarray:
     """A proper policy: at each centre the allowed block that moves mass one step closer to
     the sink (in moves) at the largest rate the constraints allow, shape ``(n_blocks, n)``."""
     n, nb = mdp.n, len(mdp.blocks)
-    dist = np.full(n, np.inf)
-    to_sink = [np.asarray(g.sum(axis=0)).ravel() < -ZERO * np.abs(g.diagonal()) for g in mdp.blocks]
+    gens = [mdp.drift, *mdp.blocks]
+    usable = [np.ones(n, dtype=bool), *mdp.allowed]
+    to_sink = [leaves_chain(g) & u for g, u in zip(gens, usable, strict=True)]
+    dist = moves_to(gens, usable, np.any(to_sink, axis=0))
     choice = np.full(n, -1)
     for b in range(nb):
-        hit = mdp.allowed[b] & to_sink[b] & (choice < 0)
-        choice[hit] = b
-    drift_sink = np.asarray(mdp.drift.sum(axis=0)).ravel() < -ZERO * np.abs(mdp.drift.diagonal())
-    dist[(choice >= 0) | drift_sink] = 0
-    offdiag = []
-    for g in mdp.blocks:
-        o = g.multiply(g > 0).tocsc()
-        o.setdiag(0)
-        o.eliminate_zeros()
-        offdiag.append(o)
-    level = 0
-    while True:
-        frontier = dist == level
-        if not frontier.any():
-            break
-        for b, o in enumerate(offdiag):
-            hit = (np.asarray(o[frontier].sum(axis=0)).ravel() > 0) & mdp.allowed[b]
-            hit &= ~np.isfinite(dist)
-            choice[hit] = b
-            dist[hit] = level + 1
-        level += 1
+        nearest = nearest_target(mdp.blocks[b], dist)
+        step = mdp.allowed[b] & ((nearest == dist - 1) | to_sink[b + 1]) & (choice < 0)
+        choice[step] = b
     rates = np.zeros((nb, n))
     has = choice >= 0
     j = mdp.block_control[choice[has]]
@@ -449,6 +415,50 @@ def initial_policy(mdp: ChainMDP) -> np.ndarray:
     rate = np.where(np.isfinite(rate), rate, 1.0)
     rates[choice[has], np.flatnonzero(has)] = rate
     return rates
+
+
+def leaves_chain(gen: sp.spmatrix) -> np.ndarray:
+    """Columns of ``gen`` whose moves take mass out of its rows (to the sink), ``(n,)``."""
+    return np.asarray(gen.sum(axis=0)).ravel() < -ZERO * np.abs(gen.diagonal())
+
+
+def move_graph(gens, usable) -> sp.csr_matrix:
+    """``A[i, k] = 1`` where a generator of ``gens`` usable at ``k`` moves mass from ``k`` to
+    ``i != k``; shape ``(n, n)``."""
+    n = gens[0].shape[0]
+    rows, cols = [], []
+    for gen, use in zip(gens, usable, strict=True):
+        c = gen.tocoo()
+        keep = (c.data > 0) & (c.row != c.col) & use[c.col]
+        rows.append(c.row[keep])
+        cols.append(c.col[keep])
+    rows, cols = np.concatenate(rows), np.concatenate(cols)
+    return sp.csr_matrix((np.ones(rows.size), (rows, cols)), shape=(n, n))
+
+
+def moves_to(gens, usable, sources: np.ndarray) -> np.ndarray:
+    """Fewest usable moves from each centre to one of ``sources`` (inf: none), ``(n,)``."""
+    n = gens[0].shape[0]
+    if not np.any(sources):
+        return np.full(n, np.inf)
+    # A[i, k] (a move k -> i) read as the edge i -> k: a search from the sources backwards
+    dist = dijkstra(
+        move_graph(gens, usable),
+        directed=True,
+        indices=np.flatnonzero(sources),
+        unweighted=True,
+        min_only=True,
+    )
+    return np.asarray(dist, dtype=float)
+
+
+def nearest_target(gen: sp.spmatrix, dist: np.ndarray) -> np.ndarray:
+    """Per column ``k`` the smallest ``dist`` over the centres ``gen`` moves mass to, ``(n,)``."""
+    c = gen.tocoo()
+    move = (c.data > 0) & (c.row != c.col)
+    out = np.full(gen.shape[1], np.inf)
+    np.minimum.at(out, c.col[move], dist[c.row[move]])
+    return out
 
 
 def evaluate(
