@@ -15,6 +15,8 @@ The pipeline, one module per concept::
     basis              Gaussian RBFs on a grid, sparse evaluation
     operators          EDMD / A-NSDMD estimators -> P-F matrices and generators
     program            the convex program (cvxpy + Clarabel) -> NavigationSolution
+    conic, mdp         its solve paths: the conic form for Clarabel; the chain's program
+                       as a Markov decision problem, by policy iteration
     feedback           u = k(x) read off the solved density
     simulate           vectorised closed loop with per-trajectory metrics
     scenario, pipeline config-driven experiments, stage by stage

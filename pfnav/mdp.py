@@ -74,7 +74,8 @@ def check_options(options: dict | None) -> dict:
     for key, value in (options or {}).items():
         if key not in OPTIONS:
             raise InputError(f"policy-iteration option {key!r}; expected one of {sorted(OPTIONS)}")
-        if not (np.isfinite(value) and value > 0):
+        number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        if not (number and np.isfinite(value) and value > 0):
             raise InputError(f"policy-iteration option {key}={value!r}; expected a positive number")
         out[key] = type(OPTIONS[key])(value)
     return out
@@ -102,6 +103,9 @@ class ChainMDP:
     control_bound : ndarray (n_controls,)     ``L_j`` (inf: none)
     speed_bound : float or None
     n_active : int
+        Active centres of the program (the MDP's ``keep`` index into them).
+    unreachable_mass : float
+        Mass of h0 on active centres from which the sink cannot be reached (> 0: infeasible).
     """
 
     keep: np.ndarray

@@ -70,6 +70,7 @@ VARIANTS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("variant", VARIANTS)
 @pytest.mark.parametrize("tightness", [None, 1.01, 1.3, 3.0])
 def test_policy_iteration_matches_the_conic_path(chain, variant, tightness):
@@ -198,3 +199,5 @@ def test_what_is_not_an_mdp_is_refused(chain, data):
         check_options({"tol_feas": 1e-7})
     with pytest.raises(InputError, match="max_iter=0"):
         check_options({"max_iter": 0})
+    with pytest.raises(InputError, match="gap_rtol='tight'"):
+        check_options({"gap_rtol": "tight"})

@@ -83,3 +83,19 @@ def test_committed_planner_table_counts_every_start_and_keeps_the_curvature_boun
     limited = t[t["curvature_bound"].notna()]
     assert len(limited) > 0
     assert (limited["max_curvature"] <= limited["curvature_bound"] * (1 + 1e-3)).all()
+
+
+def test_committed_scale_tables_solve_the_program_to_its_optimum():
+    """The sweep's claims on the committed artefacts: every case was solved (optimal), the
+    policy-iteration solution's duality gap is below 1e-7 of its objective, and where
+    Clarabel solved the same program its objective agrees to 1e-5 (both solvers'
+    tolerances); the closed loop never beats fast marching by more than the scoring grid's
+    error (a path cheaper than the optimum would be a scoring bug)."""
+    for name in ("table_scale.csv", "table_scale_large.csv"):
+        t = pd.read_csv(render_readme.FIGURES / name)
+        assert (t["solver_gap"].abs() <= 1e-7 * t["objective"]).all(), t[["side", "solver_gap"]]
+        ref = t[t["objective_vs_reference"].notna()]
+        assert (ref["objective_vs_reference"].abs() <= 1e-5).all(), ref
+        assert (t["cost_ratio_fmm"] >= 0.99).all()
+    small = pd.read_csv(render_readme.FIGURES / "table_scale.csv")
+    assert small["objective_vs_reference"].notna().sum() >= 4  # the reference ran

@@ -23,6 +23,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from pfnav.experiments.scale import loglog_slope  # the slope fig_scale draws
@@ -505,6 +506,63 @@ def scale(figures: Path) -> str:
         "closed loop's ∫ b ds over fast marching",
     ]
     return head + md_table(header, rows) + scale_summary(t)
+
+
+@table("scale_large")
+def scale_large(figures: Path) -> str:
+    t = read_csv(figures, "table_scale_large.csv")
+    lines = []
+    for name, rows in t.groupby("map", sort=False):
+        rows = rows.sort_values("n_rbf")
+        big = rows[rows.n_rbf >= 10_000]
+        for r in big[big.n_rbf > 10_000].itertuples():
+            lines.append(
+                f"`{name}`, {r.n_rbf:.0f} centres: {r.seconds_total:.0f} s end to end "
+                f"({r.cpu_seconds_total:.0f} CPU s; smallest gamma {r.seconds_min_gamma:.0f} s, "
+                f"solve {r.seconds_solve:.0f} s, simulate {r.seconds_simulate:.0f} s), peak "
+                f"{r.peak_rss_mb:.0f} MB; the closed loop's ∫ b ds "
+                f"{fmt(r.cost_ratio_fmm, '.3f')} x fast marching, relaxation ratio "
+                f"{fmt(r.relaxation_ratio, '.2f')}, duality gap {r.solver_gap:.1e}"
+            )
+        if len(big) >= 2:
+            lines.append(
+                f"`{name}`: CPU seconds grow as "
+                f"P^{loglog_slope(big.n_rbf, big.cpu_seconds_total):.2f} from "
+                f"{big.n_rbf.iloc[0]:.0f} to {big.n_rbf.iloc[-1]:.0f} centres (fitted over "
+                f"{len(big)} sides)"
+            )
+    head = "The large sweep (workflow run, `figures/table_scale_large.csv`):\n"
+    return head + "\n" + "\n".join(f"- {line}" for line in lines) + "\n"
+
+
+@table("solver_reference")
+def solver_reference(figures: Path) -> str:
+    t = read_csv(figures, "table_scale.csv")
+    t = t[np.isfinite(t.objective_vs_reference)]
+    rows = [
+        [
+            f"{r.map}",
+            f"{r.n_rbf:.0f}",
+            f"{r.seconds_min_gamma + r.seconds_solve:.1f}",
+            f"{r.reference_seconds:.1f}",
+            f"{r.objective_vs_reference:+.1e}",
+            f"{r.solver_gap / r.objective:.1e}",
+        ]
+        for r in t.itertuples()
+    ]
+    head = (
+        "Policy iteration against Clarabel on the same programs (workflow run, "
+        "`figures/table_scale.csv`, columns `reference_*`):\n\n"
+    )
+    header = [
+        "map",
+        "centres P",
+        "policy iteration s (smallest gamma + solve)",
+        "Clarabel s (smallest gamma + solve)",
+        "objective: policy iteration over Clarabel - 1",
+        "duality gap / objective",
+    ]
+    return head + md_table(header, rows)
 
 
 def scale_summary(t: pd.DataFrame) -> str:
