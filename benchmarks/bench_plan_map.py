@@ -3,16 +3,19 @@
 Usage::
 
     python benchmarks/bench_plan_map.py [--sizes 500 1000 2000 4000] [--rbf auto]
+        [--baselines fast_marching grid_optimum none]
     python benchmarks/bench_plan_map.py --fit [--fit-rbf 10 15 20 25 30 40]
 
 Sizes: for each n, an n x n elevation map (:func:`hill_elevation`: 12 seeded Gaussian hills
 and pits and a faint ripple over [0, 10]^2 km-free units) is written to a temporary
 ``.npy`` and planned from (1, 1) to (9, 9) with ``python -m pfnav.cli plan --kind
-elevation`` in a fresh process (so that each size's memory is its own). The table has, per
+elevation`` in a fresh process (so that each size's memory is its own), once per
+``--baselines`` name (``pfnav plan --baseline``; default: the planner's default). The table has, per
 stage of the plan's ``summary.json`` (``stages``), wall seconds, CPU seconds and the
 process's peak resident memory, and the run's total wall seconds (the subprocess, Python
 start-up and imports included) and peak (``peak_rss_mb``: the planner's process plus the
-grid-optimum search's own process when it ran beside the learning).
+baseline search's own process when it ran beside the learning), and the baseline's
+``∫ b ds`` beside pfnav's.
 
 ``--fit``: the cost model of ``--rbf auto`` (:data:`pfnav.planning.COST_MODELS`). For each
 (vehicle, backend) of :data:`FIT_CASES` and each resolution, :func:`pfnav.planning.plan_to_goal`
@@ -91,23 +94,29 @@ def hill_elevation(n: int, seed: int = 0) -> np.ndarray:
     return e
 
 
-def run_size(n: int, rbf: str, workdir: Path) -> dict:
+def run_size(n: int, rbf: str, workdir: Path, baseline: str | None = None) -> dict:
     """Plan on the n x n map in a fresh ``python -m pfnav.cli`` process; its summary."""
     path = workdir / f"elevation_{n}.npy"
     np.save(path, hill_elevation(n), allow_pickle=False)  # orientation ij
-    out = workdir / f"plan_{n}"
+    out = workdir / f"plan_{n}_{baseline or 'default'}"
     argv = [sys.executable, "-m", "pfnav.cli", "plan", "--terrain", str(path)]
     argv += ["--kind", "elevation", "--orientation", "ij", "--extent", *map(str, EXTENT)]
     argv += ["--start", *map(str, START), "--goal", *map(str, GOAL), "--rbf", rbf]
-    argv += ["--out", str(out), "--quiet"]
-    t0 = time.perf_counter()
+    argv += ["--out", str(out), "--quiet"] + (["--baseline", baseline] if baseline else [])
+    t0, cpu0 = time.perf_counter(), cpu_of_children()
     res = subprocess.run(argv, capture_output=True, text=True, check=False)
     wall = time.perf_counter() - t0
     path.unlink()
     if res.returncode not in (0, 1):
         raise SystemExit(f"pfnav plan failed on {n} x {n}: {res.stderr.strip()}")
     summary = json.loads((out / "summary.json").read_text())
-    return {"n": n, "wall": wall, **summary}
+    return {"n": n, "wall": wall, "cpu": cpu_of_children() - cpu0, **summary}
+
+
+def cpu_of_children() -> float:
+    """CPU seconds (user + system) of this process's finished children."""
+    t = os.times()
+    return t.children_user + t.children_system
 
 
 def print_sizes(rows: list[dict]) -> None:
@@ -117,6 +126,7 @@ def print_sizes(rows: list[dict]) -> None:
     print(f"load average {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f}")
     print("per stage: wall s / CPU s / process peak MB")
     head = f"{'stage':<22}" + "".join(f"{str(r['n']) + '^2':>22}" for r in rows)
+    head += "\n" + f"{'baseline':<22}" + "".join(f"{r['baseline']['name']:>22}" for r in rows)
     print(head)
     for name in names:
         cells = []
@@ -130,10 +140,17 @@ def print_sizes(rows: list[dict]) -> None:
         print(f"{name:<22}" + "".join(f"{c:>22}" for c in cells))
     print(f"{'RBFs':<22}" + "".join(f"{'x'.join(map(str, r['basis_shape'])):>22}" for r in rows))
     print(f"{'total wall s':<22}" + "".join(f"{r['wall']:>22.1f}" for r in rows))
+    print(f"{'total CPU s (all procs)':<22}" + "".join(f"{r['cpu']:>22.1f}" for r in rows))
     cpu = [sum(st["cpu_seconds"] for st in r["stages"].values()) for r in rows]
     print(f"{'sum of stage CPU s':<22}" + "".join(f"{c:>22.1f}" for c in cpu))
     print(f"{'peak MB':<22}" + "".join(f"{r['peak_rss_mb']:>22.0f}" for r in rows))
     print(f"{'reached':<22}" + "".join(f"{str(r['reached']):>22}" for r in rows))
+    print(f"{'pfnav int b ds':<22}" + "".join(f"{r['traversability']:>22.4f}" for r in rows))
+    base = [r["baseline"].get("traversability") for r in rows]
+    print(
+        f"{'baseline int b ds':<22}"
+        + "".join(f"{'-' if b is None else f'{b:.4f}':>22}" for b in base)
+    )
 
 
 def fit(rbfs_point, n: int = 200) -> None:
@@ -166,6 +183,9 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", nargs="+", type=int, default=[500, 1000, 2000, 4000])
     ap.add_argument("--rbf", default="auto")
+    ap.add_argument(
+        "--baselines", nargs="+", default=[None], help="pfnav plan --baseline names to run"
+    )
     ap.add_argument("--fit", action="store_true", help="fit the cost model of --rbf auto")
     ap.add_argument("--fit-rbf", nargs="+", type=int, default=None)
     args = ap.parse_args(argv)
@@ -175,8 +195,14 @@ def main(argv=None) -> None:
     with tempfile.TemporaryDirectory(prefix="bench_plan_map.") as tmp:
         rows = []
         for n in args.sizes:
-            rows.append(run_size(n, args.rbf, Path(tmp)))
-            print(f"{n} x {n}: {rows[-1]['wall']:.1f} s wall", file=sys.stderr, flush=True)
+            for baseline in args.baselines:
+                rows.append(run_size(n, args.rbf, Path(tmp), baseline))
+                print(
+                    f"{n} x {n}, baseline {rows[-1]['baseline']['name']}: "
+                    f"{rows[-1]['wall']:.1f} s wall, {rows[-1]['cpu']:.1f} s CPU",
+                    file=sys.stderr,
+                    flush=True,
+                )
         print_sizes(rows)
 
 

@@ -35,11 +35,11 @@ from pfnav.errors import InfeasibleProblemError, InputError
 from pfnav.feedback import DensityFeedback
 from pfnav.operators import TransferOperatorEstimator
 from pfnav.planning import (
+    PlanContext,
     PlanningFrame,
     TerrainPlan,
     check_inside_extent,
     check_point,
-    closed_loop_plan,
     log_stderr,
 )
 from pfnav.program import (
@@ -270,25 +270,19 @@ def plan_authors_variant(
         t_max=settings.t_max,
     )
     seconds["simulate"] = time.perf_counter() - t0
-    frame = PlanningFrame(np.zeros(2), 1.0, 1.0)
-    plan = closed_loop_plan(
-        "authors",
-        res,
-        fb,
-        frame,
-        values,
-        extent,
-        sol,
-        basis,
-        seconds,
-        t_all,
-        gamma=None,
-        min_gamma=None,
-        goal_r=goal_radius,
-        start_r=0.5 * settings.h_box,
+    context = PlanContext(
+        planner="authors",
+        values=values,
+        extent=extent,
+        frame=PlanningFrame(np.zeros(2), 1.0, 1.0),  # the authors plan in the map's units
+        basis=basis,
+        goal_radius=goal_radius,
+        start_radius=0.5 * settings.h_box,
         n_samples=settings.n_samples,
-        form="coefficient",
+        feedback_form="coefficient",
     )
+    seconds["total"] = time.perf_counter() - t_all
+    plan = context.plan(res, fb, sol, seconds, gamma=None, min_gamma=None)
     say(
         f"authors' variant closed loop: {'reached' if plan.reached else 'did not reach'}, "
         f"int b ds {plan.traversability:.4g}, time {plan.time:.4g} s"

@@ -8,7 +8,8 @@ the start point (:func:`pfnav.planning.plan_to_goal`) and writes
 ``DIR/path.csv``      t, x1, x2, u1, u2 (seconds, file units, file units per second); for
                       the car t, x1, x2, heading_deg, u1 (speed), u2 (yaw rate, rad/s)
 ``DIR/summary.json``  reached, collided, traversability (∫ b ds), length, time, seconds,
-                      solver_status, gamma, ... and the grid optimum for comparison
+                      solver_status, gamma, ... and the baseline for comparison
+                      (``--baseline``: its name, seconds, ∫ b ds, length)
 ``DIR/plan.png``      the map with the path
 ``DIR/path.geojson``  the path as a LineString in the input's CRS, with properties
                       reached, ∫ b ds, length, time, vehicle (only when the map has a CRS)
@@ -359,7 +360,7 @@ def run_plan(args, log) -> int:
         + ("b from elevation, slope and roughness" if grid.kind == "elevation" else "b as read")
         + f" ({stage_text(profile.records[-1])})"
     )
-    plan, grid_path = plan_to_goal(
+    plan, base_path = plan_to_goal(
         values,
         grid.extent,
         start,
@@ -373,7 +374,6 @@ def run_plan(args, log) -> int:
         log=log,
         profile=profile,
     )
-    from pfnav.path_metrics import line_integral, path_length
     from pfnav.terrain import GridTraversability
 
     b_map = GridTraversability(values, grid.extent)
@@ -402,19 +402,46 @@ def run_plan(args, log) -> int:
         "goal_heading": goal_heading,
         "obstacles": [[*o.centre.tolist(), o.radius] for o in obstacles],
         "speed": settings.speed,
-        "grid_optimum": {
-            "traversability": line_integral(grid_path.path, b_map),
-            "length": path_length(grid_path.path),
-        },
+        "baseline": baseline_record(settings.baseline, base_path, plan, b_map),
     }
     log(f"writing {out}/path.csv, summary.json, plan.png")
-    _write_outputs(out, earlier, plan, summary, values, grid, obstacles, grid_path, profile, log)
+    _write_outputs(out, earlier, plan, summary, values, grid, obstacles, base_path, profile, log)
     log(
         f"done: {'reached' if plan.reached else 'did NOT reach'} the goal; int b ds "
         f"{plan.traversability:.4g}, length {plan.length:.4g}, time {plan.time:.4g} s, "
         f"{summary['seconds']:.1f} s in all"
     )
     return 0 if plan.reached else 1
+
+
+def baseline_record(name: str, path, plan, b_map) -> dict:
+    """summary.json's ``baseline``: which reference planner ran (``--baseline``), its
+    seconds (stage ``baseline`` or ``baseline_process`` of ``plan.stages``) and, unless it is
+    ``none``, its path's ``∫ b ds`` and length on the full map, ``reached``, the planner's
+    own ``objective`` and pfnav's ``∫ b ds`` relative to it (``excess``)."""
+    from pfnav.path_metrics import line_integral, path_length
+    from pfnav.planning import BASELINE_PROCESS_STAGE, BASELINES
+
+    stage = plan.stages.get(BASELINE_PROCESS_STAGE) or plan.stages.get("baseline") or {}
+    record = {
+        "name": name,
+        "label": BASELINES[name].label,
+        "seconds": stage.get("seconds"),
+        "cpu_seconds": stage.get("cpu_seconds"),
+        "separate_process": BASELINE_PROCESS_STAGE in plan.stages,
+    }
+    if path is None:
+        return record
+    cost = line_integral(path.path, b_map)
+    return {
+        **record,
+        "traversability": cost,
+        "length": path_length(path.path),
+        "reached": bool(path.reached),
+        "objective": float(path.objective),
+        "message": path.message,
+        "excess": plan.traversability / cost - 1 if cost > 0 else None,
+    }
 
 
 def _write_outputs(
@@ -425,7 +452,7 @@ def _write_outputs(
     values,
     grid,
     obstacles,
-    grid_path,
+    base_path,
     profile=None,
     log=None,
 ):
@@ -457,12 +484,12 @@ def _write_outputs(
                     ]
                 )
         if profile is None:
-            _plot(tmp / "plan.png", plan, summary, values, grid, obstacles, grid_path)
+            _plot(tmp / "plan.png", plan, summary, values, grid, obstacles, base_path)
         else:
             from pfnav.planning import stage_text
 
             with profile.stage("plot"):
-                _plot(tmp / "plan.png", plan, summary, values, grid, obstacles, grid_path)
+                _plot(tmp / "plan.png", plan, summary, values, grid, obstacles, base_path)
             if log is not None:
                 log(f"plot: plan.png ({stage_text(profile.records[-1])})")
         if grid.georef is not None:
@@ -520,14 +547,16 @@ def display_grid(values, max_cells: int, reduce) -> np.ndarray:
 
 def peak_rss(profile) -> float:
     """The run's peak memory, MB: the process's largest peak, plus the peak of the
-    grid-optimum search when it ran in its own process beside the learning
-    (stage ``grid_optimum_process``, :class:`pfnav.planning.BaselineSearch`)."""
-    own = [r.peak_rss_mb for r in profile.records if r.name != "grid_optimum_process"]
-    child = [r.peak_rss_mb for r in profile.records if r.name == "grid_optimum_process"]
+    baseline search when it ran in its own process beside the learning
+    (stage ``baseline_process``, :class:`pfnav.planning.BaselineSearch`)."""
+    from pfnav.planning import BASELINE_PROCESS_STAGE
+
+    own = [r.peak_rss_mb for r in profile.records if r.name != BASELINE_PROCESS_STAGE]
+    child = [r.peak_rss_mb for r in profile.records if r.name == BASELINE_PROCESS_STAGE]
     return float(max(own, default=0.0) + sum(child))
 
 
-def _plot(path, plan, summary, values, grid, obstacles, grid_path) -> None:
+def _plot(path, plan, summary, values, grid, obstacles, base_path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -567,12 +596,14 @@ def _plot(path, plan, summary, values, grid, obstacles, grid_path) -> None:
                 o.centre, o.radius, color="0.25", alpha=0.85, label="obstacle" if i == 0 else None
             )
         )
-    ax.plot(
-        *grid_path.path.T,
-        "k--",
-        lw=1.2,
-        label=f"grid optimum: ∫b ds {summary['grid_optimum']['traversability']:.3g}",
-    )
+    if base_path is not None:
+        base = summary["baseline"]
+        ax.plot(
+            *base_path.path.T,
+            "k--",
+            lw=1.2,
+            label=f"{base['label']}: ∫b ds {base['traversability']:.3g}",
+        )
     ax.plot(
         *plan.path.T,
         color="tab:blue",

@@ -545,14 +545,16 @@ def fast_marching(
     t0 = time.perf_counter()
     vmax = float(prob.values.max())
     floor = b_floor * vmax if vmax > 0 else 1.0  # b = 0 everywhere: any speed-1 field will do
-    speed = 1.0 / np.maximum(prob.values, floor)
+    # C order: scikit-fmm reads a Fortran-ordered array as its transpose (a block mean
+    # of terrain.cell_averages is one)
+    speed = np.ascontiguousarray(1.0 / np.maximum(prob.values, floor))
     # broadcast (n1, 1) against (1, n2): no meshgrid of the whole map
     phi = (
         np.hypot(prob.axes[0][:, None] - prob.goal[0], prob.axes[1][None, :] - prob.goal[1])
         - prob.goal_radius
     )
     if np.any(prob.blocked):
-        phi = np.ma.MaskedArray(phi, mask=prob.blocked)
+        phi = np.ma.MaskedArray(phi, mask=np.ascontiguousarray(prob.blocked))
     travel = skfmm.travel_time(phi, speed, dx=list(prob.spacing), order=order)
     del speed
     travel_masked = np.ma.getmaskarray(travel)
@@ -592,6 +594,175 @@ def fast_marching(
         bilinear_at(prob.axes, t_fill, prob.start),
         len(points) - 1,
         message,
+    )
+
+
+#: :func:`pooled_fast_marching`: cells a side of the grid fast marching runs on by default
+POOLED_MAX_SIDE = 1000
+
+
+def free_path_exists(blocked, extent, start, goal, goal_radius: float) -> bool:
+    """Whether a free 8-connected path of cells joins the start's cell to a free cell of
+    the goal disc (the goal's own cell when the disc holds no centre); one
+    connected-component labelling. ``blocked`` is a bool array ``(n1, n2)`` over ``extent``.
+    """
+    blocked = np.asarray(blocked, dtype=bool)
+    axes = grid_axes(blocked.shape, extent)
+    s_cell = _nearest_cell(np.asarray(start, dtype=float), axes)
+    goal = np.asarray(goal, dtype=float)
+    g_cells = disc_cells(axes, goal, float(goal_radius))
+    if g_cells.shape[0] == 0:
+        g_cells = np.array([_nearest_cell(goal, axes)], dtype=np.intp)
+    if blocked[s_cell]:
+        return False
+    if not blocked.any():
+        return True
+    labels, _ = label(~blocked, structure=np.ones((3, 3), dtype=bool))
+    return bool(np.any(labels[g_cells[:, 0], g_cells[:, 1]] == labels[s_cell]))
+
+
+def fast_marching_shape(shape, extent, goal_radius: float, max_side: int) -> tuple[int, int]:
+    """The grid fast marching needs on a map of ``shape`` cells: the map's own, or a finer one
+    whose spacing is at most ``goal_radius`` (the goal disc resolved), of at most
+    ``max(max_side, max(shape))`` cells a side; otherwise :class:`InputError`."""
+    widths = (extent[1] - extent[0], extent[3] - extent[2])
+    r = float(goal_radius)
+
+    def cells(n: int, w: float):
+        if not r > 0:
+            return math.inf
+        m = math.ceil(w / r) + 1
+        return max(int(n), m + 1 if w / (m - 1) > r else m)  # the rounding of w / r
+
+    fine = tuple(cells(n, w) for n, w in zip(shape, widths, strict=True))
+    most = max(int(max_side), *map(int, shape))
+    if max(fine) > most:
+        raise InputError(
+            f"goal radius {r:g} for fast marching on a map {widths[0]:g} x {widths[1]:g} wide; "
+            f"expected at least {max(widths) / (most - 1):g} (a spacing of {most} cells a side), "
+            "or the grid-optimum baseline"
+        )
+    return fine
+
+
+def pooled_fast_marching(
+    values,
+    extent,
+    start,
+    goal,
+    goal_radius: float,
+    *,
+    blocked=None,
+    max_side: int = POOLED_MAX_SIDE,
+    **options,
+) -> PlannedPath:
+    """:func:`fast_marching` on the map pooled to at most ``max_side`` cells a side.
+
+    The pooled grid spans the same extent with ``m = ceil((n - 1) / k) + 1`` cells along an
+    axis of ``n`` cells (pooling factor ``k``); its values are the means of the map's cells
+    in each pooled cell and a pooled cell is blocked if any of its cells is
+    (:func:`pfnav.terrain.cell_averages`), so narrow free gaps may close: ``k`` is halved
+    until the pooled free cells join the start to the goal disc (down to ``k = 1``, the map
+    itself), and it is at most what keeps the pooled spacing within ``goal_radius``
+    (fast marching needs the disc resolved); a disc smaller than a cell of the map has the
+    bilinear map sampled finer (:func:`fast_marching_shape`, blocked cells by nearest). Why: the fast-marching cost of a 4000 x 4000
+    map is about 18 CPU s (scikit-fmm), a 1000 x 1000 pooled grid's about 1 s, and the
+    continuous optimum of a smooth map changes by far less than the 8-connected grid
+    optimum's own excess over it (README, big maps).
+
+    Parameters
+    ----------
+    values, extent, start, goal, goal_radius, blocked
+        As in :func:`fast_marching`.
+    max_side : int
+        Most cells a side of the pooled grid (``>= 2``).
+    **options
+        Passed to :func:`fast_marching` (``b_floor``, ``step``, ``order``, ``max_steps``).
+
+    Returns
+    -------
+    PlannedPath
+        ``planner`` is ``"fast_marching"``; the path is on the pooled grid's map (score it
+        on the full map, :func:`pfnav.path_metrics.line_integral`); ``objective`` is the
+        travel time at the start on the pooled map; ``message`` names the pooled grid.
+    """
+    from pfnav.terrain import cell_averages
+
+    prob = _prepare(values, extent, start, goal, goal_radius, blocked)
+    if int(max_side) != max_side or int(max_side) < 2:
+        raise InputError(f"max_side {max_side!r}; expected an integer >= 2 (cells a side)")
+    t0 = time.perf_counter()
+    shape = prob.values.shape
+    widths = (prob.extent[1] - prob.extent[0], prob.extent[3] - prob.extent[2])
+    k = max(1, math.ceil((max(shape) - 1) / (int(max_side) - 1)))
+
+    def pooled_shape(k):
+        return tuple(max(2, math.ceil((n - 1) / k) + 1) for n in shape)
+
+    def pooled_spacing(k):
+        return max(w / (m - 1) for w, m in zip(widths, pooled_shape(k), strict=True))
+
+    while k > 1 and pooled_spacing(k) > prob.goal_radius:
+        k -= 1
+    while k > 1:
+        axes = grid_axes(pooled_shape(k), prob.extent)
+        coarse_blocked = (
+            cell_averages(prob.blocked.astype(float), prob.extent, axes) > 0
+            if prob.blocked.any()
+            else np.zeros(pooled_shape(k), dtype=bool)
+        )
+        if free_path_exists(coarse_blocked, prob.extent, prob.start, prob.goal, prob.goal_radius):
+            break
+        k //= 2
+    fine = fast_marching_shape(shape, prob.extent, prob.goal_radius, int(max_side))
+    if k == 1 and fine != shape:
+        # a goal disc smaller than a cell: the bilinear map sampled finer, the blocked cells
+        # by their nearest cell (the mask's topology unchanged)
+        axes = grid_axes(fine, prob.extent)
+        near = [
+            np.rint((axes[i] - prob.axes[i][0]) / prob.spacing[i]).astype(np.intp) for i in range(2)
+        ]
+        path = fast_marching(
+            cell_averages(prob.values, prob.extent, axes),
+            prob.extent,
+            prob.start,
+            prob.goal,
+            prob.goal_radius,
+            blocked=prob.blocked[np.ix_(near[0], near[1])],
+            **options,
+        )
+        grid_text = f"{fine[0]} x {fine[1]} cells (the map sampled finer than its cells)"
+    elif k == 1:
+        path = fast_marching(
+            prob.values,
+            prob.extent,
+            prob.start,
+            prob.goal,
+            prob.goal_radius,
+            blocked=prob.blocked,
+            **options,
+        )
+        grid_text = f"the map's {shape[0]} x {shape[1]} cells"
+    else:
+        coarse = cell_averages(prob.values, prob.extent, axes)
+        path = fast_marching(
+            coarse,
+            prob.extent,
+            prob.start,
+            prob.goal,
+            prob.goal_radius,
+            blocked=coarse_blocked,
+            **options,
+        )
+        grid_text = f"{coarse.shape[0]} x {coarse.shape[1]} cells (pooled {k} x {k})"
+    return PlannedPath(
+        "fast_marching",
+        path.path,
+        path.reached,
+        time.perf_counter() - t0,
+        path.objective,
+        path.n_expanded,
+        f"{path.message} on {grid_text}",
     )
 
 

@@ -45,10 +45,14 @@ used as given.
 Maps of any size. The program sees the map only at its quadrature nodes
 (``map_quadrature``: the bilinear sample, or the mean of the map's cells in each
 quadrature cell, :func:`pfnav.terrain.cell_averages`); obstacle cells are found on the
-discs' bounding boxes; reachability is one connected-component labelling; the grid-optimum
-baseline searches the full grid with scikit-image and, on maps of at least
-``baseline_process_cells`` cells, in its own process beside the learning
-(:class:`BaselineSearch`). Every stage is measured (:class:`pfnav.profiling.StageProfile`:
+discs' bounding boxes; reachability is one connected-component labelling.
+
+Baselines (``settings.baseline``, :data:`BASELINES`). Beside the plan a reference path:
+``"fast_marching"`` (the default: the continuous optimum of ``∫ b ds`` on the map pooled
+to ``baseline_cells`` a side, about 1 CPU s at 4000 x 4000), ``"grid_optimum"`` (the
+exact optimum over 8-connected paths of the full grid, scikit-image, 17-27 CPU s at
+4000 x 4000) or ``"none"``; on maps of at least ``baseline_process_cells`` cells it runs
+in its own process beside the learning (:class:`BaselineSearch`). Every stage is measured (:class:`pfnav.profiling.StageProfile`:
 wall and CPU seconds, peak memory) and logged on one progress line; ``plan.stages`` holds
 them.
 
@@ -75,7 +79,15 @@ from pfnav.dynamics import SingleIntegrator, generate_snapshots
 from pfnav.errors import InfeasibleProblemError, InputError
 from pfnav.feedback import DensityFeedback
 from pfnav.path_metrics import line_integral, path_length
-from pfnav.planners import bottleneck_clearance, check_reachable, grid_optimum
+from pfnav.planners import (
+    POOLED_MAX_SIDE,
+    PlannedPath,
+    bottleneck_clearance,
+    check_reachable,
+    fast_marching_shape,
+    grid_optimum,
+    pooled_fast_marching,
+)
 from pfnav.profiling import StageProfile, StageRecord, stage
 from pfnav.program import (
     NavigationProblem,
@@ -147,6 +159,102 @@ def parse_budget(text):
     if not (np.isfinite(value) and value > 0):
         raise InputError(f"--budget {text!r}; expected a positive number of seconds")
     return value
+
+
+def parse_baseline_cells(text):
+    """An integer >= 2 (the ``--baseline-cells`` option)."""
+    try:
+        value = int(str(text))
+    except (TypeError, ValueError):
+        raise InputError(
+            f"--baseline-cells {text!r}; expected an integer >= 2 (cells a side)"
+        ) from None
+    if value < 2:
+        raise InputError(f"--baseline-cells {text!r}; expected an integer >= 2 (cells a side)")
+    return value
+
+
+# -- baselines --------------------------------------------------------------------------------
+class PlanBaseline:
+    """A reference planner that ``pfnav plan`` runs beside its plan (:data:`BASELINES`).
+
+    ``name`` is its ``--baseline`` value, ``label`` its name in messages and plots;
+    ``costly``: worth a process of its own beside the learning on a large map.
+    :meth:`check` refuses a task it cannot do (:class:`InputError`) before any learning;
+    :meth:`search` returns its :class:`pfnav.planners.PlannedPath` (or None: no path).
+    """
+
+    name = ""
+    label = ""
+    costly = True
+
+    def __init__(self, settings):
+        self.s = settings
+
+    def check(self, shape, extent, goal_radius: float) -> None:
+        """Nothing to check by default."""
+
+    def search(self, values, extent, start, goal, goal_radius, blocked) -> PlannedPath | None:
+        raise NotImplementedError
+
+
+class GridOptimumBaseline(PlanBaseline):
+    """The exact minimum of ``∫ b ds`` over 8-connected paths of the map's cells
+    (:func:`pfnav.planners.grid_optimum`, scikit-image ``MCP_Geometric``): about 17-27 CPU s
+    and 1.3 GB at 4000 x 4000."""
+
+    name = "grid_optimum"
+    label = "grid optimum"
+
+    def search(self, values, extent, start, goal, goal_radius, blocked) -> PlannedPath:
+        return grid_optimum(values, extent, start, goal, goal_radius, blocked=blocked)
+
+
+class FastMarchingBaseline(PlanBaseline):
+    """The continuous optimum of ``∫ b ds`` by fast marching on the map pooled to at most
+    ``settings.baseline_cells`` cells a side (:func:`pfnav.planners.pooled_fast_marching`):
+    about 1 CPU s at 4000 x 4000 (1000 cells a side), and a lower cost than the grid
+    optimum's, which the 8 grid directions lengthen."""
+
+    name = "fast_marching"
+    label = "fast marching"
+
+    def check(self, shape, extent, goal_radius: float) -> None:
+        """Fast marching needs the goal disc resolved (:func:`fast_marching_shape`)."""
+        fast_marching_shape(shape, extent, goal_radius, int(self.s.baseline_cells))
+
+    def search(self, values, extent, start, goal, goal_radius, blocked) -> PlannedPath:
+        return pooled_fast_marching(
+            values,
+            extent,
+            start,
+            goal,
+            goal_radius,
+            blocked=blocked,
+            max_side=int(self.s.baseline_cells),
+        )
+
+
+class NoBaseline(PlanBaseline):
+    """No reference path (``--baseline none``): the plan alone."""
+
+    name = "none"
+    label = "none"
+    costly = False
+
+    def search(self, values, extent, start, goal, goal_radius, blocked) -> None:
+        return None
+
+
+#: ``--baseline`` name -> the reference planner ``pfnav plan`` runs beside its plan
+BASELINES = {b.name: b for b in (FastMarchingBaseline, GridOptimumBaseline, NoBaseline)}
+
+
+def parse_baseline(text):
+    """A name of :data:`BASELINES` (the ``--baseline`` option)."""
+    if text not in BASELINES:
+        raise InputError(f"--baseline {text!r}; expected one of {sorted(BASELINES)}")
+    return text
 
 
 # -- settings ---------------------------------------------------------------------------------
@@ -291,10 +399,28 @@ class PlanSettings:
         "how the program sees the map on its quadrature cells: 'sample' (the bilinear map at "
         "each node) or 'average' (the mean of the map's cells in each quadrature cell)",
     )
+    baseline: str = setting(
+        "fast_marching",
+        "the reference path beside the plan (summary.json 'baseline'): 'fast_marching' (the "
+        "continuous optimum of ∫ b ds on the map pooled to --baseline-cells a side, about 1 s "
+        "at 4000 x 4000), 'grid_optimum' (the exact optimum over 8-connected paths of the "
+        "map's cells, about 20 s at 4000 x 4000) or 'none'",
+        "--baseline",
+        metavar="NAME",
+        parse=parse_baseline,
+    )
+    baseline_cells: int = setting(
+        POOLED_MAX_SIDE,
+        "--baseline fast_marching: most cells a side of the grid it runs on (the map's cell "
+        "means; finer where a narrow gap or a small goal disc needs it)",
+        "--baseline-cells",
+        metavar="N",
+        parse=parse_baseline_cells,
+    )
     baseline_process_cells: int = setting(
         1_000_000,
-        "the grid-optimum baseline runs in a separate process, beside the learning (the "
-        "second core), on maps of at least this many cells (0: always, -1: never)",
+        "the baseline search runs in a separate process, beside the learning (the second "
+        "core), on maps of at least this many cells (0: always, -1: never)",
     )
 
     @classmethod
@@ -331,6 +457,8 @@ class PlanSettings:
                 raise InputError(f"{name.replace('_', ' ')} {val!r}; expected a positive number")
         if int(self.samples_per_rbf) < 1:
             raise InputError(f"samples per RBF {self.samples_per_rbf!r}; expected an integer >= 1")
+        parse_baseline(self.baseline)
+        parse_baseline_cells(self.baseline_cells)
 
 
 #: how the program sees the map (``PlanSettings.map_quadrature``)
@@ -973,8 +1101,9 @@ def plan_to_goal(
     Returns
     -------
     plan : TerrainPlan
-    grid_path : pfnav.planners.PlannedPath
-        The grid optimum of ``∫ b ds`` on the same cells (also the reachability check).
+    baseline_path : pfnav.planners.PlannedPath or None
+        The reference path of ``settings.baseline`` (:data:`BASELINES`; None for
+        ``"none"``): the fast-marching or the grid optimum of ``∫ b ds`` on the same map.
 
     Raises
     ------
@@ -1020,6 +1149,7 @@ def plan_to_goal(
     vehicle = VEHICLES[s.vehicle](s, frame)
     vehicle.check(start_heading, goal_heading)
     backend = operator_backend(s, vehicle)
+    reference: PlanBaseline = BASELINES[s.baseline](s)
     fext = frame.extent(extent)
     domain = vehicle.domain(fext)
     profile = StageProfile() if profile is None else profile
@@ -1068,8 +1198,9 @@ def plan_to_goal(
             f"least {(s.sink_margin_spacings + 0.75) * spacing / frame.scale:.3g} or a larger --rbf"
         )
 
-    # reachability on the grid graph: fast, before any learning; the baseline search (the
-    # grid optimum) runs beside the learning on a large map (a separate process)
+    # reachability on the grid graph: fast, before any learning; the baseline search runs
+    # beside the learning on a large map (a separate process)
+    reference.check(values.shape, extent, goal_r)
     with profile.stage("reachability"):
         check_reachable(values, extent, start, goal, goal_r, blocked=blocked)
     say(f"reachability: the goal is connected to the start ({timing('reachability')})")
@@ -1092,11 +1223,18 @@ def plan_to_goal(
         q_ext = (q_axes[0][0], q_axes[0][-1], q_axes[1][0], q_axes[1][-1])
         b_program = ZeroOnTarget(GridTraversability(coarse, q_ext), target, 0.0)
 
-    big = s.baseline_process_cells >= 0 and values.size >= s.baseline_process_cells
-    baseline = BaselineSearch(values, extent, start, goal, goal_r, blocked, background=big)
+    big = (
+        reference.costly
+        and s.baseline_process_cells >= 0
+        and values.size >= s.baseline_process_cells
+    )
+    baseline = BaselineSearch(
+        reference, values, extent, start, goal, goal_r, blocked, background=big
+    )
     if big:
         say(
-            f"grid optimum: searching {values.shape[0]} x {values.shape[1]} cells in a separate process"
+            f"baseline {reference.label}: searching {values.shape[0]} x {values.shape[1]} "
+            "cells in a separate process"
         )
     try:
         dyn = vehicle.dynamics()
@@ -1182,43 +1320,45 @@ def plan_to_goal(
             )
         timing("closed_loop")
         seconds["simulate"] = seconds["closed_loop"]
-        with profile.stage("baselines"):  # the wait (0 when it ran inline, before)
-            grid_path, record = baseline.result()
+        with profile.stage("baseline_wait"):  # 0 when it ran inline, before
+            base_path, record = baseline.result()
     finally:
         baseline.close()
     profile.records.append(record)
-    seconds["grid_optimum"] = record.seconds
+    seconds["baseline"] = record.seconds
     say(
-        f"grid optimum: graph cost {grid_path.objective:.4g} on {values.shape[0]} x "
-        f"{values.shape[1]} cells ({stage_text(record)}"
-        + (f"; waited {timing('baselines')})" if big else ")")
+        f"baseline {reference.label}: "
+        + ("none run" if base_path is None else describe_baseline(base_path))
+        + f" ({stage_text(record)}"
+        + (f"; waited {timing('baseline_wait')})" if big else ")")
     )
     runs = res.metrics
     ok = runs["reached"].to_numpy(bool) & ~runs["collided"].to_numpy(bool)
     # the plan's path: the fastest successful run (one run unless the heading is free)
     run = int(np.argmin(np.where(ok, runs["time"].to_numpy(float), np.inf))) if ok.any() else 0
-    plan = closed_loop_plan(
-        "pfnav",
-        res,
-        fb,
-        frame,
-        values,
-        extent,
-        sol,
-        basis,
-        seconds,
-        t_all,
-        gamma=None if gamma_frame is None else gamma_frame * tf,
-        min_gamma=None if g_min is None else g_min * tf,
-        goal_r=goal_r,
-        start_r=start_r,
+    context = PlanContext(
+        planner="pfnav",
+        values=values,
+        extent=extent,
+        frame=frame,
+        basis=basis,
+        goal_radius=goal_r,
+        start_radius=start_r,
         n_samples=n_samples,
-        form="ratio",
-        run=run,
+        feedback_form="ratio",
         control_scale=vehicle.control_scale(),
         vehicle=vehicle.name,
         operators=backend.method,
         turning_radius=s.turning_radius if s.vehicle == "dubins" else None,
+    )
+    plan = context.plan(
+        res,
+        fb,
+        sol,
+        {**seconds, "total": time.perf_counter() - t_all},
+        gamma=None if gamma_frame is None else gamma_frame * tf,
+        min_gamma=None if g_min is None else g_min * tf,
+        run=run,
     )
     plan = dataclasses.replace(plan, stages=profile.summary(), resolution=why)
     if len(runs) > 1:
@@ -1228,7 +1368,15 @@ def plan_to_goal(
         f"int b ds {plan.traversability:.4g}, length {plan.length:.4g}, time {plan.time:.4g} s "
         f"({stage_text(next(r for r in profile.records if r.name == 'closed_loop'))})"
     )
-    return plan, grid_path
+    return plan, base_path
+
+
+def describe_baseline(path: PlannedPath) -> str:
+    """``"objective 4.219, reached; <how it ended>"`` for a progress line."""
+    return (
+        f"objective {path.objective:.4g}, {'reached' if path.reached else 'NOT reached'}; "
+        f"{path.message}"
+    )
 
 
 def stage_text(record: StageRecord) -> str:
@@ -1238,15 +1386,17 @@ def stage_text(record: StageRecord) -> str:
     )
 
 
-def measured_grid_optimum(values, extent, start, goal, goal_radius, blocked):
-    """:func:`pfnav.planners.grid_optimum` and its :class:`StageRecord` (``"grid_optimum"``)."""
-    with stage("grid_optimum") as meter:
-        path = grid_optimum(values, extent, start, goal, goal_radius, blocked=blocked)
+def measured_baseline(reference, values, extent, start, goal, goal_radius, blocked):
+    """``reference.search(...)`` (a :data:`BASELINES` planner) and its :class:`StageRecord`
+    (``"baseline"``)."""
+    with stage("baseline") as meter:
+        path = reference.search(values, extent, start, goal, goal_radius, blocked)
     return path, meter.record
 
 
 class BaselineSearch:
-    """The grid-optimum baseline of a plan, inline or in a separate process.
+    """The baseline search of a plan (any planner of :data:`BASELINES`), inline or in a
+    separate process.
 
     ``background=False``: searched now, in this process. ``background=True``: searched in a
     forked child process (scikit-image's search holds the GIL, so a thread would not run
@@ -1257,11 +1407,13 @@ class BaselineSearch:
     Where ``fork`` is not available the search runs inline (same result, no overlap).
     """
 
-    def __init__(self, values, extent, start, goal, goal_radius, blocked, background: bool):
-        args = (values, extent, start, goal, goal_radius, blocked)
+    def __init__(
+        self, reference, values, extent, start, goal, goal_radius, blocked, background: bool
+    ):
+        args = (reference, values, extent, start, goal, goal_radius, blocked)
         self._proc = self._conn = self._value = None
         if not background or "fork" not in multiprocessing.get_all_start_methods():
-            self._value = measured_grid_optimum(*args)
+            self._value = measured_baseline(*args)
             return
         ctx = multiprocessing.get_context("fork")
         self._conn, child_end = ctx.Pipe(duplex=False)
@@ -1270,14 +1422,14 @@ class BaselineSearch:
         child_end.close()
 
     def result(self):
-        """``(PlannedPath, StageRecord)``; re-raises the search's :class:`InputError`."""
+        """``(PlannedPath or None, StageRecord)``; re-raises the search's :class:`InputError`."""
         if self._value is None:
             try:
                 kind, value = self._conn.recv()
             except EOFError:
                 code = self._proc.exitcode
                 raise InfeasibleProblemError(
-                    f"the grid-optimum search process ended without a result (exit code "
+                    f"the baseline search process ended without a result (exit code "
                     f"{code}); expected a path",
                     "baseline failed",
                 ) from None
@@ -1287,7 +1439,7 @@ class BaselineSearch:
             path, record = value
             # the child's memory is its own (peak_rss_mb is its high-water mark): a name of
             # its own, so that a run's peak adds it rather than taking the larger one
-            self._value = (path, dataclasses.replace(record, name="grid_optimum_process"))
+            self._value = (path, dataclasses.replace(record, name=BASELINE_PROCESS_STAGE))
         return self._value
 
     def close(self) -> None:
@@ -1298,9 +1450,13 @@ class BaselineSearch:
             self._conn.close()
 
 
+#: the stage of a baseline searched in its own process (its peak memory is that process's)
+BASELINE_PROCESS_STAGE = "baseline_process"
+
+
 def _baseline_child(conn, args) -> None:
     try:
-        conn.send(("ok", measured_grid_optimum(*args)))
+        conn.send(("ok", measured_baseline(*args)))
     except Exception as exc:  # re-raised in the parent by BaselineSearch.result
         conn.send(("error", exc))
     finally:
@@ -1334,83 +1490,97 @@ def local_nonnegative_fit(problem: NavigationProblem, basis, kw: dict, quad: int
     return m
 
 
-def closed_loop_plan(
-    planner,
-    res,
-    fb,
-    frame,
-    values,
-    extent,
-    sol,
-    basis,
-    seconds,
-    t_all,
-    *,
-    gamma,
-    min_gamma,
-    goal_r,
-    start_r,
-    n_samples,
-    form,
-    run: int = 0,
-    control_scale=None,
-    vehicle: str = "point",
-    operators: str = "ansdmd",
-    turning_radius: float | None = None,
-) -> TerrainPlan:
-    """The :class:`TerrainPlan` of closed-loop run ``run`` of ``res`` (frame -> file units).
+@dataclass(frozen=True)
+class PlanContext:
+    """What turns a closed-loop run into a :class:`TerrainPlan`: the map, the frame, the
+    basis and the task of one planner (``"pfnav"`` or ``"authors"``).
 
-    ``control_scale`` (2,) turns frame controls into file units (default: the speed).
+    Attributes
+    ----------
+    planner : str
+    values : ndarray (n1, n2)      the map every path is scored on (``∫ b ds``)
+    extent : tuple of 4 floats
+    frame : PlanningFrame
+    basis : GaussianRBFGrid        in frame coordinates
+    goal_radius, start_radius : float  file units
+    n_samples : int                snapshot samples
+    feedback_form : str            ``"ratio"`` or ``"coefficient"``
+    control_scale : ndarray (2,) or None
+        Frame controls -> file units (default: the frame's speed).
+    vehicle, operators : str
+    turning_radius : float or None  the car's, file units
     """
-    m = res.metrics.iloc[run]
-    k = int(np.count_nonzero(np.isfinite(res.states[run, :, 0])))
-    y = res.states[run, :k]
-    u = res.controls[run, :k].copy()
-    u[-1] = fb(y[-1:])[0]  # the control the law gives at the final point
-    path = frame.from_frame(y[:, :2])
-    headings = y[:, 2].copy() if y.shape[1] > 2 else None
-    scale = np.full(2, frame.speed) if control_scale is None else np.asarray(control_scale)
-    u = u * scale
-    kappa = None
-    if headings is not None:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            kap = np.where(u[:, 1] == 0, 0.0, np.abs(u[:, 1]) / np.abs(u[:, 0]))
-        kappa = float(np.max(kap)) if kap.size else 0.0
-    ok = res.metrics["reached"].to_numpy(bool) & ~res.metrics["collided"].to_numpy(bool)
-    b_map = GridTraversability(values, extent)
-    tf = frame.time_factor
-    seconds = {**seconds, "total": time.perf_counter() - t_all}
-    return TerrainPlan(
-        planner=planner,
-        t=res.t[:k] * tf,
-        path=path,
-        controls=u,
-        reached=bool(m["reached"]),
-        collided=bool(m["collided"]),
-        left_domain=bool(m["left_domain"]),
-        time=float(m["time"]) * tf,
-        length=path_length(path) if k > 1 else 0.0,
-        traversability=line_integral(path, b_map) if k > 1 else 0.0,
-        traversability_dt=float(m["int_b_dt"]) * tf,
-        # d2 v predicts E[int b dt] only for pfnav's unit-mass h0 (the authors' h is not)
-        predicted_traversability=float(sol.traversability) * tf if planner == "pfnav" else None,
-        gamma=gamma,
-        min_gamma=min_gamma,
-        solver_status=sol.status,
-        goal_radius=float(goal_r),
-        start_radius=float(start_r),
-        basis_shape=tuple(basis.shape),
-        n_samples=int(n_samples),
-        seconds=seconds,
-        solution=sol,
-        basis=basis,
-        frame=frame,
-        feedback_form=form,
-        vehicle=vehicle,
-        operators=operators,
-        headings=headings,
-        max_curvature=kappa,
-        curvature_bound=None if turning_radius is None else 1.0 / float(turning_radius),
-        runs_reached=int(ok.sum()),
-        n_runs=int(len(ok)),
-    )
+
+    planner: str
+    values: np.ndarray = field(repr=False)
+    extent: tuple
+    frame: PlanningFrame
+    basis: GaussianRBFGrid = field(repr=False)
+    goal_radius: float
+    start_radius: float
+    n_samples: int
+    feedback_form: str
+    control_scale: np.ndarray | None = None
+    vehicle: str = "point"
+    operators: str = "ansdmd"
+    turning_radius: float | None = None
+
+    def plan(self, res, fb, sol, seconds: dict, *, gamma, min_gamma, run: int = 0) -> TerrainPlan:
+        """The :class:`TerrainPlan` of closed-loop run ``run`` of ``res`` (frame -> file
+        units); ``seconds`` per stage (with ``total``), ``gamma`` and ``min_gamma`` in
+        b x seconds (or None)."""
+        c = self
+        frame, control_scale = c.frame, c.control_scale
+        m = res.metrics.iloc[run]
+        k = int(np.count_nonzero(np.isfinite(res.states[run, :, 0])))
+        y = res.states[run, :k]
+        u = res.controls[run, :k].copy()
+        u[-1] = fb(y[-1:])[0]  # the control the law gives at the final point
+        path = frame.from_frame(y[:, :2])
+        headings = y[:, 2].copy() if y.shape[1] > 2 else None
+        scale = np.full(2, frame.speed) if control_scale is None else np.asarray(control_scale)
+        u = u * scale
+        kappa = None
+        if headings is not None:
+            with np.errstate(divide="ignore", invalid="ignore"):
+                kap = np.where(u[:, 1] == 0, 0.0, np.abs(u[:, 1]) / np.abs(u[:, 0]))
+            kappa = float(np.max(kap)) if kap.size else 0.0
+        ok = res.metrics["reached"].to_numpy(bool) & ~res.metrics["collided"].to_numpy(bool)
+        b_map = GridTraversability(c.values, c.extent)
+        tf = frame.time_factor
+        return TerrainPlan(
+            planner=c.planner,
+            t=res.t[:k] * tf,
+            path=path,
+            controls=u,
+            reached=bool(m["reached"]),
+            collided=bool(m["collided"]),
+            left_domain=bool(m["left_domain"]),
+            time=float(m["time"]) * tf,
+            length=path_length(path) if k > 1 else 0.0,
+            traversability=line_integral(path, b_map) if k > 1 else 0.0,
+            traversability_dt=float(m["int_b_dt"]) * tf,
+            # d2 v predicts E[int b dt] only for pfnav's unit-mass h0 (the authors' h is not)
+            predicted_traversability=float(sol.traversability) * tf
+            if c.planner == "pfnav"
+            else None,
+            gamma=gamma,
+            min_gamma=min_gamma,
+            solver_status=sol.status,
+            goal_radius=float(c.goal_radius),
+            start_radius=float(c.start_radius),
+            basis_shape=tuple(c.basis.shape),
+            n_samples=int(c.n_samples),
+            seconds=dict(seconds),
+            solution=sol,
+            basis=c.basis,
+            frame=frame,
+            feedback_form=c.feedback_form,
+            vehicle=c.vehicle,
+            operators=c.operators,
+            headings=headings,
+            max_curvature=kappa,
+            curvature_bound=None if c.turning_radius is None else 1.0 / float(c.turning_radius),
+            runs_reached=int(ok.sum()),
+            n_runs=int(len(ok)),
+        )

@@ -125,7 +125,7 @@ def test_plan_on_a_csv_reaches_the_goal_and_writes_outputs(terrain_csv, tmp_path
         "features",
         "resolution",
         "reachability",
-        "grid optimum",
+        "baseline fast marching",
         "snapshots",
         "operators",
         "smallest feasible gamma",
@@ -139,9 +139,9 @@ def test_plan_on_a_csv_reaches_the_goal_and_writes_outputs(terrain_csv, tmp_path
     assert "[pfnav] writing" in err
     assert "[pfnav] resolution: 10 x 10 RBFs (given (--rbf))" in err
     stages = summary["stages"]
-    for name in ("read", "features", "reachability", "grid_optimum", "snapshots", "operators"):
+    for name in ("read", "features", "reachability", "baseline", "snapshots", "operators"):
         assert set(stages[name]) == {"seconds", "cpu_seconds", "peak_mb", "peak_rss_mb"}
-    for name in ("program", "solve", "closed_loop", "baselines", "plot"):
+    for name in ("program", "solve", "closed_loop", "baseline_wait", "plot"):
         assert stages[name]["seconds"] >= 0 and stages[name]["peak_rss_mb"] > 0
     assert summary["peak_rss_mb"] >= max(st["peak_rss_mb"] for st in stages.values())
     # a second run replaces an earlier plan in the same directory
@@ -329,6 +329,50 @@ def test_bad_options_are_one_line_errors(terrain_csv, tmp_path, capsys):
     _assert_bad_input(code, err, out, "goal radius 0.2 leaves no RBF centre")
     code, _, err = _run(_plan(terrain_csv, out, "--extent", "0", "6", "6", "0"), capsys)
     _assert_bad_input(code, err, out, "extent \\[0.0, 6.0, 6.0, 0.0\\]; expected XMIN < XMAX")
+    code, _, err = _run(_plan(terrain_csv, out, "--baseline", "astar"), capsys)
+    _assert_bad_input(
+        code,
+        err,
+        out,
+        "--baseline 'astar'; expected one of \\['fast_marching', 'grid_optimum', 'none'\\]",
+    )
+    for cells in ("1", "many"):
+        code, _, err = _run(_plan(terrain_csv, out, "--baseline-cells", cells), capsys)
+        _assert_bad_input(
+            code, err, out, f"--baseline-cells '{cells}'; expected an integer >= 2 \\(cells a side"
+        )
+
+
+@pytest.mark.parametrize("baseline", ["fast_marching", "grid_optimum", "none"])
+def test_each_baseline_on_uniform_b_costs_the_straight_line(tmp_path, capsys, baseline):
+    """summary.json names the baseline and its seconds; on b = 0.3 everywhere its path is
+    the straight line from the start to the goal disc, 0.3 (|goal - start| - r), for fast
+    marching; the grid optimum's moves take 8 directions and it ends at a cell centre
+    inside the disc."""
+    np.savetxt(tmp_path / "flat.csv", np.full((41, 41), 0.3), delimiter=",")
+    out = tmp_path / baseline
+    argv = ["plan", "--terrain", tmp_path / "flat.csv", "--extent", 0, 10, 0, 10]
+    argv += ["--start", 1, 2, "--goal", 9, 8, "--goal-radius", 2, *FAST, "--out", out]
+    code, _, err = _run([*argv, "--baseline", baseline], capsys)
+    assert code == 0, err
+    s = json.loads((out / "summary.json").read_text())
+    base = s["baseline"]
+    assert base["name"] == baseline and base["seconds"] >= 0 and base["cpu_seconds"] >= 0
+    assert f"[pfnav] baseline {base['label']}: " in err
+    assert "baseline" in s["stages"] and s["seconds_per_stage"]["baseline"] >= 0
+    straight = 0.3 * (10.0 - 2.0)
+    if baseline == "none":
+        assert "traversability" not in base and "none run" in err
+        return
+    assert base["reached"]
+    if baseline == "fast_marching":
+        assert base["traversability"] == pytest.approx(straight, rel=2e-3)
+        assert "the map's 41 x 41 cells" in base["message"]
+    else:
+        # 8 directions: up to 1 / cos(22.5 deg) longer, and up to a cell's diagonal more
+        bound = straight / np.cos(np.pi / 8) + 0.3 * 0.25 * 2**0.5
+        assert straight - 1e-9 <= base["traversability"] <= bound
+    assert base["excess"] == pytest.approx(s["traversability"] / base["traversability"] - 1)
 
 
 def test_out_that_is_not_an_earlier_plan_is_refused(terrain_csv, tmp_path, capsys):

@@ -185,15 +185,23 @@ def test_constant_map_paths_are_straight_with_cost_b_times_length():
     assert np.max(np.abs(r.path[:, 0] - r.path[:, 1])) < 1e-6
 
 
-def test_fast_marching_is_no_worse_than_grid_optimum_on_a_smooth_map():
-    extent = (0.0, 5.0, 0.0, 5.0)
+SMOOTH_EXTENT = (0.0, 5.0, 0.0, 5.0)
+
+
+def smooth_map(n: int) -> np.ndarray:
+    """Three Gaussian hills and a pit over :data:`SMOOTH_EXTENT` on ``n x n`` cells."""
     hills = GaussianHills(
         centres=((2.5, 2.5), (1.0, 3.5), (3.8, 1.2)),
         heights=(1.0, 0.7, -0.5),
         widths=(0.8, 0.6, 0.7),
-        extent=extent,
+        extent=SMOOTH_EXTENT,
     )
-    values = sample_on_grid(hills, extent, (51, 51))
+    return sample_on_grid(hills, SMOOTH_EXTENT, (n, n))
+
+
+def test_fast_marching_is_no_worse_than_grid_optimum_on_a_smooth_map():
+    extent = SMOOTH_EXTENT
+    values = smooth_map(51)
     b = GridTraversability(values, extent)
     for start in ((4.5, 4.5), (0.5, 4.8)):
         fmm = fast_marching(values, extent, start, (0.7, 0.5), 0.3)
@@ -520,3 +528,93 @@ def test_bottleneck_clearance_is_half_the_gap():
     assert bottleneck_clearance(wide, ext, (1, 1), (5, 1), 0.5) > 1.4
     assert bottleneck_clearance(np.zeros((9, 9), bool), ext, (1, 1), (5, 1), 0.5) == math.inf
     assert bottleneck_clearance(_wall_with_gap(lo=7, hi=8), ext, (1, 1), (5, 1), 0.5) == 0.0
+
+
+# --- fast marching on a pooled grid (the default baseline of `pfnav plan`) ---------------
+
+
+def test_fast_marching_reads_a_fortran_ordered_map_as_itself():
+    """scikit-fmm read a Fortran-ordered array as its transpose (a block mean of
+    terrain.cell_averages is one): the path then followed the mirrored map."""
+    extent = (0.0, 5.0, 0.0, 5.0)
+    hills = GaussianHills(((1.5, 3.5),), (1.0,), (0.7,), extent)
+    values = 0.05 + sample_on_grid(hills, extent, (61, 61))
+    c = fast_marching(values, extent, (0.5, 0.5), (4.5, 4.5), 0.3)
+    f = fast_marching(np.asfortranarray(values), extent, (0.5, 0.5), (4.5, 4.5), 0.3)
+    np.testing.assert_allclose(f.path, c.path)
+    assert f.objective == pytest.approx(c.objective, rel=1e-12)
+
+
+def test_pooled_fast_marching_on_uniform_b_is_the_straight_line():
+    from pfnav.planners import pooled_fast_marching
+
+    extent, start, goal, r = (0.0, 10.0, 0.0, 10.0), (1.0, 2.0), (8.0, 9.0), 0.5
+    values = np.full((401, 401), 0.3)
+    cost = 0.3 * (math.hypot(7, 7) - r)
+    for side, text in ((101, "101 x 101 cells (pooled 4 x 4)"), (401, "the map's 401 x 401")):
+        p = pooled_fast_marching(values, extent, start, goal, r, max_side=side)
+        assert p.planner == "fast_marching" and p.reached and text in p.message
+        assert line_integral(p.path, GridTraversability(values, extent)) == pytest.approx(
+            cost, rel=1e-3
+        )
+        assert p.objective == pytest.approx(cost, rel=2e-2)
+
+
+def test_pooled_fast_marching_goes_through_a_gap_the_pooling_would_close():
+    """A wall along x1 = 5 (cells of 0.025) with a gap of 4 free cells at x2 in [6.95, 7.05]:
+    pooled 8 x 8 every pooled cell across the gap holds a wall cell, so the pooling is
+    halved until the gap stays open; the path is the two straight segments through it."""
+    from pfnav.planners import pooled_fast_marching
+
+    n, extent = 401, (0.0, 10.0, 0.0, 10.0)
+    x1, x2 = np.meshgrid(*grid_axes((n, n), extent), indexing="ij")
+    wall = (np.abs(x1 - 5) < 0.1) & (np.abs(x2 - 7) > 0.06)
+    values = np.full((n, n), 0.5)
+    start, goal, r = (2.0, 3.0), (8.0, 3.0), 0.5
+    p = pooled_fast_marching(values, extent, start, goal, r, blocked=wall, max_side=51)
+    assert p.reached and "pooled 8 x 8" not in p.message
+    cost = line_integral(p.path, GridTraversability(values, extent))
+    ideal = 0.5 * (math.hypot(3, 4) + math.hypot(3, 4) - r)
+    assert ideal <= cost * (1 + 1e-3) and cost <= 1.02 * ideal
+    at_wall = p.path[np.argmin(np.abs(p.path[:, 0] - 5))]
+    assert abs(at_wall[1] - 7) < 0.1
+    grid = grid_optimum(values, extent, start, goal, r, blocked=wall)
+    assert cost <= line_integral(grid.path, GridTraversability(values, extent)) + 1e-3
+
+
+def test_pooled_fast_marching_agrees_with_the_grid_optimum_on_a_smooth_map():
+    """Within discretisation error: the continuous optimum is below the 8-connected grid
+    optimum (its paths take 8 directions) by less than the octile excess 1/cos(22.5°) - 1,
+    and pooling 4 x 4 changes it by well under 1 %."""
+    from pfnav.planners import pooled_fast_marching
+
+    extent = SMOOTH_EXTENT
+    values = 0.05 + np.maximum(smooth_map(201), 0.0)
+    b = GridTraversability(values, extent)
+    for start in ((4.5, 4.5), (0.5, 4.8)):
+        full = pooled_fast_marching(values, extent, start, (0.7, 0.5), 0.3)
+        pooled = pooled_fast_marching(values, extent, start, (0.7, 0.5), 0.3, max_side=51)
+        grid = grid_optimum(values, extent, start, (0.7, 0.5), 0.3)
+        c_full, c_pooled, c_grid = (line_integral(p.path, b) for p in (full, pooled, grid))
+        assert "pooled 4 x 4" in pooled.message
+        assert c_pooled == pytest.approx(c_full, rel=1e-2)
+        assert c_full <= c_grid + 1e-3
+        assert c_grid <= c_full / math.cos(math.pi / 8)
+
+
+def test_pooled_fast_marching_samples_finer_for_a_goal_smaller_than_a_cell():
+    from pfnav.planners import fast_marching_shape, pooled_fast_marching
+
+    extent, values = (0.0, 10.0, 0.0, 10.0), np.full((11, 11), 0.4)  # cells of 1
+    p = pooled_fast_marching(values, extent, (1.0, 1.0), (8.0, 5.0), 0.25)
+    assert "41 x 41 cells (the map sampled finer" in p.message and p.reached
+    cost = line_integral(p.path, GridTraversability(values, extent))
+    assert cost == pytest.approx(0.4 * (math.hypot(7, 4) - 0.25), rel=5e-3)  # cells of 0.25
+    assert fast_marching_shape((11, 11), extent, 0.25, 100) == (41, 41)
+    with pytest.raises(InputError, match="expected at least 1 \\(a spacing of 11 cells a side"):
+        fast_marching_shape((11, 11), extent, 0.25, 10)
+    assert fast_marching_shape((11, 11), extent, 2.0, 10) == (11, 11)
+    with pytest.raises(InputError, match="goal radius 0.001 for fast marching on a map 10 x 10"):
+        fast_marching_shape((11, 11), extent, 0.001, 1000)
+    with pytest.raises(InputError, match="max_side 1; expected an integer >= 2"):
+        pooled_fast_marching(values, extent, (1.0, 1.0), (8.0, 5.0), 1.0, max_side=1)

@@ -312,27 +312,30 @@ def test_bad_rbf_and_budget_values_exit_2(tmp_path, capsys):
         _bad([*base, *extra], capsys, out, pattern)
 
 
-def test_baseline_in_a_separate_process_equals_the_inline_search():
-    from pfnav.planning import BaselineSearch
+@pytest.mark.parametrize("name", ["grid_optimum", "fast_marching"])
+def test_baseline_in_a_separate_process_equals_the_inline_search(name):
+    from pfnav.planning import BASELINES, BaselineSearch, PlanSettings
 
+    reference = BASELINES[name](PlanSettings())
     values, ext = _flat(61)
     values = values + np.linspace(0, 1, 61)[:, None] * np.linspace(1, 0, 61)[None, :]
     blocked = np.zeros(values.shape, bool)
     blocked[20:40, 10:50] = True
-    args = (values, ext, np.array([1.0, 1.0]), np.array([9.0, 9.0]), 1.0, blocked)
+    args = (reference, values, ext, np.array([1.0, 1.0]), np.array([9.0, 9.0]), 1.0, blocked)
     inline = BaselineSearch(*args, background=False)
     child = BaselineSearch(*args, background=True)
     try:
         (p0, r0), (p1, r1) = inline.result(), child.result()
     finally:
         child.close()
+    assert p0.planner == name
     np.testing.assert_array_equal(p0.path, p1.path)
     assert p0.objective == p1.objective and p0.reached
-    assert r0.name == "grid_optimum" and r1.name == "grid_optimum_process"
+    assert r0.name == "baseline" and r1.name == "baseline_process"
     assert r1.seconds > 0 and r1.peak_rss_mb > 0
     # the search's own InputError comes back from the child
     bad = BaselineSearch(
-        values, ext, np.array([1.0, 1.0]), np.array([9.0, 9.0]), -1.0, blocked, True
+        reference, values, ext, np.array([1.0, 1.0]), np.array([9.0, 9.0]), -1.0, blocked, True
     )
     with pytest.raises(InputError, match="goal_radius -1.0; expected a finite number >= 0"):
         bad.result()
@@ -383,3 +386,51 @@ def test_average_map_quadrature_sees_the_cell_means():
     assert min_gamma(checker, "average") == pytest.approx(flat, rel=0.03)
     coarse = 0.2 + np.add.outer(np.linspace(0, 1, 9), np.linspace(0, 0.5, 9))
     assert min_gamma(coarse, "average") == pytest.approx(min_gamma(coarse, "sample"), rel=1e-6)
+
+
+def test_each_baseline_through_a_wall_with_a_gap():
+    """Every planner of BASELINES on b = 0.5 with a wall along x1 = 5 open at x2 in
+    [6.5, 7.5]: the path goes through the gap, at the cost of the two straight segments
+    (the grid optimum's 8 directions and cell centres add a little), none gives no path."""
+    from pfnav.path_metrics import line_integral
+    from pfnav.planning import BASELINES, PlanSettings
+    from pfnav.terrain import GridTraversability, grid_axes
+
+    n, ext = 201, (0.0, 10.0, 0.0, 10.0)
+    x1, x2 = np.meshgrid(*grid_axes((n, n), ext), indexing="ij")
+    wall = (np.abs(x1 - 5) < 0.2) & (np.abs(x2 - 7) > 0.5)
+    values = np.full((n, n), 0.5)
+    start, goal, r = np.array([2.0, 3.0]), np.array([8.0, 3.0]), 0.5
+    # the taut string around the gap's lower corners (x1 = 5 -+ 0.2, x2 = 6.5)
+    ideal = 0.5 * (2 * np.hypot(2.8, 3.5) + 0.4 - r)
+    b = GridTraversability(values, ext)
+    settings = PlanSettings(baseline_cells=51)  # the 201 cells pooled 4 x 4
+    for name, baseline in BASELINES.items():
+        path = baseline(settings).search(values, ext, start, goal, r, wall)
+        if name == "none":
+            assert path is None
+            continue
+        cost = line_integral(path.path, b)
+        assert path.reached and ideal * (1 - 1e-2) <= cost <= ideal * 1.05, (name, cost, ideal)
+        at_wall = path.path[np.argmin(np.abs(path.path[:, 0] - 5))]
+        assert 6.5 <= at_wall[1] <= 7.5, name
+
+
+def test_bad_baseline_settings_are_input_errors_before_any_learning():
+    from pfnav.planning import PlanSettings, plan_to_goal
+
+    with pytest.raises(InputError, match="--baseline 'mcp'; expected one of"):
+        PlanSettings(baseline="mcp").check()
+    with pytest.raises(InputError, match="--baseline-cells 0; expected an integer >= 2"):
+        PlanSettings(baseline_cells=0).check()
+    lines = []
+    # cells of 2.5: fast marching on at most 2 cells a side cannot resolve a disc of 2
+    settings = PlanSettings(n_rbf=25, goal_radius=2.0, baseline_cells=2)
+    values, ext = np.full((5, 5), 0.3), (0.0, 10.0, 0.0, 10.0)
+    with pytest.raises(InputError, match="goal radius 2 for fast marching on a map 10 x 10"):
+        plan_to_goal(values, ext, (1, 1), (9, 9), settings=settings, log=lines.append)
+    assert not any(line.startswith("snapshots") for line in lines)
+    # the same task with the grid optimum passes the check (and plans)
+    settings = PlanSettings(n_rbf=10, goal_radius=2.0, baseline="grid_optimum")
+    plan, path = plan_to_goal(values, ext, (1, 1), (9, 9), settings=settings, log=None)
+    assert path.planner == "grid_optimum" and "baseline" in plan.stages

@@ -83,7 +83,8 @@ def run_scenario(cfg: dict, name: str, out_npz, out_json) -> dict:
     _log(f"{EXPERIMENT}/{name}: loading terrain")
     grid = terrain_of(spec)
     values = scenario_values(spec, grid)
-    settings = PlanSettings.from_config(spec["paper"])
+    # the table's grid-optimum row is the plan's baseline (fast marching is run below)
+    settings = PlanSettings.from_config({"baseline": "grid_optimum", **spec["paper"]})
 
     def say(msg):
         _log(f"{EXPERIMENT}/{name}: {msg}")
