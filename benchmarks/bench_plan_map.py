@@ -48,6 +48,12 @@ At 4000^2 the planner's own process spent about 15 CPU s in its stages and the g
 optimum's process (scikit-image ``MCP_Geometric``, 1.4 GB) 33 CPU s: the baseline search is
 the critical path; the program's stages do not depend on the map's size.
 
+That was with the grid-optimum baseline, then the only one. With the default baseline since
+(``--baseline fast_marching``, pooled to 1000 cells a side), ``--sizes 1500 4000
+--baselines fast_marching grid_optimum none`` at load 7.6-9.0: 4000^2 45.8 s wall, 23.2 CPU
+s over both processes, peak 1228 MB, no wait for the baseline (1.85 CPU s), against 74.2 s,
+38.9 CPU s, 2202 MB and a 31 s wait with ``grid_optimum`` (docs/benchmarks.md).
+
 Writes nothing outside a temporary directory. Timings on a shared machine are inflated:
 read the CPU seconds beside the wall seconds, and the load average printed with the table.
 """
