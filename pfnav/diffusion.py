@@ -18,6 +18,7 @@ import scipy.sparse as sp
 
 from pfnav.basis import GaussianRBFGrid
 from pfnav.errors import InputError
+from pfnav.markov import stencil_generator
 
 
 def diffusion_generator(basis: GaussianRBFGrid, diffusion) -> sp.csr_matrix:
@@ -52,32 +53,14 @@ def diffusion_generator(basis: GaussianRBFGrid, diffusion) -> sp.csr_matrix:
             f"diffusion at centre {k} ({basis.centres[k].tolist()}) is {d[k].tolist()}; "
             "expected finite values >= 0 (unknown centres must be kept out before this)"
         )
-    index = np.array(np.unravel_index(np.arange(p), basis.shape)).T
-    rows, cols, vals = [], [], []
-    diagonal = np.zeros(p)
+    moves = []  # one step each way along every coordinate, at rate D_ki / d_i^2
     for i in range(n):
         rate = d[:, i] / basis.spacing[i] ** 2
         for step in (-1, 1):
-            diagonal -= rate
-            target = index.copy()
-            target[:, i] += step
-            if i in basis.periodic:
-                target[:, i] %= basis.shape[i]
-                inside = np.ones(p, dtype=bool)
-            else:
-                inside = (target[:, i] >= 0) & (target[:, i] < basis.shape[i])
-            inside &= rate > 0
-            rows.append(np.ravel_multi_index(target[inside].T, basis.shape))
-            cols.append(np.flatnonzero(inside))
-            vals.append(rate[inside])
-    rows.append(np.arange(p))
-    cols.append(np.arange(p))
-    vals.append(diagonal)
-    gen = sp.csr_matrix(
-        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(p, p)
-    )
-    gen.sum_duplicates()
-    return gen
+            offset = np.zeros((p, n), dtype=int)
+            offset[:, i] = step
+            moves.append((offset, rate))
+    return stencil_generator(basis, moves)
 
 
 def noise_diffusion(noise, dim: int) -> np.ndarray:

@@ -111,7 +111,6 @@ def upwind_generator(
             "stencil='diagonal' needs coordinates 0 and 1 to be the (non-periodic) position "
             "plane; expected stencil='axis' for this basis"
         )
-    index = np.array(np.unravel_index(np.arange(p), basis.shape)).T  # (P, n) grid index
     z = velocity / basis.spacing  # grid steps per second
     moves = []  # (offset (P, n) of ints, rate (P,))
     per_axis = range(n) if stencil == "axis" else range(2, n)
@@ -129,6 +128,30 @@ def upwind_generator(
         straight[major0, 0] = s0[major0]
         straight[~major0, 1] = s1[~major0]
         moves += [(diag, np.minimum(a0, a1)), (straight, np.abs(a0 - a1))]
+    return stencil_generator(basis, moves)
+
+
+def stencil_generator(basis: GaussianRBFGrid, moves) -> sp.csr_matrix:
+    """Generator ``(P, P)`` of a chain that moves mass between neighbouring centres.
+
+    Parameters
+    ----------
+    basis : GaussianRBFGrid
+        The grid of the ``P`` centres (shape, periodic axes).
+    moves : iterable of (ndarray (P, n) of int, ndarray (P,))
+        ``(offset, rate)`` pairs: mass at centre ``k`` moves to the centre ``offset[k]``
+        grid steps away at rate ``rate[k] >= 0`` (0: no move).
+
+    Returns
+    -------
+    csr_matrix (P, P)
+        Entry ``(target, k)`` the rate of every move from ``k`` to ``target`` (moves to the
+        same centre add up); diagonal ``-(sum of k's rates)``. Periodic axes wrap; a move
+        past a non-periodic face leaves the chain (its rate is on the diagonal only), so
+        column ``k`` sums to minus its face outflow.
+    """
+    p, n = basis.size, basis.dim
+    index = np.array(np.unravel_index(np.arange(p), basis.shape)).T  # (P, n) grid index
     rows, cols, vals = [], [], []
     diagonal = np.zeros(p)
     for off, rate in moves:

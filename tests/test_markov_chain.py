@@ -6,7 +6,7 @@ import scipy.sparse as sp
 
 from pfnav.basis import GaussianRBFGrid
 from pfnav.dynamics import DubinsCar, SingleIntegrator, generate_snapshots
-from pfnav.markov import UpwindMarkovEstimator, upwind_generator
+from pfnav.markov import UpwindMarkovEstimator, face_outflow, stencil_generator, upwind_generator
 from pfnav.sets import Box
 from pfnav.velocities import centre_velocities
 
@@ -76,3 +76,29 @@ def test_estimator_fit_is_unchanged_by_the_chunked_velocities():
     np.testing.assert_allclose(model.velocities, vel, rtol=1e-10, atol=1e-12)
     expected = upwind_generator(basis, vel[1] - vel[0], "diagonal")
     assert abs(model.forward[0] - expected).max() < 1e-8
+
+
+def test_stencil_generator_reproduces_a_hand_built_generator():
+    """2 x 3 centres, axis 0 periodic (2 centres: one step either way lands on the same
+    centre, so those rates add up), axis 1 bounded (a move past either face leaves)."""
+    basis = GaussianRBFGrid(Box([0, 0], [2, 3], periodic=(0,)), (2, 3))  # k = 3 i + j
+    p = basis.size
+
+    def offset(step):
+        return np.tile(np.asarray(step, dtype=int), (p, 1))
+
+    moves = [
+        (offset((1, 0)), np.arange(1.0, 7.0)),  # rates 1..6
+        (offset((-1, 0)), np.full(p, 0.5)),  # to the same centre as (1, 0)
+        (offset((0, 1)), np.array([0.0, 1.0, 0.0, 0.0, 0.0, 7.0])),  # k = 5 leaves
+        (offset((0, -1)), np.array([0.0, 0.0, 0.0, 2.0, 0.0, 0.0])),  # k = 3 leaves
+    ]
+    expected = np.zeros((p, p))
+    expected[[3, 4, 5, 0, 1, 2], range(p)] = [1.5, 2.5, 3.5, 4.5, 5.5, 6.5]
+    expected[2, 1] = 1.0
+    expected[range(p), range(p)] = [-1.5, -3.5, -3.5, -6.5, -5.5, -13.5]
+    gen = stencil_generator(basis, moves)
+    assert isinstance(gen, sp.csr_matrix) and gen.shape == (p, p)
+    np.testing.assert_array_equal(gen.toarray(), expected)
+    assert gen.nnz == 13  # no entry for a zero rate; the diagonal always stored
+    np.testing.assert_array_equal(face_outflow(gen), [0, 0, 0, 2, 0, 7])
