@@ -6,6 +6,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from navigation_scene import DOMAIN, scene_arguments
 
 from pfnav.backends import BACKENDS, make_estimator
 from pfnav.basis import GaussianRBFGrid
@@ -15,16 +16,11 @@ from pfnav.errors import InputError
 from pfnav.program import (
     NavigationProblem,
     build_problem,
-    initial_density,
     minimum_gamma,
     solve,
     solve_via,
 )
-from pfnav.sets import Box, Disc
-from pfnav.terrain import GaussianHills, ZeroOnTarget
 
-DOMAIN = Box([-3, -3], [3, 3])
-TARGET = Disc((2.0, 0.0), 0.8)
 #: (backend, estimator options): every backend, the Galerkin ones in both forms
 MODELS = [
     (name, {"form": form})
@@ -62,17 +58,7 @@ def model(method, options, data, basis):
 def problem_for(method, options, data, **kw):
     basis = GaussianRBFGrid(DOMAIN, (7, 7))
     ops = model(method, options, data, basis)
-    b = ZeroOnTarget(GaussianHills(((0.0, 0.5),), (1.0,), (0.8,), (-3, 3, -3, 3)), TARGET, 0.5)
-    args = dict(
-        initial=initial_density([Disc((-2.0, 0.0), 0.8)]),
-        target=TARGET,
-        obstacles=[Disc((0.0, -1.5), 0.6)],
-        traversability=b,
-        gamma=None,
-        control_bound=1.5,
-        obstacle_margin=0.3,
-    )
-    args.update(kw)
+    args = scene_arguments(**{"control_bound": 1.5, **kw})
     if ops.discretisation == "cells":
         args.pop("initial_fit", None)
     return build_problem(basis, ops, **args)

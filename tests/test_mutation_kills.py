@@ -478,6 +478,18 @@ def program_case(request):
     return request.param, _program_problem(method, **kw)
 
 
+def lost_mass(problem, v, fluxes):
+    """(mass into obstacles, mass through the faces) per unit time of ``v`` and the block
+    fluxes, from the chain's collision and outflow rows."""
+    coll = problem.collision[0] @ v + sum(
+        problem.collision[i + 1] @ w for i, w in enumerate(fluxes)
+    )
+    leak = problem.drift_outflow @ v + sum(
+        bl.outflow @ w for bl, w in zip(problem.blocks, fluxes, strict=True)
+    )
+    return coll, leak
+
+
 def reference_violations(problem, v, fluxes):
     """Every constraint of ``constraints`` as its violation, from the module docstrings of
     pfnav.program and pfnav.markov, in numpy (an entry 0 where it holds)."""
@@ -512,12 +524,7 @@ def reference_violations(problem, v, fluxes):
         out.append(pos(normal))
     if problem.counts_losses:
         mass = problem.m.sum()
-        coll = problem.collision[0] @ v + sum(
-            problem.collision[i + 1] @ w for i, w in enumerate(fluxes)
-        )
-        leak = problem.drift_outflow @ v + sum(
-            bl.outflow @ w for bl, w in zip(problem.blocks, fluxes, strict=True)
-        )
+        coll, leak = lost_mass(problem, v, fluxes)
         out += [pos(coll - problem.collision_budget * mass), pos(leak - problem.leak_budget * mass)]
     return np.sort(np.concatenate([np.atleast_1d(a) for a in out]))
 
@@ -626,12 +633,7 @@ def test_read_solution_maps_the_block_values_onto_the_full_basis(program_case):
     assert sol.timings["solve"] == 0.5 and set(problem.timings) <= set(sol.timings)
     if problem.counts_losses:
         mass = problem.m.sum()
-        coll = problem.collision[0] @ vv + sum(
-            problem.collision[i + 1] @ w for i, w in enumerate(clipped)
-        )
-        leak = problem.drift_outflow @ vv + sum(
-            bl.outflow @ w for bl, w in zip(problem.blocks, clipped, strict=True)
-        )
+        coll, leak = lost_mass(problem, vv, clipped)
         assert sol.collision_mass == pytest.approx(coll / mass, rel=1e-12)
         assert sol.leak_mass == pytest.approx(leak / mass, rel=1e-12)
         assert sol.collision_mass > 0 and sol.leak_mass > 0

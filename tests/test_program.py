@@ -3,48 +3,20 @@ constraints at the solution, and the pointwise guarantees of the feedback."""
 
 import numpy as np
 import pytest
+from navigation_scene import dense_grid, scene_problem
 
-from pfnav.backends import make_estimator
-from pfnav.basis import GaussianRBFGrid
-from pfnav.dynamics import SingleIntegrator, generate_snapshots
 from pfnav.errors import InfeasibleProblemError, InputError
 from pfnav.feedback import DensityFeedback
 from pfnav.program import (
-    build_problem,
-    initial_density,
     minimum_gamma,
     solve,
     solve_checked,
     solve_reference,
 )
-from pfnav.sets import Box, Disc
-from pfnav.terrain import GaussianHills, ZeroOnTarget
-
-DOMAIN = Box([-3, -3], [3, 3])
-TARGET = Disc((2.0, 0.0), 0.8)
 
 
 def small_problem(shape=(9, 9), method="ansdmd", **kw):
-    basis = GaussianRBFGrid(DOMAIN, shape)
-    data = generate_snapshots(SingleIntegrator(), DOMAIN, 6000, 0.01, seed=1)
-    ops = make_estimator(method, basis).fit(data).fetch_model()
-    b = ZeroOnTarget(GaussianHills(((0.0, 0.5),), (1.0,), (0.8,), (-3, 3, -3, 3)), TARGET, 0.5)
-    args = dict(
-        initial=initial_density([Disc((-2.0, 0.0), 0.8)]),
-        target=TARGET,
-        obstacles=[Disc((0.0, -1.5), 0.6)],
-        traversability=b,
-        gamma=None,
-        control_bound=1.0,
-        obstacle_margin=0.3,
-    )
-    args.update(kw)
-    return basis, build_problem(basis, ops, **args)
-
-
-def dense_grid(n=150, lo=-3.0, hi=3.0):
-    g = np.linspace(lo, hi, n)
-    return np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
+    return scene_problem(method, shape, **{"control_bound": 1.0, **kw})
 
 
 @pytest.mark.parametrize("method", ["ansdmd", "upwind"])

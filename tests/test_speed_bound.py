@@ -4,6 +4,7 @@ and the analytic straight run on a constant map (min int b dt = b * distance / L
 
 import numpy as np
 import pytest
+from navigation_scene import dense_grid, scene_problem
 
 from pfnav.backends import make_estimator
 from pfnav.basis import GaussianRBFGrid
@@ -20,36 +21,14 @@ from pfnav.program import (
 )
 from pfnav.sets import Box, Disc
 from pfnav.simulate import simulate
-from pfnav.terrain import GaussianHills, ZeroOnTarget
-
-DOMAIN = Box([-3, -3], [3, 3])
-TARGET = Disc((2.0, 0.0), 0.8)
 
 
 def small_problem(method, **kw):
-    basis = GaussianRBFGrid(DOMAIN, (9, 9))
-    data = generate_snapshots(SingleIntegrator(), DOMAIN, 6000, 0.01, seed=1)
-    ops = make_estimator(method, basis).fit(data).fetch_model()
-    b = ZeroOnTarget(GaussianHills(((0.0, 0.5),), (1.0,), (0.8,), (-3, 3, -3, 3)), TARGET, 0.5)
-    args = dict(
-        initial=initial_density([Disc((-2.0, 0.0), 0.8)]),
-        target=TARGET,
-        obstacles=[Disc((0.0, -1.5), 0.6)],
-        traversability=b,
-        gamma=None,
-        control_bound=1.0,
-        speed_bound=1.0,
-        obstacle_margin=0.3,
-    )
+    args = dict(control_bound=1.0, speed_bound=1.0)
     if method == "upwind":
         args.update(leak_budget=0.05, collision_budget=0.05, loss_penalty=10.0)
     args.update(kw)
-    return basis, build_problem(basis, ops, **args)
-
-
-def dense_grid(n=150, lo=-3.0, hi=3.0):
-    g = np.linspace(lo, hi, n)
-    return np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
+    return scene_problem(method, **args)
 
 
 @pytest.mark.slow
