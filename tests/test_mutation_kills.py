@@ -783,3 +783,393 @@ def test_feedback_at_small_densities_and_the_coefficient_threshold_scale_with_v(
         zero_v = v.copy()
         zero_v[[3, 7]] = 0.0
         DensityFeedback(basis, zero_v, w0, form="coefficient")
+
+
+# --- pfnav.conic: the guard against unknown fields, split, and Clarabel on analytic programs
+def _extended_fields():
+    """A dataclass with one known field and unknown ones of every kind of default."""
+    import dataclasses
+
+    @dataclasses.dataclass(frozen=True)
+    class Extended:
+        n_basis: int = 0  # a field the builder knows: never compared
+        extra_none: object = None
+        extra_zero: float = 0.0
+        extra_array: object = dataclasses.field(default_factory=lambda: np.zeros(2))
+
+    return Extended
+
+
+def test_check_supported_compares_unknown_fields_with_their_defaults():
+    from pfnav.conic import check_supported
+
+    extended = _extended_fields()
+    check_supported(extended())  # every default kept (a fresh default_factory array too)
+    check_supported(extended(n_basis=-5))  # known fields are the builder's to read
+    check_supported(extended(extra_zero=np.zeros(3)))  # equal by value, another object
+    check_supported(extended(extra_array=np.zeros(2)))
+    for kw, field in [
+        ({"extra_none": np.array([])}, "extra_none"),  # all of nothing == None, but set
+        ({"extra_none": 0}, "extra_none"),
+        ({"extra_zero": 1.0}, "extra_zero"),
+        ({"extra_zero": None}, "extra_zero"),
+        ({"extra_array": np.zeros(3)}, "extra_array"),  # the comparison itself fails
+        ({"extra_array": np.ones(2)}, "extra_array"),
+    ]:
+        with pytest.raises(
+            InputError,
+            match=rf"^the direct conic path does not support the program's '{field}' \(= .*\); "
+            r"expected solve\(\.\.\., via='cvxpy'\) for it$",
+        ):
+            check_supported(extended(**kw))
+
+
+def test_check_supported_rejects_an_unknown_field_without_default():
+    import dataclasses
+
+    from pfnav.conic import check_supported
+
+    required = dataclasses.make_dataclass("Required", [("extra", int)], frozen=True)
+    with pytest.raises(InputError, match=r"program's 'extra' \(= 3\)"):
+        check_supported(required(extra=3))
+
+
+def _conic(q, A, b, n_zero, n_nonneg, socs=()):
+    from pfnav.conic import ConicProgram
+
+    q = np.asarray(q, dtype=float)
+    return ConicProgram(
+        q=q,
+        A=sp.csc_matrix(np.asarray(A, dtype=float)),
+        b=np.asarray(b, dtype=float),
+        n_zero=n_zero,
+        n_nonneg=n_nonneg,
+        socs=tuple(socs),
+        n_active=q.size,
+        n_blocks=0,
+        columns=np.arange(q.size),
+        n_x=q.size,
+    )
+
+
+def test_conic_program_split_puts_the_dropped_columns_back_as_zeros():
+    from pfnav.conic import ConicProgram
+
+    # 2 active centres, 2 flux blocks and t: x = (v, w1, w2, t); columns 3 and 5 dropped
+    program = ConicProgram(
+        q=np.zeros(6),
+        A=sp.csc_matrix((1, 6)),
+        b=np.zeros(1),
+        n_zero=1,
+        n_nonneg=0,
+        socs=(),
+        n_active=2,
+        n_blocks=2,
+        columns=np.array([0, 1, 2, 4, 6, 7]),
+        n_x=8,
+    )
+    v, w = program.split(np.array([10.0, 11.0, 12.0, 14.0, 16.0, 17.0]))
+    np.testing.assert_array_equal(v, [10.0, 11.0])
+    assert len(w) == 2
+    np.testing.assert_array_equal(w[0], [12.0, 0.0])
+    np.testing.assert_array_equal(w[1], [14.0, 0.0])
+
+
+def test_solve_conic_on_an_lp_with_every_linear_cone():
+    """min x1 + 2 x2  s.t.  x1 + x2 = 2,  x1 <= 1.5,  x2 >= 0:  x = (1.5, 0.5), value 2.5."""
+    from pfnav.conic import solve_conic
+
+    lp = _conic([1, 2], [[1, 1], [1, 0], [0, -1]], [2, 1.5, 0], n_zero=1, n_nonneg=2)
+    res = solve_conic(lp)
+    assert res.status == "optimal"
+    np.testing.assert_allclose(res.x, [1.5, 0.5], atol=1e-7)
+    assert res.objective == pytest.approx(2.5, abs=1e-7)
+    assert isinstance(res.iterations, int) and res.iterations > 0
+    assert set(res.timings) == {"setup", "solve", "clarabel_total"}
+    assert all(t >= 0 for t in res.timings.values())
+    assert res.timings["clarabel_total"] >= res.timings["setup"]
+
+
+def test_solve_conic_with_several_second_order_cones_and_no_linear_rows():
+    """min t1 + 2 t2  s.t.  (t1, 3, 4), (t2, 5, 12) in SOC(3) (given as two cones of one
+    (count, dim) entry; the zero rows fix the legs): t = (5, 13), value 31."""
+    from pfnav.conic import solve_conic
+
+    # x = (t1, a1, b1, t2, a2, b2); zero rows a1 = 3, b1 = 4, a2 = 5, b2 = 12
+    eq = np.zeros((4, 6))
+    eq[[0, 1, 2, 3], [1, 2, 4, 5]] = 1.0
+    cones = -np.eye(6)  # s = b - A x = x, one cone per triple
+    prog = _conic(
+        [1, 0, 0, 2, 0, 0], np.vstack([eq, cones]), [3, 4, 5, 12, 0, 0, 0, 0, 0, 0], 4, 0, [(2, 3)]
+    )
+    res = solve_conic(prog)
+    assert res.status == "optimal"
+    np.testing.assert_allclose(res.x, [5, 3, 4, 13, 5, 12], atol=1e-6)
+    assert res.objective == pytest.approx(31.0, abs=1e-6)
+    # only a cone, no zero and no non-negative rows: s = (t, 3, 4) in SOC(3), t = 5
+    only = _conic([1], [[-1], [0], [0]], [0, 3, 4], 0, 0, [(1, 3)])
+    res = solve_conic(only)
+    assert res.status == "optimal"
+    assert res.x[0] == pytest.approx(5.0, abs=1e-6) and res.objective == pytest.approx(
+        5.0, abs=1e-6
+    )
+
+
+def test_solve_conic_reports_infeasible_unbounded_and_iteration_limit_like_cvxpy():
+    from pfnav.conic import solve_conic
+
+    infeasible = _conic([1], [[-1], [1]], [-1, 0], 0, 2)  # x >= 1 and x <= 0
+    res = solve_conic(infeasible)
+    assert res.status == "infeasible" and res.x is None and res.objective == np.inf
+    unbounded = _conic([-1], [[-1]], [0], 0, 1)  # min -x, x >= 0
+    res = solve_conic(unbounded)
+    assert res.status == "unbounded" and res.x is None and res.objective == -np.inf
+    lp = _conic([1, 2], [[1, 1], [1, 0], [0, -1]], [2, 1.5, 0], n_zero=1, n_nonneg=2)
+    res = solve_conic(lp, {"max_iter": 1})
+    assert res.status == "user_limit" and res.iterations == 1
+    assert res.x is not None and res.x.shape == (2,) and np.isfinite(res.objective)
+
+
+def test_solve_conic_settings_are_clarabels_and_checked(capfd):
+    from pfnav.conic import solve_conic
+
+    lp = _conic([1, 2], [[1, 1], [1, 0], [0, -1]], [2, 1.5, 0], n_zero=1, n_nonneg=2)
+    capfd.readouterr()
+    solve_conic(lp)
+    solve_conic(lp, {"verbose": False, "tol_feas": 1e-9})
+    assert capfd.readouterr().out == ""  # quiet unless asked
+    solve_conic(lp, {"verbose": 1})  # any truth value, as cvxpy's verbose
+    assert "Clarabel" in capfd.readouterr().out
+    assert solve_conic(lp, {"max_iter": 1}).iterations == 1  # a setting reaches the solver
+    with pytest.raises(
+        InputError, match=r"^Clarabel setting 'max_iters'; expected a clarabel.DefaultSettings"
+    ):
+        solve_conic(lp, {"max_iters": 10})
+    with pytest.raises(InputError, match=r"^Clarabel setting max_iter='ten' has the wrong type$"):
+        solve_conic(lp, {"max_iter": "ten"})
+
+
+def test_solve_conic_maps_every_other_clarabel_status_like_cvxpy(monkeypatch):
+    """Statuses a small program cannot be driven to, through a stand-in solver: the
+    inaccurate ones keep (or drop) the point as cvxpy does; an unknown status is
+    'solver_error' with no point and a nan objective."""
+    import types
+
+    import clarabel
+
+    from pfnav.conic import solve_conic
+
+    def solver_ending_with(status):
+        class Solver:
+            def __init__(self, *args):
+                pass
+
+            def solve(self):
+                return types.SimpleNamespace(
+                    status=status, obj_val=1.25, x=[1.0, 2.0], iterations=7, solve_time=0.5
+                )
+
+        return Solver
+
+    lp = _conic([1, 2], [[1, 1], [1, 0], [0, -1]], [2, 1.5, 0], n_zero=1, n_nonneg=2)
+    expected = {
+        "AlmostSolved": ("optimal_inaccurate", 1.25, True),
+        "MaxTime": ("user_limit", 1.25, True),
+        "AlmostPrimalInfeasible": ("infeasible_inaccurate", np.inf, False),
+        "AlmostDualInfeasible": ("unbounded_inaccurate", -np.inf, False),
+        "NumericalError": ("solver_error", np.nan, False),
+        "InsufficientProgress": ("solver_error", np.nan, False),
+    }
+    for clarabel_status, (status, objective, has_x) in expected.items():
+        monkeypatch.setattr(clarabel, "DefaultSolver", solver_ending_with(clarabel_status))
+        res = solve_conic(lp)
+        assert res.status == status
+        np.testing.assert_equal(res.objective, objective)
+        assert (res.x is not None) == has_x
+        assert res.iterations == 7 and res.timings["solve"] == 0.5
+        if has_x:
+            np.testing.assert_array_equal(res.x, [1.0, 2.0])
+
+
+# --- pfnav.soundness: a hand-built field (lower_at, estimate_at), the input checks
+def _hand_field():
+    """Anisotropic grid: x1 nodes -1, 0, 1, 2 (h1 = 1), x2 nodes 0, 3, 6 (h2 = 3); values
+    that are not bilinear, so a wrong cell or corner changes the result."""
+    from pfnav.soundness import GeodesicField
+
+    rng = np.random.default_rng(11)
+    axes = (np.array([-1.0, 0.0, 1.0, 2.0]), np.array([0.0, 3.0, 6.0]))
+    estimate = rng.uniform(1.0, 9.0, (4, 3))
+    estimate[0, 0] = estimate[1, 0] = np.nan  # masked: filled from the nearest reached node
+    lower = rng.uniform(0.0, 20.0, (4, 3))
+    b_cell = rng.uniform(0.1, 3.0, (3, 2))
+    return GeodesicField(axes, estimate, lower, b_cell, 0.0)
+
+
+def _cell(axis, p):
+    """Lower-left node index of the cell holding p (the last cell for the upper edge)."""
+    return min(int(np.searchsorted(axis, p, side="right")) - 1, axis.size - 2)
+
+
+#: inside cells (first, last, middle), on nodes and edges, outside the grid (clipped)
+FIELD_POINTS = np.array(
+    [
+        [-0.7, 0.4],
+        [1.6, 5.1],
+        [0.3, 3.9],
+        [0.0, 3.0],
+        [2.0, 6.0],
+        [-1.0, 0.0],
+        [2.0, 1.0],
+        [-5.0, 10.0],
+        [7.0, -3.0],
+    ]
+)
+
+
+def test_lower_at_is_the_best_corner_bound_of_the_point_cell():
+    field = _hand_field()
+    (a1, a2), out = field.axes, []
+    for x in FIELD_POINTS:
+        p = np.clip(x, [a1[0], a2[0]], [a1[-1], a2[-1]])
+        i, j = _cell(a1, p[0]), _cell(a2, p[1])
+        corners = [
+            field.lower[i + di, j + dj]
+            - field.b_cell_max[i, j] * np.hypot(p[0] - a1[i + di], p[1] - a2[j + dj])
+            for di in (0, 1)
+            for dj in (0, 1)
+        ]
+        out.append(max(max(corners), 0.0))
+    np.testing.assert_allclose(field.lower_at(FIELD_POINTS), out, rtol=1e-12)
+    # extra state columns are not read; a nan heading is allowed
+    with_heading = np.column_stack([FIELD_POINTS, np.full(len(FIELD_POINTS), np.nan)])
+    np.testing.assert_allclose(field.lower_at(with_heading), out, rtol=1e-12)
+
+
+def test_estimate_at_is_bilinear_with_masked_nodes_filled_from_the_nearest_reached_node():
+    field = _hand_field()
+    (a1, a2), h = field.axes, field.spacing
+    assert h == (1.0, 3.0)
+    filled = field.estimate.copy()
+    # (0, 0) is 2 h1 = 2 from (2, 0) and h2 = 3 from (0, 1): the metric picks (2, 0);
+    # (1, 0) is 1 from (2, 0)
+    filled[0, 0] = filled[1, 0] = field.estimate[2, 0]
+    out = []
+    for x in FIELD_POINTS:
+        p = np.clip(x, [a1[0], a2[0]], [a1[-1], a2[-1]])
+        i, j = _cell(a1, p[0]), _cell(a2, p[1])
+        s, t = (p[0] - a1[i]) / h[0], (p[1] - a2[j]) / h[1]
+        out.append(
+            (1 - s) * (1 - t) * filled[i, j]
+            + s * (1 - t) * filled[i + 1, j]
+            + (1 - s) * t * filled[i, j + 1]
+            + s * t * filled[i + 1, j + 1]
+        )
+    np.testing.assert_allclose(field.estimate_at(FIELD_POINTS), out, rtol=1e-12)
+    assert field.estimate_at([[-1.0, 0.0]])[0] == field.estimate[2, 0]
+
+
+def test_field_points_must_be_finite_positions():
+    field = _hand_field()
+    for bad in (np.zeros((3, 1)), [[np.nan, 0.0]], [[0.0, np.inf, 0.0]], np.zeros((2, 1, 2))):
+        with pytest.raises(
+            InputError,
+            match=r"^points of shape \(.*\); expected finite \(N, n\) with n >= 2 \(positions "
+            r"in the first two columns\)$",
+        ):
+            field.lower_at(bad)
+    with pytest.raises(InputError, match=r"^points of shape \(3, 1\);"):
+        field.estimate_at(np.zeros((3, 1)))
+
+
+def test_geodesic_distance_takes_a_pair_of_node_counts():
+    from pfnav.sets import Disc
+    from pfnav.soundness import geodesic_distance
+
+    field = geodesic_distance(
+        lambda x: np.ones(len(x)), (0.0, 4.0, 0.0, 6.0), Disc((3.0, 3.0), 1.0), cells=(5, 7)
+    )
+    assert [a.size for a in field.axes] == [5, 7]
+    assert field.lower.shape == field.estimate.shape == (5, 7)
+    assert field.spacing == (1.0, 1.0)
+
+
+def test_max_speed_rejects_zero_bounds_and_names_the_vehicle(monkeypatch):
+    from pfnav.soundness import MAX_SPEED, max_speed
+
+    with pytest.raises(InputError, match=r"^speed_bound 0; expected a positive finite number$"):
+        max_speed("single_integrator", [1.0, 1.0], speed_bound=0)
+    with pytest.raises(
+        InputError,
+        match=r"^control_bound \[1\.0, 0\.0\]; expected two positive finite numbers \[L_1, L_2\]$",
+    ):
+        max_speed("single_integrator", [1.0, 0.0])
+    with pytest.raises(
+        InputError,
+        match=r"^control_bound None: without a control bound the speed is unbounded and no lower "
+        r"bound on the accumulated traversability exists; expected \[L_1, L_2\]$",
+    ):
+        max_speed("dubins", None)
+    # a vehicle with a speed rule but no known relation between its speed and |u|_2
+    monkeypatch.setitem(MAX_SPEED, "hovercraft", lambda bound: float(bound.sum()))
+    assert max_speed("hovercraft", [1.0, 2.0]) == 3.0
+    with pytest.raises(
+        InputError,
+        match=r"^dynamics kind 'hovercraft': its planar speed is not known to be at most "
+        r"\|u\|_2; expected one of \('single_integrator', 'dubins'\) with a speed_bound$",
+    ):
+        max_speed("hovercraft", [1.0, 2.0], speed_bound=1.0)
+
+
+def test_lower_bound_is_the_mean_lower_field_over_the_speed():
+    from pfnav.soundness import lower_bound
+
+    field = _hand_field()
+    one = FIELD_POINTS[:1]
+    assert lower_bound(field, one, 0.5) == pytest.approx(field.lower_at(one)[0] / 0.5, rel=1e-12)
+    assert lower_bound(field, FIELD_POINTS, 2.0) == pytest.approx(
+        field.lower_at(FIELD_POINTS).mean() / 2.0, rel=1e-12
+    )
+    with pytest.raises(
+        InputError, match=r"^x0_samples is empty; expected at least one sample of h0$"
+    ):
+        lower_bound(field, np.zeros((0, 2)), 1.0)
+    with pytest.raises(InputError, match=r"^v_max 0\.0; expected a positive finite speed$"):
+        lower_bound(field, one, 0.0)
+
+
+def test_soundness_report_checks_both_numbers(capsys):
+    from pfnav.soundness import soundness_report
+
+    zero = soundness_report(0.0, 2.0)  # a zero prediction is a number, and unsound
+    assert zero == {"lower_bound": 2.0, "relaxation_ratio": 0.0, "sound": False}
+    assert "is 0.000 x the lower bound 2" in capsys.readouterr().err
+    for bad in (np.inf, -1.0, np.nan):
+        with pytest.raises(InputError, match=r"^predicted .*; expected a finite number >= 0$"):
+            soundness_report(bad, 1.0)
+    for bad in (-1.0, np.nan):
+        with pytest.raises(InputError, match=rf"^lower_bound {bad!r}; expected a number >= 0$"):
+            soundness_report(1.0, bad)
+
+
+def test_cost_ratio_fmm_on_the_hand_field():
+    import warnings
+
+    import pandas as pd
+
+    from pfnav.soundness import cost_ratio_fmm
+
+    field = _hand_field()
+    field.estimate[3, 2] = 0.0  # a node on the target: T = 0 there
+    field.estimate[3, 1] = 0.5  # T below 1 is a ratio like any other
+    starts = np.array([[2.0, 6.0], [2.0, 3.0], [0.0, 3.0], [0.0, 3.0], [2.0, 6.0]])
+    metrics = pd.DataFrame(
+        {"int_b_ds": [1.0, 2.0, 3.0, 4.0, 0.0], "reached": [1.0, 1.0, 1.0, 0.0, 1.0]}
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # x / 0 and 0 / 0 are handled, not warned about
+        ratio = cost_ratio_fmm(metrics, starts, field)
+    t = field.estimate[1, 1]
+    np.testing.assert_allclose(ratio, [np.nan, 4.0, 3.0 / t, np.nan, np.nan], rtol=1e-12)
+    with pytest.raises(InputError, match=r"^3 starts for 5 metrics rows; expected one per row$"):
+        cost_ratio_fmm(metrics, starts[:3], field)

@@ -4,7 +4,7 @@
 #
 #   tools/run_mutation.sh MODULE [MUTANT_GLOB ...]
 #
-# MODULE is one of: simulate feedback program markov soundness path_metrics.
+# MODULE is one of: simulate feedback program markov soundness conic path_metrics.
 # MUTATION_NAMES_FILE=f reruns the mutants named in f (one per line, e.g. survivors.txt).
 # MUTATION_SAMPLE=k keeps every k-th mutant of the selection (a sample, for big modules).
 # MUTANT_GLOB restricts the run to some mutants (mutmut names them
@@ -43,11 +43,14 @@ soundness)
     # check_scenario (glue that runs a whole scenario per test) is left out: too slow
     default_glob=("*GeodesicField*" "*x__grid_cells__*" "*x_geodesic_distance__*" "*x_max_speed__*"
         "*x_max_speed_rule__*" "*x_lower_bound__*" "*x_soundness_report__*" "*x_cost_ratio_fmm__*") ;;
+conic)
+    tests='"tests/test_conic.py", "tests/test_mutation_kills.py", "-m", "not slow"'
+    default_glob=() ;;
 path_metrics)
     tests='"tests/test_path_metrics.py", "tests/test_mutation_kills.py", "-m", "not slow"'
     default_glob=() ;;
 *)
-    echo "unknown module '$module'; expected one of: simulate feedback program markov soundness path_metrics" >&2
+    echo "unknown module '$module'; expected one of: simulate feedback program markov soundness conic path_metrics" >&2
     exit 2 ;;
 esac
 globs=("$@")
