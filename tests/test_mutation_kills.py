@@ -1173,3 +1173,105 @@ def test_cost_ratio_fmm_on_the_hand_field():
     np.testing.assert_allclose(ratio, [np.nan, 4.0, 3.0 / t, np.nan, np.nan], rtol=1e-12)
     with pytest.raises(InputError, match=r"^3 starts for 5 metrics rows; expected one per row$"):
         cost_ratio_fmm(metrics, starts[:3], field)
+
+
+#: a constant map b = 2 on an anisotropic grid off the origin (h1 = 0.1, h2 = 0.2)
+GEO_EXTENT, GEO_CELLS, GEO_B = (-3.0, 1.0, 2.0, 8.0), (41, 31), 2.0
+
+
+def _constant_geodesic(**kw):
+    from pfnav.sets import Disc
+    from pfnav.soundness import geodesic_distance
+
+    target = Disc((-2.0, 4.0), 0.5)
+    field = geodesic_distance(
+        lambda x: np.full(len(x), GEO_B), GEO_EXTENT, target, cells=GEO_CELLS, **kw
+    )
+    g1, g2 = np.meshgrid(*field.axes, indexing="ij")
+    phi = np.hypot(g1 - target.centre[0], g2 - target.centre[1]) - target.radius
+    return field, g1, g2, phi
+
+
+def test_geodesic_distance_on_a_constant_map_is_b_times_the_distance():
+    field, _, _, phi = _constant_geodesic()
+    exact = GEO_B * np.maximum(phi, 0.0)
+    assert field.spacing == pytest.approx((0.1, 0.2), rel=1e-12)
+    h = 0.2  # the larger spacing
+    assert field.grid_error == pytest.approx(1.5 * h * GEO_B, rel=1e-12)
+    np.testing.assert_allclose(field.estimate, exact, atol=0.12)  # measured 0.09 (second order)
+    assert np.all(field.lower <= exact + 1e-12)  # a lower bound ...
+    assert np.all(field.lower >= exact - field.grid_error - 0.9 * h * GEO_B)  # ... not too low
+    assert field.b_cell_max.shape == (40, 30) and np.all(field.b_cell_max == GEO_B)
+    # the subtracted error follows grid_error_spacings, 0 included
+    for spacings in (0.0, 0.5):
+        other, *_ = _constant_geodesic(grid_error_spacings=spacings)
+        assert other.grid_error == pytest.approx(spacings * h * GEO_B, rel=1e-12)
+    for bad in (np.inf, -1.0, np.nan):
+        with pytest.raises(
+            InputError, match=rf"^grid_error_spacings {bad!r}; expected a number >= 0$"
+        ):
+            _constant_geodesic(grid_error_spacings=bad)
+
+
+def test_geodesic_distance_masks_every_obstacle_node_and_shrinks_them_for_the_bound():
+    from pfnav.sets import Disc
+    from pfnav.soundness import geodesic_distance
+
+    # one obstacle off the axes' diagonal, one touching the target (nodes with 0 < phi < 1)
+    obstacles = [Disc((0.0, 7.0), 0.6), Disc((-2.0, 5.2), 0.5)]
+    target = Disc((-2.0, 4.0), 0.5)
+    field = geodesic_distance(
+        lambda x: np.full(len(x), GEO_B), GEO_EXTENT, target, obstacles, cells=GEO_CELLS
+    )
+    g1, g2 = np.meshgrid(*field.axes, indexing="ij")
+    phi = np.hypot(g1 + 2.0, g2 - 4.0) - 0.5
+    h = max(field.spacing)
+    inside = np.zeros(g1.shape, dtype=bool)
+    shrunk = np.zeros(g1.shape, dtype=bool)
+    for obs in obstacles:
+        dist = np.hypot(g1 - obs.centre[0], g2 - obs.centre[1])
+        inside |= dist < obs.radius
+        shrunk |= dist < obs.radius - 2.0 * h
+    assert np.any(inside & (phi > 0) & (phi < 1))
+    np.testing.assert_array_equal(np.isnan(field.estimate), inside & (phi > 0))
+    assert np.all(field.lower[shrunk & (phi > 0)] == 0.0)  # masked nodes
+    assert np.all(np.isfinite(field.lower)) and np.all(field.estimate[phi <= 0] == 0.0)
+
+
+def test_geodesic_distance_floors_b_at_a_millionth_of_its_maximum():
+    from pfnav.sets import Disc
+    from pfnav.soundness import geodesic_distance
+
+    # b = 0 on a strip holding the target, 1000 elsewhere: T in the strip is 1e-3 * distance
+    field = geodesic_distance(
+        lambda x: np.where(x[:, 0] < -0.5, 0.0, 1000.0),
+        GEO_EXTENT,
+        Disc((-2.0, 4.0), 0.5),
+        cells=GEO_CELLS,
+    )
+    assert field.axes[0][0] == -3.0 and field.axes[1][10] == pytest.approx(4.0)
+    assert field.estimate[0, 10] == pytest.approx(1e-3 * 0.5, rel=0.02)  # x = (-3, 4)
+
+
+def test_geodesic_distance_grid_sizes_and_a_target_with_no_node_inside():
+    from pfnav.sets import Disc
+    from pfnav.soundness import geodesic_distance
+
+    def flat(x):
+        return np.ones(len(x))
+
+    assert [a.size for a in geodesic_distance(flat, (0, 2, 0, 2), Disc((1, 1), 0.5)).axes] == [
+        401,
+        401,
+    ]
+    smallest = geodesic_distance(flat, (0, 2, 0, 2), Disc((1, 1), 0.5), cells=3)
+    assert smallest.estimate.shape == (3, 3)
+    with pytest.raises(InputError, match=r"^cells 2; expected an integer >= 3 or a pair of them$"):
+        geodesic_distance(flat, (0, 2, 0, 2), Disc((1, 1), 0.5), cells=2)
+    # nodes (0, 0) and (1, 0) lie on the circle (phi = 0 exactly), none inside it
+    with pytest.raises(
+        InputError,
+        match=r"^target disc \(centre \[0\.5, 0\.0\], radius 0\.5\) holds no node of the 5 x 5 "
+        r"grid over \(0, 4, 0, 4\); expected a finer grid or a target inside the extent$",
+    ):
+        geodesic_distance(flat, (0, 4, 0, 4), Disc((0.5, 0.0), 0.5), cells=5)
