@@ -1275,3 +1275,82 @@ def test_geodesic_distance_grid_sizes_and_a_target_with_no_node_inside():
         r"grid over \(0, 4, 0, 4\); expected a finer grid or a target inside the extent$",
     ):
         geodesic_distance(flat, (0, 4, 0, 4), Disc((0.5, 0.0), 0.5), cells=5)
+
+
+# --- pfnav.conic: a drift that moves mass (every scene of test_conic has f = 0)
+def _windy_chain(**kw):
+    """The scene's chain with a wind: the drift is 0.3 x the generator of the first flux
+    block (mass drifts towards +x1 with no control), its outflow, collisions and
+    no-approach coefficients to match."""
+    import dataclasses
+
+    from navigation_scene import scene_problem
+
+    _, problem = scene_problem(
+        "upwind", (7, 7), 4000, control_bound=1.5, boundary_layers=1, obstacle_layers=1, **kw
+    )
+    first = problem.blocks[0]
+    collision = np.array(problem.collision, dtype=float)
+    collision[0] = collision[0] + 0.3 * collision[1]
+    rows = tuple(
+        dataclasses.replace(r, drift=r.drift + 0.3 * r.blocks[0]) for r in problem.no_approach
+    )
+    assert rows and any(np.any(r.drift != 0) for r in rows)
+    return dataclasses.replace(
+        problem,
+        drift=(problem.drift + 0.3 * first.generator).tocsr(),
+        drift_outflow=problem.drift_outflow + 0.3 * first.outflow,
+        collision=collision,
+        no_approach=rows,
+    )
+
+
+@pytest.mark.parametrize(
+    "budgets, status",
+    [
+        # zero budgets: v = 0 wherever the wind alone loses mass, which includes centres
+        # that must carry h0's mass: infeasible, and both builds must say so
+        ({}, "infeasible"),
+        # binding budgets (without them 0.094 leaks and 0.108 collides), and charged ones
+        ({"collision_budget": 0.05, "leak_budget": 0.05, "loss_penalty": 0.0}, "optimal"),
+        ({"collision_budget": 0.05, "leak_budget": 0.05, "loss_penalty": 10.0}, "optimal"),
+    ],
+    ids=["zero_budgets", "binding_budgets", "charged_losses"],
+)
+def test_conic_path_matches_cvxpy_with_a_drift(budgets, status):
+    from pfnav.program import solve
+
+    problem = _windy_chain(**budgets)
+    assert np.any(problem.drift_outflow > 0) and np.any(problem.collision[0] > 0)
+    fast = solve(problem, via="conic", solver_options={"tol_feas": 1e-7})
+    ref = solve(problem, via="cvxpy", solver_options={"tol_feas": 1e-7})
+    assert ref.status == fast.status == status
+    if status != "optimal":
+        return
+    assert fast.objective == pytest.approx(ref.objective, rel=1e-5)
+    scale = float(np.abs(ref.v).max())
+    np.testing.assert_allclose(fast.v, ref.v, atol=2e-4 * scale)
+    np.testing.assert_allclose(fast.w, ref.w, atol=2e-4 * max(scale, np.abs(ref.w).max()))
+    assert fast.leak_mass == pytest.approx(ref.leak_mass, abs=1e-5)
+    assert fast.collision_mass == pytest.approx(ref.collision_mass, abs=1e-5)
+    assert fast.leak_mass > 1e-3  # the wind loses mass: the budget rows carry v
+    if budgets["loss_penalty"] == 0.0:
+        assert fast.leak_mass == pytest.approx(0.05, abs=1e-5)
+        assert fast.collision_mass == pytest.approx(0.05, abs=1e-5)
+
+
+def test_conic_program_names_no_approach_rows_of_the_wrong_width():
+    import dataclasses
+
+    from pfnav.conic import conic_program
+
+    problem = _windy_chain()
+    rows = problem.no_approach[0]
+    short = dataclasses.replace(rows, blocks=rows.blocks[:-1])
+    nb = len(problem.blocks)
+    with pytest.raises(
+        InputError,
+        match=rf"^no-approach rows carry {nb - 1} flux coefficients; expected one per flux "
+        rf"block \({nb}\)$",
+    ):
+        conic_program(dataclasses.replace(problem, no_approach=(short,)), None)
