@@ -1354,3 +1354,19 @@ def test_conic_program_names_no_approach_rows_of_the_wrong_width():
         rf"block \({nb}\)$",
     ):
         conic_program(dataclasses.replace(problem, no_approach=(short,)), None)
+
+
+def test_conic_program_keeps_no_empty_linear_row():
+    """Zero budgets drop the losing fluxes; a non-negative row left with no entry (0 <= b)
+    is dropped too (it would leave the interior-point method no interior)."""
+    from pfnav.conic import conic_program
+
+    program = conic_program(_windy_chain(), None)
+    assert program.columns.size < program.n_x
+    counts = np.diff(program.A.tocsr().indptr)
+    assert np.all(counts[program.n_zero : program.n_zero + program.n_nonneg] > 0)
+    assert (
+        program.A.shape[0]
+        == program.b.size
+        == (program.n_zero + program.n_nonneg + sum(c * d for c, d in program.socs))
+    )
