@@ -1370,3 +1370,15 @@ def test_conic_program_keeps_no_empty_linear_row():
         == program.b.size
         == (program.n_zero + program.n_nonneg + sum(c * d for c, d in program.socs))
     )
+
+
+def test_geodesic_distance_cell_bound_is_the_largest_b_around_the_cell():
+    """b = 4 - x1 on nodes x1 = 0..4: around node i the 3 x 3 maximum is b at node i - 1;
+    over a cell's corners, b_cell_max[i] = b at node max(i - 1, 0)."""
+    from pfnav.sets import Disc
+    from pfnav.soundness import geodesic_distance
+
+    field = geodesic_distance(
+        lambda x: 4.0 - x[:, 0], (0.0, 4.0, 0.0, 2.0), Disc((4.0, 1.0), 0.5), cells=(5, 3)
+    )
+    np.testing.assert_array_equal(field.b_cell_max, [[4, 4], [4, 4], [3, 3], [2, 2]])
