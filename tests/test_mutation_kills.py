@@ -478,6 +478,18 @@ def program_case(request):
     return request.param, _program_problem(method, **kw)
 
 
+def lost_mass(problem, v, fluxes):
+    """(mass into obstacles, mass through the faces) per unit time of ``v`` and the block
+    fluxes, from the chain's collision and outflow rows."""
+    coll = problem.collision[0] @ v + sum(
+        problem.collision[i + 1] @ w for i, w in enumerate(fluxes)
+    )
+    leak = problem.drift_outflow @ v + sum(
+        bl.outflow @ w for bl, w in zip(problem.blocks, fluxes, strict=True)
+    )
+    return coll, leak
+
+
 def reference_violations(problem, v, fluxes):
     """Every constraint of ``constraints`` as its violation, from the module docstrings of
     pfnav.program and pfnav.markov, in numpy (an entry 0 where it holds)."""
@@ -512,12 +524,7 @@ def reference_violations(problem, v, fluxes):
         out.append(pos(normal))
     if problem.counts_losses:
         mass = problem.m.sum()
-        coll = problem.collision[0] @ v + sum(
-            problem.collision[i + 1] @ w for i, w in enumerate(fluxes)
-        )
-        leak = problem.drift_outflow @ v + sum(
-            bl.outflow @ w for bl, w in zip(problem.blocks, fluxes, strict=True)
-        )
+        coll, leak = lost_mass(problem, v, fluxes)
         out += [pos(coll - problem.collision_budget * mass), pos(leak - problem.leak_budget * mass)]
     return np.sort(np.concatenate([np.atleast_1d(a) for a in out]))
 
@@ -626,12 +633,7 @@ def test_read_solution_maps_the_block_values_onto_the_full_basis(program_case):
     assert sol.timings["solve"] == 0.5 and set(problem.timings) <= set(sol.timings)
     if problem.counts_losses:
         mass = problem.m.sum()
-        coll = problem.collision[0] @ vv + sum(
-            problem.collision[i + 1] @ w for i, w in enumerate(clipped)
-        )
-        leak = problem.drift_outflow @ vv + sum(
-            bl.outflow @ w for bl, w in zip(problem.blocks, clipped, strict=True)
-        )
+        coll, leak = lost_mass(problem, vv, clipped)
         assert sol.collision_mass == pytest.approx(coll / mass, rel=1e-12)
         assert sol.leak_mass == pytest.approx(leak / mass, rel=1e-12)
         assert sol.collision_mass > 0 and sol.leak_mass > 0
@@ -781,3 +783,602 @@ def test_feedback_at_small_densities_and_the_coefficient_threshold_scale_with_v(
         zero_v = v.copy()
         zero_v[[3, 7]] = 0.0
         DensityFeedback(basis, zero_v, w0, form="coefficient")
+
+
+# --- pfnav.conic: the guard against unknown fields, split, and Clarabel on analytic programs
+def _extended_fields():
+    """A dataclass with one known field and unknown ones of every kind of default."""
+    import dataclasses
+
+    @dataclasses.dataclass(frozen=True)
+    class Extended:
+        n_basis: int = 0  # a field the builder knows: never compared
+        extra_none: object = None
+        extra_zero: float = 0.0
+        extra_array: object = dataclasses.field(default_factory=lambda: np.zeros(2))
+
+    return Extended
+
+
+def test_check_supported_compares_unknown_fields_with_their_defaults():
+    from pfnav.conic import check_supported
+
+    extended = _extended_fields()
+    check_supported(extended())  # every default kept (a fresh default_factory array too)
+    check_supported(extended(n_basis=-5))  # known fields are the builder's to read
+    check_supported(extended(extra_zero=np.zeros(3)))  # equal by value, another object
+    check_supported(extended(extra_array=np.zeros(2)))
+    for kw, field in [
+        ({"extra_none": np.array([])}, "extra_none"),  # all of nothing == None, but set
+        ({"extra_none": 0}, "extra_none"),
+        ({"extra_zero": 1.0}, "extra_zero"),
+        ({"extra_zero": None}, "extra_zero"),
+        ({"extra_array": np.zeros(3)}, "extra_array"),  # the comparison itself fails
+        ({"extra_array": np.ones(2)}, "extra_array"),
+    ]:
+        with pytest.raises(
+            InputError,
+            match=rf"^the direct conic path does not support the program's '{field}' \(= .*\); "
+            r"expected solve\(\.\.\., via='cvxpy'\) for it$",
+        ):
+            check_supported(extended(**kw))
+
+
+def test_check_supported_rejects_an_unknown_field_without_default():
+    import dataclasses
+
+    from pfnav.conic import check_supported
+
+    required = dataclasses.make_dataclass("Required", [("extra", int)], frozen=True)
+    with pytest.raises(InputError, match=r"program's 'extra' \(= 3\)"):
+        check_supported(required(extra=3))
+
+
+def _conic(q, A, b, n_zero, n_nonneg, socs=()):
+    from pfnav.conic import ConicProgram
+
+    q = np.asarray(q, dtype=float)
+    return ConicProgram(
+        q=q,
+        A=sp.csc_matrix(np.asarray(A, dtype=float)),
+        b=np.asarray(b, dtype=float),
+        n_zero=n_zero,
+        n_nonneg=n_nonneg,
+        socs=tuple(socs),
+        n_active=q.size,
+        n_blocks=0,
+        columns=np.arange(q.size),
+        n_x=q.size,
+    )
+
+
+def test_conic_program_split_puts_the_dropped_columns_back_as_zeros():
+    from pfnav.conic import ConicProgram
+
+    # 2 active centres, 2 flux blocks and t: x = (v, w1, w2, t); columns 3 and 5 dropped
+    program = ConicProgram(
+        q=np.zeros(6),
+        A=sp.csc_matrix((1, 6)),
+        b=np.zeros(1),
+        n_zero=1,
+        n_nonneg=0,
+        socs=(),
+        n_active=2,
+        n_blocks=2,
+        columns=np.array([0, 1, 2, 4, 6, 7]),
+        n_x=8,
+    )
+    v, w = program.split(np.array([10.0, 11.0, 12.0, 14.0, 16.0, 17.0]))
+    np.testing.assert_array_equal(v, [10.0, 11.0])
+    assert len(w) == 2
+    np.testing.assert_array_equal(w[0], [12.0, 0.0])
+    np.testing.assert_array_equal(w[1], [14.0, 0.0])
+
+
+def test_solve_conic_on_an_lp_with_every_linear_cone():
+    """min x1 + 2 x2  s.t.  x1 + x2 = 2,  x1 <= 1.5,  x2 >= 0:  x = (1.5, 0.5), value 2.5."""
+    from pfnav.conic import solve_conic
+
+    lp = _conic([1, 2], [[1, 1], [1, 0], [0, -1]], [2, 1.5, 0], n_zero=1, n_nonneg=2)
+    res = solve_conic(lp)
+    assert res.status == "optimal"
+    np.testing.assert_allclose(res.x, [1.5, 0.5], atol=1e-7)
+    assert res.objective == pytest.approx(2.5, abs=1e-7)
+    assert isinstance(res.iterations, int) and res.iterations > 0
+    assert set(res.timings) == {"setup", "solve", "clarabel_total"}
+    assert all(t >= 0 for t in res.timings.values())
+    assert res.timings["clarabel_total"] >= res.timings["setup"]
+
+
+def test_solve_conic_with_several_second_order_cones_and_no_linear_rows():
+    """min t1 + 2 t2  s.t.  (t1, 3, 4), (t2, 5, 12) in SOC(3) (given as two cones of one
+    (count, dim) entry; the zero rows fix the legs): t = (5, 13), value 31."""
+    from pfnav.conic import solve_conic
+
+    # x = (t1, a1, b1, t2, a2, b2); zero rows a1 = 3, b1 = 4, a2 = 5, b2 = 12
+    eq = np.zeros((4, 6))
+    eq[[0, 1, 2, 3], [1, 2, 4, 5]] = 1.0
+    cones = -np.eye(6)  # s = b - A x = x, one cone per triple
+    prog = _conic(
+        [1, 0, 0, 2, 0, 0], np.vstack([eq, cones]), [3, 4, 5, 12, 0, 0, 0, 0, 0, 0], 4, 0, [(2, 3)]
+    )
+    res = solve_conic(prog)
+    assert res.status == "optimal"
+    np.testing.assert_allclose(res.x, [5, 3, 4, 13, 5, 12], atol=1e-6)
+    assert res.objective == pytest.approx(31.0, abs=1e-6)
+    # only a cone, no zero and no non-negative rows: s = (t, 3, 4) in SOC(3), t = 5
+    only = _conic([1], [[-1], [0], [0]], [0, 3, 4], 0, 0, [(1, 3)])
+    res = solve_conic(only)
+    assert res.status == "optimal"
+    assert res.x[0] == pytest.approx(5.0, abs=1e-6) and res.objective == pytest.approx(
+        5.0, abs=1e-6
+    )
+
+
+def test_solve_conic_reports_infeasible_unbounded_and_iteration_limit_like_cvxpy():
+    from pfnav.conic import solve_conic
+
+    infeasible = _conic([1], [[-1], [1]], [-1, 0], 0, 2)  # x >= 1 and x <= 0
+    res = solve_conic(infeasible)
+    assert res.status == "infeasible" and res.x is None and res.objective == np.inf
+    unbounded = _conic([-1], [[-1]], [0], 0, 1)  # min -x, x >= 0
+    res = solve_conic(unbounded)
+    assert res.status == "unbounded" and res.x is None and res.objective == -np.inf
+    lp = _conic([1, 2], [[1, 1], [1, 0], [0, -1]], [2, 1.5, 0], n_zero=1, n_nonneg=2)
+    res = solve_conic(lp, {"max_iter": 1})
+    assert res.status == "user_limit" and res.iterations == 1
+    assert res.x is not None and res.x.shape == (2,) and np.isfinite(res.objective)
+
+
+def test_solve_conic_settings_are_clarabels_and_checked(capfd):
+    from pfnav.conic import solve_conic
+
+    lp = _conic([1, 2], [[1, 1], [1, 0], [0, -1]], [2, 1.5, 0], n_zero=1, n_nonneg=2)
+    capfd.readouterr()
+    solve_conic(lp)
+    solve_conic(lp, {"verbose": False, "tol_feas": 1e-9})
+    assert capfd.readouterr().out == ""  # quiet unless asked
+    solve_conic(lp, {"verbose": 1})  # any truth value, as cvxpy's verbose
+    assert "Clarabel" in capfd.readouterr().out
+    assert solve_conic(lp, {"max_iter": 1}).iterations == 1  # a setting reaches the solver
+    with pytest.raises(
+        InputError, match=r"^Clarabel setting 'max_iters'; expected a clarabel.DefaultSettings"
+    ):
+        solve_conic(lp, {"max_iters": 10})
+    with pytest.raises(InputError, match=r"^Clarabel setting max_iter='ten' has the wrong type$"):
+        solve_conic(lp, {"max_iter": "ten"})
+
+
+def test_solve_conic_maps_every_other_clarabel_status_like_cvxpy(monkeypatch):
+    """Statuses a small program cannot be driven to, through a stand-in solver: the
+    inaccurate ones keep (or drop) the point as cvxpy does; an unknown status is
+    'solver_error' with no point and a nan objective."""
+    import types
+
+    import clarabel
+
+    from pfnav.conic import solve_conic
+
+    def solver_ending_with(status):
+        class Solver:
+            def __init__(self, *args):
+                pass
+
+            def solve(self):
+                return types.SimpleNamespace(
+                    status=status, obj_val=1.25, x=[1.0, 2.0], iterations=7, solve_time=0.5
+                )
+
+        return Solver
+
+    lp = _conic([1, 2], [[1, 1], [1, 0], [0, -1]], [2, 1.5, 0], n_zero=1, n_nonneg=2)
+    expected = {
+        "AlmostSolved": ("optimal_inaccurate", 1.25, True),
+        "MaxTime": ("user_limit", 1.25, True),
+        "AlmostPrimalInfeasible": ("infeasible_inaccurate", np.inf, False),
+        "AlmostDualInfeasible": ("unbounded_inaccurate", -np.inf, False),
+        "NumericalError": ("solver_error", np.nan, False),
+        "InsufficientProgress": ("solver_error", np.nan, False),
+    }
+    for clarabel_status, (status, objective, has_x) in expected.items():
+        monkeypatch.setattr(clarabel, "DefaultSolver", solver_ending_with(clarabel_status))
+        res = solve_conic(lp)
+        assert res.status == status
+        np.testing.assert_equal(res.objective, objective)
+        assert (res.x is not None) == has_x
+        assert res.iterations == 7 and res.timings["solve"] == 0.5
+        if has_x:
+            np.testing.assert_array_equal(res.x, [1.0, 2.0])
+
+
+# --- pfnav.soundness: a hand-built field (lower_at, estimate_at), the input checks
+def _hand_field():
+    """Anisotropic grid: x1 nodes -1, 0, 1, 2 (h1 = 1), x2 nodes 0, 3, 6 (h2 = 3); values
+    that are not bilinear, so a wrong cell or corner changes the result."""
+    from pfnav.soundness import GeodesicField
+
+    rng = np.random.default_rng(11)
+    axes = (np.array([-1.0, 0.0, 1.0, 2.0]), np.array([0.0, 3.0, 6.0]))
+    estimate = rng.uniform(1.0, 9.0, (4, 3))
+    estimate[0, 0] = estimate[1, 0] = np.nan  # masked: filled from the nearest reached node
+    lower = rng.uniform(0.0, 20.0, (4, 3))
+    b_cell = rng.uniform(0.1, 3.0, (3, 2))
+    return GeodesicField(axes, estimate, lower, b_cell, 0.0)
+
+
+def _cell(axis, p):
+    """Lower-left node index of the cell holding p (the last cell for the upper edge)."""
+    return min(int(np.searchsorted(axis, p, side="right")) - 1, axis.size - 2)
+
+
+#: inside cells (first, last, middle), on nodes and edges, outside the grid (clipped)
+FIELD_POINTS = np.array(
+    [
+        [-0.7, 0.4],
+        [1.6, 5.1],
+        [0.3, 3.9],
+        [0.0, 3.0],
+        [2.0, 6.0],
+        [-1.0, 0.0],
+        [2.0, 1.0],
+        [-5.0, 10.0],
+        [7.0, -3.0],
+    ]
+)
+
+
+def test_lower_at_is_the_best_corner_bound_of_the_point_cell():
+    field = _hand_field()
+    (a1, a2), out = field.axes, []
+    for x in FIELD_POINTS:
+        p = np.clip(x, [a1[0], a2[0]], [a1[-1], a2[-1]])
+        i, j = _cell(a1, p[0]), _cell(a2, p[1])
+        corners = [
+            field.lower[i + di, j + dj]
+            - field.b_cell_max[i, j] * np.hypot(p[0] - a1[i + di], p[1] - a2[j + dj])
+            for di in (0, 1)
+            for dj in (0, 1)
+        ]
+        out.append(max(max(corners), 0.0))
+    np.testing.assert_allclose(field.lower_at(FIELD_POINTS), out, rtol=1e-12)
+    # extra state columns are not read; a nan heading is allowed
+    with_heading = np.column_stack([FIELD_POINTS, np.full(len(FIELD_POINTS), np.nan)])
+    np.testing.assert_allclose(field.lower_at(with_heading), out, rtol=1e-12)
+
+
+def test_estimate_at_is_bilinear_with_masked_nodes_filled_from_the_nearest_reached_node():
+    field = _hand_field()
+    (a1, a2), h = field.axes, field.spacing
+    assert h == (1.0, 3.0)
+    filled = field.estimate.copy()
+    # (0, 0) is 2 h1 = 2 from (2, 0) and h2 = 3 from (0, 1): the metric picks (2, 0);
+    # (1, 0) is 1 from (2, 0)
+    filled[0, 0] = filled[1, 0] = field.estimate[2, 0]
+    out = []
+    for x in FIELD_POINTS:
+        p = np.clip(x, [a1[0], a2[0]], [a1[-1], a2[-1]])
+        i, j = _cell(a1, p[0]), _cell(a2, p[1])
+        s, t = (p[0] - a1[i]) / h[0], (p[1] - a2[j]) / h[1]
+        out.append(
+            (1 - s) * (1 - t) * filled[i, j]
+            + s * (1 - t) * filled[i + 1, j]
+            + (1 - s) * t * filled[i, j + 1]
+            + s * t * filled[i + 1, j + 1]
+        )
+    np.testing.assert_allclose(field.estimate_at(FIELD_POINTS), out, rtol=1e-12)
+    assert field.estimate_at([[-1.0, 0.0]])[0] == field.estimate[2, 0]
+
+
+def test_field_points_must_be_finite_positions():
+    field = _hand_field()
+    for bad in (np.zeros((3, 1)), [[np.nan, 0.0]], [[0.0, np.inf, 0.0]], np.zeros((2, 1, 2))):
+        with pytest.raises(
+            InputError,
+            match=r"^points of shape \(.*\); expected finite \(N, n\) with n >= 2 \(positions "
+            r"in the first two columns\)$",
+        ):
+            field.lower_at(bad)
+    with pytest.raises(InputError, match=r"^points of shape \(3, 1\);"):
+        field.estimate_at(np.zeros((3, 1)))
+
+
+def test_geodesic_distance_takes_a_pair_of_node_counts():
+    from pfnav.sets import Disc
+    from pfnav.soundness import geodesic_distance
+
+    field = geodesic_distance(
+        lambda x: np.ones(len(x)), (0.0, 4.0, 0.0, 6.0), Disc((3.0, 3.0), 1.0), cells=(5, 7)
+    )
+    assert [a.size for a in field.axes] == [5, 7]
+    assert field.lower.shape == field.estimate.shape == (5, 7)
+    assert field.spacing == (1.0, 1.0)
+
+
+def test_max_speed_rejects_zero_bounds_and_names_the_vehicle(monkeypatch):
+    from pfnav.soundness import MAX_SPEED, max_speed
+
+    with pytest.raises(InputError, match=r"^speed_bound 0; expected a positive finite number$"):
+        max_speed("single_integrator", [1.0, 1.0], speed_bound=0)
+    with pytest.raises(
+        InputError,
+        match=r"^control_bound \[1\.0, 0\.0\]; expected two positive finite numbers \[L_1, L_2\]$",
+    ):
+        max_speed("single_integrator", [1.0, 0.0])
+    with pytest.raises(
+        InputError,
+        match=r"^control_bound None: without a control bound the speed is unbounded and no lower "
+        r"bound on the accumulated traversability exists; expected \[L_1, L_2\]$",
+    ):
+        max_speed("dubins", None)
+    # a vehicle with a speed rule but no known relation between its speed and |u|_2
+    monkeypatch.setitem(MAX_SPEED, "hovercraft", lambda bound: float(bound.sum()))
+    assert max_speed("hovercraft", [1.0, 2.0]) == 3.0
+    with pytest.raises(
+        InputError,
+        match=r"^dynamics kind 'hovercraft': its planar speed is not known to be at most "
+        r"\|u\|_2; expected one of \('single_integrator', 'dubins'\) with a speed_bound$",
+    ):
+        max_speed("hovercraft", [1.0, 2.0], speed_bound=1.0)
+
+
+def test_lower_bound_is_the_mean_lower_field_over_the_speed():
+    from pfnav.soundness import lower_bound
+
+    field = _hand_field()
+    one = FIELD_POINTS[:1]
+    assert lower_bound(field, one, 0.5) == pytest.approx(field.lower_at(one)[0] / 0.5, rel=1e-12)
+    assert lower_bound(field, FIELD_POINTS, 2.0) == pytest.approx(
+        field.lower_at(FIELD_POINTS).mean() / 2.0, rel=1e-12
+    )
+    with pytest.raises(
+        InputError, match=r"^x0_samples is empty; expected at least one sample of h0$"
+    ):
+        lower_bound(field, np.zeros((0, 2)), 1.0)
+    with pytest.raises(InputError, match=r"^v_max 0\.0; expected a positive finite speed$"):
+        lower_bound(field, one, 0.0)
+
+
+def test_soundness_report_checks_both_numbers(capsys):
+    from pfnav.soundness import soundness_report
+
+    zero = soundness_report(0.0, 2.0)  # a zero prediction is a number, and unsound
+    assert zero == {"lower_bound": 2.0, "relaxation_ratio": 0.0, "sound": False}
+    assert "is 0.000 x the lower bound 2" in capsys.readouterr().err
+    for bad in (np.inf, -1.0, np.nan):
+        with pytest.raises(InputError, match=r"^predicted .*; expected a finite number >= 0$"):
+            soundness_report(bad, 1.0)
+    for bad in (-1.0, np.nan):
+        with pytest.raises(InputError, match=rf"^lower_bound {bad!r}; expected a number >= 0$"):
+            soundness_report(1.0, bad)
+
+
+def test_cost_ratio_fmm_on_the_hand_field():
+    import warnings
+
+    import pandas as pd
+
+    from pfnav.soundness import cost_ratio_fmm
+
+    field = _hand_field()
+    field.estimate[3, 2] = 0.0  # a node on the target: T = 0 there
+    field.estimate[3, 1] = 0.5  # T below 1 is a ratio like any other
+    starts = np.array([[2.0, 6.0], [2.0, 3.0], [0.0, 3.0], [0.0, 3.0], [2.0, 6.0]])
+    metrics = pd.DataFrame(
+        {"int_b_ds": [1.0, 2.0, 3.0, 4.0, 0.0], "reached": [1.0, 1.0, 1.0, 0.0, 1.0]}
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # x / 0 and 0 / 0 are handled, not warned about
+        ratio = cost_ratio_fmm(metrics, starts, field)
+    t = field.estimate[1, 1]
+    np.testing.assert_allclose(ratio, [np.nan, 4.0, 3.0 / t, np.nan, np.nan], rtol=1e-12)
+    with pytest.raises(InputError, match=r"^3 starts for 5 metrics rows; expected one per row$"):
+        cost_ratio_fmm(metrics, starts[:3], field)
+
+
+#: a constant map b = 2 on an anisotropic grid off the origin (h1 = 0.1, h2 = 0.2)
+GEO_EXTENT, GEO_CELLS, GEO_B = (-3.0, 1.0, 2.0, 8.0), (41, 31), 2.0
+
+
+def _constant_geodesic(**kw):
+    from pfnav.sets import Disc
+    from pfnav.soundness import geodesic_distance
+
+    target = Disc((-2.0, 4.0), 0.5)
+    field = geodesic_distance(
+        lambda x: np.full(len(x), GEO_B), GEO_EXTENT, target, cells=GEO_CELLS, **kw
+    )
+    g1, g2 = np.meshgrid(*field.axes, indexing="ij")
+    phi = np.hypot(g1 - target.centre[0], g2 - target.centre[1]) - target.radius
+    return field, g1, g2, phi
+
+
+def test_geodesic_distance_on_a_constant_map_is_b_times_the_distance():
+    field, _, _, phi = _constant_geodesic()
+    exact = GEO_B * np.maximum(phi, 0.0)
+    assert field.spacing == pytest.approx((0.1, 0.2), rel=1e-12)
+    h = 0.2  # the larger spacing
+    assert field.grid_error == pytest.approx(1.5 * h * GEO_B, rel=1e-12)
+    np.testing.assert_allclose(field.estimate, exact, atol=0.12)  # measured 0.09 (second order)
+    assert np.all(field.lower <= exact + 1e-12)  # a lower bound ...
+    assert np.all(field.lower >= exact - field.grid_error - 0.9 * h * GEO_B)  # ... not too low
+    assert field.b_cell_max.shape == (40, 30) and np.all(field.b_cell_max == GEO_B)
+    # the subtracted error follows grid_error_spacings, 0 included
+    for spacings in (0.0, 0.5):
+        other, *_ = _constant_geodesic(grid_error_spacings=spacings)
+        assert other.grid_error == pytest.approx(spacings * h * GEO_B, rel=1e-12)
+    for bad in (np.inf, -1.0, np.nan):
+        with pytest.raises(
+            InputError, match=rf"^grid_error_spacings {bad!r}; expected a number >= 0$"
+        ):
+            _constant_geodesic(grid_error_spacings=bad)
+
+
+def test_geodesic_distance_masks_every_obstacle_node_and_shrinks_them_for_the_bound():
+    from pfnav.sets import Disc
+    from pfnav.soundness import geodesic_distance
+
+    # one obstacle off the axes' diagonal, one touching the target (nodes with 0 < phi < 1)
+    obstacles = [Disc((0.0, 7.0), 0.6), Disc((-2.0, 5.2), 0.5)]
+    target = Disc((-2.0, 4.0), 0.5)
+    field = geodesic_distance(
+        lambda x: np.full(len(x), GEO_B), GEO_EXTENT, target, obstacles, cells=GEO_CELLS
+    )
+    g1, g2 = np.meshgrid(*field.axes, indexing="ij")
+    phi = np.hypot(g1 + 2.0, g2 - 4.0) - 0.5
+    h = max(field.spacing)
+    inside = np.zeros(g1.shape, dtype=bool)
+    shrunk = np.zeros(g1.shape, dtype=bool)
+    for obs in obstacles:
+        dist = np.hypot(g1 - obs.centre[0], g2 - obs.centre[1])
+        inside |= dist < obs.radius
+        shrunk |= dist < obs.radius - 2.0 * h
+    assert np.any(inside & (phi > 0) & (phi < 1))
+    np.testing.assert_array_equal(np.isnan(field.estimate), inside & (phi > 0))
+    assert np.all(field.lower[shrunk & (phi > 0)] == 0.0)  # masked nodes
+    assert np.all(np.isfinite(field.lower)) and np.all(field.estimate[phi <= 0] == 0.0)
+
+
+def test_geodesic_distance_floors_b_at_a_millionth_of_its_maximum():
+    from pfnav.sets import Disc
+    from pfnav.soundness import geodesic_distance
+
+    # b = 0 on a strip holding the target, 1000 elsewhere: T in the strip is 1e-3 * distance
+    field = geodesic_distance(
+        lambda x: np.where(x[:, 0] < -0.5, 0.0, 1000.0),
+        GEO_EXTENT,
+        Disc((-2.0, 4.0), 0.5),
+        cells=GEO_CELLS,
+    )
+    assert field.axes[0][0] == -3.0 and field.axes[1][10] == pytest.approx(4.0)
+    assert field.estimate[0, 10] == pytest.approx(1e-3 * 0.5, rel=0.02)  # x = (-3, 4)
+
+
+def test_geodesic_distance_grid_sizes_and_a_target_with_no_node_inside():
+    from pfnav.sets import Disc
+    from pfnav.soundness import geodesic_distance
+
+    def flat(x):
+        return np.ones(len(x))
+
+    assert [a.size for a in geodesic_distance(flat, (0, 2, 0, 2), Disc((1, 1), 0.5)).axes] == [
+        401,
+        401,
+    ]
+    smallest = geodesic_distance(flat, (0, 2, 0, 2), Disc((1, 1), 0.5), cells=3)
+    assert smallest.estimate.shape == (3, 3)
+    with pytest.raises(InputError, match=r"^cells 2; expected an integer >= 3 or a pair of them$"):
+        geodesic_distance(flat, (0, 2, 0, 2), Disc((1, 1), 0.5), cells=2)
+    # nodes (0, 0) and (1, 0) lie on the circle (phi = 0 exactly), none inside it
+    with pytest.raises(
+        InputError,
+        match=r"^target disc \(centre \[0\.5, 0\.0\], radius 0\.5\) holds no node of the 5 x 5 "
+        r"grid over \(0, 4, 0, 4\); expected a finer grid or a target inside the extent$",
+    ):
+        geodesic_distance(flat, (0, 4, 0, 4), Disc((0.5, 0.0), 0.5), cells=5)
+
+
+# --- pfnav.conic: a drift that moves mass (every scene of test_conic has f = 0)
+def _windy_chain(**kw):
+    """The scene's chain with a wind: the drift is 0.3 x the generator of the first flux
+    block (mass drifts towards +x1 with no control), its outflow, collisions and
+    no-approach coefficients to match."""
+    import dataclasses
+
+    from navigation_scene import scene_problem
+
+    _, problem = scene_problem(
+        "upwind", (7, 7), 4000, control_bound=1.5, boundary_layers=1, obstacle_layers=1, **kw
+    )
+    first = problem.blocks[0]
+    collision = np.array(problem.collision, dtype=float)
+    collision[0] = collision[0] + 0.3 * collision[1]
+    rows = tuple(
+        dataclasses.replace(r, drift=r.drift + 0.3 * r.blocks[0]) for r in problem.no_approach
+    )
+    assert rows and any(np.any(r.drift != 0) for r in rows)
+    return dataclasses.replace(
+        problem,
+        drift=(problem.drift + 0.3 * first.generator).tocsr(),
+        drift_outflow=problem.drift_outflow + 0.3 * first.outflow,
+        collision=collision,
+        no_approach=rows,
+    )
+
+
+@pytest.mark.parametrize(
+    "budgets, status",
+    [
+        # zero budgets: v = 0 wherever the wind alone loses mass, which includes centres
+        # that must carry h0's mass: infeasible, and both builds must say so
+        ({}, "infeasible"),
+        # binding budgets (without them 0.094 leaks and 0.108 collides), and charged ones
+        ({"collision_budget": 0.05, "leak_budget": 0.05, "loss_penalty": 0.0}, "optimal"),
+        ({"collision_budget": 0.05, "leak_budget": 0.05, "loss_penalty": 10.0}, "optimal"),
+    ],
+    ids=["zero_budgets", "binding_budgets", "charged_losses"],
+)
+def test_conic_path_matches_cvxpy_with_a_drift(budgets, status):
+    from pfnav.program import solve
+
+    problem = _windy_chain(**budgets)
+    assert np.any(problem.drift_outflow > 0) and np.any(problem.collision[0] > 0)
+    fast = solve(problem, via="conic", solver_options={"tol_feas": 1e-7})
+    ref = solve(problem, via="cvxpy", solver_options={"tol_feas": 1e-7})
+    assert ref.status == fast.status == status
+    if status != "optimal":
+        return
+    assert fast.objective == pytest.approx(ref.objective, rel=1e-5)
+    scale = float(np.abs(ref.v).max())
+    np.testing.assert_allclose(fast.v, ref.v, atol=2e-4 * scale)
+    np.testing.assert_allclose(fast.w, ref.w, atol=2e-4 * max(scale, np.abs(ref.w).max()))
+    assert fast.leak_mass == pytest.approx(ref.leak_mass, abs=1e-5)
+    assert fast.collision_mass == pytest.approx(ref.collision_mass, abs=1e-5)
+    assert fast.leak_mass > 1e-3  # the wind loses mass: the budget rows carry v
+    if budgets["loss_penalty"] == 0.0:
+        assert fast.leak_mass == pytest.approx(0.05, abs=1e-5)
+        assert fast.collision_mass == pytest.approx(0.05, abs=1e-5)
+
+
+def test_conic_program_names_no_approach_rows_of_the_wrong_width():
+    import dataclasses
+
+    from pfnav.conic import conic_program
+
+    problem = _windy_chain()
+    rows = problem.no_approach[0]
+    short = dataclasses.replace(rows, blocks=rows.blocks[:-1])
+    nb = len(problem.blocks)
+    with pytest.raises(
+        InputError,
+        match=rf"^no-approach rows carry {nb - 1} flux coefficients; expected one per flux "
+        rf"block \({nb}\)$",
+    ):
+        conic_program(dataclasses.replace(problem, no_approach=(short,)), None)
+
+
+def test_conic_program_keeps_no_empty_linear_row():
+    """Zero budgets drop the losing fluxes; a non-negative row left with no entry (0 <= b)
+    is dropped too (it would leave the interior-point method no interior)."""
+    from pfnav.conic import conic_program
+
+    program = conic_program(_windy_chain(), None)
+    assert program.columns.size < program.n_x
+    counts = np.diff(program.A.tocsr().indptr)
+    assert np.all(counts[program.n_zero : program.n_zero + program.n_nonneg] > 0)
+    assert (
+        program.A.shape[0]
+        == program.b.size
+        == (program.n_zero + program.n_nonneg + sum(c * d for c, d in program.socs))
+    )
+
+
+def test_geodesic_distance_cell_bound_is_the_largest_b_around_the_cell():
+    """b = 4 - x1 on nodes x1 = 0..4: around node i the 3 x 3 maximum is b at node i - 1;
+    over a cell's corners, b_cell_max[i] = b at node max(i - 1, 0)."""
+    from pfnav.sets import Disc
+    from pfnav.soundness import geodesic_distance
+
+    field = geodesic_distance(
+        lambda x: 4.0 - x[:, 0], (0.0, 4.0, 0.0, 2.0), Disc((4.0, 1.0), 0.5), cells=(5, 3)
+    )
+    np.testing.assert_array_equal(field.b_cell_max, [[4, 4], [4, 4], [3, 3], [2, 2]])
