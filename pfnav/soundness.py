@@ -70,8 +70,9 @@ class GeodesicField:
         Second-order fast marching on ``b`` at the nodes; ``nan`` on obstacle nodes and
         where the target cannot be reached.
     lower : ndarray (n1, n2)
-        A lower bound on ``T`` at the nodes (module docstring); ``inf`` where the target
-        cannot be reached even with the shrunken obstacles, 0 on masked nodes.
+        A lower bound on ``T`` at the nodes (module docstring); 0 on obstacle nodes and in
+        pockets the search cannot reach even with the shrunken obstacles (scikit-fmm masks
+        them: 0 is a valid, if weak, bound there); 0 everywhere when ``b`` is 0 everywhere.
     b_cell_max : ndarray (n1 - 1, n2 - 1)
         Largest ``b`` over each cell's corner nodes and their neighbours.
     grid_error : float
@@ -215,6 +216,10 @@ def geodesic_distance(
     unreached = ~np.isfinite(first) & ~blocked
     lower[unreached] = np.inf
     lower[blocked & ~unreached] = 0.0
+    if b_max == 0:
+        # every path costs nothing; the travel times above ran on the floor 1 (a speed of 1)
+        estimate = np.where(np.isnan(estimate), np.nan, 0.0)
+        lower = np.where(np.isinf(lower), np.inf, 0.0)
     b_high = maximum_filter(b, size=3, mode="nearest")
     b_cell = np.maximum.reduce([b_high[:-1, :-1], b_high[1:, :-1], b_high[:-1, 1:], b_high[1:, 1:]])
     return GeodesicField((axes[0], axes[1]), estimate, lower, b_cell, grid_error)

@@ -252,3 +252,14 @@ def test_max_speed_with_a_speed_bound():
     assert max_speed("dubins", [3.0, 3.0], 2.0) == 2.0  # |u1| <= |u|_2
     with pytest.raises(InputError, match="speed_bound -1"):
         max_speed("single_integrator", [1.0, 1.0], -1.0)
+
+
+def test_a_map_that_costs_nothing_has_a_zero_bound():
+    """b = 0 everywhere: every path costs 0, so the bound (and the estimate) is 0 (it was
+    the Euclidean distance: the travel time ran on the floor 1, found by a mutation run)."""
+    field = geodesic_distance(
+        lambda x: np.zeros(len(x)), (-3, 1, 2, 8), Disc((-2, 4), 0.5), cells=(41, 31)
+    )
+    assert field.grid_error == 0
+    assert np.nanmax(field.lower) == 0.0
+    assert np.nanmax(field.estimate) == 0.0
