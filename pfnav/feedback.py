@@ -41,37 +41,56 @@ class StencilWeights:
     point (clipped into the grid where it sticks out; periodic coordinates wrap) and
     ``psi_k(x)``, 0 for a centre outside the grid or beyond the cutoff, so that
     ``(weight * v[index]).sum(1)`` is ``Psi(x) v`` exactly as :meth:`evaluate` sums it.
+
+    The box is built from per-axis pieces of shape ``(N, 2 h_i + 1)`` (flat index parts
+    ``idx_i * stride_i``, squared distances ``z_i^2``) broadcast into ``(N, S)`` once. A
+    centre outside a non-periodic axis gets the finite distance ``cutoff^2 + 1`` on that
+    axis instead of ``inf``: it fails the cutoff test all the same, and ``exp`` of finite
+    numbers is several times faster than ``exp(-inf)`` (numpy's special-value path).
+    Masking by multiplying with the boolean cutoff test, not ``np.where``, leaves every
+    weight within the cutoff bit for bit ``exp(-r^2 / 2)``.
     """
 
     def __init__(self, basis: GaussianRBFGrid):
         self.basis = basis
+        # the half-width ceil(cutoff sigma_i / d_i) = ceil(cutoff sigma_factor) is the same
+        # on every axis, so the per-axis pieces stack into arrays of shape (N, n, 2 h + 1)
         half = np.ceil(basis.cutoff * basis.sigma / basis.spacing).astype(int)
-        self.offsets = [np.arange(-h, h + 1) for h in half]
+        if np.any(half != half[0]):
+            raise InputError(f"stencil half-widths {half.tolist()}; expected one per basis")
+        self.offsets = np.arange(-half[0], half[0] + 1)
+        dim = basis.dim
+        self.first = np.array([axis[0] for axis in basis.axes])[:, None]
+        self.spacing = basis.spacing[:, None]
+        self.sigma = basis.sigma[:, None]
+        self.n_centres = np.array(basis.shape)[:, None]
+        periodic = np.isin(np.arange(dim), basis.periodic)[:, None]
+        self.periodic = periodic
+        self.bounded = ~periodic
+        # row-major strides of the flat centre index
+        self.strides = np.array([int(np.prod(basis.shape[i + 1 :])) for i in range(dim)])[:, None]
+        self.cutoff2 = basis.cutoff**2
+        self.outside = self.cutoff2 + 1.0  # squared distance of a centre off the grid
+        # shapes (after N) that broadcast axis i's piece over the box (N, K, ..., K)
+        self.box_shapes = [tuple(-1 if j == i else 1 for j in range(dim)) for i in range(dim)]
 
     def __call__(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        basis = self.basis
-        n_points, dim = x.shape[0], basis.dim
-        flat = np.zeros((n_points,) + (1,) * dim, dtype=np.int64)
-        r2 = np.zeros((n_points,) + (1,) * dim)
-        valid = np.ones((n_points,) + (1,) * dim, dtype=bool)
-        for i, n in enumerate(basis.shape):
-            first = basis.axes[i][0]
-            t = (x[:, i] - first) / basis.spacing[i]
-            idx = np.rint(t).astype(np.int64)[:, None] + self.offsets[i][None, :]
-            z2 = ((x[:, i][:, None] - (first + idx * basis.spacing[i])) / basis.sigma[i]) ** 2
-            if i in basis.periodic:
-                idx = np.mod(idx, n)
-                ok = np.ones_like(idx, dtype=bool)
-            else:
-                ok = (idx >= 0) & (idx < n)
-                idx = np.clip(idx, 0, n - 1)
-            shape = [n_points] + [1] * dim
-            shape[i + 1] = -1
-            flat = flat * n + idx.reshape(shape)
-            r2 = r2 + z2.reshape(shape)
-            valid = valid & ok.reshape(shape)
-        r2 = np.where(valid & (r2 <= basis.cutoff**2), r2, np.inf).reshape(n_points, -1)
-        return flat.reshape(n_points, -1), np.exp(-0.5 * r2)  # exp(-inf) = 0: outside
+        n_points = x.shape[0]
+        x = x[:, :, None]
+        idx = np.rint((x - self.first) / self.spacing).astype(np.int64) + self.offsets
+        z2 = ((x - (self.first + idx * self.spacing)) / self.sigma) ** 2
+        z2[self.bounded & ((idx < 0) | (idx >= self.n_centres))] = self.outside
+        clipped = np.minimum(np.maximum(idx, 0), self.n_centres - 1)
+        part = np.where(self.periodic, idx % self.n_centres, clipped) * self.strides
+        flat = r2 = None
+        for i, shape in enumerate(self.box_shapes):
+            p, z = part[:, i].reshape((n_points,) + shape), z2[:, i].reshape((n_points,) + shape)
+            flat = p if flat is None else flat + p
+            r2 = z if r2 is None else r2 + z
+        r2 = r2.reshape(n_points, -1)
+        weight = np.exp(-0.5 * r2)
+        weight *= r2 <= self.cutoff2
+        return flat.reshape(n_points, -1), weight
 
 
 class DensityFeedback:
@@ -110,8 +129,9 @@ class DensityFeedback:
         if form == "coefficient":
             with np.errstate(divide="ignore", invalid="ignore"):
                 self._gain = np.where(v > 1e-12 * v.max(), w / v, 0.0)
-        # columns w_1..w_m, v (and the gains): contiguous for the stencil form's gathers
-        self._table = np.ascontiguousarray(np.concatenate([self.w.T, self.v[:, None]], axis=1))
+        # the gathered columns (w_1..w_m, v; or the gains), each contiguous
+        columns = self._gain if form == "coefficient" else np.vstack([self.w, self.v])
+        self._columns = tuple(np.ascontiguousarray(c) for c in columns)
 
     @property
     def control_dim(self) -> int:
@@ -123,8 +143,9 @@ class DensityFeedback:
             x = as_points(x, self.basis.dim, "points")
             index, weight = self._stencil(x)
             # one column at a time: 1-d gathers are cheaper than one (N, S, m + 1) gather
-            table = self._gain.T if self.form == "coefficient" else self._table
-            sums = np.stack([(weight * col[index]).sum(axis=1) for col in table.T], axis=1)
+            sums = np.empty((x.shape[0], len(self._columns)))
+            for j, col in enumerate(self._columns):
+                sums[:, j] = (weight * col[index]).sum(axis=1)
             if self.form == "coefficient":
                 return sums
             num, den = sums[:, :-1], sums[:, -1]
@@ -135,7 +156,10 @@ class DensityFeedback:
             num = np.asarray(psi @ self.w.T)
             den = np.asarray(psi @ self.v)
         defined = den > 0
-        self.n_undefined += int(np.count_nonzero(~defined))
+        n_undefined = int(np.count_nonzero(~defined))
+        if n_undefined == 0:  # the usual case: no masked copies
+            return num / den[:, None]
+        self.n_undefined += n_undefined
         u = np.zeros_like(num)
         u[defined] = num[defined] / den[defined, None]
         return u
