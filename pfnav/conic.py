@@ -60,6 +60,13 @@ OBJECTIVE_WITHOUT_SOLUTION = {
     "unbounded_inaccurate": -np.inf,
 }
 OBJECTIVES = ("cost", "traversability")
+#: Clarabel settings of this path unless ``solve_conic``'s ``settings`` name them. QDLDL,
+#: not Clarabel 0.11's default ``faer`` (2 threads): the same iterations at less than half
+#: the CPU on the Dubins programs (Example 2 with gamma: 30 iterations, 4.4 against 9.6 s;
+#: the suite's Dubins scenarios 0.3-0.5x), equal on the single-integrator suite
+#: (docs/benchmarks.md). The solutions agree to the solver's tolerance (Example 2: v to
+#: 1e-4 of its maximum).
+DEFAULT_SETTINGS = {"direct_solve_method": "qdldl"}
 
 #: fields of NavigationProblem this builder turns into rows; any other field must keep its
 #: default (a constraint kind added to the program later makes this path raise, never drop it)
@@ -365,12 +372,12 @@ class ConicResult:
 def solve_conic(program: ConicProgram, settings: dict | None = None) -> ConicResult:
     """Solve ``program`` with ``clarabel.DefaultSolver``; ``settings`` are Clarabel's
     (``clarabel.DefaultSettings`` attribute names: ``tol_feas``, ``max_iter``,
-    ``iterative_refinement_reltol``...)."""
+    ``iterative_refinement_reltol``...), on top of :data:`DEFAULT_SETTINGS`."""
     import clarabel
 
     st = clarabel.DefaultSettings()
     st.verbose = False
-    for key, value in (settings or {}).items():
+    for key, value in {**DEFAULT_SETTINGS, **(settings or {})}.items():
         if key == "verbose":
             st.verbose = bool(value)
             continue

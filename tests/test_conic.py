@@ -9,7 +9,7 @@ import pytest
 
 from pfnav.backends import BACKENDS, make_estimator
 from pfnav.basis import GaussianRBFGrid
-from pfnav.conic import conic_program
+from pfnav.conic import DEFAULT_SETTINGS, conic_program, solve_conic
 from pfnav.dynamics import SingleIntegrator, generate_snapshots
 from pfnav.errors import InputError
 from pfnav.program import (
@@ -181,3 +181,21 @@ def test_solver_options_select_the_build(data):
     problem = problem_for("upwind", {}, data)
     assert "cvxpy_total" in solve(problem, solver_options={"via": "cvxpy"}).timings
     assert "conic_assemble" in solve(problem).timings
+
+
+def test_the_conic_path_factors_with_qdldl_unless_told_otherwise(data, capfd):
+    """The default linear solver is QDLDL (Clarabel's own would be faer); a setting names
+    another, and both reach the same optimum to the solver's tolerance."""
+    assert DEFAULT_SETTINGS == {"direct_solve_method": "qdldl"}
+    program = conic_program(problem_for("upwind", {}, data, boundary_layers=1), None)
+    capfd.readouterr()
+    default = solve_conic(program, {"verbose": True})
+    assert "direct / qdldl" in capfd.readouterr().out  # Clarabel's own report of its solver
+    faer = solve_conic(program, {"verbose": True, "direct_solve_method": "faer"})
+    assert "direct / faer" in capfd.readouterr().out
+    assert default.status == faer.status == "optimal"
+    assert default.objective == pytest.approx(faer.objective, rel=1e-6)
+    scale = np.abs(faer.x).max()
+    np.testing.assert_allclose(default.x, faer.x, atol=2e-4 * scale)
+    with pytest.raises(InputError, match="Clarabel setting 'direct_solve'"):
+        solve_conic(program, {"direct_solve": "qdldl"})
