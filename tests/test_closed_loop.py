@@ -138,3 +138,31 @@ def test_feedback_evaluation_is_checked(example1):
     basis = example1["scenario"].basis
     with pytest.raises(InputError, match="evaluation"):
         DensityFeedback(basis, np.ones(basis.size), np.ones((2, basis.size)), evaluation="fast")
+
+
+@pytest.mark.parametrize("form", ["ratio", "coefficient"])
+def test_stencil_feedback_off_the_grid_and_on_all_defined_points(form):
+    """Points beyond the faces (RK stages step out by a little; far points see no centre)
+    and a batch where the law is defined everywhere (no masked copies) agree with the
+    sparse evaluation; far points are undefined on both."""
+    from pfnav.basis import GaussianRBFGrid
+    from pfnav.sets import Box
+
+    basis = GaussianRBFGrid(Box([-2.0, -1.0, -np.pi], [2.0, 3.0, np.pi], periodic=(2,)), (6, 5, 8))
+    rng = np.random.default_rng(1)
+    v = 0.1 + rng.random(basis.size)  # positive everywhere: the ratio is defined wherever Psi > 0
+    w = rng.normal(size=(2, basis.size)) * v
+    d = basis.spacing
+    near = np.array([[-2.0 - 0.4 * d[0], 0.0, 0.3], [2.0 + 1.3 * d[0], 3.0 + 0.2 * d[1], -3.0]])
+    far = np.array([[-2.0 - 10 * d[0], 0.0, 0.0], [0.0, 3.0 + 10 * d[1], 1.0]])
+    inside = np.array([-1.5, -0.5, -np.pi]) + rng.random((50, 3)) * np.array([3.0, 3.0, 2 * np.pi])
+    for x in (inside, near, far, np.vstack([inside, near, far])):
+        fast = DensityFeedback(basis, v, w, form=form, evaluation="stencil")
+        ref = DensityFeedback(basis, v, w, form=form, evaluation="sparse")
+        np.testing.assert_allclose(fast(x), ref(x), rtol=1e-12, atol=1e-14)
+        assert fast.n_undefined == ref.n_undefined
+    if form == "ratio":
+        fast = DensityFeedback(basis, v, w, evaluation="stencil")
+        assert np.all(fast(far) == 0.0) and fast.n_undefined == 2
+        fast(np.vstack([inside, near]))
+        assert fast.n_undefined == 2  # defined everywhere near the grid
