@@ -16,9 +16,14 @@ within the basis' cutoff of each point with dense arrays of shape ``(N, stencil)
 Both compute the same sums (the same terms, the same cutoff); the stencil form avoids
 building a sparse matrix at every call of the closed loop, which cost 9.9 of 17 s of the
 simulate stage at 10^4 centres (20 trajectories; the stage went from 8.4 to 2.4 s CPU).
-Measured per call (CPU): 0.69 against 1.10 ms for 20 points of the Dubins basis (5^3
-stencil), 2.6 against 2.4 ms for 200 points. tests/test_closed_loop.py checks that they
-agree.
+The stencil is the cutoff's box less the corners no point can bring within the cutoff
+(:class:`StencilWeights`; 81 of 125 centres on the Dubins basis). Example 2's closed loop
+(200 cars, 2 592 centres, 8 000 calls) takes 4.6 CPU s against 11.6 s with the previous
+stencil form (best of 3 on the loaded machine; per call 0.22 against 0.40 ms for 1 point,
+1.5 against 2.1 ms for 200); its trajectories move by at most 1e-14 (round-off: the
+dropped terms are exact zeros, only the order of the sum changes).
+tests/test_closed_loop.py checks the stencil against the sparse evaluation and a
+brute-force sum over every centre.
 """
 
 from __future__ import annotations
@@ -37,18 +42,25 @@ class StencilWeights:
     """``psi_k(x)`` on the stencil of centres around each point, as dense arrays.
 
     For points ``x`` of shape ``(N, n)``, :meth:`__call__` returns ``(index, weight)`` of
-    shape ``(N, S)``: the flat indices of the ``S`` centres in the box stencil around each
+    shape ``(N, S)``: the flat indices of the ``S`` centres of the stencil around each
     point (clipped into the grid where it sticks out; periodic coordinates wrap) and
     ``psi_k(x)``, 0 for a centre outside the grid or beyond the cutoff, so that
-    ``(weight * v[index]).sum(1)`` is ``Psi(x) v`` exactly as :meth:`evaluate` sums it.
+    ``(weight * v[index]).sum(1)`` is ``Psi(x) v`` with the terms :meth:`evaluate` sums.
 
-    The box is built from per-axis pieces of shape ``(N, 2 h_i + 1)`` (flat index parts
-    ``idx_i * stride_i``, squared distances ``z_i^2``) broadcast into ``(N, S)`` once. A
+    The stencil is the box of offsets ``o`` in ``[-h, h]^n`` around the nearest centre
+    (``h = ceil(cutoff sigma_factor)``) less the offsets that are beyond the cutoff
+    wherever the point lies in its cell: the point is within half a spacing of the
+    nearest centre on each axis, so offset ``o`` is at least ``sum_i ((|o_i| - 1/2)_+
+    d_i / sigma_i)^2`` away (squared, in sigma units), and an offset whose bound exceeds
+    ``cutoff^2`` (with a relative margin of 1e-9 against rounding) always has weight 0.
+    The Dubins basis (sigma = d/2, cutoff 4) keeps 81 of the 125 offsets, a 2-D one 21 of
+    25. The pieces of each axis, shape ``(N, 2 h + 1)`` (flat index parts ``idx_i *
+    stride_i``, squared distances ``z_i^2``), are gathered into ``(N, S)`` and summed. A
     centre outside a non-periodic axis gets the finite distance ``cutoff^2 + 1`` on that
     axis instead of ``inf``: it fails the cutoff test all the same, and ``exp`` of finite
     numbers is several times faster than ``exp(-inf)`` (numpy's special-value path).
     Masking by multiplying with the boolean cutoff test, not ``np.where``, leaves every
-    weight within the cutoff bit for bit ``exp(-r^2 / 2)``.
+    weight within the cutoff ``exp(-r^2 / 2)`` exactly.
     """
 
     def __init__(self, basis: GaussianRBFGrid):
@@ -71,11 +83,13 @@ class StencilWeights:
         self.strides = np.array([int(np.prod(basis.shape[i + 1 :])) for i in range(dim)])[:, None]
         self.cutoff2 = basis.cutoff**2
         self.outside = self.cutoff2 + 1.0  # squared distance of a centre off the grid
-        # shapes (after N) that broadcast axis i's piece over the box (N, K, ..., K)
-        self.box_shapes = [tuple(-1 if j == i else 1 for j in range(dim)) for i in range(dim)]
+        box = np.stack(np.meshgrid(*[self.offsets] * dim, indexing="ij"), -1).reshape(-1, dim)
+        nearest = np.maximum(np.abs(box) - 0.5, 0.0) * (basis.spacing / basis.sigma)
+        reachable = (nearest**2).sum(axis=1) <= self.cutoff2 * (1.0 + 1e-9)
+        #: per axis, the column of the (N, 2 h + 1) piece of each stencil entry, shape (S,)
+        self.columns = [np.ascontiguousarray(box[reachable, i] + half[0]) for i in range(dim)]
 
     def __call__(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        n_points = x.shape[0]
         x = x[:, :, None]
         idx = np.rint((x - self.first) / self.spacing).astype(np.int64) + self.offsets
         z2 = ((x - (self.first + idx * self.spacing)) / self.sigma) ** 2
@@ -83,14 +97,13 @@ class StencilWeights:
         clipped = np.minimum(np.maximum(idx, 0), self.n_centres - 1)
         part = np.where(self.periodic, idx % self.n_centres, clipped) * self.strides
         flat = r2 = None
-        for i, shape in enumerate(self.box_shapes):
-            p, z = part[:, i].reshape((n_points,) + shape), z2[:, i].reshape((n_points,) + shape)
+        for i, column in enumerate(self.columns):
+            p, z = part[:, i][:, column], z2[:, i][:, column]
             flat = p if flat is None else flat + p
             r2 = z if r2 is None else r2 + z
-        r2 = r2.reshape(n_points, -1)
         weight = np.exp(-0.5 * r2)
         weight *= r2 <= self.cutoff2
-        return flat.reshape(n_points, -1), weight
+        return flat, weight
 
 
 class DensityFeedback:

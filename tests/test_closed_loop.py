@@ -166,3 +166,31 @@ def test_stencil_feedback_off_the_grid_and_on_all_defined_points(form):
         assert np.all(fast(far) == 0.0) and fast.n_undefined == 2
         fast(np.vstack([inside, near]))
         assert fast.n_undefined == 2  # defined everywhere near the grid
+
+
+def test_stencil_keeps_every_centre_within_the_cutoff_and_drops_only_unreachable_ones():
+    """The stencil leaves out the box corners that no point can bring within the cutoff:
+    81 of 125 offsets on the Dubins basis, 21 of 25 in 2-D. Points half a spacing off a
+    centre on every axis (where the dropped corners come closest) and random points agree
+    with a brute-force sum over every centre."""
+    from pfnav.basis import GaussianRBFGrid
+    from pfnav.feedback import StencilWeights
+    from pfnav.sets import Box
+
+    dubins = GaussianRBFGrid(Box([-3, -3, -np.pi], [9, 9, np.pi], periodic=(2,)), (18, 18, 8))
+    assert StencilWeights(dubins).columns[0].size == 81
+    plane = GaussianRBFGrid(Box([-3, -3], [3, 3]), (25, 25))
+    assert StencilWeights(plane).columns[0].size == 21
+    basis = GaussianRBFGrid(Box([-2.0, -1.0, -np.pi], [2.0, 3.0, np.pi], periodic=(2,)), (9, 7, 8))
+    rng = np.random.default_rng(2)
+    mid = np.stack(np.meshgrid(*[a[1:4] for a in basis.axes], indexing="ij"), -1).reshape(-1, 3)
+    x = np.vstack([mid + 0.5 * basis.spacing, mid - 0.5 * basis.spacing * [1, -1, 1]])
+    x = np.vstack([x, basis.domain.sample(200, rng)])
+    index, weight = StencilWeights(basis)(x)
+    v = rng.random(basis.size)
+    centres = basis.centres
+    d = x[:, None, :] - centres[None, :, :]
+    d[..., 2] = np.mod(d[..., 2] + np.pi, 2 * np.pi) - np.pi  # periodic heading
+    r2 = ((d / basis.sigma) ** 2).sum(-1)
+    brute = (np.where(r2 <= basis.cutoff**2, np.exp(-0.5 * r2), 0.0) * v).sum(1)
+    np.testing.assert_allclose((weight * v[index]).sum(1), brute, rtol=1e-12)
