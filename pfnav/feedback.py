@@ -16,9 +16,14 @@ within the basis' cutoff of each point with dense arrays of shape ``(N, stencil)
 Both compute the same sums (the same terms, the same cutoff); the stencil form avoids
 building a sparse matrix at every call of the closed loop, which cost 9.9 of 17 s of the
 simulate stage at 10^4 centres (20 trajectories; the stage went from 8.4 to 2.4 s CPU).
-Measured per call (CPU): 0.69 against 1.10 ms for 20 points of the Dubins basis (5^3
-stencil), 2.6 against 2.4 ms for 200 points. tests/test_closed_loop.py checks that they
-agree.
+The stencil is the cutoff's box less the corners no point can bring within the cutoff
+(:class:`StencilWeights`; 81 of 125 centres on the Dubins basis). Example 2's closed loop
+(200 cars, 2 592 centres, 8 000 calls) takes 4.6 CPU s against 11.6 s with the previous
+stencil form (best of 3 on the loaded machine; per call 0.22 against 0.40 ms for 1 point,
+1.5 against 2.1 ms for 200); its trajectories move by at most 1e-14 (round-off: the
+dropped terms are exact zeros, only the order of the sum changes).
+tests/test_closed_loop.py checks the stencil against the sparse evaluation and a
+brute-force sum over every centre.
 """
 
 from __future__ import annotations
@@ -37,41 +42,68 @@ class StencilWeights:
     """``psi_k(x)`` on the stencil of centres around each point, as dense arrays.
 
     For points ``x`` of shape ``(N, n)``, :meth:`__call__` returns ``(index, weight)`` of
-    shape ``(N, S)``: the flat indices of the ``S`` centres in the box stencil around each
+    shape ``(N, S)``: the flat indices of the ``S`` centres of the stencil around each
     point (clipped into the grid where it sticks out; periodic coordinates wrap) and
     ``psi_k(x)``, 0 for a centre outside the grid or beyond the cutoff, so that
-    ``(weight * v[index]).sum(1)`` is ``Psi(x) v`` exactly as :meth:`evaluate` sums it.
+    ``(weight * v[index]).sum(1)`` is ``Psi(x) v`` with the terms :meth:`evaluate` sums.
+
+    The stencil is the box of offsets ``o`` in ``[-h, h]^n`` around the nearest centre
+    (``h = ceil(cutoff sigma_factor)``) less the offsets that are beyond the cutoff
+    wherever the point lies in its cell: the point is within half a spacing of the
+    nearest centre on each axis, so offset ``o`` is at least ``sum_i ((|o_i| - 1/2)_+
+    d_i / sigma_i)^2`` away (squared, in sigma units), and an offset whose bound exceeds
+    ``cutoff^2`` (with a relative margin of 1e-9 against rounding) always has weight 0.
+    The Dubins basis (sigma = d/2, cutoff 4) keeps 81 of the 125 offsets, a 2-D one 21 of
+    25. The pieces of each axis, shape ``(N, 2 h + 1)`` (flat index parts ``idx_i *
+    stride_i``, squared distances ``z_i^2``), are gathered into ``(N, S)`` and summed. A
+    centre outside a non-periodic axis gets the finite distance ``cutoff^2 + 1`` on that
+    axis instead of ``inf``: it fails the cutoff test all the same, and ``exp`` of finite
+    numbers is several times faster than ``exp(-inf)`` (numpy's special-value path).
+    Masking by multiplying with the boolean cutoff test, not ``np.where``, leaves every
+    weight within the cutoff ``exp(-r^2 / 2)`` exactly.
     """
 
     def __init__(self, basis: GaussianRBFGrid):
         self.basis = basis
+        # the half-width ceil(cutoff sigma_i / d_i) = ceil(cutoff sigma_factor) is the same
+        # on every axis, so the per-axis pieces stack into arrays of shape (N, n, 2 h + 1)
         half = np.ceil(basis.cutoff * basis.sigma / basis.spacing).astype(int)
-        self.offsets = [np.arange(-h, h + 1) for h in half]
+        if np.any(half != half[0]):
+            raise InputError(f"stencil half-widths {half.tolist()}; expected one per basis")
+        self.offsets = np.arange(-half[0], half[0] + 1)
+        dim = basis.dim
+        self.first = np.array([axis[0] for axis in basis.axes])[:, None]
+        self.spacing = basis.spacing[:, None]
+        self.sigma = basis.sigma[:, None]
+        self.n_centres = np.array(basis.shape)[:, None]
+        periodic = np.isin(np.arange(dim), basis.periodic)[:, None]
+        self.periodic = periodic
+        self.bounded = ~periodic
+        # row-major strides of the flat centre index
+        self.strides = np.array([int(np.prod(basis.shape[i + 1 :])) for i in range(dim)])[:, None]
+        self.cutoff2 = basis.cutoff**2
+        self.outside = self.cutoff2 + 1.0  # squared distance of a centre off the grid
+        box = np.stack(np.meshgrid(*[self.offsets] * dim, indexing="ij"), -1).reshape(-1, dim)
+        nearest = np.maximum(np.abs(box) - 0.5, 0.0) * (basis.spacing / basis.sigma)
+        reachable = (nearest**2).sum(axis=1) <= self.cutoff2 * (1.0 + 1e-9)
+        #: per axis, the column of the (N, 2 h + 1) piece of each stencil entry, shape (S,)
+        self.columns = [np.ascontiguousarray(box[reachable, i] + half[0]) for i in range(dim)]
 
     def __call__(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        basis = self.basis
-        n_points, dim = x.shape[0], basis.dim
-        flat = np.zeros((n_points,) + (1,) * dim, dtype=np.int64)
-        r2 = np.zeros((n_points,) + (1,) * dim)
-        valid = np.ones((n_points,) + (1,) * dim, dtype=bool)
-        for i, n in enumerate(basis.shape):
-            first = basis.axes[i][0]
-            t = (x[:, i] - first) / basis.spacing[i]
-            idx = np.rint(t).astype(np.int64)[:, None] + self.offsets[i][None, :]
-            z2 = ((x[:, i][:, None] - (first + idx * basis.spacing[i])) / basis.sigma[i]) ** 2
-            if i in basis.periodic:
-                idx = np.mod(idx, n)
-                ok = np.ones_like(idx, dtype=bool)
-            else:
-                ok = (idx >= 0) & (idx < n)
-                idx = np.clip(idx, 0, n - 1)
-            shape = [n_points] + [1] * dim
-            shape[i + 1] = -1
-            flat = flat * n + idx.reshape(shape)
-            r2 = r2 + z2.reshape(shape)
-            valid = valid & ok.reshape(shape)
-        r2 = np.where(valid & (r2 <= basis.cutoff**2), r2, np.inf).reshape(n_points, -1)
-        return flat.reshape(n_points, -1), np.exp(-0.5 * r2)  # exp(-inf) = 0: outside
+        x = x[:, :, None]
+        idx = np.rint((x - self.first) / self.spacing).astype(np.int64) + self.offsets
+        z2 = ((x - (self.first + idx * self.spacing)) / self.sigma) ** 2
+        z2[self.bounded & ((idx < 0) | (idx >= self.n_centres))] = self.outside
+        clipped = np.minimum(np.maximum(idx, 0), self.n_centres - 1)
+        part = np.where(self.periodic, idx % self.n_centres, clipped) * self.strides
+        flat = r2 = None
+        for i, column in enumerate(self.columns):
+            p, z = part[:, i][:, column], z2[:, i][:, column]
+            flat = p if flat is None else flat + p
+            r2 = z if r2 is None else r2 + z
+        weight = np.exp(-0.5 * r2)
+        weight *= r2 <= self.cutoff2
+        return flat, weight
 
 
 class DensityFeedback:
@@ -110,8 +142,9 @@ class DensityFeedback:
         if form == "coefficient":
             with np.errstate(divide="ignore", invalid="ignore"):
                 self._gain = np.where(v > 1e-12 * v.max(), w / v, 0.0)
-        # columns w_1..w_m, v (and the gains): contiguous for the stencil form's gathers
-        self._table = np.ascontiguousarray(np.concatenate([self.w.T, self.v[:, None]], axis=1))
+        # the gathered columns (w_1..w_m, v; or the gains), each contiguous
+        columns = self._gain if form == "coefficient" else np.vstack([self.w, self.v])
+        self._columns = tuple(np.ascontiguousarray(c) for c in columns)
 
     @property
     def control_dim(self) -> int:
@@ -123,8 +156,9 @@ class DensityFeedback:
             x = as_points(x, self.basis.dim, "points")
             index, weight = self._stencil(x)
             # one column at a time: 1-d gathers are cheaper than one (N, S, m + 1) gather
-            table = self._gain.T if self.form == "coefficient" else self._table
-            sums = np.stack([(weight * col[index]).sum(axis=1) for col in table.T], axis=1)
+            sums = np.empty((x.shape[0], len(self._columns)))
+            for j, col in enumerate(self._columns):
+                sums[:, j] = (weight * col[index]).sum(axis=1)
             if self.form == "coefficient":
                 return sums
             num, den = sums[:, :-1], sums[:, -1]
@@ -135,7 +169,10 @@ class DensityFeedback:
             num = np.asarray(psi @ self.w.T)
             den = np.asarray(psi @ self.v)
         defined = den > 0
-        self.n_undefined += int(np.count_nonzero(~defined))
+        n_undefined = int(np.count_nonzero(~defined))
+        if n_undefined == 0:  # the usual case: no masked copies
+            return num / den[:, None]
+        self.n_undefined += n_undefined
         u = np.zeros_like(num)
         u[defined] = num[defined] / den[defined, None]
         return u
