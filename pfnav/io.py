@@ -29,9 +29,11 @@ def atomic_path(path, suffix: str | None = None):
         raise
 
 
-def save_npz_atomic(path, **arrays) -> None:
+def save_npz_atomic(path, compress: bool = True, **arrays) -> None:
+    """Write ``arrays`` to ``path`` (``.npz``) atomically; ``compress=False`` skips zlib
+    (closed-loop trajectories: compressing 200 Dubins runs took 0.5 CPU s per save)."""
     with atomic_path(path, ".npz") as tmp:
-        np.savez_compressed(tmp, **arrays)
+        (np.savez_compressed if compress else np.savez)(tmp, **arrays)
 
 
 def _jsonable(obj):
