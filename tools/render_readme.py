@@ -535,6 +535,46 @@ def scale_large(figures: Path) -> str:
     return head + "\n" + "\n".join(f"- {line}" for line in lines) + "\n"
 
 
+#: issue 10's targets on the sweep: (what, column, sides, bound); "<=" holds when value <= bound
+SCALE_TARGETS = (
+    ("10^4 centres end to end", "seconds_total", 100, 30.0, "s"),
+    ("10^4 centres, peak memory", "peak_rss_mb", 100, 2048.0, "MB"),
+    ("9 x 10^4 centres end to end", "seconds_total", 300, 600.0, "s"),
+    ("9 x 10^4 centres, peak memory", "peak_rss_mb", 300, 8192.0, "MB"),
+)
+
+
+@table("scale_targets")
+def scale_targets(figures: Path) -> str:
+    t = read_csv(figures, "table_scale_large.csv")
+    lines = []
+    for what, column, side, bound, unit in SCALE_TARGETS:
+        rows = t[t.side == side]
+        values = ", ".join(f"`{r.map}` {getattr(r, column):.1f} {unit}" for r in rows.itertuples())
+        met = len(rows) > 0 and bool((rows[column] <= bound).all())
+        lines.append(f"{what} <= {bound:g} {unit}: {values} -- {'met' if met else '**not met**'}")
+    for name, rows in t.groupby("map", sort=False):
+        big = rows[rows.n_rbf >= 10_000].sort_values("n_rbf")
+        slope = loglog_slope(big.n_rbf, big.seconds_total)
+        lines.append(
+            f"`{name}`: wall seconds grow as P^{slope:.2f} from 10^4 to "
+            f"{big.n_rbf.iloc[-1]:.0f} centres (target P^1.5) -- "
+            f"{'met' if slope <= 1.5 else '**not met**'}"
+        )
+    for name, bound in (("astar", 1.05), ("jacksboro", 1.10)):
+        r = t[t.map == name].sort_values("n_rbf").iloc[-1]
+        lines.append(
+            f"`{name}` at the finest uniform grid ({r.n_rbf:.0f} centres): the closed loop's "
+            f"∫ b ds {r.cost_ratio_fmm:.3f} x fast marching (target {bound:g}) -- "
+            f"{'met' if r.cost_ratio_fmm <= bound else '**not met**'}"
+        )
+    head = (
+        "Issue 10's targets on the sweep (workflow run, `figures/table_scale_large.csv`; "
+        "seconds are wall-clock on the 2-core machine):\n"
+    )
+    return head + "\n" + "\n".join(f"- {line}" for line in lines) + "\n"
+
+
 @table("solver_reference")
 def solver_reference(figures: Path) -> str:
     t = read_csv(figures, "table_scale.csv")
