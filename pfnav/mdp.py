@@ -642,18 +642,25 @@ def solve_policy_iteration(
     def lagrangian(multiplier, value):
         return float(mdp.m @ value) - multiplier * gamma_bound
 
+    best_dual = dual0  # lambda = 0 gives a Lagrangian bound too
+    steps = 0
+
+    def measure(multiplier, start):
+        """The policy at ``multiplier`` (warm-started), its ``d2 v``; updates the bound."""
+        nonlocal best_dual, steps
+        pv, res, ok = at(multiplier, start)
+        steps += 1
+        if ok:
+            best_dual = max(best_dual, lagrangian(multiplier, pv.value))
+        return pv, res, ok, float(mdp.d2 @ pv.v)
+
     # bracket: lambda_lo infeasible (d2 v > bound), lambda_hi feasible
     lo, phi_lo, pv_lo = 0.0, phi, pv
-    best_dual = dual0 - 0.0  # lambda = 0 is a Lagrangian bound too
     lam = max(float(pv.running @ pv.v), 1e-300) / phi
-    steps = 0
     while True:
-        pv_hi, res_hi, ok = at(lam, pv_lo)
-        steps += 1
+        pv_hi, res_hi, ok, phi_hi = measure(lam, pv_lo)
         if not ok:
             return done("user_limit", ProgramPoint.of(pv_hi), best_dual, lam, res_hi)
-        phi_hi = float(mdp.d2 @ pv_hi.v)
-        best_dual = max(best_dual, lagrangian(lam, pv_hi.value))
         if phi_hi <= gamma_bound:
             break
         if steps > 60:  # lambda grew by 10^60: gamma is below what any policy reaches
@@ -684,12 +691,9 @@ def solve_policy_iteration(
         use_secant = not use_secant
         if not (lo < trial < hi):  # the bracket is as narrow as floating point allows
             return done("optimal_inaccurate", point, best_dual, hi, res_hi)
-        pv_t, res_t, ok = at(trial, pv_hi)
-        steps += 1
+        pv_t, res_t, ok, phi_t = measure(trial, pv_hi)
         if not ok:
             return done("user_limit", ProgramPoint.of(pv_t), best_dual, trial, res_t)
-        phi_t = float(mdp.d2 @ pv_t.v)
-        best_dual = max(best_dual, lagrangian(trial, pv_t.value))
         if phi_t <= gamma_bound:
             hi, phi_hi, pv_hi, res_hi = trial, phi_t, pv_t, res_t
         else:
