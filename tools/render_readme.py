@@ -562,7 +562,7 @@ def scale_targets(figures: Path) -> str:
             f"{'met' if slope <= 1.5 else '**not met**'}"
         )
     for name, bound in (("astar", 1.05), ("jacksboro", 1.10)):
-        r = t[t.map == name].sort_values("n_rbf").iloc[-1]
+        r = t[t["map"] == name].sort_values("n_rbf").iloc[-1]
         lines.append(
             f"`{name}` at the finest uniform grid ({r.n_rbf:.0f} centres): the closed loop's "
             f"∫ b ds {r.cost_ratio_fmm:.3f} x fast marching (target {bound:g}) -- "
