@@ -29,9 +29,13 @@ def atomic_path(path, suffix: str | None = None):
         raise
 
 
-def save_npz_atomic(path, compress: bool = True, **arrays) -> None:
-    """Write ``arrays`` to ``path`` (``.npz``) atomically; ``compress=False`` skips zlib
-    (closed-loop trajectories: compressing 200 Dubins runs took 0.5 CPU s per save)."""
+def save_npz_atomic(path, compress: bool = False, **arrays) -> None:
+    """Write ``arrays`` to ``path`` (``.npz``) atomically; ``compress=True`` adds zlib.
+
+    Uncompressed by default: the workflow's arrays are mostly floating-point samples that
+    zlib barely shrinks, and compressing Example 2's snapshots, operators and solution took
+    1.6 s of its 10.5 s end to end (measured).
+    """
     with atomic_path(path, ".npz") as tmp:
         (np.savez_compressed if compress else np.savez)(tmp, **arrays)
 

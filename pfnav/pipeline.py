@@ -286,7 +286,7 @@ def stage_simulation(
         "solution": rec.get("profile"),
         "simulation": meter.record.as_dict(),
     }
-    save_npz_atomic(out_traj, compress=False, **arrays)
+    save_npz_atomic(out_traj, **arrays)
     with atomic_path(out_metrics, ".csv") as tmp:
         res.metrics.to_csv(tmp, index=False)
     write_json_atomic(out_summary, summary)
