@@ -130,6 +130,12 @@ class ChainMDP:
     def n_controls(self) -> int:
         return self.quadratic.shape[0]
 
+    def speeds(self, per_block: np.ndarray) -> np.ndarray:
+        """``s_j = sum_{b of control j}`` of ``per_block`` (rates or fluxes), ``(m, n)``."""
+        s = np.zeros((self.n_controls, self.n))
+        np.add.at(s, self.block_control, per_block)
+        return s
+
     @cached_property
     def _entries(self):
         """COO entries of the drift and of every block, for :meth:`generator`."""
@@ -203,14 +209,11 @@ def chain_mdp(problem) -> ChainMDP:
                 "boundary_layers / obstacle_layers whose rows the removed fluxes imply, or "
                 "via='conic'"
             )
-    if problem.control_bound is None and problem.speed_bound is None:
-        bound = np.full(problem.n_controls, np.inf)
-    else:
-        bound = (
-            np.asarray(problem.control_bound, dtype=float)
-            if problem.control_bound is not None
-            else np.full(problem.n_controls, np.inf)
-        )
+    bound = (
+        np.full(problem.n_controls, np.inf)
+        if problem.control_bound is None
+        else np.asarray(problem.control_bound, dtype=float)
+    )
     act = problem.active_mask
     gens = [problem.drift.tocsc()] + [bl.generator.tocsc() for bl in problem.blocks]
     keep = reachable_centres(gens, allowed, trapped)
@@ -471,9 +474,7 @@ def evaluate(
     """Value and cell times of the policy ``rates``: one sparse LU of ``G(a)`` (COLAMD
     ordering; ordering the centres by value instead, so that ``G(a)`` is nearly triangular,
     was measured 17x slower at 10^4 centres: SuperLU's pivoting fills it)."""
-    s = np.zeros((mdp.n_controls, mdp.n))
-    np.add.at(s, mdp.block_control, rates)
-    running = running_base + (quadratic * s**2).sum(axis=0)
+    running = running_base + (quadratic * mdp.speeds(rates) ** 2).sum(axis=0)
     lu = spla.splu(mdp.generator(rates), permc_spec="COLAMD")
     value = lu.solve(-running, trans="T")
     v = lu.solve(-mdp.m)
@@ -497,8 +498,9 @@ def policy_iteration(
     current = evaluate(mdp, start, running_base, quadratic)
     for it in range(1, int(options["max_iter"]) + 1):
         rates, minimum = best_rates(mdp, current.value, quadratic)
-        q_new = running_base + minimum + mdp.drift.T @ current.value
-        scale = np.abs(current.running) + np.abs(mdp.drift.T @ current.value) + 1e-300
+        drift_term = mdp.drift.T @ current.value
+        q_new = running_base + minimum + drift_term
+        scale = np.abs(current.running) + np.abs(drift_term) + 1e-300
         better = q_new < -1e-12 * scale
         residual = float(np.max(-np.minimum(q_new, 0.0)))
         expected_time = float(current.v.sum())
@@ -538,30 +540,28 @@ class ProgramPoint:
 
     def cost(self, mdp: ChainMDP) -> float:
         """The program's objective ``q_weight q v + sum_k c_k sum_j R_j s_jk^2 / v_k``."""
-        s = np.zeros((mdp.n_controls, mdp.n))
-        np.add.at(s, mdp.block_control, self.fluxes)
+        s = mdp.speeds(self.fluxes)
         with np.errstate(divide="ignore", invalid="ignore"):
             quad = np.where(self.v > 0, (mdp.quadratic * s**2).sum(axis=0) / self.v, 0.0)
         return float(mdp.base @ self.v + quad.sum())
 
 
-def _result(mdp, status, point, dual, multiplier, residual, iterations, timings):
-    cost = point.cost(mdp)
+def _result(mdp, status, point, objective, dual, multiplier, residual, iterations, timings):
     return PolicyIterationResult(
         status=status,
-        objective=cost,
+        objective=objective,
         v=_full(mdp, point.v),
         fluxes=[_full(mdp, f) for f in point.fluxes],
         multiplier=float(multiplier),
         dual_bound=float(dual),
-        gap=cost - float(dual),
+        gap=objective - float(dual),
         bellman_residual=residual,
         iterations=iterations,
         timings=timings,
     )
 
 
-def _infeasible(mdp, iterations, timings, multiplier=0.0):
+def _infeasible(iterations, timings, multiplier=0.0):
     return PolicyIterationResult(
         "infeasible", np.inf, None, None, multiplier, np.nan, np.nan, np.nan, iterations, timings
     )
@@ -575,23 +575,14 @@ def minimum_gamma_pi(problem, options: dict | None = None) -> PolicyIterationRes
     mdp = chain_mdp(problem)
     t1 = time.perf_counter()
     if mdp.unreachable_mass > 0 or not np.any(mdp.m > 0):
-        return _infeasible(mdp, 0, {"reach": t1 - t0, "solve": 0.0})
+        return _infeasible(0, {"reach": t1 - t0, "solve": 0.0})
     zero = np.zeros_like(mdp.quadratic)
     pv, residual, its, ok = policy_iteration(mdp, mdp.d2, zero, initial_policy(mdp), opts)
     timings = {"reach": t1 - t0, "solve": time.perf_counter() - t1}
-    traversability = float(mdp.d2 @ pv.v)
-    dual = float(mdp.m @ pv.value)
-    return PolicyIterationResult(
-        status="optimal" if ok else "user_limit",
-        objective=traversability,
-        v=_full(mdp, pv.v),
-        fluxes=[_full(mdp, pv.rates[b] * pv.v) for b in range(len(mdp.blocks))],
-        multiplier=0.0,
-        dual_bound=dual,
-        gap=traversability - dual,
-        bellman_residual=residual,
-        iterations=its,
-        timings=timings,
+    status = "optimal" if ok else "user_limit"
+    traversability, dual = float(mdp.d2 @ pv.v), float(mdp.m @ pv.value)
+    return _result(
+        mdp, status, ProgramPoint.of(pv), traversability, dual, 0.0, residual, its, timings
     )
 
 
@@ -617,7 +608,7 @@ def solve_policy_iteration(
     timings = {"reach": t1 - t0}
     if mdp.unreachable_mass > 0 or not np.any(mdp.m > 0):
         timings["solve"] = 0.0
-        return _infeasible(mdp, 0, timings)
+        return _infeasible(0, timings)
     total_its = 0
 
     def at(multiplier, start: PolicyValue | None):
@@ -631,7 +622,8 @@ def solve_policy_iteration(
 
     def done(status, point, dual, multiplier, residual):
         timings["solve"] = time.perf_counter() - t1
-        return _result(mdp, status, point, dual, multiplier, residual, total_its, timings)
+        cost = point.cost(mdp)
+        return _result(mdp, status, point, cost, dual, multiplier, residual, total_its, timings)
 
     pv, residual, ok = at(0.0, None)
     phi = float(mdp.d2 @ pv.v)
@@ -668,7 +660,7 @@ def solve_policy_iteration(
             total_its += least.iterations
             if least.status == "optimal" and least.objective > gamma_bound:
                 timings["solve"] = time.perf_counter() - t1
-                return _infeasible(mdp, total_its, timings, lam)
+                return _infeasible(total_its, timings, lam)
             return done("user_limit", ProgramPoint.of(pv_hi), best_dual, lam, res_hi)
         lo, phi_lo, pv_lo = lam, phi_hi, pv_hi
         lam *= 10.0

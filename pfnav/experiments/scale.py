@@ -599,10 +599,9 @@ def case_row(record: dict) -> dict:
     timings = record["timings"]
     row["solver_seconds"] = timings.get("solution_solve", nan)
     row["solver_gap"] = timings.get("certificate_gap", nan)
-    row["reference_seconds"] = record["stages"].get("reference_solve", {}).get("seconds", nan)
-    row["reference_cpu_seconds"] = (
-        record["stages"].get("reference_solve", {}).get("cpu_seconds", nan)
-    )
+    reference_stage = record["stages"].get("reference_solve", {})
+    row["reference_seconds"] = reference_stage.get("seconds", nan)
+    row["reference_cpu_seconds"] = reference_stage.get("cpu_seconds", nan)
     ref = timings.get("reference_objective", nan)
     row["objective"] = record.get("objective", nan)
     row["objective_vs_reference"] = row["objective"] / ref - 1 if np.isfinite(ref) else nan
