@@ -2,18 +2,18 @@
 # Every parameter lives in config/config.yaml; rules are named after what they produce.
 # Run everything:  snakemake --cores 2      Report:  snakemake --cores 2 --report report.html
 
-from snakemake.utils import validate
-
-from pfnav.config_schema import validate_config
-
-
 configfile: "config/config.yaml"
 
 
-# Stop before any job on an unknown key, a wrong type or a value out of range: pfnav's check
-# names every bad key path; snakemake's validate applies the same schema files.
-validate_config(config)
-validate(config, "workflow/schemas/config.schema.yaml", set_default=False)
+# Stop before any job on an unknown key, a wrong type or a value out of range: the check
+# applies workflow/schemas/*.schema.yaml (Snakemake's JSON-schema layout) and names every bad
+# key path. Only the main process checks: each job reparses this file in a subprocess with
+# the same config, and importing jsonschema alone costs seconds. (snakemake.utils.validate
+# on the same schema is not used: it rereads a schema file at every $ref, 8 s a parse.)
+if workflow.is_main_process:
+    from pfnav.config_schema import validate_config
+
+    validate_config(config)
 
 
 include: "workflow/rules/common.smk"

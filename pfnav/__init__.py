@@ -22,34 +22,53 @@ The pipeline, one module per concept::
     scenario, pipeline config-driven experiments, stage by stage
 """
 
-from pfnav.basis import GaussianRBFGrid
-from pfnav.dynamics import DubinsCar, LinearSystem, SingleIntegrator, generate_snapshots
-from pfnav.errors import InfeasibleProblemError, InputError
-from pfnav.feedback import DensityFeedback
-from pfnav.operators import TransferOperatorEstimator, TransferOperators
-from pfnav.program import NavigationProblem, NavigationSolution, build_problem, solve
-from pfnav.sets import Box, Disc
+import importlib
+
+# ``simulate`` names both a submodule and its function: the submodule is imported here, so
+# that the package attribute is the function (a later first import of the submodule would
+# rebind it to the module).
 from pfnav.simulate import ClosedLoopResult, simulate
 
 __version__ = "0.1.0"
 
-__all__ = [
-    "Box",
+#: public name -> the module defining it, imported at first access (PEP 562): ``import
+#: pfnav.io`` and every workflow job (each reparses the Snakefile in its own process) pay
+#: only for the modules they use, not for cvxpy and scipy.stats (2-3 s a process)
+_LAZY = {
+    "Box": "pfnav.sets",
+    "DensityFeedback": "pfnav.feedback",
+    "Disc": "pfnav.sets",
+    "DubinsCar": "pfnav.dynamics",
+    "GaussianRBFGrid": "pfnav.basis",
+    "InfeasibleProblemError": "pfnav.errors",
+    "InputError": "pfnav.errors",
+    "LinearSystem": "pfnav.dynamics",
+    "NavigationProblem": "pfnav.program",
+    "NavigationSolution": "pfnav.program",
+    "SingleIntegrator": "pfnav.dynamics",
+    "TransferOperatorEstimator": "pfnav.operators",
+    "TransferOperators": "pfnav.operators",
+    "build_problem": "pfnav.program",
+    "generate_snapshots": "pfnav.dynamics",
+    "solve": "pfnav.program",
+}
+
+__all__ = [  # noqa: RUF022 (grouped: the eager names, then _LAZY's)
     "ClosedLoopResult",
-    "DensityFeedback",
-    "Disc",
-    "DubinsCar",
-    "GaussianRBFGrid",
-    "InfeasibleProblemError",
-    "InputError",
-    "LinearSystem",
-    "NavigationProblem",
-    "NavigationSolution",
-    "SingleIntegrator",
-    "TransferOperatorEstimator",
-    "TransferOperators",
-    "build_problem",
-    "generate_snapshots",
     "simulate",
-    "solve",
+    *_LAZY,
 ]
+
+
+def __getattr__(name: str):
+    try:
+        module = _LAZY[name]
+    except KeyError:
+        raise AttributeError(f"module 'pfnav' has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted({*globals(), *_LAZY})

@@ -176,7 +176,7 @@ def domain_bounds(cfg: dict):
 @cross_check
 def scene_from(cfg: dict):
     """An experiment that reuses another's snapshots and operators has the same scene."""
-    from pfnav.pipeline import stage_config
+    from pfnav.workflow_names import stage_config
 
     for name, sec in _pipeline_experiments(cfg).items():
         src = sec.get("scene_from")

@@ -9,7 +9,6 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.stats import qmc
 
 from pfnav.errors import InputError
 from pfnav.sets import Box
@@ -172,6 +171,8 @@ def sample_states(domain: Box, n_samples: int, seed: int, sampling: str = "sobol
     if sampling == "sobol":
         # draw a power of two (Sobol's balance holds for those), keep the first n_samples
         m = int(np.ceil(np.log2(n_samples)))
+        from scipy.stats import qmc  # here: importing scipy.stats costs 1.5 s a process
+
         unit = qmc.Sobol(d=domain.dim, scramble=True, seed=seed).random_base2(m)[:n_samples]
         return domain.lower + unit * domain.widths
     raise InputError(f"sampling={sampling!r}; expected 'sobol' or 'uniform'")

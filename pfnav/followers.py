@@ -20,6 +20,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from pfnav.errors import InputError
 from pfnav.sets import as_points
@@ -88,11 +89,13 @@ class PurePursuit:
         self._arc = np.concatenate(arcs)
         self._offset = np.concatenate([[0], np.cumsum([len(p) for p in pts])])[:-1]
         self._length = np.array([a[-1] for a in arcs])
+        # nearest path point by a k-d tree: the brute-force distance matrix (N x every
+        # resampled point, ~5e4 for one path per start) was most of a closed loop's time
+        self._tree = cKDTree(self._points)
 
     def aim_points(self, pos: np.ndarray) -> np.ndarray:
         """Aim point for every position ``(N, 2)``, shape ``(N, 2)``."""
-        d2 = ((pos[:, None, :] - self._points[None, :, :]) ** 2).sum(axis=2)
-        near = np.argmin(d2, axis=1)
+        near = self._tree.query(pos)[1]
         pid = self._path_id[near]
         s_aim = np.minimum(self._arc[near] + self.lookahead, self._length[pid])
         out = np.empty_like(pos)

@@ -15,7 +15,6 @@ import dataclasses
 import inspect
 import json
 import sys
-from itertools import accumulate
 from pathlib import Path
 
 import numpy as np
@@ -32,29 +31,7 @@ from pfnav.program import build_problem, initial_density, sample_initial, solve_
 from pfnav.scenario import Scenario, basis_from_config, domain_from_config
 from pfnav.simulate import ClosedLoopResult, simulate
 from pfnav.soundness import check_scenario
-
-STAGES = ("snapshots", "operators", "solution", "simulation")
-
-#: config keys each stage reads (cumulative): the workflow reruns a stage only when these change
-STAGE_KEYS = dict(
-    zip(
-        STAGES,
-        accumulate(
-            [
-                ("seed", "dynamics", "domain", "data"),
-                ("basis", "operators"),
-                ("sets", "terrain", "program"),
-                ("simulation",),
-            ]
-        ),
-        strict=True,
-    )
-)
-
-
-def stage_config(cfg: dict, stage: str) -> dict:
-    """The part of an experiment's config that ``stage`` depends on."""
-    return {k: cfg[k] for k in STAGE_KEYS[stage] if k in cfg}
+from pfnav.workflow_names import STAGE_KEYS, STAGES, stage_config  # noqa: F401 (re-exported)
 
 
 def log(experiment: str, message: str) -> None:

@@ -222,15 +222,3 @@ def random_scenario(vehicle: str, seed: int, settings: dict, backend: str | None
         "program": program,
         "simulation": {**copy.deepcopy(vs["simulation"]), "seed": sim_seed},
     }
-
-
-def scenario_seeds(settings: dict, seed_set: str, vehicle: str) -> list[int]:
-    """Seeds of ``settings["seed_sets"][seed_set][vehicle]`` (``[first, count]``)."""
-    sets = settings["seed_sets"]
-    if seed_set not in sets or vehicle not in sets[seed_set]:
-        raise InputError(
-            f"seed set {seed_set!r} for {vehicle!r}; expected one of {sorted(sets)} with a "
-            f"[first, count] entry per vehicle"
-        )
-    first, count = (int(n) for n in sets[seed_set][vehicle])
-    return list(range(first, first + count))

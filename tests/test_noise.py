@@ -161,6 +161,25 @@ def test_pure_pursuit_tracks_a_path_with_the_single_integrator():
     np.testing.assert_allclose(np.linalg.norm(follower(np.array([[0.0, -2.0]])), axis=1), 1.0)
 
 
+def test_pure_pursuit_aim_points_equal_the_brute_force_nearest_point():
+    """The k-d tree's nearest path point against the full distance matrix (the reference)."""
+    rng = np.random.default_rng(3)
+    paths = [np.cumsum(rng.normal(size=(40, 2)), axis=0) for _ in range(3)]
+    follower = PurePursuit(paths, lookahead=0.4, speed=1.0)
+    pos = rng.normal(scale=4.0, size=(500, 2))
+    d2 = ((pos[:, None, :] - follower._points[None, :, :]) ** 2).sum(axis=2)
+    near = np.argmin(d2, axis=1)
+    pid = follower._path_id[near]
+    s_aim = np.minimum(follower._arc[near] + 0.4, follower._length[pid])
+    expected = np.empty_like(pos)
+    for k in range(len(pos)):
+        i = pid[k]
+        p = follower.paths[i]
+        arc = follower._arc[follower._offset[i] : follower._offset[i] + len(p)]
+        expected[k] = [np.interp(s_aim[k], arc, p[:, c]) for c in range(2)]
+    np.testing.assert_allclose(follower.aim_points(pos), expected, rtol=0, atol=1e-12)
+
+
 @pytest.mark.slow
 def test_pure_pursuit_drives_the_dubins_car_along_the_path():
     follower = PurePursuit([L_PATH], lookahead=0.5, speed=1.0, turn_bound=3.0)

@@ -256,3 +256,24 @@ def test_backend_comparison_runs_an_experiment_that_shares_its_owners_scene(tmp_
     own = artefacts(tmp_path / "reuser" / "backend")
     assert own["snapshots"].exists() and own["operators"].exists()
     assert summary["n_trajectories"] == fast_cfg["simulation"]["n_trajectories"]
+
+
+def test_backend_run_never_reuses_an_earlier_runs_artefacts(tmp_path, fast_cfg):
+    """A rerun (the workflow reruns on a changed config) recomputes every stage: the
+    workflow declares only summary.json, and a stale solution left in the folder was reused
+    with the new config's closed loop."""
+    from pfnav.experiments.backends import run_backend
+
+    entry = {"operators": dict(fast_cfg["operators"])}
+    folder = tmp_path / "backend"
+    run_backend(fast_cfg, entry, folder, "b")
+    a = artefacts(folder)
+    with np.load(a["solution"]) as f:
+        v_first = f["v"].copy()
+    stale = {k: a[k].stat().st_mtime_ns for k in ("snapshots", "operators", "solution")}
+    a["summary"].unlink()  # what snakemake does before it reruns the job
+    other = merge(fast_cfg, {"seed": 1})
+    run_backend(other, entry, folder, "b")
+    assert all(a[k].stat().st_mtime_ns != t for k, t in stale.items())
+    with np.load(a["solution"]) as f:
+        assert not np.allclose(f["v"], v_first)

@@ -5,8 +5,9 @@ import pytest
 
 from pfnav.errors import InputError
 from pfnav.scenario import Scenario, load_config
-from pfnav.scenarios import gridded_hills, random_scenario, scenario_seeds, spacing_of
+from pfnav.scenarios import gridded_hills, random_scenario, spacing_of
 from pfnav.terrain import GaussianHills, grid_axes
+from pfnav.workflow_names import scenario_seeds
 
 SEEDS = range(25)
 

@@ -31,8 +31,8 @@ from pfnav.pipeline import load_results
 from pfnav.plotting import draw_sets, draw_terrain, save_figure
 from pfnav.scenario import Scenario
 from pfnav.sets import Box
+from pfnav.workflow_names import DUBINS_RUNS as RUNS
 
-RUNS = ("dubins", "dubins_curvature")
 TITLES = {"dubins": "no curvature limit", "dubins_curvature": "curvature limited"}
 HEADING = 2  # state coordinate of the heading
 #: thresholds of issue 3's "done when"

@@ -45,8 +45,8 @@ from pfnav.planners_ompl import PLANNERS, OMPLCarPlanner, heading_curvature, qui
 from pfnav.plotting import draw_sets, draw_terrain, save_figure
 from pfnav.scenario import Scenario, domain_from_config, make_traversability
 from pfnav.sets import Disc
+from pfnav.workflow_names import DUBINS_RUNS as RUNS
 
-RUNS = ("dubins", "dubins_curvature")
 #: the keys of a run's config a planning job reads (narrow: not the basis, data or program
 #: beyond the obstacle margin and the curvature)
 RUN_KEYS = ("dynamics", "domain", "sets", "terrain", "simulation")
@@ -215,10 +215,6 @@ def load_paths(npz) -> list[np.ndarray]:
     with np.load(npz) as f:
         states, offsets = f["states"], f["offsets"]
     return [states[a:b] for a, b in zip(offsets[:-1], offsets[1:], strict=True)]
-
-
-def job_name(run: str, planner: str, budget: float) -> str:
-    return f"results/dubins_planners/{run}/{planner}_{budget:g}s"
 
 
 # -- table -----------------------------------------------------------------------------------
@@ -405,12 +401,6 @@ def fig_dubins_planners(config: Mapping, job_npzs: Mapping, table: pd.DataFrame,
 def save_fig(config, job_npzs, table_csv, results_dirs, out) -> None:
     table = pd.read_csv(table_csv)
     save_figure(fig_dubins_planners(config, job_npzs, table, results_dirs), out)
-
-
-def jobs(config: Mapping) -> list[tuple[str, str, float]]:
-    """Every (run, planner, budget) of the config."""
-    dp = config["dubins_planners"]
-    return [(r, p, float(b)) for r in RUNS for p in dp["planners"] for b in dp["budgets"]]
 
 
 def main(argv: Sequence[str] | None = None) -> int:

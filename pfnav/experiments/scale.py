@@ -69,6 +69,8 @@ from pfnav.refinement import CorridorWall, RefinementSettings, corridor_mask, co
 from pfnav.scenario import Scenario, merge
 from pfnav.soundness import check_scenario, geodesic_distance
 from pfnav.terrain import GridTraversability, sample_on_grid
+from pfnav.workflow_names import scale_case_name as case_name
+from pfnav.workflow_names import scale_refined_name as refined_name
 
 EXPERIMENT = "scale"
 #: Stages of a case that make up its total, in order.
@@ -261,10 +263,6 @@ def jacksboro_case(scale_cfg: dict, sources: dict, side: int) -> tuple[dict, np.
 BACKENDS = ("upwind",)
 #: scale.program keys that set gamma from a measured value (only one may be set)
 GAMMA_RULES = ("gamma_over_min", "gamma_over_fmm")
-
-
-def case_name(map_name: str, backend: str, side: int) -> str:
-    return f"{map_name}_{backend}_{int(side)}"
 
 
 # -- the program: the one call into pfnav.markov's program builder and solver ----------------
@@ -716,10 +714,6 @@ REFINEMENT_COLUMNS = (
     "b_resolution_ratio",
     "chain_ratio",
 )
-
-
-def refined_name(map_name: str, backend: str, coarse: int, fine: int) -> str:
-    return f"{map_name}_{backend}_{int(coarse)}_{int(fine)}"
 
 
 def refined_path(results_dir, map_name: str, backend: str, coarse: int, fine: int) -> Path:

@@ -3,7 +3,7 @@
 # path scored by one metric. Snapshots and operators come from the generic rules
 # (results/astar/snapshots.npz, results/astar/operators.npz) in common.smk.
 
-import pfnav.experiments.astar as astar_experiment
+astar_experiment = lazy_module("pfnav.experiments.astar")
 
 
 rule astar_comparison:

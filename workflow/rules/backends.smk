@@ -1,7 +1,7 @@
 # Every operator backend on every pipeline experiment (issue 9): config key
 # `backend_comparison` (experiments x backends), one run per pair, one table.
 
-import pfnav.experiments.backends as backends_experiment
+backends_experiment = lazy_module("pfnav.experiments.backends")
 
 BACKEND_RUNS = [
     (e, b)

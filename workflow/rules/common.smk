@@ -6,10 +6,29 @@
 # them changes. An experiment with `scene_from: other` takes other's snapshots and
 # operators (the config check requires its scene keys to be equal).
 
+import importlib.util
+import sys
 from pathlib import Path
 
-import pfnav.experiments.summary_table as summary_table
-import pfnav.pipeline as pipeline
+
+def lazy_module(name):
+    """The module ``name``, executed at its first attribute access. Every job reparses this
+    workflow in its own process: each should import only what its own rule runs (the
+    plotting, solver and planner stacks cost seconds a process)."""
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.find_spec(name)
+    spec.loader = importlib.util.LazyLoader(spec.loader)
+    loaded = importlib.util.module_from_spec(spec)
+    sys.modules[name] = loaded
+    spec.loader.exec_module(loaded)
+    return loaded
+
+
+import pfnav.workflow_names as names
+
+summary_table = lazy_module("pfnav.experiments.summary_table")
+pipeline = lazy_module("pfnav.pipeline")
 
 PIPELINE_EXPERIMENTS = [
     k for k, v in config.items() if isinstance(v, dict) and {"program", "simulation"} <= set(v)
@@ -42,7 +61,7 @@ rule snapshots:
     output:
         "results/{experiment}/snapshots.npz",
     params:
-        cfg=lambda wc: pipeline.stage_config(config[wc.experiment], "snapshots"),
+        cfg=lambda wc: names.stage_config(config[wc.experiment], "snapshots"),
     resources:
         **res("stage"),
     run:
@@ -55,7 +74,7 @@ rule operators:
     output:
         "results/{experiment}/operators.npz",
     params:
-        cfg=lambda wc: pipeline.stage_config(config[wc.experiment], "operators"),
+        cfg=lambda wc: names.stage_config(config[wc.experiment], "operators"),
     resources:
         **res("stage"),
     run:
@@ -69,7 +88,7 @@ rule solution:
         npz="results/{experiment}/solution.npz",
         json="results/{experiment}/solution.json",
     params:
-        cfg=lambda wc: pipeline.stage_config(config[wc.experiment], "solution"),
+        cfg=lambda wc: names.stage_config(config[wc.experiment], "solution"),
     resources:
         **heavy_if("dubins", "dubins_curvature"),
     run:
@@ -89,7 +108,7 @@ rule simulation:
         metrics="results/{experiment}/metrics.csv",
         summary="results/{experiment}/summary.json",
     params:
-        cfg=lambda wc: pipeline.stage_config(config[wc.experiment], "simulation"),
+        cfg=lambda wc: names.stage_config(config[wc.experiment], "simulation"),
     resources:
         **res("stage"),
     run:

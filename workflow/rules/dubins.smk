@@ -3,9 +3,9 @@
 # results/{dubins,dubins_curvature}/summary.json come from the generic rules (common.smk);
 # dubins_curvature reuses dubins' snapshots and operators (scene_from in the config).
 
-import pfnav.experiments.dubins as dubins
+dubins = lazy_module("pfnav.experiments.dubins")
 
-DUBINS_RUNS = [r for r in dubins.RUNS if r in config]
+DUBINS_RUNS = [r for r in names.DUBINS_RUNS if r in config]
 
 
 rule fig3_dubins:

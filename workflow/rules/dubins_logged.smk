@@ -3,7 +3,7 @@
 # The log stands in for the snapshots: the generic `snapshots`/`operators`/`simulation`
 # rules would also match results/dubins_logged/..., so these rules take precedence.
 
-import pfnav.experiments.dubins_logged as dubins_logged
+dubins_logged = lazy_module("pfnav.experiments.dubins_logged")
 
 LOGGED = "dubins_logged"
 
@@ -16,7 +16,7 @@ rule drive_log:
     output:
         f"results/{LOGGED}/drives.npz",
     params:
-        cfg=pipeline.stage_config(config[LOGGED], "snapshots"),
+        cfg=names.stage_config(config[LOGGED], "snapshots"),
     resources:
         **res("light"),
     run:
@@ -30,7 +30,7 @@ rule logged_operators:
         operators=f"results/{LOGGED}/operators.npz",
         coverage=f"results/{LOGGED}/coverage.json",
     params:
-        cfg=pipeline.stage_config(config[LOGGED], "operators"),
+        cfg=names.stage_config(config[LOGGED], "operators"),
     resources:
         **res("heavy"),
     run:
@@ -50,7 +50,7 @@ rule logged_simulation:
         metrics=f"results/{LOGGED}/metrics.csv",
         summary=f"results/{LOGGED}/summary.json",
     params:
-        cfg=pipeline.stage_config(config[LOGGED], "simulation"),
+        cfg=names.stage_config(config[LOGGED], "simulation"),
     resources:
         **res("heavy"),
     run:

@@ -9,13 +9,13 @@ import subprocess
 import sys
 import tempfile
 
-import pfnav.experiments.dubins_planners as dubins_planners
+dubins_planners = lazy_module("pfnav.experiments.dubins_planners")
 
-DP_JOBS = dubins_planners.jobs(config)
+DP_JOBS = names.dubins_planner_jobs(config)
 
 
 wildcard_constraints:
-    dp_run="|".join(dubins_planners.RUNS),
+    dp_run="|".join(names.DUBINS_RUNS),
     dp_planner="[a-z_]+",
     dp_budget="[0-9.]+",
 
@@ -44,22 +44,22 @@ rule ompl_paths:
 
 rule table_dubins_planners:
     input:
-        jobs=[dubins_planners.job_name(*j) + ".csv" for j in DP_JOBS],
-        summaries=expand("results/{run}/summary.json", run=dubins_planners.RUNS),
-        solutions=expand("results/{run}/solution.json", run=dubins_planners.RUNS),
-        metrics=expand("results/{run}/metrics.csv", run=dubins_planners.RUNS),
-        trajectories=expand("results/{run}/trajectories.npz", run=dubins_planners.RUNS),
+        jobs=[names.dubins_planner_job_name(*j) + ".csv" for j in DP_JOBS],
+        summaries=expand("results/{run}/summary.json", run=names.DUBINS_RUNS),
+        solutions=expand("results/{run}/solution.json", run=names.DUBINS_RUNS),
+        metrics=expand("results/{run}/metrics.csv", run=names.DUBINS_RUNS),
+        trajectories=expand("results/{run}/trajectories.npz", run=names.DUBINS_RUNS),
     output:
         "figures/table_dubins_planners.csv",
     params:
-        cfg={k: config[k] for k in ("dubins_planners", *dubins_planners.RUNS)},
+        cfg={k: config[k] for k in ("dubins_planners", *names.DUBINS_RUNS)},
     resources:
         **res("light"),
     run:
         dubins_planners.save_table(
             params.cfg,
-            {j: dubins_planners.job_name(*j) + ".csv" for j in DP_JOBS},
-            {r: f"results/{r}" for r in dubins_planners.RUNS},
+            {j: names.dubins_planner_job_name(*j) + ".csv" for j in DP_JOBS},
+            {r: f"results/{r}" for r in names.DUBINS_RUNS},
             output[0],
         )
 
@@ -67,20 +67,20 @@ rule table_dubins_planners:
 rule fig_dubins_planners:
     input:
         "figures/table_dubins_planners.csv",
-        [dubins_planners.job_name(*j) + ".npz" for j in DP_JOBS],
-        expand("results/{run}/trajectories.npz", run=dubins_planners.RUNS),
+        [names.dubins_planner_job_name(*j) + ".npz" for j in DP_JOBS],
+        expand("results/{run}/trajectories.npz", run=names.DUBINS_RUNS),
     output:
         "figures/fig_dubins_planners.png",
     params:
-        cfg={k: config[k] for k in ("dubins_planners", *dubins_planners.RUNS)},
+        cfg={k: config[k] for k in ("dubins_planners", *names.DUBINS_RUNS)},
     resources:
         **res("light"),
     run:
         dubins_planners.save_fig(
             params.cfg,
-            {j: dubins_planners.job_name(*j) + ".npz" for j in DP_JOBS},
+            {j: names.dubins_planner_job_name(*j) + ".npz" for j in DP_JOBS},
             input[0],
-            {r: f"results/{r}" for r in dubins_planners.RUNS},
+            {r: f"results/{r}" for r in names.DUBINS_RUNS},
             output[0],
         )
 

@@ -1,7 +1,7 @@
 # Noise sweep (issue 13): density feedback of the solved Examples 1 and 2 against a
 # pure-pursuit follower of the fast-marching path, under the same noise and seeds.
 
-import pfnav.experiments.noise as noise_sweep
+noise_sweep = lazy_module("pfnav.experiments.noise")
 
 NOISE_EXAMPLES = list(config["noise"]["examples"])
 
@@ -13,7 +13,7 @@ rule noise_sweep:
         csv="results/noise/sweep.csv",
         json="results/noise/sweep.json",
     params:
-        cfgs={ex: pipeline.stage_config(config[ex], "simulation") for ex in NOISE_EXAMPLES},
+        cfgs={ex: names.stage_config(config[ex], "simulation") for ex in NOISE_EXAMPLES},
         noise=config["noise"],
     resources:
         **res("heavy"),

@@ -4,7 +4,7 @@
 # nothing runs beside them whatever --cores is: two jobs sharing the machine would inflate
 # each other's seconds. Each rule's params hold only the keys its stage reads.
 
-import pfnav.experiments.nsdmd_timing as nsdmd_timing
+nsdmd_timing = lazy_module("pfnav.experiments.nsdmd_timing")
 
 #: keys of `nsdmd_timing` every timing stage reads (the data and the protocol)
 NSDMD_DATA_KEYS = ("seed", "dynamics", "domain", "basis", "data", "repeats", "cvxpy")

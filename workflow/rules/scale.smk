@@ -4,14 +4,14 @@
 # regular target; the large sides (scale.sides_large) are their own target,
 # figures/table_scale_large.csv, so a full run does not wait for them.
 
-import pfnav.experiments.scale as scale_experiment
+scale_experiment = lazy_module("pfnav.experiments.scale")
 
 SCALE = config["scale"]
 
 
 def scale_cases(sides):
     return [
-        f"results/scale/{scale_experiment.case_name(m, b, s)}.json"
+        f"results/scale/{names.scale_case_name(m, b, s)}.json"
         for m in SCALE["maps"]
         for b in SCALE["backends"]
         for s in sides
@@ -97,7 +97,7 @@ rule fig_convergence:
 # equal CPU seconds; figures/table_refinement_large.csv adds scale.refinement.pairs_large.
 def refined_cases(pairs):
     return [
-        f"results/scale/refined/{scale_experiment.refined_name(m, b, c, f)}.json"
+        f"results/scale/refined/{names.scale_refined_name(m, b, c, f)}.json"
         for m in SCALE["maps"]
         for b in SCALE["backends"]
         for c, f in pairs

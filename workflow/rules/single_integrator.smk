@@ -1,6 +1,6 @@
 # The paper's Example 1 (Fig. 1): single integrator on b1 with obstacle Xu1.
 
-import pfnav.plotting as plotting
+plotting = lazy_module("pfnav.plotting")
 
 
 rule fig1_single_integrator:

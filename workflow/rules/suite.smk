@@ -11,8 +11,8 @@
 # cluster executor can fan the suite out. Its params are the scenario's whole config, so
 # a change of any frozen setting reruns exactly the scenarios it changes.
 
-import pfnav.experiments.suite as suite_experiment
-import pfnav.scenarios as scenarios
+suite_experiment = lazy_module("pfnav.experiments.suite")
+scenarios = lazy_module("pfnav.scenarios")
 
 SUITE = config["suite"]
 
@@ -22,7 +22,7 @@ def suite_summaries(seed_set):
         f"results/suite/{vehicle}/{backend}/{seed}/summary.json"
         for vehicle in SUITE["seed_sets"][seed_set]
         for backend in SUITE["seed_set_backends"].get(seed_set, SUITE["backends"])
-        for seed in scenarios.scenario_seeds(SUITE, seed_set, vehicle)
+        for seed in names.scenario_seeds(SUITE, seed_set, vehicle)
     ]
 
 

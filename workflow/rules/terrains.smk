@@ -4,7 +4,7 @@
 # The scenarios are the keys of config section `terrains` (add one there, nowhere else);
 # each job's params hold only its own scenario, so editing one reruns only that one.
 
-import pfnav.experiments.terrains as terrains_experiment
+terrains_experiment = lazy_module("pfnav.experiments.terrains")
 
 TERRAINS = list(config["terrains"])
 

@@ -7,7 +7,7 @@ additionalProperties: false
 required: [runs, planners, budgets, seed, n_starts, metric_step, ompl, figure]
 properties:
   runs:
-    description: Dubins experiment (pfnav.experiments.dubins_planners.RUNS) -> OMPL's car
+    description: Dubins experiment (pfnav.workflow_names.DUBINS_RUNS) -> OMPL's car
     type: object
     minProperties: 1
     propertyNames: {enum: [dubins, dubins_curvature]}
