@@ -60,13 +60,22 @@ OBJECTIVE_WITHOUT_SOLUTION = {
     "unbounded_inaccurate": -np.inf,
 }
 OBJECTIVES = ("cost", "traversability")
-#: Clarabel settings of this path unless ``solve_conic``'s ``settings`` name them. QDLDL,
-#: not Clarabel 0.11's default ``faer`` (2 threads): the same iterations at less than half
-#: the CPU on the Dubins programs (Example 2 with gamma: 30 iterations, 4.4 against 9.6 s;
-#: the suite's Dubins scenarios 0.3-0.5x), equal on the single-integrator suite
-#: (docs/benchmarks.md). The solutions agree to the solver's tolerance (Example 2: v to
-#: 1e-4 of its maximum).
-DEFAULT_SETTINGS = {"direct_solve_method": "qdldl"}
+#: non-zeros per column of the constraint matrix from which Clarabel factors the KKT system
+#: with faer (supernodal, threaded) instead of QDLDL (benchmarks/bench_kkt_solver.py, on
+#: every program of the backend comparison). The chain programs and the plane's Galerkin
+#: programs have 4-17 per column: QDLDL took 0.4-1.0x faer's time (the same iterations).
+#: The Dubins car's A-NSDMD programs have 52-56: faer took 0.26x QDLDL's time (Example 2
+#: with A-NSDMD, 52 iterations: 61 against 232 s). No program measured lies in between.
+FAER_FROM_NNZ_PER_COLUMN = 32
+
+
+def direct_solve_method(A: sp.spmatrix) -> str:
+    """Clarabel's direct KKT solver for the constraint matrix ``A`` (shape ``(rows, n)``):
+    ``"qdldl"`` below :data:`FAER_FROM_NNZ_PER_COLUMN` non-zeros per column, else
+    ``"faer"``. Clarabel's own default is faer for every program; QDLDL was the faster one
+    on sparse programs (the same iterations at 0.3-0.5x the CPU on the Dubins chain)."""
+    return "faer" if A.nnz >= FAER_FROM_NNZ_PER_COLUMN * max(A.shape[1], 1) else "qdldl"
+
 
 #: fields of NavigationProblem this builder turns into rows; any other field must keep its
 #: default (a constraint kind added to the program later makes this path raise, never drop it)
@@ -372,12 +381,14 @@ class ConicResult:
 def solve_conic(program: ConicProgram, settings: dict | None = None) -> ConicResult:
     """Solve ``program`` with ``clarabel.DefaultSolver``; ``settings`` are Clarabel's
     (``clarabel.DefaultSettings`` attribute names: ``tol_feas``, ``max_iter``,
-    ``iterative_refinement_reltol``...), on top of :data:`DEFAULT_SETTINGS`."""
+    ``iterative_refinement_reltol``...); ``direct_solve_method`` defaults to
+    :func:`direct_solve_method` of the program's constraint matrix."""
     import clarabel
 
     st = clarabel.DefaultSettings()
     st.verbose = False
-    for key, value in {**DEFAULT_SETTINGS, **(settings or {})}.items():
+    chosen = {"direct_solve_method": direct_solve_method(program.A)}
+    for key, value in {**chosen, **(settings or {})}.items():
         if key == "verbose":
             st.verbose = bool(value)
             continue

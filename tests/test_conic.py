@@ -6,11 +6,13 @@ import dataclasses
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 from navigation_scene import DOMAIN, scene_arguments
 
+import pfnav.conic as conic
 from pfnav.backends import BACKENDS, make_estimator
 from pfnav.basis import GaussianRBFGrid
-from pfnav.conic import DEFAULT_SETTINGS, conic_program, solve_conic
+from pfnav.conic import conic_program, direct_solve_method, solve_conic
 from pfnav.dynamics import SingleIntegrator, generate_snapshots
 from pfnav.errors import InputError
 from pfnav.program import (
@@ -169,11 +171,15 @@ def test_solver_options_select_the_build(data):
     assert "conic_assemble" in solve(problem).timings
 
 
-def test_the_conic_path_factors_with_qdldl_unless_told_otherwise(data, capfd):
-    """The default linear solver is QDLDL (Clarabel's own would be faer); a setting names
-    another, and both reach the same optimum to the solver's tolerance."""
-    assert DEFAULT_SETTINGS == {"direct_solve_method": "qdldl"}
+def test_the_kkt_solver_is_chosen_by_the_constraint_matrix_unless_told(data, capfd, monkeypatch):
+    """QDLDL for sparse columns, faer from FAER_FROM_NNZ_PER_COLUMN non-zeros per column
+    (Clarabel's own default would be faer always); a setting names either, and both reach
+    the same optimum to the solver's tolerance."""
+    k = conic.FAER_FROM_NNZ_PER_COLUMN
+    assert direct_solve_method(sp.random(200, 10, density=(k - 1) / 200, format="csc")) == "qdldl"
+    assert direct_solve_method(sp.random(200, 10, density=k / 200, format="csc")) == "faer"
     program = conic_program(problem_for("upwind", {}, data, boundary_layers=1), None)
+    assert program.A.nnz < k * program.A.shape[1]
     capfd.readouterr()
     default = solve_conic(program, {"verbose": True})
     assert "direct / qdldl" in capfd.readouterr().out  # Clarabel's own report of its solver
@@ -183,5 +189,9 @@ def test_the_conic_path_factors_with_qdldl_unless_told_otherwise(data, capfd):
     assert default.objective == pytest.approx(faer.objective, rel=1e-6)
     scale = np.abs(faer.x).max()
     np.testing.assert_allclose(default.x, faer.x, atol=2e-4 * scale)
+    # the same program counted as dense: the default becomes faer
+    monkeypatch.setattr(conic, "FAER_FROM_NNZ_PER_COLUMN", 1)
+    solve_conic(program, {"verbose": True})
+    assert "direct / faer" in capfd.readouterr().out
     with pytest.raises(InputError, match="Clarabel setting 'direct_solve'"):
         solve_conic(program, {"direct_solve": "qdldl"})
