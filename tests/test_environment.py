@@ -36,3 +36,22 @@ def test_pyproject_declares_every_pinned_runtime_package():
     text = (ROOT / "pyproject.toml").read_text().lower()
     declared = set(re.findall(r'"([a-z0-9_.-]+)\s*[><=]', text))
     assert set(pins_pip()) <= declared | {"pytest", "pytest-benchmark", "ruff"}
+
+
+def _quick_start_commands() -> list[str]:
+    text = (ROOT / "README.md").read_text()
+    start = text.index("## Quick start")
+    blocks = re.findall(r"```bash\n(.*?)```", text[start:], re.S)[:2]
+    return [next(ln for ln in b.splitlines() if ln and not ln.startswith("#")) for b in blocks]
+
+
+def test_ci_runs_exactly_the_readmes_test_command_and_the_reproduce_command_forces():
+    """.ci/run is the README's command 2; command 1 forces every job of the default target
+    (a clone's committed figures would otherwise be taken as up to date)."""
+    reproduce, test = _quick_start_commands()
+    ci = [ln for ln in (ROOT / ".ci" / "run").read_text().splitlines() if ln and ln[0] != "#"]
+    assert ci[-1] == test
+    assert reproduce.endswith("&& snakemake --cores 2 --forceall")
+    assert reproduce.split(" && snakemake")[0] == test.split(" && python -m pytest")[0].replace(
+        '-e ".[test]"', "-e ."
+    )

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import difflib
+import json
 import math
 import re
 import sys
@@ -31,6 +32,8 @@ from pfnav.experiments.scale import loglog_slope  # the slope fig_scale draws
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
 FIGURES = ROOT / "figures"
+#: benchmark records (not workflow artefacts): the default workflow's own duration
+WORKFLOW_RUN = ROOT / "docs" / "workflow_run.json"
 
 #: block name -> renderer(figures folder) -> markdown
 TABLES: dict[str, Callable[[Path], str]] = {}
@@ -573,6 +576,30 @@ def scale_targets(figures: Path) -> str:
         "seconds are wall-clock on the 2-core machine):\n"
     )
     return head + "\n" + "\n".join(f"- {line}" for line in lines) + "\n"
+
+
+@table("workflow_run")
+def workflow_run(figures: Path) -> str:
+    """The default workflow's duration, from benchmarks/bench_workflow.py's summary of a run
+    from an empty results/ (the README's reproduce command in a fresh clone)."""
+    if not WORKFLOW_RUN.exists():
+        raise RenderError(f"{WORKFLOW_RUN} is missing; write it with benchmarks/bench_workflow.py")
+    r = json.loads(WORKFLOW_RUN.read_text())
+    top = list(r["per_rule"].items())[:6]
+    parts = ", ".join(
+        f"`{rule}` {v['seconds'] / 60:.1f} ({v['jobs']} job{'s' if v['jobs'] > 1 else ''})"
+        for rule, v in top
+    )
+    longest = r["longest"][0]
+    return (
+        f"From an empty `results/` in a fresh clone, the README's reproduce command ran "
+        f"{r['jobs']} jobs in {r['wall_seconds'] / 60:.1f} minutes of wall clock on the 2-core "
+        f"machine ({r['job_seconds'] / 60:.1f} job-minutes; `benchmarks/bench_workflow.py` "
+        f"on the run's log, `docs/workflow_run.json`). Job-minutes per rule, largest first: "
+        f"{parts}. The longest job: `{longest['rule']}`"
+        f"{' (' + longest['wildcards'] + ')' if longest['wildcards'] else ''}, "
+        f"{longest['seconds'] / 60:.1f} min.\n"
+    )
 
 
 @table("solver_reference")
