@@ -63,9 +63,9 @@ OBJECTIVES = ("cost", "traversability")
 #: non-zeros per column of the constraint matrix from which Clarabel factors the KKT system
 #: with faer (supernodal, threaded) instead of QDLDL (benchmarks/bench_kkt_solver.py, on
 #: every program of the backend comparison). The chain programs and the plane's Galerkin
-#: programs have 4-17 per column: QDLDL took 0.4-1.0x faer's time (the same iterations).
-#: The Dubins car's A-NSDMD programs have 52-56: faer took 0.26x QDLDL's time (Example 2
-#: with A-NSDMD, 52 iterations: 61 against 232 s). No program measured lies in between.
+#: programs have 4-17 per column: QDLDL took 0.4-1.1x faer's time (the same iterations).
+#: The Dubins car's A-NSDMD programs have 56-62: faer took 0.26-0.34x QDLDL's time (Example
+#: 2 with A-NSDMD, 52 iterations: 61 against 232 s). No program measured lies in between.
 FAER_FROM_NNZ_PER_COLUMN = 32
 
 
