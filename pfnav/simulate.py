@@ -65,7 +65,7 @@ class ClosedLoopResult:
         }
 
 
-def check_starts(x0, domain: Box, obstacles: Sequence[Disc], target: Disc) -> np.ndarray:
+def check_starts(x0, domain: Box, obstacles: Sequence[Disc]) -> np.ndarray:
     """Starts as ``(N, n)``; raise if one is outside the domain or inside an obstacle."""
     x0 = domain.check_inside(x0, "start")
     for obs in obstacles:
@@ -101,7 +101,7 @@ def simulate(
     """
     if not (dt > 0 and t_max > dt):
         raise InputError(f"dt={dt!r}, t_max={t_max!r}; expected 0 < dt < t_max")
-    x0 = check_starts(as_points(x0, dynamics.state_dim, "start"), domain, obstacles, target)
+    x0 = check_starts(as_points(x0, dynamics.state_dim, "start"), domain, obstacles)
     s_noise = check_noise(noise, dynamics.state_dim, "simulation noise")
     rng = None
     if np.any(s_noise > 0):
