@@ -1,7 +1,8 @@
 """The experiment pipeline: data -> operators -> solve -> simulate, one artefact per stage.
 
 The Snakemake rules call these stage functions with file paths; :func:`run_experiment`
-chains them for notebooks and tests, reusing any artefact that already exists. Every
+chains them into one run from nothing (the suite, the backend comparison, Table I's
+Example 1, tests and benchmarks): it never reuses an earlier run's artefacts. Every
 artefact is written atomically, so a failed stage leaves nothing half-written.
 
 Artefacts in ``results/<experiment>/``: ``snapshots.npz``, ``operators.npz``,
@@ -31,7 +32,6 @@ from pfnav.program import build_problem, initial_density, sample_initial, solve_
 from pfnav.scenario import Scenario, basis_from_config, domain_from_config
 from pfnav.simulate import ClosedLoopResult, simulate
 from pfnav.soundness import check_scenario
-from pfnav.workflow_names import STAGE_KEYS, STAGES, stage_config  # noqa: F401 (re-exported)
 
 
 def log(experiment: str, message: str) -> None:
@@ -321,7 +321,11 @@ def _summary(
 
 # -- all stages ------------------------------------------------------------------------------
 def run_experiment(cfg: dict, results_dir, name: str = "experiment", scene_dir=None) -> dict:
-    """Run every stage whose artefact is missing; return the summary.
+    """Run every stage into ``results_dir``; return the summary.
+
+    A run starts from nothing: the artefacts an earlier run left in ``results_dir`` are
+    removed first, never reused (another config's or other code's solution would be read as
+    this run's, and a workflow rule that declares only ``summary.json`` would not notice).
 
     An experiment with ``scene_from: owner`` reuses the owner's snapshots and operators, as
     the workflow's rules do: they are read from ``scene_dir`` (default: the owner's folder
@@ -342,24 +346,25 @@ def run_experiment(cfg: dict, results_dir, name: str = "experiment", scene_dir=N
         a["snapshots"], a["operators"] = scene["snapshots"], scene["operators"]
     elif scene_dir is not None:
         raise InputError(f"scene_dir={scene_dir!r} for {name!r}, which has no scene_from")
-    if not a["snapshots"].exists():
+    scene_inputs = {a["snapshots"], a["operators"]} if owner is not None else set()
+    for path in artefacts(results_dir).values():
+        if path not in scene_inputs:  # never the owner's snapshots and operators
+            path.unlink(missing_ok=True)
+    if owner is None:
         stage_snapshots(cfg, a["snapshots"], name)
-    if not a["operators"].exists():
         stage_operators(cfg, a["snapshots"], a["operators"], name)
-    if not (a["solution"].exists() and a["solution_json"].exists()):
-        stage_solution(cfg, a["operators"], a["solution"], a["solution_json"], name)
-    if not a["summary"].exists():
-        stage_simulation(
-            cfg,
-            a["snapshots"],
-            a["operators"],
-            a["solution"],
-            a["solution_json"],
-            a["trajectories"],
-            a["metrics"],
-            a["summary"],
-            name,
-        )
+    stage_solution(cfg, a["operators"], a["solution"], a["solution_json"], name)
+    stage_simulation(
+        cfg,
+        a["snapshots"],
+        a["operators"],
+        a["solution"],
+        a["solution_json"],
+        a["trajectories"],
+        a["metrics"],
+        a["summary"],
+        name,
+    )
     return read_json(a["summary"])
 
 

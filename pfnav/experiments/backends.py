@@ -14,7 +14,6 @@ cost ratio to fast marching), the smallest off-diagonal generator entry, seconds
 
 from __future__ import annotations
 
-import shutil
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -49,13 +48,8 @@ def run_backend(experiment_cfg: Mapping, entry: Mapping, results_dir, name: str)
 
     A program the backend makes infeasible is a result, not a crash: its summary records
     the solver's status and message (with the smallest feasible gamma) and no closed loop.
-    The folder is emptied first: the pipeline reuses any stage artefact it finds, and the
-    workflow declares only ``summary.json``, so an earlier run's snapshots, operators or
-    solution (another config, other code) would otherwise be reused.
     """
     cfg = backend_config(experiment_cfg, entry)
-    if Path(results_dir).exists():
-        shutil.rmtree(results_dir)
     try:
         return run_experiment(cfg, results_dir, name)
     except InfeasibleProblemError as err:

@@ -43,7 +43,6 @@ import math
 import multiprocessing as mp
 import os
 import platform
-import shutil
 import statistics
 import time
 from pathlib import Path
@@ -428,7 +427,6 @@ def stage_example1(cfg: dict, example_cfg: dict, results_dir, out_json, name: st
     for method in cfg["example1"]["methods"]:
         ecfg = example1_config(cfg, example_cfg, method)
         folder = Path(results_dir) / f"example1_{method}"
-        shutil.rmtree(folder, ignore_errors=True)  # never reuse artefacts of another config
         runs = _example1_configured(ecfg, folder, f"{name}/example1_{method}")
         runs += _example1_consistent(ecfg, folder)
         out[method] = {"runs": runs, "quality": _example1_quality(ecfg, folder)}

@@ -15,7 +15,6 @@ backend, seed), :func:`write_suite_statistics` -> ``figures/table_<set>_statisti
 
 from __future__ import annotations
 
-import shutil
 import time
 from pathlib import Path
 
@@ -85,8 +84,6 @@ def run_scenario(
     }
     row = {"vehicle": vehicle, "backend": backend, "seed": int(seed)}
     run_dir = out_summary.parent / "run"
-    if run_dir.exists():  # artefacts of an older config would be reused by run_experiment
-        shutil.rmtree(run_dir)
     try:
         summary = run_experiment(cfg, run_dir, name)
     except InfeasibleProblemError as err:  # a row of the table, not a crash of the suite
