@@ -44,7 +44,7 @@ def main(argv=None) -> int:
         sc = Scenario.from_config(ecfg, run)
         problem = problem_for(ecfg, sc, load_model(folder / "operators.npz"))
         program = conic_program(problem, problem.gamma)
-        options = {k: v for k, v in (ecfg["program"].get("solver_options") or {}).items()}
+        options = dict(ecfg["program"].get("solver_options") or {})
         per_col = program.A.nnz / program.A.shape[1]
         for method in args.methods:
             t0, c0 = time.perf_counter(), time.process_time()

@@ -22,6 +22,7 @@ import yaml
 from referencing import Registry, Resource
 
 from pfnav.errors import InputError
+from pfnav.workflow_names import stage_config
 
 SCHEMA_DIR = Path(__file__).resolve().parent.parent / "workflow" / "schemas"
 SCHEMA_FILE = SCHEMA_DIR / "config.schema.yaml"
@@ -176,8 +177,6 @@ def domain_bounds(cfg: dict):
 @cross_check
 def scene_from(cfg: dict):
     """An experiment that reuses another's snapshots and operators has the same scene."""
-    from pfnav.workflow_names import stage_config
-
     for name, sec in _pipeline_experiments(cfg).items():
         src = sec.get("scene_from")
         if src is None:

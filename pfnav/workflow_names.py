@@ -1,10 +1,11 @@
 """What the workflow reads while Snakemake parses it: run lists, artefact names, seed lists
 and the config keys each pipeline stage reads.
 
-Every workflow job reparses the Snakefile in its own process, so this module imports nothing
-beyond the standard library: the numerical, plotting and planner stacks are imported only by
-the job that runs them (seconds a process). The experiment modules take these names from
-here, so each is written once.
+Every workflow job reparses the Snakefile in its own process, so this module imports only
+the standard library and :mod:`pfnav.errors` (with the package's own ``pfnav.simulate``:
+numpy and pandas); the solver, plotting and planner stacks are imported only by the job that
+runs them (seconds a process). The experiment modules take these names from here, so each
+is written once.
 """
 
 from __future__ import annotations

@@ -8,17 +8,15 @@ import pytest
 from pfnav.errors import InfeasibleProblemError
 from pfnav.io import read_json
 from pfnav.pipeline import (
-    STAGE_KEYS,
-    STAGES,
     artefacts,
     run_experiment,
-    stage_config,
     stage_operators,
     stage_simulation,
     stage_snapshots,
     stage_solution,
 )
 from pfnav.scenario import Scenario, load_config, merge
+from pfnav.workflow_names import STAGE_KEYS, STAGES, stage_config
 
 FAST = {
     "data": {"n_samples": 8000},
@@ -261,7 +259,7 @@ def test_backend_comparison_runs_an_experiment_that_shares_its_owners_scene(tmp_
 def test_backend_run_never_reuses_an_earlier_runs_artefacts(tmp_path, fast_cfg):
     """A rerun (the workflow reruns on a changed config) recomputes every stage: the
     workflow declares only summary.json, and a stale solution left in the folder was reused
-    with the new config's closed loop."""
+    with the new config's closed loop (run_experiment now starts every run from nothing)."""
     from pfnav.experiments.backends import run_backend
 
     entry = {"operators": dict(fast_cfg["operators"])}

@@ -2,13 +2,15 @@
 # (pfnav.pipeline): snapshots -> operators -> solution -> simulation.
 # {experiment} is a top-level key of config/config.yaml whose section has `program` and
 # `simulation` (PIPELINE_EXPERIMENTS). Each rule's params hold only the config keys its
-# stage reads (pipeline.STAGE_KEYS), so that Snakemake reruns a stage exactly when one of
+# stage reads (workflow_names.STAGE_KEYS), so that Snakemake reruns a stage exactly when one of
 # them changes. An experiment with `scene_from: other` takes other's snapshots and
 # operators (the config check requires its scene keys to be equal).
 
 import importlib.util
 import sys
 from pathlib import Path
+
+import pfnav.workflow_names as names
 
 
 def lazy_module(name):
@@ -24,8 +26,6 @@ def lazy_module(name):
     spec.loader.exec_module(loaded)
     return loaded
 
-
-import pfnav.workflow_names as names
 
 summary_table = lazy_module("pfnav.experiments.summary_table")
 pipeline = lazy_module("pfnav.pipeline")
