@@ -14,7 +14,7 @@ configfile: "config/config.yaml"
 # the same config, and importing jsonschema alone costs seconds. (snakemake.utils.validate
 # on the same schema is not used: it rereads a schema file at every $ref, 8 s a parse.)
 if workflow.is_main_process:
-    from pfnav.config_schema import validate_config
+    from pfnav.workflow.config_schema import validate_config
 
     validate_config(config)
 

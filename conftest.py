@@ -26,8 +26,8 @@ _WORKDIR = Path(tempfile.mkdtemp(prefix="pfnav-nbval-"))
 
 def small_config() -> dict:
     """The repository's config with the notebook overrides merged in (validated)."""
-    from pfnav.config_schema import validate_config
-    from pfnav.scenario import load_config, merge
+    from pfnav.workflow.config_schema import validate_config
+    from pfnav.workflow.scenario import load_config, merge
 
     return validate_config(merge(load_config(), yaml.safe_load(OVERRIDES.read_text()) or {}))
 
@@ -37,7 +37,7 @@ def build_notebook_artefacts(workdir: Path) -> dict:
     (the stage functions of the workflow's rules, in their dependency order)."""
     from pfnav.experiments import astar, dubins, terrains
     from pfnav.experiments import nsdmd_timing as nt
-    from pfnav.pipeline import run_experiment
+    from pfnav.workflow.pipeline import run_experiment
 
     cfg = small_config()
     (workdir / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))

@@ -3,7 +3,7 @@
 Usage: ``python benchmarks/bench_dubins.py [--runs dubins dubins_curvature] [--seeds 1 2 3 4]
 [--ansdmd]``
 
-Each run goes through the generic pipeline (``pfnav.pipeline.run_experiment``) in a fresh
+Each run goes through the generic pipeline (``pfnav.workflow.pipeline.run_experiment``) in a fresh
 temporary folder with the full config of config/config.yaml: snapshots, operators (upwind
 Markov chain), solve, closed loop (200 starts). Target (issue 10): data through simulation
 under 10 s on this 2-core machine (issue 3's was 60 s). Wall time includes writing the
@@ -38,13 +38,13 @@ import time
 
 import numpy as np
 
+from pfnav.control.feedback import FeedbackData
 from pfnav.experiments.dubins import RUNS, done_criteria
-from pfnav.feedback import FeedbackData
-from pfnav.pipeline import artefacts, run_closed_loop, run_experiment
-from pfnav.scenario import Scenario, load_config, merge
+from pfnav.workflow.pipeline import artefacts, run_closed_loop, run_experiment
+from pfnav.workflow.scenario import Scenario, load_config, merge
 
 TARGET_SECONDS = 10.0  # issue 10, item 6 (issue 3's was 60 s)
-#: the A-NSDMD variant of ``dubins``: the program keys of Example 1 (pfnav.program)
+#: the A-NSDMD variant of ``dubins``: the program keys of Example 1 (pfnav.program.problem)
 ANSDMD = {
     "operators": {"method": "ansdmd", "regularization": 0.0, "drop_tolerance": 1.0e-3},
     "program": {

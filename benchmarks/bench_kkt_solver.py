@@ -5,10 +5,10 @@ Usage: ``python benchmarks/bench_kkt_solver.py [--runs single_integrator/upwind 
 
 For each backend run of the backend comparison (``results/backends/<experiment>/<backend>/``
 must hold its operators: run ``snakemake --cores 2 figures/table_backends.csv`` first) the
-experiment's program is assembled in conic form (:func:`pfnav.conic.conic_program`) and
+experiment's program is assembled in conic form (:func:`pfnav.program.conic.conic_program`) and
 solved once per direct solver, with the experiment's Clarabel settings. Printed and written
 per solve: the constraint matrix's size and non-zeros per column (what
-:func:`pfnav.conic.direct_solve_method` reads), the status, iterations, objective, wall and
+:func:`pfnav.program.conic.direct_solve_method` reads), the status, iterations, objective, wall and
 CPU seconds. faer runs on as many threads as BLAS is given; QDLDL is single-threaded.
 """
 
@@ -20,11 +20,11 @@ from pathlib import Path
 
 import pandas as pd
 
-from pfnav.backends import load_model
-from pfnav.conic import conic_program, solve_conic
-from pfnav.experiments.backends import backend_config
-from pfnav.pipeline import problem_for
-from pfnav.scenario import Scenario, load_config
+from pfnav.experiments.backend_comparison import backend_config
+from pfnav.learning.backends import load_model
+from pfnav.program.conic import conic_program, solve_conic
+from pfnav.workflow.pipeline import problem_for
+from pfnav.workflow.scenario import Scenario, load_config
 
 
 def main(argv=None) -> int:

@@ -17,7 +17,7 @@ import argparse
 import os
 
 from pfnav.experiments.nsdmd_timing import machine, time_fits, timing_problem
-from pfnav.scenario import load_config
+from pfnav.workflow.scenario import load_config
 
 TARGETS = {("ansdmd", 1500): 2.0, ("nsdmd", 1500): 60.0}
 

@@ -161,8 +161,8 @@ def print_sizes(rows: list[dict]) -> None:
 
 
 def fit(rbfs_point, n: int = 200) -> None:
+    from pfnav.maps.grids import traversability_from_elevation
     from pfnav.planning import PlanSettings, plan_to_goal
-    from pfnav.terrain_io import traversability_from_elevation
 
     values = traversability_from_elevation(hill_elevation(n), EXTENT)
     print(f"load average {os.getloadavg()[0]:.2f}; map {n} x {n}")

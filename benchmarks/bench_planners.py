@@ -35,10 +35,10 @@ import argparse
 import statistics
 import time
 
-from pfnav.path_metrics import score_path
-from pfnav.planners import astar_paper, fast_marching, grid_optimum
+from pfnav.baselines.grid_planners import astar_paper, fast_marching, grid_optimum
+from pfnav.baselines.path_metrics import score_path
 from pfnav.profiling import stage
-from pfnav.terrain import GaussianHills, GridTraversability, sample_on_grid
+from pfnav.world.terrain import GaussianHills, GridTraversability, sample_on_grid
 
 EXTENT = (-1.0, 6.0, -1.0, 6.0)
 START, GOAL, RADIUS = (4.5, 3.2), (0.7, 0.5), 0.3

@@ -60,8 +60,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_plan_map import EXTENT, GOAL, START, hill_elevation  # noqa: E402
 
+from pfnav.maps.grids import traversability_from_elevation  # noqa: E402
 from pfnav.planning import Planner  # noqa: E402
-from pfnav.terrain_io import traversability_from_elevation  # noqa: E402
 
 TILE = 10
 #: stages outside the certified solution

@@ -26,9 +26,9 @@ P        data    operators  assembly  min_gamma  solve    simulate  peak RSS  it
 
 Total 3.0 / 6.0 / 37.7 s CPU (10.6 / 18.5 / 142 s wall under that load). The two
 interior-point solves (the min-gamma LP and the program, both Clarabel through
-:mod:`pfnav.conic`) are 91 % of the CPU at 10^4; Clarabel's KKT factorisation (QDLDL) and
+:mod:`pfnav.program.conic`) are 91 % of the CPU at 10^4; Clarabel's KKT factorisation (QDLDL) and
 its iterative-refinement solves are ~2/3 of their time. With the zero loss budgets kept as
-rows (before :mod:`pfnav.conic` dropped the losing fluxes) the same case took 15.1 s (LP)
+rows (before :mod:`pfnav.program.conic` dropped the losing fluxes) the same case took 15.1 s (LP)
 and 28.5 s (program, 73 iterations) CPU; with the sparse feedback evaluation the simulate
 stage took 8.4 s CPU.
 """
@@ -41,7 +41,7 @@ import os
 import yaml
 
 from pfnav.experiments.scale import STAGES, loglog_slope, run_case
-from pfnav.scenario import merge
+from pfnav.workflow.scenario import merge
 
 CONFIG = "config/config.yaml"
 

@@ -15,8 +15,8 @@ import statistics
 import tempfile
 import time
 
-from pfnav.pipeline import run_experiment
-from pfnav.scenario import load_config
+from pfnav.workflow.pipeline import run_experiment
+from pfnav.workflow.scenario import load_config
 
 
 def main() -> None:

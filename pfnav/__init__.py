@@ -11,26 +11,22 @@ one column per basis function), trajectories ``(N, K, n)``. Grids of map values 
 Planning in one call: ``pfnav.plan(b, extent, start, goal, goal_radius=...)``, or
 ``pfnav.Planner(vehicle=...)`` to reuse one learned model for many plans (:mod:`pfnav.planning`).
 
-The pipeline, one module per concept::
+Subpackages, one per concept (data flows down the list)::
 
-    sets, terrain      domain, discs, traversability maps b(x)
-    dynamics           control-affine vehicles and their snapshot data
-    basis              Gaussian RBFs on a grid, sparse evaluation
-    operators          EDMD / A-NSDMD estimators -> P-F matrices and generators
-    program            the convex program (cvxpy + Clarabel) -> NavigationSolution
-    conic, mdp         its solve paths: the conic form for Clarabel; the chain's program
-                       as a Markov decision problem, by policy iteration
-    feedback           u = k(x) read off the solved density
-    simulate           vectorised closed loop with per-trajectory metrics
-    scenario, pipeline config-driven experiments, stage by stage
+    world        sets, terrain b(x), control-affine vehicles and their snapshots
+    maps         map files (CSV/NPY/NPZ, GeoTIFF, ROS) -> grids, elevation features
+    learning     basis, transitions, operators (EDMD, A-NSDMD, NSDMD), the chain
+    program      the convex program, its conic and policy-iteration solves, soundness
+    control      feedback laws, closed-loop simulation, pure pursuit
+    baselines    grid planners and fast marching, OMPL, the authors' variant, metrics
+    planning     the planning core: Planner, plan, model files, updates
+    workflow     config-driven scenarios and the Snakemake stages
+    experiments  one module per experiment: composition, tables, figures
+
+``pfnav.cli`` is the ``pfnav`` command; ``pfnav.errors`` the exceptions.
 """
 
 import importlib
-
-# ``simulate`` names both a submodule and its function: the submodule is imported here, so
-# that the package attribute is the function (a later first import of the submodule would
-# rebind it to the module).
-from pfnav.simulate import ClosedLoopResult, simulate
 
 __version__ = "0.1.0"
 
@@ -38,33 +34,31 @@ __version__ = "0.1.0"
 #: pfnav.io`` and every workflow job (each reparses the Snakefile in its own process) pay
 #: only for the modules they use, not for cvxpy and scipy.stats (2-3 s a process)
 _LAZY = {
-    "Box": "pfnav.sets",
-    "DensityFeedback": "pfnav.feedback",
-    "Disc": "pfnav.sets",
-    "DubinsCar": "pfnav.dynamics",
-    "GaussianRBFGrid": "pfnav.basis",
+    "ClosedLoopResult": "pfnav.control.simulate",
+    "Box": "pfnav.world.sets",
+    "DensityFeedback": "pfnav.control.feedback",
+    "Disc": "pfnav.world.sets",
+    "DubinsCar": "pfnav.world.dynamics",
+    "GaussianRBFGrid": "pfnav.learning.basis",
     "InfeasibleProblemError": "pfnav.errors",
     "InputError": "pfnav.errors",
-    "LinearSystem": "pfnav.dynamics",
-    "NavigationProblem": "pfnav.program",
-    "NavigationSolution": "pfnav.program",
+    "LinearSystem": "pfnav.world.dynamics",
+    "NavigationProblem": "pfnav.program.problem",
+    "NavigationSolution": "pfnav.program.problem",
     "PlanSettings": "pfnav.planning",
     "Planner": "pfnav.planning",
     "TerrainPlan": "pfnav.planning",
-    "SingleIntegrator": "pfnav.dynamics",
-    "TransferOperatorEstimator": "pfnav.operators",
-    "TransferOperators": "pfnav.operators",
-    "build_problem": "pfnav.program",
-    "generate_snapshots": "pfnav.dynamics",
+    "SingleIntegrator": "pfnav.world.dynamics",
+    "TransferOperatorEstimator": "pfnav.learning.operators",
+    "TransferOperators": "pfnav.learning.operators",
+    "build_problem": "pfnav.program.problem",
+    "generate_snapshots": "pfnav.world.dynamics",
     "plan": "pfnav.planning",
-    "solve": "pfnav.program",
+    "simulate": "pfnav.control.simulate",
+    "solve": "pfnav.program.problem",
 }
 
-__all__ = [  # noqa: RUF022 (grouped: the eager names, then _LAZY's)
-    "ClosedLoopResult",
-    "simulate",
-    *_LAZY,
-]
+__all__ = list(_LAZY)
 
 
 def __getattr__(name: str):

@@ -1,7 +1,7 @@
 """The ``pfnav`` command line: ``pfnav plan`` plans a path on a terrain file.
 
 ``pfnav plan --terrain FILE --start X Y --goal X Y [...] --out DIR`` reads a
-traversability or elevation grid (:mod:`pfnav.terrain_io`), plans with pfnav's convex
+traversability or elevation grid (:mod:`pfnav.maps.grids`), plans with pfnav's convex
 program from a small disc around the start to the goal disc, runs the closed loop from
 the start point (:func:`pfnav.planning.plan_to_goal`) and writes
 
@@ -339,9 +339,9 @@ def task_points(args, grid):
 
 def run_plan(args, log) -> int:
     from pfnav.maps import MapOptions, read_map
+    from pfnav.maps.grids import discs_from_triples, traversability_grid
     from pfnav.planning import PlanSettings, stage_text
     from pfnav.profiling import StageProfile
-    from pfnav.terrain_io import discs_from_triples, traversability_grid
 
     t_start = time.perf_counter()
     out = Path(args.out)
@@ -385,7 +385,7 @@ def run_plan(args, log) -> int:
     )  # fmt: skip
     base_path = plan.baseline
     model_record = save_model_after(args, planner, model_record, log)
-    from pfnav.terrain import GridTraversability
+    from pfnav.world.terrain import GridTraversability
 
     b_map = GridTraversability(values, grid.extent)
     summary = {
@@ -431,7 +431,7 @@ def baseline_record(name: str, path, plan, b_map) -> dict:
     seconds (stage ``baseline`` or ``baseline_process`` of ``plan.stages``) and, unless it is
     ``none``, its path's ``∫ b ds`` and length on the full map, ``reached``, the planner's
     own ``objective`` and pfnav's ``∫ b ds`` relative to it (``excess``)."""
-    from pfnav.path_metrics import line_integral, path_length
+    from pfnav.baselines.path_metrics import line_integral, path_length
     from pfnav.planning import BASELINE_PROCESS_STAGE, BASELINES
 
     stage = plan.stages.get(BASELINE_PROCESS_STAGE) or plan.stages.get("baseline") or {}
@@ -575,7 +575,7 @@ def _plot(path, plan, summary, values, grid, obstacles, base_path) -> None:
     import matplotlib.pyplot as plt
     from matplotlib.patches import Circle
 
-    from pfnav.terrain_io import cell_edges
+    from pfnav.maps.grids import cell_edges
 
     ext = grid.extent
     fig, ax = plt.subplots(figsize=(7, 6.2), layout="constrained")

@@ -11,12 +11,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pfnav.dynamics import generate_snapshots
-from pfnav.feedback import FeedbackData
-from pfnav.operators import TransferOperatorEstimator
-from pfnav.pipeline import problem_for, run_closed_loop
-from pfnav.program import solve
-from pfnav.scenario import Scenario, load_config
+from pfnav.control.feedback import FeedbackData
+from pfnav.learning.operators import TransferOperatorEstimator
+from pfnav.program.problem import solve
+from pfnav.workflow.pipeline import problem_for, run_closed_loop
+from pfnav.workflow.scenario import Scenario, load_config
+from pfnav.world.dynamics import generate_snapshots
 
 #: fixtures that solve a program or run a pipeline (seconds each, idle machine)
 SLOW_FIXTURES = {

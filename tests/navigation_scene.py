@@ -8,12 +8,12 @@ Test modules import it by name (``from navigation_scene import ...``): pytest pu
 
 import numpy as np
 
-from pfnav.backends import make_estimator
-from pfnav.basis import GaussianRBFGrid
-from pfnav.dynamics import SingleIntegrator, generate_snapshots
-from pfnav.program import build_problem, initial_density
-from pfnav.sets import Box, Disc
-from pfnav.terrain import GaussianHills, ZeroOnTarget
+from pfnav.learning.backends import make_estimator
+from pfnav.learning.basis import GaussianRBFGrid
+from pfnav.program.problem import build_problem, initial_density
+from pfnav.world.dynamics import SingleIntegrator, generate_snapshots
+from pfnav.world.sets import Box, Disc
+from pfnav.world.terrain import GaussianHills, ZeroOnTarget
 
 DOMAIN = Box([-3, -3], [3, 3])
 TARGET = Disc((2.0, 0.0), 0.8)
@@ -27,7 +27,7 @@ def hill_map() -> ZeroOnTarget:
 
 
 def scene_arguments(**overrides) -> dict:
-    """Keyword arguments of :func:`pfnav.program.build_problem` for the scene (no gamma,
+    """Keyword arguments of :func:`pfnav.program.problem.build_problem` for the scene (no gamma,
     obstacle margin 0.3), updated by ``overrides`` (e.g. ``control_bound``)."""
     args = dict(
         initial=initial_density([START]),

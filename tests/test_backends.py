@@ -1,4 +1,4 @@
-"""Contract tests every operator backend must pass (pfnav.backends, pfnav.flow_terms).
+"""Contract tests every operator backend must pass (pfnav.learning.backends, pfnav.learning.flow_terms).
 
 Each registered backend (and each Galerkin form) is fitted on the same small data set of a
 single integrator, and its model is checked against what the program relies on: the
@@ -10,12 +10,12 @@ round trip through the registry.
 import numpy as np
 import pytest
 
-from pfnav.backends import BACKENDS, estimator_from_config, load_model, make_estimator
-from pfnav.basis import GaussianRBFGrid
-from pfnav.dynamics import LinearSystem, SingleIntegrator, generate_snapshots
 from pfnav.errors import InputError
-from pfnav.flow_terms import SIGNED, OperatorModel
-from pfnav.sets import Box
+from pfnav.learning.backends import BACKENDS, estimator_from_config, load_model, make_estimator
+from pfnav.learning.basis import GaussianRBFGrid
+from pfnav.learning.flow_terms import SIGNED, OperatorModel
+from pfnav.world.dynamics import LinearSystem, SingleIntegrator, generate_snapshots
+from pfnav.world.sets import Box
 
 DOMAIN = Box([-3, -3], [3, 3])
 SHAPE = (8, 8)

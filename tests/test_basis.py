@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from pfnav.basis import GaussianRBFGrid
 from pfnav.errors import InputError
-from pfnav.sets import Box
+from pfnav.learning.basis import GaussianRBFGrid
+from pfnav.world.sets import Box
 
 
 def dense_reference(basis, x):

@@ -114,8 +114,8 @@ def test_plan_on_a_csv_reaches_the_goal_and_writes_outputs(terrain_csv, tmp_path
     assert np.hypot(data[-1, 1] - 5, data[-1, 2] - 1) <= 1.2 + 1e-9
     assert np.abs(data[:, 3:]).max() <= 1.0 + 1e-9  # --speed 1
     # the line integral is the path's: recompute it from path.csv
-    from pfnav.path_metrics import line_integral
-    from pfnav.terrain import GridTraversability
+    from pfnav.baselines.path_metrics import line_integral
+    from pfnav.world.terrain import GridTraversability
 
     b = GridTraversability(_terrain(), (0, 6, 0, 6))
     assert summary["traversability"] == pytest.approx(line_integral(data[:, 1:3], b), rel=1e-3)
@@ -442,7 +442,7 @@ def test_rerun_keeps_the_users_files(terrain_csv, tmp_path, capsys):
 
 
 def test_obstacle_mask_from_npz_is_avoided_and_can_block(tmp_path, capsys):
-    from pfnav.terrain_io import MaskObstacle
+    from pfnav.maps.grids import MaskObstacle
 
     a = np.linspace(0, 6, 25)
     x1, x2 = np.meshgrid(a, a, indexing="ij")

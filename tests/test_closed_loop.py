@@ -4,9 +4,9 @@ bound, and what the density predicts matches what simulation measures."""
 import numpy as np
 import pytest
 
+from pfnav.control.feedback import DensityFeedback
+from pfnav.control.simulate import simulate
 from pfnav.errors import InputError
-from pfnav.feedback import DensityFeedback
-from pfnav.simulate import simulate
 
 
 def test_reach_avoid_and_bound(example1, example1_closed_loop):
@@ -62,8 +62,8 @@ def test_nonfinite_start_is_rejected(example1):
 
 def test_simulation_on_a_known_field_is_exact():
     """u = const on a single integrator: straight lines, time = distance / speed."""
-    from pfnav.dynamics import SingleIntegrator
-    from pfnav.sets import Box, Disc
+    from pfnav.world.dynamics import SingleIntegrator
+    from pfnav.world.sets import Box, Disc
 
     res = simulate(
         SingleIntegrator(),
@@ -86,8 +86,8 @@ def test_simulation_on_a_known_field_is_exact():
 def test_a_trajectory_entering_an_obstacle_is_counted_as_collided():
     """u = (0.5, 0): the start on x2 = 0 drives through the disc at the origin, the one on
     x2 = 1.5 passes above it; only the first is collided, in metrics and summary."""
-    from pfnav.dynamics import SingleIntegrator
-    from pfnav.sets import Box, Disc
+    from pfnav.world.dynamics import SingleIntegrator
+    from pfnav.world.sets import Box, Disc
 
     res = simulate(
         SingleIntegrator(),
@@ -112,8 +112,8 @@ def test_a_trajectory_entering_an_obstacle_is_counted_as_collided():
 )
 @pytest.mark.parametrize("form", ["ratio", "coefficient"])
 def test_stencil_feedback_equals_the_sparse_basis_evaluation(shape, periodic, form):
-    from pfnav.basis import GaussianRBFGrid
-    from pfnav.sets import Box
+    from pfnav.learning.basis import GaussianRBFGrid
+    from pfnav.world.sets import Box
 
     dim = len(shape)
     lower, upper = [-2.0, -1.0, -np.pi][:dim], [2.0, 3.0, np.pi][:dim]
@@ -145,8 +145,8 @@ def test_stencil_feedback_off_the_grid_and_on_all_defined_points(form):
     """Points beyond the faces (RK stages step out by a little; far points see no centre)
     and a batch where the law is defined everywhere (no masked copies) agree with the
     sparse evaluation; far points are undefined on both."""
-    from pfnav.basis import GaussianRBFGrid
-    from pfnav.sets import Box
+    from pfnav.learning.basis import GaussianRBFGrid
+    from pfnav.world.sets import Box
 
     basis = GaussianRBFGrid(Box([-2.0, -1.0, -np.pi], [2.0, 3.0, np.pi], periodic=(2,)), (6, 5, 8))
     rng = np.random.default_rng(1)
@@ -173,9 +173,9 @@ def test_stencil_keeps_every_centre_within_the_cutoff_and_drops_only_unreachable
     81 of 125 offsets on the Dubins basis, 21 of 25 in 2-D. Points half a spacing off a
     centre on every axis (where the dropped corners come closest) and random points agree
     with a brute-force sum over every centre."""
-    from pfnav.basis import GaussianRBFGrid
-    from pfnav.feedback import StencilWeights
-    from pfnav.sets import Box
+    from pfnav.control.feedback import StencilWeights
+    from pfnav.learning.basis import GaussianRBFGrid
+    from pfnav.world.sets import Box
 
     dubins = GaussianRBFGrid(Box([-3, -3, -np.pi], [9, 9, np.pi], periodic=(2,)), (18, 18, 8))
     assert StencilWeights(dubins).columns[0].size == 81

@@ -5,9 +5,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-from pfnav.config_schema import SCHEMA_DIR, SCHEMA_FILE, config_errors, validate_config
 from pfnav.errors import InputError
-from pfnav.scenario import load_config, merge
+from pfnav.workflow.config_schema import SCHEMA_DIR, SCHEMA_FILE, config_errors, validate_config
+from pfnav.workflow.scenario import load_config, merge
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -21,7 +21,7 @@ def test_the_checkouts_config_and_schemas_are_links_to_the_package_data():
     """One copy of each file: pfnav.defaults (package data, what an installed pfnav reads);
     config/config.yaml (the Snakefile's configfile) and workflow/schemas link to it."""
     from pfnav.defaults import package_file
-    from pfnav.scenario import DEFAULT_CONFIG
+    from pfnav.workflow.scenario import DEFAULT_CONFIG
 
     assert DEFAULT_CONFIG == package_file("config.yaml") and SCHEMA_DIR == package_file("schemas")
     assert (ROOT / "config" / "config.yaml").is_symlink()
@@ -141,12 +141,12 @@ def test_scene_from_needs_an_equal_scene(cfg):
 
 def test_schema_enums_match_the_code_registries():
     """The schema's lists of names are the code's registries (no silent drift)."""
-    from pfnav.dynamics import DYNAMICS
-    from pfnav.feedback import FEEDBACKS
-    from pfnav.markov import METHOD, STENCILS
-    from pfnav.operators import METHODS
-    from pfnav.scenario import TERRAINS
-    from pfnav.terrain_io import KINDS, ORIENTATIONS
+    from pfnav.control.feedback import FEEDBACKS
+    from pfnav.learning.markov import METHOD, STENCILS
+    from pfnav.learning.operators import METHODS
+    from pfnav.maps.grids import KINDS, ORIENTATIONS
+    from pfnav.workflow.scenario import TERRAINS
+    from pfnav.world.dynamics import DYNAMICS
 
     exp = yaml.safe_load((SCHEMA_DIR / "experiment.schema.yaml").read_text())["properties"]
     ter = yaml.safe_load((SCHEMA_DIR / "terrains.schema.yaml").read_text())["$defs"]["scenario"]

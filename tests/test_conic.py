@@ -1,4 +1,4 @@
-"""The direct conic path (pfnav.conic) against the cvxpy build of the same program, on
+"""The direct conic path (pfnav.program.conic) against the cvxpy build of the same program, on
 every backend, both Galerkin forms and every constraint kind; and its guard against
 constraint kinds it does not know."""
 
@@ -9,19 +9,19 @@ import pytest
 import scipy.sparse as sp
 from navigation_scene import DOMAIN, scene_arguments
 
-import pfnav.conic as conic
-from pfnav.backends import BACKENDS, make_estimator
-from pfnav.basis import GaussianRBFGrid
-from pfnav.conic import conic_program, direct_solve_method, solve_conic
-from pfnav.dynamics import SingleIntegrator, generate_snapshots
+import pfnav.program.conic as conic
 from pfnav.errors import InputError
-from pfnav.program import (
+from pfnav.learning.backends import BACKENDS, make_estimator
+from pfnav.learning.basis import GaussianRBFGrid
+from pfnav.program.conic import conic_program, direct_solve_method, solve_conic
+from pfnav.program.problem import (
     NavigationProblem,
     build_problem,
     minimum_gamma,
     solve,
     solve_via,
 )
+from pfnav.world.dynamics import SingleIntegrator, generate_snapshots
 
 #: (backend, estimator options): every backend, the Galerkin ones in both forms
 MODELS = [

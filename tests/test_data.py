@@ -1,12 +1,13 @@
-"""Transitions as data (pfnav.data): drive logs and their checks, coverage, and the
+"""Transitions as data (pfnav.learning.data): drive logs and their checks, coverage, and the
 control-affine estimators against today's fits on designed data and against the true
 vector field on a log of a random smooth policy."""
 
 import numpy as np
 import pytest
 
-from pfnav.basis import GaussianRBFGrid
-from pfnav.data import (
+from pfnav.errors import InputError
+from pfnav.learning.basis import GaussianRBFGrid
+from pfnav.learning.data import (
     DriveLog,
     Transitions,
     control_affine_edmd,
@@ -16,11 +17,15 @@ from pfnav.data import (
     local_affine_velocities,
     save_drive_log,
 )
-from pfnav.dynamics import DubinsCar, SingleIntegrator, generate_snapshots, random_policy_drives
-from pfnav.errors import InputError
-from pfnav.markov import centre_velocities, face_outflow, upwind_generator
-from pfnav.operators import TransferOperatorEstimator
-from pfnav.sets import Box
+from pfnav.learning.markov import centre_velocities, face_outflow, upwind_generator
+from pfnav.learning.operators import TransferOperatorEstimator
+from pfnav.world.dynamics import (
+    DubinsCar,
+    SingleIntegrator,
+    generate_snapshots,
+    random_policy_drives,
+)
+from pfnav.world.sets import Box
 
 PI = np.pi
 PLANE = Box([-1.0, -1.0], [1.0, 1.0])
@@ -241,7 +246,7 @@ def test_diffusion_from_noisy_transitions():
 # -- the dubins_logged glue -----------------------------------------------------------------
 def test_chain_from_designed_transitions_equals_the_upwind_estimator():
     from pfnav.experiments.dubins_logged import upwind_from_transitions
-    from pfnav.markov import UpwindMarkovEstimator
+    from pfnav.learning.markov import UpwindMarkovEstimator
 
     basis = GaussianRBFGrid(CAR, (6, 6, 8))
     data = generate_snapshots(DubinsCar(), CAR, 6000, 0.01, seed=1)
@@ -284,7 +289,7 @@ def test_unknown_centres_have_no_moves_and_moves_into_them_leave_the_chain():
 
 def test_drives_hold_exactly_the_configured_transitions():
     from pfnav.experiments.dubins_logged import drives_with_transitions
-    from pfnav.scenario import load_config
+    from pfnav.workflow.scenario import load_config
 
     cfg = load_config(
         experiment="dubins_logged", overrides={"data": {"n_transitions": 5000, "n_steps": 15}}
@@ -294,8 +299,8 @@ def test_drives_hold_exactly_the_configured_transitions():
 
 
 def test_chain_with_learned_diffusion():
-    from pfnav.diffusion import diffusion_generator
     from pfnav.experiments.dubins_logged import upwind_from_transitions
+    from pfnav.learning.diffusion import diffusion_generator
 
     box = Box([-3, -3], [3, 3])
     data = generate_snapshots(SingleIntegrator(), box, 20000, 0.01, 4, noise=0.3)
@@ -312,8 +317,8 @@ def test_chain_with_learned_diffusion():
 def test_logged_chain_with_diffusion_round_trips_through_the_registry(tmp_path):
     """The model the logged-drive stage saves (an upwind chain learnt from transitions,
     with diffusion) loads back unchanged, diagnostics included."""
-    from pfnav.backends import load_model
     from pfnav.experiments.dubins_logged import upwind_from_transitions
+    from pfnav.learning.backends import load_model
 
     box = Box([-3, -3], [3, 3])
     data = generate_snapshots(SingleIntegrator(), box, 8000, 0.01, 4, noise=0.3)

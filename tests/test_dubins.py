@@ -1,5 +1,5 @@
 """Example 2 (the Dubins car): the heading as an angle in data, basis and simulation; the
-upwind Markov chain (pfnav.markov) against its defining properties; the curvature
+upwind Markov chain (pfnav.learning.markov) against its defining properties; the curvature
 guarantee pointwise; reach/avoid end to end on a small configuration; notebook 02."""
 
 from pathlib import Path
@@ -7,20 +7,20 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pfnav.basis import GaussianRBFGrid
-from pfnav.discretisation import Cells, cell_memberships
-from pfnav.dynamics import DubinsCar, SingleIntegrator, generate_snapshots
+from pfnav.control.feedback import DensityFeedback
+from pfnav.control.simulate import simulate
 from pfnav.errors import InputError
 from pfnav.experiments import dubins
-from pfnav.feedback import DensityFeedback
-from pfnav.markov import UpwindMarkovEstimator, face_outflow, upwind_generator
-from pfnav.operators import TransferOperatorEstimator
-from pfnav.pipeline import load_results, problem_for, run_experiment
-from pfnav.program import build_problem, initial_density, solve
-from pfnav.scenario import Scenario, load_config
-from pfnav.sets import Box, Disc
-from pfnav.simulate import simulate
-from pfnav.velocities import centre_velocities
+from pfnav.learning.basis import GaussianRBFGrid
+from pfnav.learning.markov import UpwindMarkovEstimator, face_outflow, upwind_generator
+from pfnav.learning.operators import TransferOperatorEstimator
+from pfnav.learning.velocities import centre_velocities
+from pfnav.program.discretisation import Cells, cell_memberships
+from pfnav.program.problem import build_problem, initial_density, solve
+from pfnav.workflow.pipeline import load_results, problem_for, run_experiment
+from pfnav.workflow.scenario import Scenario, load_config
+from pfnav.world.dynamics import DubinsCar, SingleIntegrator, generate_snapshots
+from pfnav.world.sets import Box, Disc
 
 PI = np.pi
 REPO = Path(__file__).resolve().parent.parent

@@ -54,8 +54,8 @@ SNIPPET = """
 import json, sys
 import numpy as np
 import pfnav
-from pfnav.config_schema import SCHEMA_DIR, validate_config
-from pfnav.scenario import DEFAULT_CONFIG, Scenario, load_config
+from pfnav.workflow.config_schema import SCHEMA_DIR, validate_config
+from pfnav.workflow.scenario import DEFAULT_CONFIG, Scenario, load_config
 
 try:
     import snakemake

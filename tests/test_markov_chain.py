@@ -4,11 +4,16 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from pfnav.basis import GaussianRBFGrid
-from pfnav.dynamics import DubinsCar, SingleIntegrator, generate_snapshots
-from pfnav.markov import UpwindMarkovEstimator, face_outflow, stencil_generator, upwind_generator
-from pfnav.sets import Box
-from pfnav.velocities import centre_velocities
+from pfnav.learning.basis import GaussianRBFGrid
+from pfnav.learning.markov import (
+    UpwindMarkovEstimator,
+    face_outflow,
+    stencil_generator,
+    upwind_generator,
+)
+from pfnav.learning.velocities import centre_velocities
+from pfnav.world.dynamics import DubinsCar, SingleIntegrator, generate_snapshots
+from pfnav.world.sets import Box
 
 
 def reference_centre_velocities(basis, data, bandwidth):

@@ -1,4 +1,4 @@
-"""The chain's program solved as an MDP by policy iteration (pfnav.mdp) against the conic
+"""The chain's program solved as an MDP by policy iteration (pfnav.program.mdp) against the conic
 path (Clarabel) on the same program; its certificate; what it refuses."""
 
 import dataclasses
@@ -6,14 +6,14 @@ import dataclasses
 import numpy as np
 import pytest
 
-from pfnav.backends import make_estimator
-from pfnav.basis import GaussianRBFGrid
-from pfnav.dynamics import SingleIntegrator, generate_snapshots
 from pfnav.errors import InputError
-from pfnav.mdp import chain_mdp, check_options, minimum_gamma_pi, onto_speed_ball
-from pfnav.program import build_problem, initial_density, minimum_gamma, solve
-from pfnav.sets import Box, Disc
-from pfnav.terrain import GaussianHills, ZeroOnTarget
+from pfnav.learning.backends import make_estimator
+from pfnav.learning.basis import GaussianRBFGrid
+from pfnav.program.mdp import chain_mdp, check_options, minimum_gamma_pi, onto_speed_ball
+from pfnav.program.problem import build_problem, initial_density, minimum_gamma, solve
+from pfnav.world.dynamics import SingleIntegrator, generate_snapshots
+from pfnav.world.sets import Box, Disc
+from pfnav.world.terrain import GaussianHills, ZeroOnTarget
 
 DOMAIN = Box([-3, -3], [3, 3])
 TARGET = Disc((2.0, 0.0), 0.8)
@@ -64,7 +64,7 @@ VARIANTS = {
     "box_narrower_than_speed": {"speed_bound": 1.2, "control_bound": 1.0},
     "unequal_weights": {"speed_bound": 1.2, "control_weight": [1.0, 3.0]},
     "implied_face_rows": {"boundary_layers": 1},
-    # rows that bind: half-planes of the u_j+, u_j- action sets (pfnav.mdp_car.RowPolygon)
+    # rows that bind: half-planes of the u_j+, u_j- action sets (pfnav.program.mdp_car.RowPolygon)
     "binding_face_rows": {"boundary_layers": 2},
     # lost mass charged: the budget does not bind at the optimum, its row is checked
     "charged_collisions": {"collision_budget": 0.05, "loss_penalty": 100.0},

@@ -1,4 +1,4 @@
-"""Policy iteration on the Dubins car's chain (pfnav.mdp, pfnav.mdp_car) against the conic
+"""Policy iteration on the Dubins car's chain (pfnav.program.mdp, pfnav.program.mdp_car) against the conic
 path (Clarabel): the curvature cone, the charged lost mass, no-approach rows as half-planes
 of the centres' action sets; the per-centre minimiser against a brute-force search; what
 is refused."""
@@ -9,14 +9,13 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 
-from pfnav.backends import make_estimator
-from pfnav.basis import GaussianRBFGrid
-from pfnav.conic import conic_program
-from pfnav.dynamics import DubinsCar, generate_snapshots
 from pfnav.errors import InputError
-from pfnav.mdp import chain_mdp, evaluate, minimum_gamma_pi, solve_policy_iteration
-from pfnav.mdp_car import curved_polygon, curved_speeds, polygon_minimum
-from pfnav.program import (
+from pfnav.learning.backends import make_estimator
+from pfnav.learning.basis import GaussianRBFGrid
+from pfnav.program.conic import conic_program
+from pfnav.program.mdp import chain_mdp, evaluate, minimum_gamma_pi, solve_policy_iteration
+from pfnav.program.mdp_car import curved_polygon, curved_speeds, polygon_minimum
+from pfnav.program.problem import (
     GAMMA_SLACK,
     NoApproachRows,
     build_problem,
@@ -24,8 +23,9 @@ from pfnav.program import (
     minimum_gamma,
     solve,
 )
-from pfnav.sets import Box, Disc
-from pfnav.terrain import GaussianHills, ZeroOnTarget
+from pfnav.world.dynamics import DubinsCar, generate_snapshots
+from pfnav.world.sets import Box, Disc
+from pfnav.world.terrain import GaussianHills, ZeroOnTarget
 
 PI = np.pi
 DOMAIN = Box([-3, -3, -PI], [3, 3, PI], periodic=(2,))

@@ -8,9 +8,9 @@ import sys
 import numpy as np
 import pytest
 
-from pfnav import backends
 from pfnav.cli import main
 from pfnav.errors import InputError
+from pfnav.learning import backends
 from pfnav.planning import Planner
 from pfnav.planning.model_file import PlanModel
 

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
+from pfnav.baselines.path_metrics import line_integral, resample, score_path
 from pfnav.errors import InputError
-from pfnav.path_metrics import line_integral, resample, score_path
 
 
-# --- pfnav.path_metrics ------------------------------------------------------------------
+# --- pfnav.baselines.path_metrics ------------------------------------------------------------------
 def quadratic_map(x):
     """b(x) = x1^2: not affine, so the trapezoid rule's result depends on the step."""
     return np.atleast_2d(x)[:, 0] ** 2
@@ -53,7 +53,7 @@ def test_map_errors_name_the_number_of_points_and_the_quantity():
         line_integral(path, lambda x: -np.ones(np.atleast_2d(x).shape[0]))
 
 
-# --- pfnav.markov: upwind_generator against a loop over the centres, face_outflow --------
+# --- pfnav.learning.markov: upwind_generator against a loop over the centres, face_outflow --------
 def reference_upwind_generator(basis, velocity, stencil):
     """Dense generator built centre by centre from the rule of the docstring."""
     p, n = basis.size, basis.dim
@@ -89,15 +89,15 @@ def reference_upwind_generator(basis, velocity, stencil):
 
 
 def plane_basis(periodic=()):
-    from pfnav.basis import GaussianRBFGrid
-    from pfnav.sets import Box
+    from pfnav.learning.basis import GaussianRBFGrid
+    from pfnav.world.sets import Box
 
     return GaussianRBFGrid(Box([0.0, -1.0], [2.0, 2.0], periodic=periodic), (5, 4))
 
 
 def car_basis():
-    from pfnav.basis import GaussianRBFGrid
-    from pfnav.sets import Box
+    from pfnav.learning.basis import GaussianRBFGrid
+    from pfnav.world.sets import Box
 
     return GaussianRBFGrid(Box([0.0, -1.0, -np.pi], [2.0, 2.0, np.pi], periodic=(2,)), (4, 5, 6))
 
@@ -118,7 +118,7 @@ def mixed_velocities(basis, seed):
 @pytest.mark.parametrize("stencil", ["axis", "diagonal"])
 @pytest.mark.parametrize("make_basis", [plane_basis, car_basis])
 def test_upwind_generator_equals_the_centre_by_centre_reference(make_basis, stencil):
-    from pfnav.markov import upwind_generator
+    from pfnav.learning.markov import upwind_generator
 
     basis = make_basis()
     for seed in range(3):
@@ -134,7 +134,7 @@ def test_upwind_generator_equals_the_centre_by_centre_reference(make_basis, sten
 
 
 def test_upwind_generator_wraps_a_periodic_position_coordinate_with_the_axis_stencil():
-    from pfnav.markov import upwind_generator
+    from pfnav.learning.markov import upwind_generator
 
     basis = plane_basis(periodic=(0,))
     v = mixed_velocities(basis, 5)
@@ -145,7 +145,7 @@ def test_upwind_generator_wraps_a_periodic_position_coordinate_with_the_axis_ste
 
 
 def test_upwind_generator_defaults_to_the_diagonal_stencil():
-    from pfnav.markov import upwind_generator
+    from pfnav.learning.markov import upwind_generator
 
     basis = plane_basis()
     v = mixed_velocities(basis, 1)
@@ -156,7 +156,7 @@ def test_upwind_generator_defaults_to_the_diagonal_stencil():
 
 @pytest.mark.parametrize("periodic", [(0,), (1,)])
 def test_diagonal_stencil_on_a_periodic_plane_is_rejected(periodic):
-    from pfnav.markov import upwind_generator
+    from pfnav.learning.markov import upwind_generator
 
     basis = plane_basis(periodic=periodic)
     with pytest.raises(
@@ -168,9 +168,9 @@ def test_diagonal_stencil_on_a_periodic_plane_is_rejected(periodic):
 
 
 def test_diagonal_stencil_on_a_line_is_rejected_and_bad_input_is_named():
-    from pfnav.basis import GaussianRBFGrid
-    from pfnav.markov import upwind_generator
-    from pfnav.sets import Box
+    from pfnav.learning.basis import GaussianRBFGrid
+    from pfnav.learning.markov import upwind_generator
+    from pfnav.world.sets import Box
 
     line = GaussianRBFGrid(Box([0.0], [1.0]), (6,))
     with pytest.raises(InputError, match=r"^stencil='diagonal' needs coordinates 0 and 1"):
@@ -185,7 +185,7 @@ def test_diagonal_stencil_on_a_line_is_rejected_and_bad_input_is_named():
 
 
 def test_face_outflow_of_an_analytic_generator():
-    from pfnav.markov import face_outflow
+    from pfnav.learning.markov import face_outflow
 
     # column 0 conserves with round-off of a large rate, column 1 loses half its rate 2,
     # column 2 conserves exactly, column 3 (not square-symmetric rows) loses all of rate 1
@@ -205,7 +205,7 @@ def test_face_outflow_of_an_analytic_generator():
 def test_face_outflow_is_the_rate_through_the_faces_of_the_chain():
     """A plane chain with uniform velocity +x: only the last column of centres leaks, at
     the rate V / spacing."""
-    from pfnav.markov import face_outflow, upwind_generator
+    from pfnav.learning.markov import face_outflow, upwind_generator
 
     basis = plane_basis()
     v = np.tile([0.3, 0.0], (basis.size, 1))
@@ -215,11 +215,11 @@ def test_face_outflow_is_the_rate_through_the_faces_of_the_chain():
     np.testing.assert_allclose(out, expected, rtol=1e-12, atol=0)
 
 
-# --- pfnav.simulate: analytic closed loops ---------------------------------------------
+# --- pfnav.control.simulate: analytic closed loops ---------------------------------------------
 def _integrator_loop(feedback, x0, **kw):
-    from pfnav.dynamics import SingleIntegrator
-    from pfnav.sets import Box, Disc
-    from pfnav.simulate import simulate
+    from pfnav.control.simulate import simulate
+    from pfnav.world.dynamics import SingleIntegrator
+    from pfnav.world.sets import Box, Disc
 
     args = dict(
         domain=Box([-3, -3], [3, 3]),
@@ -318,9 +318,9 @@ def test_process_noise_is_euler_maruyama_with_one_draw_per_trajectory_and_step()
 
 
 def test_dubins_heading_wraps_and_curvature_is_the_turn_rate_over_the_speed():
-    from pfnav.dynamics import DubinsCar
-    from pfnav.sets import Box, Disc
-    from pfnav.simulate import simulate
+    from pfnav.control.simulate import simulate
+    from pfnav.world.dynamics import DubinsCar
+    from pfnav.world.sets import Box, Disc
 
     res = simulate(
         DubinsCar(),
@@ -355,7 +355,7 @@ def test_bad_simulation_settings_are_named(kw, match):
 
 
 def test_a_start_in_an_obstacle_is_named():
-    from pfnav.sets import Disc
+    from pfnav.world.sets import Disc
 
     with pytest.raises(
         InputError,
@@ -365,11 +365,11 @@ def test_a_start_in_an_obstacle_is_named():
         _integrator_loop(lambda x: -x, [[2.0, 2.0], [1.0, 1.0]], obstacles=(Disc((1.0, 0.5), 0.6),))
 
 
-# --- pfnav.feedback: u = Psi w / Psi v ---------------------------------------------------
+# --- pfnav.control.feedback: u = Psi w / Psi v ---------------------------------------------------
 def _feedback_case(form):
-    from pfnav.basis import GaussianRBFGrid
-    from pfnav.feedback import DensityFeedback
-    from pfnav.sets import Box
+    from pfnav.control.feedback import DensityFeedback
+    from pfnav.learning.basis import GaussianRBFGrid
+    from pfnav.world.sets import Box
 
     basis = GaussianRBFGrid(Box([0.0, 0.0], [1.0, 1.0]), (4, 3))
     rng = np.random.default_rng(2)
@@ -410,7 +410,7 @@ def test_coefficient_feedback_sums_the_gains_with_zero_gain_where_v_is_zero():
     v2 = v.copy()
     v2[5] = 1e-13 * v.max()
     v2[6] = 1e-11 * v.max()
-    from pfnav.feedback import DensityFeedback
+    from pfnav.control.feedback import DensityFeedback
 
     fb2 = DensityFeedback(basis, v2, w, form="coefficient")
     g2 = fb2(np.array(basis.centres))
@@ -421,7 +421,7 @@ def test_coefficient_feedback_sums_the_gains_with_zero_gain_where_v_is_zero():
 
 
 def test_bad_feedback_input_is_named():
-    from pfnav.feedback import DensityFeedback
+    from pfnav.control.feedback import DensityFeedback
 
     basis, v, w, _ = _feedback_case("ratio")
     with pytest.raises(
@@ -436,14 +436,14 @@ def test_bad_feedback_input_is_named():
         DensityFeedback(basis, v, w[:, :-1])
 
 
-# --- pfnav.program: constraints against a numpy reference, enforce_pointwise, read_solution
+# --- pfnav.program.problem: constraints against a numpy reference, enforce_pointwise, read_solution
 def _program_problem(method, **kw):
-    from pfnav.backends import make_estimator
-    from pfnav.basis import GaussianRBFGrid
-    from pfnav.dynamics import SingleIntegrator, generate_snapshots
-    from pfnav.program import build_problem, initial_density
-    from pfnav.sets import Box, Disc
-    from pfnav.terrain import GaussianHills
+    from pfnav.learning.backends import make_estimator
+    from pfnav.learning.basis import GaussianRBFGrid
+    from pfnav.program.problem import build_problem, initial_density
+    from pfnav.world.dynamics import SingleIntegrator, generate_snapshots
+    from pfnav.world.sets import Box, Disc
+    from pfnav.world.terrain import GaussianHills
 
     domain = Box([-3, -3], [3, 3])
     basis = GaussianRBFGrid(domain, (8, 8))
@@ -492,7 +492,7 @@ def lost_mass(problem, v, fluxes):
 
 def reference_violations(problem, v, fluxes):
     """Every constraint of ``constraints`` as its violation, from the module docstrings of
-    pfnav.program and pfnav.markov, in numpy (an entry 0 where it holds)."""
+    pfnav.program.problem and pfnav.learning.markov, in numpy (an entry 0 where it holds)."""
     pos = lambda a: np.maximum(np.asarray(a, dtype=float), 0.0)  # noqa: E731
     out = [pos(-v)]  # v >= 0
     flow = problem.drift @ v + sum(
@@ -532,7 +532,7 @@ def reference_violations(problem, v, fluxes):
 def test_constraints_are_the_documented_ones_at_arbitrary_points(program_case):
     """At random points (most constraints violated, by generic amounts) the violations of
     ``constraints`` are those of the numpy reference, entry for entry."""
-    from pfnav.program import ProgramVariables, constraints
+    from pfnav.program.problem import ProgramVariables, constraints
 
     name, problem = program_case
     if name == "chain":
@@ -560,7 +560,7 @@ def test_constraints_are_the_documented_ones_at_arbitrary_points(program_case):
 def test_enforce_pointwise_clips_onto_the_bound_and_the_curvature_cone():
     from types import SimpleNamespace
 
-    from pfnav.program import ROUNDING, enforce_pointwise
+    from pfnav.program.problem import ROUNDING, enforce_pointwise
 
     r = 1 - ROUNDING
     v = np.array([1.0, 2.0, 1.0, 0.0])
@@ -593,7 +593,7 @@ def test_enforce_pointwise_clips_onto_the_bound_and_the_curvature_cone():
 def test_read_solution_maps_the_block_values_onto_the_full_basis(program_case):
     from types import SimpleNamespace
 
-    from pfnav.program import ProgramVariables, enforce_pointwise, read_solution
+    from pfnav.program.problem import ProgramVariables, enforce_pointwise, read_solution
 
     name, problem = program_case
     rng = np.random.default_rng(5)
@@ -650,7 +650,7 @@ def test_read_solution_maps_the_block_values_onto_the_full_basis(program_case):
     assert not none.v.any() and not none.w.any()
 
 
-# --- pfnav.simulate: second round (survivors of the first kill tests) ----------------------
+# --- pfnav.control.simulate: second round (survivors of the first kill tests) ----------------------
 def test_metrics_columns_dtypes_and_shapes_are_the_documented_ones():
     import time
 
@@ -683,9 +683,9 @@ def test_metrics_columns_dtypes_and_shapes_are_the_documented_ones():
 
 
 def test_the_default_step_and_horizon_and_no_progress_bar(capsys):
-    from pfnav.dynamics import SingleIntegrator
-    from pfnav.sets import Box, Disc
-    from pfnav.simulate import simulate
+    from pfnav.control.simulate import simulate
+    from pfnav.world.dynamics import SingleIntegrator
+    from pfnav.world.sets import Box, Disc
 
     res = simulate(
         SingleIntegrator(),
@@ -701,7 +701,7 @@ def test_the_default_step_and_horizon_and_no_progress_bar(capsys):
 
 def test_a_collision_with_any_of_several_obstacles_counts():
     """The path along x2 = 0 crosses the first obstacle, not the last one."""
-    from pfnav.sets import Disc
+    from pfnav.world.sets import Disc
 
     res = _integrator_loop(
         lambda x: np.tile([1.0, 0.0], (len(x), 1)),
@@ -716,9 +716,9 @@ def test_a_collision_with_any_of_several_obstacles_counts():
 def test_one_step_trajectories_have_their_control_metrics():
     """A start one step from the target: max |u| and (Dubins) the curvature of that step;
     a Dubins start in the target has no curvature (NaN)."""
-    from pfnav.dynamics import DubinsCar
-    from pfnav.sets import Box, Disc
-    from pfnav.simulate import simulate
+    from pfnav.control.simulate import simulate
+    from pfnav.world.dynamics import DubinsCar
+    from pfnav.world.sets import Box, Disc
 
     res = _integrator_loop(lambda x: np.tile([0.5, 0.0], (len(x), 1)), [[-0.104, 0.0]])
     assert res.metrics["time"][0] == pytest.approx(0.01)
@@ -739,7 +739,7 @@ def test_one_step_trajectories_have_their_control_metrics():
 
 
 def test_start_and_noise_errors_name_the_start_and_the_simulation_noise():
-    from pfnav.sets import Disc
+    from pfnav.world.sets import Disc
 
     with pytest.raises(InputError, match=r"^start has shape \(3,\); expected \(N, 2\)"):
         _integrator_loop(lambda x: -x, [1.0, 1.0, 1.0])
@@ -758,7 +758,7 @@ def test_feedback_at_small_densities_and_the_coefficient_threshold_scale_with_v(
     'v_k = 0' threshold is relative to max v; zero v_k warn about nothing."""
     import warnings
 
-    from pfnav.feedback import DensityFeedback
+    from pfnav.control.feedback import DensityFeedback
 
     basis, v, w, _ = _feedback_case("ratio")
     small = 1e-3 * v
@@ -785,7 +785,7 @@ def test_feedback_at_small_densities_and_the_coefficient_threshold_scale_with_v(
         DensityFeedback(basis, zero_v, w0, form="coefficient")
 
 
-# --- pfnav.conic: the guard against unknown fields, split, and Clarabel on analytic programs
+# --- pfnav.program.conic: the guard against unknown fields, split, and Clarabel on analytic programs
 def _extended_fields():
     """A dataclass with one known field and unknown ones of every kind of default."""
     import dataclasses
@@ -801,7 +801,7 @@ def _extended_fields():
 
 
 def test_check_supported_compares_unknown_fields_with_their_defaults():
-    from pfnav.conic import check_supported
+    from pfnav.program.conic import check_supported
 
     extended = _extended_fields()
     check_supported(extended())  # every default kept (a fresh default_factory array too)
@@ -827,7 +827,7 @@ def test_check_supported_compares_unknown_fields_with_their_defaults():
 def test_check_supported_rejects_an_unknown_field_without_default():
     import dataclasses
 
-    from pfnav.conic import check_supported
+    from pfnav.program.conic import check_supported
 
     required = dataclasses.make_dataclass("Required", [("extra", int)], frozen=True)
     with pytest.raises(InputError, match=r"program's 'extra' \(= 3\)"):
@@ -835,7 +835,7 @@ def test_check_supported_rejects_an_unknown_field_without_default():
 
 
 def _conic(q, A, b, n_zero, n_nonneg, socs=()):
-    from pfnav.conic import ConicProgram
+    from pfnav.program.conic import ConicProgram
 
     q = np.asarray(q, dtype=float)
     return ConicProgram(
@@ -853,7 +853,7 @@ def _conic(q, A, b, n_zero, n_nonneg, socs=()):
 
 
 def test_conic_program_split_puts_the_dropped_columns_back_as_zeros():
-    from pfnav.conic import ConicProgram
+    from pfnav.program.conic import ConicProgram
 
     # 2 active centres, 2 flux blocks and t: x = (v, w1, w2, t); columns 3 and 5 dropped
     program = ConicProgram(
@@ -877,7 +877,7 @@ def test_conic_program_split_puts_the_dropped_columns_back_as_zeros():
 
 def test_solve_conic_on_an_lp_with_every_linear_cone():
     """min x1 + 2 x2  s.t.  x1 + x2 = 2,  x1 <= 1.5,  x2 >= 0:  x = (1.5, 0.5), value 2.5."""
-    from pfnav.conic import solve_conic
+    from pfnav.program.conic import solve_conic
 
     lp = _conic([1, 2], [[1, 1], [1, 0], [0, -1]], [2, 1.5, 0], n_zero=1, n_nonneg=2)
     res = solve_conic(lp)
@@ -893,7 +893,7 @@ def test_solve_conic_on_an_lp_with_every_linear_cone():
 def test_solve_conic_with_several_second_order_cones_and_no_linear_rows():
     """min t1 + 2 t2  s.t.  (t1, 3, 4), (t2, 5, 12) in SOC(3) (given as two cones of one
     (count, dim) entry; the zero rows fix the legs): t = (5, 13), value 31."""
-    from pfnav.conic import solve_conic
+    from pfnav.program.conic import solve_conic
 
     # x = (t1, a1, b1, t2, a2, b2); zero rows a1 = 3, b1 = 4, a2 = 5, b2 = 12
     eq = np.zeros((4, 6))
@@ -916,7 +916,7 @@ def test_solve_conic_with_several_second_order_cones_and_no_linear_rows():
 
 
 def test_solve_conic_reports_infeasible_unbounded_and_iteration_limit_like_cvxpy():
-    from pfnav.conic import solve_conic
+    from pfnav.program.conic import solve_conic
 
     infeasible = _conic([1], [[-1], [1]], [-1, 0], 0, 2)  # x >= 1 and x <= 0
     res = solve_conic(infeasible)
@@ -931,7 +931,7 @@ def test_solve_conic_reports_infeasible_unbounded_and_iteration_limit_like_cvxpy
 
 
 def test_solve_conic_settings_are_clarabels_and_checked(capfd):
-    from pfnav.conic import solve_conic
+    from pfnav.program.conic import solve_conic
 
     lp = _conic([1, 2], [[1, 1], [1, 0], [0, -1]], [2, 1.5, 0], n_zero=1, n_nonneg=2)
     capfd.readouterr()
@@ -957,7 +957,7 @@ def test_solve_conic_maps_every_other_clarabel_status_like_cvxpy(monkeypatch):
 
     import clarabel
 
-    from pfnav.conic import solve_conic
+    from pfnav.program.conic import solve_conic
 
     def solver_ending_with(status):
         class Solver:
@@ -991,11 +991,11 @@ def test_solve_conic_maps_every_other_clarabel_status_like_cvxpy(monkeypatch):
             np.testing.assert_array_equal(res.x, [1.0, 2.0])
 
 
-# --- pfnav.soundness: a hand-built field (lower_at, estimate_at), the input checks
+# --- pfnav.program.soundness: a hand-built field (lower_at, estimate_at), the input checks
 def _hand_field():
     """Anisotropic grid: x1 nodes -1, 0, 1, 2 (h1 = 1), x2 nodes 0, 3, 6 (h2 = 3); values
     that are not bilinear, so a wrong cell or corner changes the result."""
-    from pfnav.soundness import GeodesicField
+    from pfnav.program.soundness import GeodesicField
 
     rng = np.random.default_rng(11)
     axes = (np.array([-1.0, 0.0, 1.0, 2.0]), np.array([0.0, 3.0, 6.0]))
@@ -1083,8 +1083,8 @@ def test_field_points_must_be_finite_positions():
 
 
 def test_geodesic_distance_takes_a_pair_of_node_counts():
-    from pfnav.sets import Disc
-    from pfnav.soundness import geodesic_distance
+    from pfnav.program.soundness import geodesic_distance
+    from pfnav.world.sets import Disc
 
     field = geodesic_distance(
         lambda x: np.ones(len(x)), (0.0, 4.0, 0.0, 6.0), Disc((3.0, 3.0), 1.0), cells=(5, 7)
@@ -1095,7 +1095,7 @@ def test_geodesic_distance_takes_a_pair_of_node_counts():
 
 
 def test_max_speed_rejects_zero_bounds_and_names_the_vehicle(monkeypatch):
-    from pfnav.soundness import MAX_SPEED, max_speed
+    from pfnav.program.soundness import MAX_SPEED, max_speed
 
     with pytest.raises(InputError, match=r"^speed_bound 0; expected a positive finite number$"):
         max_speed("single_integrator", [1.0, 1.0], speed_bound=0)
@@ -1122,7 +1122,7 @@ def test_max_speed_rejects_zero_bounds_and_names_the_vehicle(monkeypatch):
 
 
 def test_lower_bound_is_the_mean_lower_field_over_the_speed():
-    from pfnav.soundness import lower_bound
+    from pfnav.program.soundness import lower_bound
 
     field = _hand_field()
     one = FIELD_POINTS[:1]
@@ -1139,7 +1139,7 @@ def test_lower_bound_is_the_mean_lower_field_over_the_speed():
 
 
 def test_soundness_report_checks_both_numbers(capsys):
-    from pfnav.soundness import soundness_report
+    from pfnav.program.soundness import soundness_report
 
     zero = soundness_report(0.0, 2.0)  # a zero prediction is a number, and unsound
     assert zero == {"lower_bound": 2.0, "relaxation_ratio": 0.0, "sound": False}
@@ -1157,7 +1157,7 @@ def test_cost_ratio_fmm_on_the_hand_field():
 
     import pandas as pd
 
-    from pfnav.soundness import cost_ratio_fmm
+    from pfnav.program.soundness import cost_ratio_fmm
 
     field = _hand_field()
     field.estimate[3, 2] = 0.0  # a node on the target: T = 0 there
@@ -1180,8 +1180,8 @@ GEO_EXTENT, GEO_CELLS, GEO_B = (-3.0, 1.0, 2.0, 8.0), (41, 31), 2.0
 
 
 def _constant_geodesic(**kw):
-    from pfnav.sets import Disc
-    from pfnav.soundness import geodesic_distance
+    from pfnav.program.soundness import geodesic_distance
+    from pfnav.world.sets import Disc
 
     target = Disc((-2.0, 4.0), 0.5)
     field = geodesic_distance(
@@ -1214,8 +1214,8 @@ def test_geodesic_distance_on_a_constant_map_is_b_times_the_distance():
 
 
 def test_geodesic_distance_masks_every_obstacle_node_and_shrinks_them_for_the_bound():
-    from pfnav.sets import Disc
-    from pfnav.soundness import geodesic_distance
+    from pfnav.program.soundness import geodesic_distance
+    from pfnav.world.sets import Disc
 
     # one obstacle off the axes' diagonal, one touching the target (nodes with 0 < phi < 1)
     obstacles = [Disc((0.0, 7.0), 0.6), Disc((-2.0, 5.2), 0.5)]
@@ -1239,8 +1239,8 @@ def test_geodesic_distance_masks_every_obstacle_node_and_shrinks_them_for_the_bo
 
 
 def test_geodesic_distance_floors_b_at_a_millionth_of_its_maximum():
-    from pfnav.sets import Disc
-    from pfnav.soundness import geodesic_distance
+    from pfnav.program.soundness import geodesic_distance
+    from pfnav.world.sets import Disc
 
     # b = 0 on a strip holding the target, 1000 elsewhere: T in the strip is 1e-3 * distance
     field = geodesic_distance(
@@ -1254,8 +1254,8 @@ def test_geodesic_distance_floors_b_at_a_millionth_of_its_maximum():
 
 
 def test_geodesic_distance_grid_sizes_and_a_target_with_no_node_inside():
-    from pfnav.sets import Disc
-    from pfnav.soundness import geodesic_distance
+    from pfnav.program.soundness import geodesic_distance
+    from pfnav.world.sets import Disc
 
     def flat(x):
         return np.ones(len(x))
@@ -1277,7 +1277,7 @@ def test_geodesic_distance_grid_sizes_and_a_target_with_no_node_inside():
         geodesic_distance(flat, (0, 4, 0, 4), Disc((0.5, 0.0), 0.5), cells=5)
 
 
-# --- pfnav.conic: a drift that moves mass (every scene of test_conic has f = 0)
+# --- pfnav.program.conic: a drift that moves mass (every scene of test_conic has f = 0)
 def _windy_chain(**kw):
     """The scene's chain with a wind: the drift is 0.3 x the generator of the first flux
     block (mass drifts towards +x1 with no control), its outflow, collisions and
@@ -1318,7 +1318,7 @@ def _windy_chain(**kw):
     ids=["zero_budgets", "binding_budgets", "charged_losses"],
 )
 def test_conic_path_matches_cvxpy_with_a_drift(budgets, status):
-    from pfnav.program import solve
+    from pfnav.program.problem import solve
 
     problem = _windy_chain(**budgets)
     assert np.any(problem.drift_outflow > 0) and np.any(problem.collision[0] > 0)
@@ -1342,7 +1342,7 @@ def test_conic_path_matches_cvxpy_with_a_drift(budgets, status):
 def test_conic_program_names_no_approach_rows_of_the_wrong_width():
     import dataclasses
 
-    from pfnav.conic import conic_program
+    from pfnav.program.conic import conic_program
 
     problem = _windy_chain()
     rows = problem.no_approach[0]
@@ -1359,7 +1359,7 @@ def test_conic_program_names_no_approach_rows_of_the_wrong_width():
 def test_conic_program_keeps_no_empty_linear_row():
     """Zero budgets drop the losing fluxes; a non-negative row left with no entry (0 <= b)
     is dropped too (it would leave the interior-point method no interior)."""
-    from pfnav.conic import conic_program
+    from pfnav.program.conic import conic_program
 
     program = conic_program(_windy_chain(), None)
     assert program.columns.size < program.n_x
@@ -1375,8 +1375,8 @@ def test_conic_program_keeps_no_empty_linear_row():
 def test_geodesic_distance_cell_bound_is_the_largest_b_around_the_cell():
     """b = 4 - x1 on nodes x1 = 0..4: around node i the 3 x 3 maximum is b at node i - 1;
     over a cell's corners, b_cell_max[i] = b at node max(i - 1, 0)."""
-    from pfnav.sets import Disc
-    from pfnav.soundness import geodesic_distance
+    from pfnav.program.soundness import geodesic_distance
+    from pfnav.world.sets import Disc
 
     field = geodesic_distance(
         lambda x: 4.0 - x[:, 0], (0.0, 4.0, 0.0, 2.0), Disc((4.0, 1.0), 0.5), cells=(5, 3)

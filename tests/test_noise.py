@@ -1,19 +1,19 @@
-"""Process noise: the diffusion generator on the centres (pfnav.diffusion) against the
+"""Process noise: the diffusion generator on the centres (pfnav.learning.diffusion) against the
 variance law and mass conservation, seeded Euler-Maruyama noise in the closed loop and in
-the snapshot data, and the pure-pursuit path follower (pfnav.followers)."""
+the snapshot data, and the pure-pursuit path follower (pfnav.control.followers)."""
 
 import numpy as np
 import pytest
 import scipy.sparse as sp
 from scipy.sparse.linalg import expm_multiply
 
-from pfnav.basis import GaussianRBFGrid
-from pfnav.diffusion import diffusion_generator, noise_diffusion
-from pfnav.dynamics import DubinsCar, SingleIntegrator, generate_snapshots
+from pfnav.control.followers import PurePursuit
+from pfnav.control.simulate import simulate
 from pfnav.errors import InputError
-from pfnav.followers import PurePursuit
-from pfnav.sets import Box, Disc
-from pfnav.simulate import simulate
+from pfnav.learning.basis import GaussianRBFGrid
+from pfnav.learning.diffusion import diffusion_generator, noise_diffusion
+from pfnav.world.dynamics import DubinsCar, SingleIntegrator, generate_snapshots
+from pfnav.world.sets import Box, Disc
 
 PI = np.pi
 PLANE = Box([-3.0, -3.0], [3.0, 3.0])
@@ -201,7 +201,7 @@ def test_pure_pursuit_drives_the_dubins_car_along_the_path():
 # -- the sweep, end to end on the small Example 1 ---------------------------------------------
 def test_noise_sweep_on_example1(example1):
     from pfnav.experiments import noise
-    from pfnav.scenario import load_config, merge
+    from pfnav.workflow.scenario import load_config, merge
 
     cfg = example1["cfg"]
     sc = example1["scenario"]

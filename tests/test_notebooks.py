@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from pfnav.notebook import MissingArtefactError, require
+from pfnav.workflow.notebook import MissingArtefactError, require
 
 ROOT = Path(__file__).resolve().parent.parent
 _spec = importlib.util.spec_from_file_location("make_notebook", ROOT / "tools" / "make_notebook.py")
@@ -61,7 +61,7 @@ def test_results_default_to_the_workflow_folder_above_the_current_one(tmp_path, 
     """Without PFNAV_RESULTS a notebook opened in a checkout's notebooks/ reads the
     checkout's results/ (the nearest folder upward with a Snakefile), wherever pfnav is
     installed; without any Snakefile above, the current folder's."""
-    from pfnav.notebook import results_root
+    from pfnav.workflow.notebook import results_root
 
     monkeypatch.delenv("PFNAV_RESULTS", raising=False)
     (tmp_path / "Snakefile").write_text("")

@@ -1,14 +1,13 @@
-"""Tests of exact NSDMD (pfnav.nsdmd): the fast solver against the cvxpy reference,
+"""Tests of exact NSDMD (pfnav.learning.nsdmd): the fast solver against the cvxpy reference,
 analytic cases, the certificate, the working set, and bad input."""
 
 import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from pfnav.basis import GaussianRBFGrid
-from pfnav.dynamics import DubinsCar, SingleIntegrator, generate_snapshots
 from pfnav.errors import InputError
-from pfnav.nsdmd import (
+from pfnav.learning.basis import GaussianRBFGrid
+from pfnav.learning.nsdmd import (
     NSDMDResult,
     markov_projection,
     nsdmd,
@@ -16,8 +15,9 @@ from pfnav.nsdmd import (
     nsdmd_reference,
     project_rows_to_simplex,
 )
-from pfnav.operators import TransferOperatorEstimator, edmd, gram_matrices, row_normalise
-from pfnav.sets import Box
+from pfnav.learning.operators import TransferOperatorEstimator, edmd, gram_matrices, row_normalise
+from pfnav.world.dynamics import DubinsCar, SingleIntegrator, generate_snapshots
+from pfnav.world.sets import Box
 
 SQUARE = Box([-3.0, -3.0], [3.0, 3.0])
 

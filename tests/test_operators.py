@@ -4,11 +4,11 @@ are known in closed form, and the structural properties of A-NSDMD."""
 import numpy as np
 import pytest
 
-from pfnav.basis import GaussianRBFGrid
-from pfnav.dynamics import LinearSystem, SingleIntegrator, generate_snapshots
 from pfnav.errors import InputError
-from pfnav.operators import TransferOperatorEstimator, edmd
-from pfnav.sets import Box
+from pfnav.learning.basis import GaussianRBFGrid
+from pfnav.learning.operators import TransferOperatorEstimator, edmd
+from pfnav.world.dynamics import LinearSystem, SingleIntegrator, generate_snapshots
+from pfnav.world.sets import Box
 
 DOMAIN = Box([-3, -3], [3, 3])
 

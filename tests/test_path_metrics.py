@@ -1,12 +1,11 @@
-"""Tests of the common path metric (pfnav.path_metrics)."""
+"""Tests of the common path metric (pfnav.baselines.path_metrics)."""
 
 import math
 
 import numpy as np
 import pytest
 
-from pfnav.errors import InputError
-from pfnav.path_metrics import (
+from pfnav.baselines.path_metrics import (
     DEFAULT_STEP,
     PathScore,
     line_integral,
@@ -15,7 +14,8 @@ from pfnav.path_metrics import (
     resample,
     score_path,
 )
-from pfnav.terrain import GridTraversability
+from pfnav.errors import InputError
+from pfnav.world.terrain import GridTraversability
 
 
 def constant(value):

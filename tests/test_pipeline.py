@@ -7,7 +7,8 @@ import pytest
 
 from pfnav.errors import InfeasibleProblemError
 from pfnav.io import read_json
-from pfnav.pipeline import (
+from pfnav.workflow.names import STAGE_KEYS, STAGES, stage_config
+from pfnav.workflow.pipeline import (
     artefacts,
     run_experiment,
     stage_operators,
@@ -15,8 +16,7 @@ from pfnav.pipeline import (
     stage_snapshots,
     stage_solution,
 )
-from pfnav.scenario import Scenario, load_config, merge
-from pfnav.workflow_names import STAGE_KEYS, STAGES, stage_config
+from pfnav.workflow.scenario import Scenario, load_config, merge
 
 FAST = {
     "data": {"n_samples": 8000},
@@ -60,7 +60,7 @@ def test_infeasible_solve_leaves_no_artefact(tmp_path, fast_cfg):
     cfg = merge(fast_cfg, {"program": {"gamma": 1e-4}})
     a = artefacts(tmp_path)
     stage_snapshots(cfg, a["snapshots"])
-    from pfnav.pipeline import stage_operators
+    from pfnav.workflow.pipeline import stage_operators
 
     stage_operators(cfg, a["snapshots"], a["operators"])
     with pytest.raises(InfeasibleProblemError):
@@ -202,9 +202,9 @@ def test_snapshot_seed_comes_from_config(tmp_path, fast_cfg):
     ],
 )
 def test_dubins_heading_must_wrap_a_full_turn(domain):
-    from pfnav.dynamics import DubinsCar
     from pfnav.errors import InputError
-    from pfnav.scenario import domain_from_config
+    from pfnav.workflow.scenario import domain_from_config
+    from pfnav.world.dynamics import DubinsCar
 
     with pytest.raises(InputError, match="coordinate 2 of dubins is an angle"):
         domain_from_config({"dynamics": {"kind": "dubins"}, "domain": domain}, DubinsCar())
@@ -245,7 +245,7 @@ def test_backend_comparison_runs_an_experiment_that_shares_its_owners_scene(tmp_
     operators) is run on its own folder (results/backends/<experiment>/<backend>), not
     stopped for the owner's artefacts there (the bug a --forceall run met on
     dubins_curvature)."""
-    from pfnav.experiments.backends import backend_config, run_backend
+    from pfnav.experiments.backend_comparison import backend_config, run_backend
 
     reuser = merge(fast_cfg, {"scene_from": "owner"})
     entry = {"operators": dict(fast_cfg["operators"])}
@@ -260,7 +260,7 @@ def test_backend_run_never_reuses_an_earlier_runs_artefacts(tmp_path, fast_cfg):
     """A rerun (the workflow reruns on a changed config) recomputes every stage: the
     workflow declares only summary.json, and a stale solution left in the folder was reused
     with the new config's closed loop (run_experiment now starts every run from nothing)."""
-    from pfnav.experiments.backends import run_backend
+    from pfnav.experiments.backend_comparison import run_backend
 
     entry = {"operators": dict(fast_cfg["operators"])}
     folder = tmp_path / "backend"

@@ -1,4 +1,4 @@
-"""Tests of the baseline planners (pfnav.planners) against analytic optima and references."""
+"""Tests of the baseline planners (pfnav.baselines.grid_planners) against analytic optima and references."""
 
 import math
 
@@ -7,10 +7,16 @@ import pytest
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from pfnav.baselines.grid_planners import (
+    MOVES_8,
+    PlannedPath,
+    astar_paper,
+    fast_marching,
+    grid_optimum,
+)
+from pfnav.baselines.path_metrics import line_integral, score_path
 from pfnav.errors import InputError
-from pfnav.path_metrics import line_integral, score_path
-from pfnav.planners import MOVES_8, PlannedPath, astar_paper, fast_marching, grid_optimum
-from pfnav.terrain import GaussianHills, GridTraversability, grid_axes, sample_on_grid
+from pfnav.world.terrain import GaussianHills, GridTraversability, grid_axes, sample_on_grid
 
 PLANNERS = (astar_paper, grid_optimum, fast_marching)
 
@@ -305,7 +311,7 @@ def test_planner_specific_bad_input():
 
 def test_planning_grid_of_the_astar_experiment():
     from pfnav.experiments.astar import planning_grid
-    from pfnav.scenario import Scenario, load_config
+    from pfnav.workflow.scenario import Scenario, load_config
 
     sc = Scenario.from_config(load_config(experiment="astar"), "astar")
     values = planning_grid(sc, 0.5)  # domain [-0.5, 5.5]^2: 13 x 13 centres
@@ -484,7 +490,7 @@ def test_fast_marching_without_walls_matches_previous_implementation():
 
 
 def test_goal_cells_visit_only_the_disc_box():
-    from pfnav.planners import disc_cells
+    from pfnav.baselines.grid_planners import disc_cells
 
     axes = grid_axes((50, 30), (0.0, 5.0, -1.0, 2.0))
     for centre, radius in (((2.0, 0.5), 0.7), ((0.0, -1.0), 0.35), ((5.0, 2.0), 3.0)):
@@ -502,7 +508,7 @@ def _wall_with_gap(n=301, lo=3.0, hi=4.0):
 
 
 def test_check_reachable_agrees_with_the_search():
-    from pfnav.planners import check_reachable
+    from pfnav.baselines.grid_planners import check_reachable
 
     ext, values = (0, 6, 0, 6), np.ones((301, 301))
     check_reachable(values, ext, (1, 1), (5, 1), 0.5, blocked=_wall_with_gap())
@@ -515,7 +521,7 @@ def test_check_reachable_agrees_with_the_search():
 
 
 def test_bottleneck_clearance_is_half_the_gap():
-    from pfnav.planners import bottleneck_clearance
+    from pfnav.baselines.grid_planners import bottleneck_clearance
 
     ext, cell = (0, 6, 0, 6), 0.02
     gap = _wall_with_gap()  # the gap is x2 in [3, 4]: clearance 0.5 at its middle
@@ -546,7 +552,7 @@ def test_fast_marching_reads_a_fortran_ordered_map_as_itself():
 
 
 def test_pooled_fast_marching_on_uniform_b_is_the_straight_line():
-    from pfnav.planners import pooled_fast_marching
+    from pfnav.baselines.grid_planners import pooled_fast_marching
 
     extent, start, goal, r = (0.0, 10.0, 0.0, 10.0), (1.0, 2.0), (8.0, 9.0), 0.5
     values = np.full((401, 401), 0.3)
@@ -564,7 +570,7 @@ def test_pooled_fast_marching_goes_through_a_gap_the_pooling_would_close():
     """A wall along x1 = 5 (cells of 0.025) with a gap of 4 free cells at x2 in [6.95, 7.05]:
     pooled 8 x 8 every pooled cell across the gap holds a wall cell, so the pooling is
     halved until the gap stays open; the path is the two straight segments through it."""
-    from pfnav.planners import pooled_fast_marching
+    from pfnav.baselines.grid_planners import pooled_fast_marching
 
     n, extent = 401, (0.0, 10.0, 0.0, 10.0)
     x1, x2 = np.meshgrid(*grid_axes((n, n), extent), indexing="ij")
@@ -586,7 +592,7 @@ def test_pooled_fast_marching_agrees_with_the_grid_optimum_on_a_smooth_map():
     """Within discretisation error: the continuous optimum is below the 8-connected grid
     optimum (its paths take 8 directions) by less than the octile excess 1/cos(22.5°) - 1,
     and pooling 4 x 4 changes it by well under 1 %."""
-    from pfnav.planners import pooled_fast_marching
+    from pfnav.baselines.grid_planners import pooled_fast_marching
 
     extent = SMOOTH_EXTENT
     values = 0.05 + np.maximum(smooth_map(201), 0.0)
@@ -603,7 +609,7 @@ def test_pooled_fast_marching_agrees_with_the_grid_optimum_on_a_smooth_map():
 
 
 def test_pooled_fast_marching_samples_finer_for_a_goal_smaller_than_a_cell():
-    from pfnav.planners import fast_marching_shape, pooled_fast_marching
+    from pfnav.baselines.grid_planners import fast_marching_shape, pooled_fast_marching
 
     extent, values = (0.0, 10.0, 0.0, 10.0), np.full((11, 11), 0.4)  # cells of 1
     p = pooled_fast_marching(values, extent, (1.0, 1.0), (8.0, 5.0), 0.25)

@@ -1,4 +1,4 @@
-"""The OMPL baseline (pfnav.planners_ompl) and its experiment (issue 12).
+"""The OMPL baseline (pfnav.baselines.ompl_planners) and its experiment (issue 12).
 
 Analytic cases (curvature of arcs, bilinear grid, the objective on straight motions, the
 optimum on a constant map), contract tests of the planner (valid, reaches, respects the
@@ -12,12 +12,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-import pfnav.planners_ompl as po
+import pfnav.baselines.ompl_planners as po
 from pfnav.errors import InputError
 from pfnav.io import save_npz_atomic, write_json_atomic
-from pfnav.pipeline import initial_states
-from pfnav.scenario import Scenario, load_config
-from pfnav.sets import Box, Disc
+from pfnav.workflow.pipeline import initial_states
+from pfnav.workflow.scenario import Scenario, load_config
+from pfnav.world.sets import Box, Disc
 
 
 def test_missing_ompl_is_reported_by_package_name(monkeypatch):
@@ -100,7 +100,7 @@ def test_bitstar_finds_the_straight_line_on_a_constant_map():
     )
     res = planner.plan([0.0, 0.0, 0.0])
     assert res.exact
-    from pfnav.path_metrics import line_integral
+    from pfnav.baselines.path_metrics import line_integral
 
     cost = line_integral(res.states[:, :2], b)
     optimum = 0.4 * (6.0 - 1.0)

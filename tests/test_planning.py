@@ -12,7 +12,7 @@ from rasterio.transform import from_origin
 
 from pfnav.cli import main
 from pfnav.errors import InputError
-from pfnav.terrain_io import load_jacksboro_dem
+from pfnav.maps.grids import load_jacksboro_dem
 
 UTM16 = "EPSG:32616"
 SMALL = ["--rbf", "20", "--samples-per-rbf", "40", "--quiet"]
@@ -193,7 +193,7 @@ def test_cli_options_are_the_settings_fields():
 
 def test_heading_disc_and_dubins_starts():
     from pfnav.planning import DubinsVehicle, HeadingDisc, PlanningFrame, PlanSettings
-    from pfnav.sets import Disc
+    from pfnav.world.sets import Disc
 
     goal = HeadingDisc(Disc((0.0, 0.0), 1.0), np.pi, np.radians(22.5))
     x = np.array([[0.5, 0, -np.pi + 0.1], [0.5, 0, np.pi - 0.3], [0.5, 0, 0.0], [2, 0, np.pi]])
@@ -399,9 +399,9 @@ def test_each_baseline_through_a_wall_with_a_gap():
     """Every planner of BASELINES on b = 0.5 with a wall along x1 = 5 open at x2 in
     [6.5, 7.5]: the path goes through the gap, at the cost of the two straight segments
     (the grid optimum's 8 directions and cell centres add a little), none gives no path."""
-    from pfnav.path_metrics import line_integral
+    from pfnav.baselines.path_metrics import line_integral
     from pfnav.planning import BASELINES, PlanSettings
-    from pfnav.terrain import GridTraversability, grid_axes
+    from pfnav.world.terrain import GridTraversability, grid_axes
 
     n, ext = 201, (0.0, 10.0, 0.0, 10.0)
     x1, x2 = np.meshgrid(*grid_axes((n, n), ext), indexing="ij")

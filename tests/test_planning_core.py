@@ -4,14 +4,14 @@ import numpy as np
 import pytest
 
 import pfnav
-from pfnav.basis import GaussianRBFGrid
-from pfnav.budget import Budget, solve_budgeted
-from pfnav.dynamics import SingleIntegrator
 from pfnav.errors import InputError
+from pfnav.learning.basis import GaussianRBFGrid
 from pfnav.planning import PlanSettings, choose_resolution, plan_to_goal
-from pfnav.program import minimum_gamma, solve
-from pfnav.refinement import corridor_snapshots, path_corridor
-from pfnav.sets import Box, Disc
+from pfnav.planning.refinement import corridor_snapshots, path_corridor
+from pfnav.program.budget import Budget, solve_budgeted
+from pfnav.program.problem import minimum_gamma, solve
+from pfnav.world.dynamics import SingleIntegrator
+from pfnav.world.sets import Box, Disc
 
 
 def _hills(n=40, extent=(0.0, 8.0, 0.0, 8.0)):
@@ -157,7 +157,7 @@ def test_a_smallest_gamma_not_solved_is_not_reported_unreachable(monkeypatch):
     status, not "the goal cannot be reached" (suite seed 34 was reported unreachable)."""
     import dataclasses
 
-    import pfnav.program as program
+    import pfnav.program.problem as program
     from pfnav.errors import InfeasibleProblemError
 
     assert program.smallest_gamma_value("optimal", 2.5, "X") == 2.5

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 from navigation_scene import dense_grid, scene_problem
 
+from pfnav.control.feedback import DensityFeedback
 from pfnav.errors import InfeasibleProblemError, InputError
-from pfnav.feedback import DensityFeedback
-from pfnav.program import (
+from pfnav.program.problem import (
     minimum_gamma,
     solve,
     solve_checked,
@@ -48,7 +48,7 @@ def test_constraints_hold_at_the_solution(example1):
 
 def test_gamma_is_active_in_example1(example1):
     """Without gamma the optimum accumulates more traversability: the constraint matters."""
-    from pfnav.pipeline import problem_for
+    from pfnav.workflow.pipeline import problem_for
 
     e = example1
     free = solve(problem_for(e["cfg"], e["scenario"], e["operators"], gamma=None))
@@ -77,7 +77,7 @@ def test_curvature_holds_pointwise():
 
 
 def test_infeasible_gamma_raises_with_status_and_the_smallest_gamma(example1):
-    from pfnav.pipeline import problem_for
+    from pfnav.workflow.pipeline import problem_for
 
     e = example1
     problem = problem_for(e["cfg"], e["scenario"], e["operators"], gamma=0.01)

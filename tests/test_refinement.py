@@ -1,4 +1,4 @@
-"""Local refinement (pfnav.refinement): the corridor holds the coarse solution's support,
+"""Local refinement (pfnav.planning.refinement): the corridor holds the coarse solution's support,
 its walls keep the program inside it, and on a map whose optimum is known (constant b, a
 straight run) refining does not make the path worse."""
 
@@ -6,24 +6,24 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pfnav.basis import GaussianRBFGrid
-from pfnav.dynamics import SingleIntegrator, generate_snapshots
+from pfnav.baselines.path_metrics import line_integral
+from pfnav.control.feedback import DensityFeedback
+from pfnav.control.simulate import simulate
 from pfnav.errors import InputError
 from pfnav.experiments import scale
-from pfnav.feedback import DensityFeedback
-from pfnav.markov import UpwindMarkovEstimator
-from pfnav.path_metrics import line_integral
-from pfnav.program import build_problem, initial_density, minimum_gamma, solve
-from pfnav.refinement import (
+from pfnav.learning.basis import GaussianRBFGrid
+from pfnav.learning.markov import UpwindMarkovEstimator
+from pfnav.planning.refinement import (
     CorridorWall,
     RefinementSettings,
     corridor_mask,
     corridor_samples,
     nearest_cell,
 )
-from pfnav.scenario import load_config
-from pfnav.sets import Box, Disc
-from pfnav.simulate import simulate
+from pfnav.program.problem import build_problem, initial_density, minimum_gamma, solve
+from pfnav.workflow.scenario import load_config
+from pfnav.world.dynamics import SingleIntegrator, generate_snapshots
+from pfnav.world.sets import Box, Disc
 
 DOMAIN = Box([0, 0], [10, 10])
 TARGET, START = Disc((8.0, 8.0), 1.0), Disc((2.0, 2.0), 0.6)

@@ -6,7 +6,7 @@ import pytest
 
 from pfnav.errors import InputError
 from pfnav.experiments import scale
-from pfnav.scenario import load_config
+from pfnav.workflow.scenario import load_config
 
 TINY = {
     "maps": {
@@ -178,7 +178,7 @@ def test_bad_cases_raise(experiments):
 
 
 def test_scale_schema_names_bad_program_values():
-    from pfnav.config_schema import config_errors
+    from pfnav.workflow.config_schema import config_errors
 
     full = load_config()
     bad = {**full, "scale": {**full["scale"], "program": {**full["scale"]["program"]}}}

@@ -1,13 +1,13 @@
-"""Tests of the seeded random-scenario generator (pfnav.scenarios)."""
+"""Tests of the seeded random-scenario generator (pfnav.workflow.random_scenarios)."""
 
 import numpy as np
 import pytest
 
 from pfnav.errors import InputError
-from pfnav.scenario import Scenario, load_config
-from pfnav.scenarios import gridded_hills, random_scenario, spacing_of
-from pfnav.terrain import GaussianHills, grid_axes
-from pfnav.workflow_names import scenario_seeds
+from pfnav.workflow.names import scenario_seeds
+from pfnav.workflow.random_scenarios import gridded_hills, random_scenario, spacing_of
+from pfnav.workflow.scenario import Scenario, load_config
+from pfnav.world.terrain import GaussianHills, grid_axes
 
 SEEDS = range(25)
 

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 from pfnav.errors import InputError
-from pfnav.sets import Box, Disc
-from pfnav.terrain import GaussianHills, GridTraversability, ZeroOnTarget, sample_on_grid
+from pfnav.world.sets import Box, Disc
+from pfnav.world.terrain import GaussianHills, GridTraversability, ZeroOnTarget, sample_on_grid
 
 
 def test_disc_contains_and_samples_uniformly(rng):

@@ -1,4 +1,4 @@
-"""Tests of the soundness check (pfnav.soundness) against analytic geodesic distances."""
+"""Tests of the soundness check (pfnav.program.soundness) against analytic geodesic distances."""
 
 import math
 
@@ -6,13 +6,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pfnav.dynamics import DubinsCar, SingleIntegrator
+from pfnav.baselines.grid_planners import grid_optimum
+from pfnav.baselines.path_metrics import line_integral
+from pfnav.control.simulate import simulate
 from pfnav.errors import InputError
-from pfnav.path_metrics import line_integral
-from pfnav.planners import grid_optimum
-from pfnav.sets import Box, Disc
-from pfnav.simulate import simulate
-from pfnav.soundness import (
+from pfnav.program.soundness import (
     check_scenario,
     cost_ratio_fmm,
     geodesic_distance,
@@ -20,7 +18,9 @@ from pfnav.soundness import (
     max_speed,
     soundness_report,
 )
-from pfnav.terrain import GaussianHills, sample_on_grid
+from pfnav.world.dynamics import DubinsCar, SingleIntegrator
+from pfnav.world.sets import Box, Disc
+from pfnav.world.terrain import GaussianHills, sample_on_grid
 
 EXTENT = (0.0, 10.0, 0.0, 10.0)
 B0 = 0.7
@@ -201,8 +201,8 @@ def test_bad_grids_are_input_errors():
 
 
 def test_check_scenario_fields_for_a_summary(capsys):
-    from pfnav.scenario import Scenario, load_config
-    from pfnav.scenarios import random_scenario
+    from pfnav.workflow.random_scenarios import random_scenario
+    from pfnav.workflow.scenario import Scenario, load_config
 
     cfg = random_scenario("dubins", 0, load_config(experiment="suite"))
     sc = Scenario.from_config(cfg)
@@ -217,8 +217,8 @@ def test_check_scenario_fields_for_a_summary(capsys):
 def test_pipeline_summary_carries_a_sound_relaxation(tmp_path):
     """Every pipeline summary reports the bound; on a small Example 1 no closed-loop run
     accumulates less than its own start's bound and the prediction is above the bound."""
-    from pfnav.pipeline import load_results, run_experiment
-    from pfnav.scenario import Scenario, load_config
+    from pfnav.workflow.pipeline import load_results, run_experiment
+    from pfnav.workflow.scenario import Scenario, load_config
 
     small = {
         "data": {"n_samples": 8000},

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 from navigation_scene import dense_grid, scene_problem
 
-from pfnav.backends import make_estimator
-from pfnav.basis import GaussianRBFGrid
-from pfnav.dynamics import SingleIntegrator, generate_snapshots
+from pfnav.control.feedback import DensityFeedback
+from pfnav.control.simulate import simulate
 from pfnav.errors import InputError
-from pfnav.feedback import DensityFeedback
-from pfnav.program import (
+from pfnav.learning.backends import make_estimator
+from pfnav.learning.basis import GaussianRBFGrid
+from pfnav.program.problem import (
     build_problem,
     initial_density,
     minimum_gamma,
@@ -19,8 +19,8 @@ from pfnav.program import (
     solve,
     solve_reference,
 )
-from pfnav.sets import Box, Disc
-from pfnav.simulate import simulate
+from pfnav.world.dynamics import SingleIntegrator, generate_snapshots
+from pfnav.world.sets import Box, Disc
 
 
 def small_problem(method, **kw):

@@ -15,10 +15,10 @@ from pfnav.experiments.suite import (
     write_table_suite,
 )
 from pfnav.io import read_json, write_json_atomic
-from pfnav.pipeline import load_results
-from pfnav.scenario import Scenario, load_config, merge
-from pfnav.scenarios import random_scenario
-from pfnav.soundness import geodesic_distance
+from pfnav.program.soundness import geodesic_distance
+from pfnav.workflow.pipeline import load_results
+from pfnav.workflow.random_scenarios import random_scenario
+from pfnav.workflow.scenario import Scenario, load_config, merge
 
 #: a coarse single integrator (15 x 15 centres, d = 0.71 m) so that a scenario takes seconds
 SMALL = {

@@ -8,7 +8,6 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pfnav.config_schema import validate_config
 from pfnav.errors import InputError
 from pfnav.experiments.suite_cli import (
     TABLE_COLUMNS,
@@ -19,8 +18,9 @@ from pfnav.experiments.suite_cli import (
     write_table,
 )
 from pfnav.maps import read_map
-from pfnav.scenario import load_config, merge
-from pfnav.scenarios import gridded_hills, random_scenario
+from pfnav.workflow.config_schema import validate_config
+from pfnav.workflow.random_scenarios import gridded_hills, random_scenario
+from pfnav.workflow.scenario import load_config, merge
 
 #: small enough for seconds: 21 centres a side (the fewest a 1 m goal disc allows)
 SMALL_ARGS = ["--rbf", "21", "--samples-per-rbf", "20"]

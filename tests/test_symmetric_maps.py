@@ -18,9 +18,9 @@ asymmetry of the map itself. The elevation case is also run at the resolution of
 import numpy as np
 import pytest
 
+from pfnav.maps.grids import traversability_from_elevation
 from pfnav.planning import PlanSettings, plan_to_goal
-from pfnav.sets import Disc
-from pfnav.terrain_io import traversability_from_elevation
+from pfnav.world.sets import Disc
 
 N = 40  # cells a side of the new maps (10 m: 0.26 m cells)
 EXTENT = (0.0, 10.0, 0.0, 10.0)

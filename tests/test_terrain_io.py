@@ -1,19 +1,15 @@
-"""Terrain input (pfnav.terrain_io) and the terrain planners (pfnav.planning, pfnav.authors_variant, pfnav.experiments.terrains)."""
+"""Terrain input (pfnav.maps.grids) and the terrain planners (pfnav.planning, pfnav.baselines.authors_variant, pfnav.experiments.terrains)."""
 
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from pfnav import authors_variant as A
 from pfnav import planning as P
+from pfnav.baselines import authors_variant as A
 from pfnav.errors import InputError
 from pfnav.experiments import terrains as T
-from pfnav.program import build_problem, initial_density
-from pfnav.scenario import make_traversability
-from pfnav.sets import Box, Disc
-from pfnav.terrain import GridTraversability
-from pfnav.terrain_io import (
+from pfnav.maps.grids import (
     MaskObstacle,
     check_weights,
     discs_from_triples,
@@ -28,6 +24,10 @@ from pfnav.terrain_io import (
     traversability_from_elevation,
     traversability_grid,
 )
+from pfnav.program.problem import build_problem, initial_density
+from pfnav.workflow.scenario import make_traversability
+from pfnav.world.sets import Box, Disc
+from pfnav.world.terrain import GridTraversability
 
 DATA = Path(__file__).resolve().parent.parent / "data" / "terrains"
 HILL = DATA / "hill_and_pit.csv"
@@ -269,10 +269,10 @@ def test_grid_file_terrain_kind_for_scenario_configs():
 
 # -- the terrain planners -----------------------------------------------------------------------
 def test_local_nonnegative_fit_matches_the_full_fit():
-    """The shortcut of plan_to_goal against pfnav.program's fit over every node."""
-    from pfnav.basis import GaussianRBFGrid
-    from pfnav.dynamics import SingleIntegrator, generate_snapshots
-    from pfnav.operators import TransferOperatorEstimator
+    """The shortcut of plan_to_goal against pfnav.program.problem's fit over every node."""
+    from pfnav.learning.basis import GaussianRBFGrid
+    from pfnav.learning.operators import TransferOperatorEstimator
+    from pfnav.world.dynamics import SingleIntegrator, generate_snapshots
 
     dom = Box(np.array([-3.0, -3.0]), np.array([3.0, 3.0]))
     basis = GaussianRBFGrid(dom, (12, 12))
@@ -297,8 +297,8 @@ def test_local_nonnegative_fit_matches_the_full_fit():
 
 @pytest.fixture(scope="module")
 def small_penalty_problem():
-    from pfnav.dynamics import SingleIntegrator, generate_snapshots
-    from pfnav.operators import TransferOperatorEstimator
+    from pfnav.learning.operators import TransferOperatorEstimator
+    from pfnav.world.dynamics import SingleIntegrator, generate_snapshots
 
     values = np.loadtxt(CSHAPE, delimiter=",").T[::2, ::2]  # 10 x 10 cells
     ext = (-2.5, 2.5, -2.5, 2.5)
@@ -391,8 +391,8 @@ def test_jacksboro_terrain_kind():
 
 # -- maps of any size ------------------------------------------------------------------------
 def test_obstacle_cells_on_bounding_boxes_equal_the_full_test():
-    from pfnav.terrain import grid_axes
-    from pfnav.terrain_io import obstacle_cells
+    from pfnav.maps.grids import obstacle_cells
+    from pfnav.world.terrain import grid_axes
 
     shape, ext = (57, 43), (-1.0, 4.0, 0.0, 3.0)
     discs = [Disc((0.3, 1.1), 0.7), Disc((3.9, 2.9), 0.5), Disc((1.5, 1.5), 0.01), Disc((9, 9), 1)]
@@ -413,7 +413,7 @@ def test_obstacle_cells_on_bounding_boxes_equal_the_full_test():
 def test_mask_obstacle_with_its_edge_tree_equals_brute_force():
     """The KD-tree holds only blocked cells with a free neighbour; contains (with margins)
     and towards (from free points) are those of the nearest of all blocked centres."""
-    from pfnav.terrain_io import MaskObstacle
+    from pfnav.maps.grids import MaskObstacle
 
     rng = np.random.default_rng(3)
     mask = np.zeros((40, 30), bool)
@@ -441,7 +441,7 @@ def test_mask_obstacle_with_its_edge_tree_equals_brute_force():
 
 
 def test_cell_averages_are_block_means_or_the_bilinear_map():
-    from pfnav.terrain import cell_averages, grid_axes
+    from pfnav.world.terrain import cell_averages, grid_axes
 
     rng = np.random.default_rng(0)
     v = rng.random((400, 300))

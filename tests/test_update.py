@@ -1,13 +1,13 @@
-"""Incremental plans (pfnav.planning.update, pfnav.mdp_warm): an update equals a plan from
+"""Incremental plans (pfnav.planning.update, pfnav.program.mdp_warm): an update equals a plan from
 nothing on the changed task, to the solver's tolerance."""
 
 import numpy as np
 import pytest
 
 from pfnav.errors import InputError
-from pfnav.mdp import chain_mdp, initial_policy, solve_policy_iteration
-from pfnav.mdp_warm import WarmStart, proper_centres, start_policy
 from pfnav.planning import Planner
+from pfnav.program.mdp import chain_mdp, initial_policy, solve_policy_iteration
+from pfnav.program.mdp_warm import WarmStart, proper_centres, start_policy
 
 EXTENT = (0.0, 8.0, 0.0, 8.0)
 START, GOAL = (1.0, 1.0), (7.0, 7.0)
@@ -141,7 +141,7 @@ def test_updates_refuse_bad_changes_and_plans_without_state(planned):
 def test_a_warm_start_finds_the_cold_optimum_and_checks_its_policy():
     from navigation_scene import scene_problem
 
-    from pfnav.mdp import minimum_gamma_pi
+    from pfnav.program.mdp import minimum_gamma_pi
 
     _, problem = scene_problem("upwind", boundary_layers=1, control_bound=[1.0, 1.0])
     least = minimum_gamma_pi(problem)

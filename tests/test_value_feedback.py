@@ -1,24 +1,24 @@
-"""The value feedback (pfnav.feedback.ValueFeedback), its interpolation and candidates, and the
-value function policy iteration returns (pfnav.mdp, NavigationSolution.value)."""
+"""The value feedback (pfnav.control.feedback.ValueFeedback), its interpolation and candidates, and the
+value function policy iteration returns (pfnav.program.mdp, NavigationSolution.value)."""
 
 import numpy as np
 import pytest
 from navigation_scene import DOMAIN, TARGET, scene_problem
 from scipy.interpolate import RegularGridInterpolator
 
-from pfnav.basis import GaussianRBFGrid
-from pfnav.dynamics import DubinsCar, SingleIntegrator
-from pfnav.errors import InputError
-from pfnav.feedback import (
+from pfnav.control.feedback import (
     FeedbackData,
     GridValues,
     ValueFeedback,
     candidate_controls,
     feedback_for,
 )
-from pfnav.program import solve
-from pfnav.sets import Box
-from pfnav.simulate import simulate
+from pfnav.control.simulate import simulate
+from pfnav.errors import InputError
+from pfnav.learning.basis import GaussianRBFGrid
+from pfnav.program.problem import solve
+from pfnav.world.dynamics import DubinsCar, SingleIntegrator
+from pfnav.world.sets import Box
 
 
 def test_grid_values_match_scipy_and_wrap_the_periodic_axis():

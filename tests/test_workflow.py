@@ -130,12 +130,12 @@ EVERY_TARGET = (
 
 def test_every_rule_logs_and_calls_a_stage_of_the_entry_point(tmp_path):
     """Every rule that runs a job has a log and is a shell call of one stage of
-    ``python -m pfnav.workflow_cli``, the stages the rules call are the entry point's
+    ``python -m pfnav.workflow.cli``, the stages the rules call are the entry point's
     stages, and the entry point parses every job's arguments (the dry run of every target
     with its shell commands, ``-p``)."""
     import shlex
 
-    from pfnav.workflow_cli import STAGES, parser
+    from pfnav.workflow.cli import STAGES, parser
 
     wd = workdir(tmp_path)
     out = snakemake("-n", "-p", "--forceall", "--directory", str(wd), *EVERY_TARGET, cwd=wd)
@@ -156,7 +156,7 @@ def test_every_rule_logs_and_calls_a_stage_of_the_entry_point(tmp_path):
     for j in (j for j in jobs if "output" in j):
         assert j.get("log", "").startswith(f"logs/{j['rule']}"), j
         cmd = shlex.split(j.get("shell", ""))
-        assert cmd[:3] == ["python", "-m", "pfnav.workflow_cli"], j
+        assert cmd[:3] == ["python", "-m", "pfnav.workflow.cli"], j
         assert cmd[-3:] == [">", j["log"], "2>&1"], j
         parser().parse_args(cmd[3:-3])  # every literal reads back, every argument is known
         called.add(cmd[3])

@@ -1,4 +1,4 @@
-"""The workflow's entry point (pfnav.workflow_cli): the literals a rule passes read back as
+"""The workflow's entry point (pfnav.workflow.cli): the literals a rule passes read back as
 the same objects, the arguments take the kinds the stages declare, and importing it loads
 no solver, plotting or workflow stack."""
 
@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from pfnav import workflow_cli as cli
+from pfnav.workflow import cli
 
 
 @pytest.mark.parametrize(
@@ -70,14 +70,14 @@ def test_every_stage_calls_a_function_that_exists_with_its_arguments():
 
 def test_importing_the_entry_point_loads_no_heavy_stack():
     code = (
-        "import sys, pfnav.workflow_cli as c; c.parser(); "
+        "import sys, pfnav.workflow.cli as c; c.parser(); "
         "print(sorted({m.split('.')[0] for m in sys.modules} & "
         "{'matplotlib', 'cvxpy', 'clarabel', 'scipy', 'snakemake', 'skimage', 'yaml'}))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
     listed = subprocess.run(
-        [sys.executable, "-m", "pfnav.workflow_cli", "--list"],
+        [sys.executable, "-m", "pfnav.workflow.cli", "--list"],
         capture_output=True,
         text=True,
         check=True,

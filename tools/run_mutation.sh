@@ -33,11 +33,11 @@ feedback)
     default_glob=() ;;
 program)
     tests='"tests/test_program.py", "tests/test_mutation_kills.py", "-m", "not slow"'
-    default_glob=("pfnav.program.x_constraints__mutmut_*" "pfnav.program.x_enforce_pointwise__mutmut_*"
-        "pfnav.program.x_read_solution__mutmut_*") ;;
+    default_glob=("pfnav.program.problem.x_constraints__mutmut_*" "pfnav.program.problem.x_enforce_pointwise__mutmut_*"
+        "pfnav.program.problem.x_read_solution__mutmut_*") ;;
 markov)
     tests='"tests/test_markov_chain.py", "tests/test_mutation_kills.py", "-m", "not slow"'
-    default_glob=("pfnav.markov.x_upwind_generator__mutmut_*" "pfnav.markov.x_face_outflow__mutmut_*") ;;
+    default_glob=("pfnav.learning.markov.x_upwind_generator__mutmut_*" "pfnav.learning.markov.x_face_outflow__mutmut_*") ;;
 soundness)
     tests='"tests/test_soundness.py", "tests/test_mutation_kills.py", "-m", "not slow"'
     # check_scenario (glue that runs a whole scenario per test) is left out: too slow

@@ -6,7 +6,7 @@
 #
 # Off-road navigation of `xdot = u` on the traversability map b1, from the initial sets X01 and X02
 # to the target XT1 around the obstacle Xu1, with the traversability budget gamma = 0.6
-# (paper Sec. V, Example 1). Everything is computed by `pfnav.pipeline` from the `single_integrator`
+# (paper Sec. V, Example 1). Everything is computed by `pfnav.workflow.pipeline` from the `single_integrator`
 # section of `config/config.yaml`; this notebook only loads and shows.
 #
 # Inputs: the workflow's artefacts only (Snakemake computes them; the notebook rule passes
@@ -18,9 +18,9 @@ import matplotlib.pyplot as plt
 import pandas as pd
 
 from pfnav.io import read_json
-from pfnav.notebook import experiment_config, require, results_root
-from pfnav.pipeline import artefacts, load_results
-from pfnav.plotting import fig1_single_integrator
+from pfnav.workflow.notebook import experiment_config, require, results_root
+from pfnav.workflow.pipeline import artefacts, load_results
+from pfnav.workflow.plotting import fig1_single_integrator
 
 EXPERIMENT = "single_integrator"
 cfg = experiment_config(EXPERIMENT)

@@ -10,7 +10,7 @@
 # Example 2). Two runs: `dubins` (no curvature limit, reversing allowed) and `dubins_curvature`
 # (`C |u2| <= u1`, forward motion only, turning radius at least C = 0.25 m; paper Sec. III-C).
 #
-# Both runs use the generic pipeline (`pfnav.pipeline`) on the **upwind Markov chain** of `pfnav.markov`
+# Both runs use the generic pipeline (`pfnav.workflow.pipeline`) on the **upwind Markov chain** of `pfnav.learning.markov`
 # instead of the paper's A-NSDMD operators; the reason and the measurements are in that module's
 # docstring and in the config's comments. Everything is computed from the `dubins` and
 # `dubins_curvature` sections of `config/config.yaml`; this notebook only loads and shows.
@@ -26,9 +26,9 @@ import pandas as pd
 
 from pfnav.experiments import dubins
 from pfnav.io import read_json
-from pfnav.notebook import experiment_config, require, results_root
-from pfnav.pipeline import artefacts, load_results
-from pfnav.plotting import draw_sets, draw_terrain
+from pfnav.workflow.notebook import experiment_config, require, results_root
+from pfnav.workflow.pipeline import artefacts, load_results
+from pfnav.workflow.plotting import draw_sets, draw_terrain
 
 cfgs = {run: experiment_config(run) for run in dubins.RUNS}
 dirs = {run: results_root() / run for run in dubins.RUNS}

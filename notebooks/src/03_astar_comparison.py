@@ -28,7 +28,7 @@ from pfnav.experiments.astar import (
     markdown_table,
 )
 from pfnav.io import read_json
-from pfnav.notebook import experiment_config, require, results_root
+from pfnav.workflow.notebook import experiment_config, require, results_root
 
 cfg = experiment_config(EXPERIMENT)
 results_dir = results_root() / EXPERIMENT

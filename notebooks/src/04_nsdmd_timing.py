@@ -20,7 +20,7 @@ import pandas as pd
 
 import pfnav.experiments.nsdmd_timing as nt
 from pfnav.io import read_json
-from pfnav.notebook import experiment_config, require, results_root
+from pfnav.workflow.notebook import experiment_config, require, results_root
 
 EXPERIMENT = nt.EXPERIMENT
 cfg = experiment_config(EXPERIMENT)

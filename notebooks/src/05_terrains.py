@@ -28,7 +28,7 @@ import pandas as pd
 
 from pfnav.experiments import terrains
 from pfnav.io import read_json
-from pfnav.notebook import experiment_config, require, results_root
+from pfnav.workflow.notebook import experiment_config, require, results_root
 
 EXPERIMENT = "terrains"
 cfg = experiment_config(EXPERIMENT)

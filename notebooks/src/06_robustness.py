@@ -7,12 +7,12 @@
 # Every table and figure here is a workflow artefact in `figures/` (this notebook only loads
 # and shows them):
 #
-# * `figures/table_backends_quick.csv`: every operator backend (`pfnav.backends`) on every
-#   pipeline experiment, with the soundness check (`pfnav.soundness`), but the car's A-NSDMD
+# * `figures/table_backends_quick.csv`: every operator backend (`pfnav.learning.backends`) on every
+#   pipeline experiment, with the soundness check (`pfnav.program.soundness`), but the car's A-NSDMD
 #   runs (config `backend_comparison.full_only`; every pair: `figures/table_backends.csv`,
 #   `snakemake --cores 2 backends_full`);
 # * `figures/table_suite_quick*.csv`, `figures/fig_suite_quick.png`: the seeded
-#   random-scenario suite (`pfnav.scenarios`), ten seeds per vehicle, frozen settings;
+#   random-scenario suite (`pfnav.workflow.random_scenarios`), ten seeds per vehicle, frozen settings;
 # * `figures/table_dubins_logged.csv`: Example 2 from a log of random-policy drives;
 # * `figures/fig_noise.png`: density feedback against a path follower under process noise;
 # * `figures/table_scale.csv`, `figures/fig_scale.png`, `figures/fig_convergence.png`: the
@@ -26,7 +26,7 @@ import matplotlib.image as mpimg
 import matplotlib.pyplot as plt
 import pandas as pd
 
-from pfnav.notebook import require, results_root
+from pfnav.workflow.notebook import require, results_root
 
 figures = results_root().parent / "figures"
 TABLES = [

@@ -2,12 +2,12 @@
 installed pfnav (a wheel in site-packages, no checkout) reads the same files as a checkout.
 
 ``config.yaml``
-    every parameter of every experiment: the default of :func:`pfnav.scenario.load_config`
+    every parameter of every experiment: the default of :func:`pfnav.workflow.scenario.load_config`
     and the workflow's config (the checkout's ``config/config.yaml`` is a symlink to it,
     which the Snakefile reads; override it with ``--configfile`` / ``--config``).
 ``schemas/``
     its JSON schema, one ``*.schema.yaml`` per kind of section, applied by
-    :mod:`pfnav.config_schema` (the checkout's ``workflow/schemas`` is a symlink to it).
+    :mod:`pfnav.workflow.config_schema` (the checkout's ``workflow/schemas`` is a symlink to it).
 
 Every reader of these files in pfnav takes its path from :func:`package_file`.
 """

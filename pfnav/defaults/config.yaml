@@ -317,7 +317,7 @@ dubins: &dubins               # the paper's Example 2 (Figs. 3 and 4): Dubins ca
     dt: 0.01
     sampling: sobol
   operators:
-    # Upwind Markov chain on the RBF centres (pfnav.markov), not the paper's A-NSDMD: the
+    # Upwind Markov chain on the RBF centres (pfnav.learning.markov), not the paper's A-NSDMD: the
     # A-NSDMD generators are central-difference-like (half their off-diagonal mass is
     # negative) and the program exploits that; measured on this example: at best 27 of 40
     # starts reached XT3 with A-NSDMD (2-4 collided; 400k samples changed nothing), 40 of
@@ -415,7 +415,7 @@ backend_comparison:           # every operator backend on every pipeline experim
       operators: {method: ansdmd, regularization: 0.0, drop_tolerance: 1.0e-3}
     ansdmd_coefficient:       # A-NSDMD in coefficient form G^-1 U^T G (FORMULATION.md 3)
       operators: {method: ansdmd, form: coefficient, regularization: 0.0, drop_tolerance: 1.0e-3}
-    upwind:                   # the upwind Markov chain (pfnav.markov)
+    upwind:                   # the upwind Markov chain (pfnav.learning.markov)
       operators: {method: upwind, bandwidth: 0.5, stencil: diagonal}
       program: {initial_fit: null}   # the chain's source is h0's cell masses
   # pairs only the target backends_full runs (figures/table_backends.csv); the default run's
@@ -425,7 +425,7 @@ backend_comparison:           # every operator backend on every pipeline experim
     dubins: [ansdmd, ansdmd_coefficient]
     dubins_curvature: [ansdmd, ansdmd_coefficient]
 
-suite:                        # seeded random scenarios (issue 9): pfnav.scenarios, pfnav.experiments.suite
+suite:                        # seeded random scenarios (issue 9): pfnav.workflow.random_scenarios, pfnav.experiments.suite
   # Every scenario runs with these frozen settings; nothing is tuned per seed. Lengths that
   # depend on the basis are in basis spacings d (the vehicle's largest position spacing).
   # Dev seeds start at 0; the held-out range starts at 1000 and is only for checking that
@@ -542,7 +542,7 @@ scale:                        # issue 10: seconds, memory and path quality again
   seed: 5
   bandwidth: 0.5              # velocity kernel, units of sigma (as the Dubins chain)
   stencil: diagonal
-  program:                    # the program of every case (keys of pfnav.program.build_problem)
+  program:                    # the program of every case (keys of pfnav.program.problem.build_problem)
     # a tight budget: gamma = 1.01 x the program's own smallest feasible gamma (an LP), so
     # the program minimises E[int b dt] rather than trading time against control effort;
     # with |u|_2 <= 1 the speed is the same in every direction and int b dt = int b ds at
@@ -555,7 +555,7 @@ scale:                        # issue 10: seconds, memory and path quality again
     control_bound: [1.0, 1.0]
     speed_bound: 1.0          # |u|_2 <= 1 (null: the box alone)
     boundary_layers: 1
-    # the chain's program with zero loss budgets is an MDP: policy iteration (pfnav.mdp)
+    # the chain's program with zero loss budgets is an MDP: policy iteration (pfnav.program.mdp)
     # solves it exactly with a duality-gap certificate, O(P^1.2) measured against Clarabel's
     # interior point (~P^2.1 beyond 10^4; its LP alone took 230 CPU s at 200^2)
     solver_options: {via: policy_iteration}
@@ -563,9 +563,9 @@ scale:                        # issue 10: seconds, memory and path quality again
     max_side: 100             # cases of at most 100^2 centres
     solver_options: {via: conic, tol_feas: 1.0e-7}   # at 200^2 Clarabel's tight solve stalls just above 1e-8
   fmm: {b_floor: 1.0e-3, order: 2}   # fast marching (b floored at 1e-3 max b: b = 0 on the A* target)
-  soundness: {cells: 401, grid_error_spacings: 1.5, h0_samples: 4000}   # relaxation ratio (pfnav.soundness)
+  soundness: {cells: 401, grid_error_spacings: 1.5, h0_samples: 4000}   # relaxation ratio (pfnav.program.soundness)
   n_trajectories: 20          # closed loops from samples of h0 (simulated vs predicted)
-  refinement:                 # solve coarse, refine in its corridor (pfnav.refinement), both maps
+  refinement:                 # solve coarse, refine in its corridor (pfnav.planning.refinement), both maps
     pairs: [[25, 50], [25, 100], [50, 100]]   # [coarse side, fine side]: figures/table_refinement.csv
     pairs_large: [[50, 200]]  # added in figures/table_refinement_large.csv (minutes each)
     density_fraction: 0.01    # corridor: coarse cells with v >= 1 % of max v ...
@@ -595,7 +595,7 @@ dubins_logged:               # Example 2 learned from a log of random-policy dri
     correlation_time: 0.5     # s
     noise: 0.0                # process noise s in the log (state units per sqrt(s))
   operators:
-    method: upwind            # the chain of pfnav.markov, velocities by local regression
+    method: upwind            # the chain of pfnav.learning.markov, velocities by local regression
     bandwidth: 0.5            # kernel window / sigma, as dubins
     stencil: diagonal
     min_samples: 10.0         # coverage: centres with fewer effective samples are unknown

@@ -10,15 +10,15 @@ B = (1.7, 4.2), target (0.7, 0.5). Planners, all on the same map:
     The same with gamma = ``tight_gamma_factor`` x the smallest feasible gamma (an extra
     row: shows what the planner does when its traversability budget is active).
 ``astar_paper``, ``grid_optimum``, ``fast_marching``
-    :mod:`pfnav.planners` on one grid of b2 (spacing ``comparison.grid_spacing``).
+    :mod:`pfnav.baselines.grid_planners` on one grid of b2 (spacing ``comparison.grid_spacing``).
 
-Every path is scored by :func:`pfnav.path_metrics.score_path` on the bilinear interpolant
+Every path is scored by :func:`pfnav.baselines.path_metrics.score_path` on the bilinear interpolant
 of that grid: ``cost`` = ``∫ b ds``, ``length``, and the paper's ``paper_cost`` =
 ``sum of b over the path's own samples`` (sampling-dependent: cells for the grid
 planners, RK4 steps of ``dt`` for P-F, back-trace steps for fast marching).
 
 Stages and artefacts (``results/astar/``): the generic ``snapshots.npz`` and
-``operators.npz`` (:mod:`pfnav.pipeline`), then :func:`stage_comparison` writes
+``operators.npz`` (:mod:`pfnav.workflow.pipeline`), then :func:`stage_comparison` writes
 ``comparison.npz`` (paths), ``comparison.csv`` (scores) and ``comparison.json``
 (settings, P-F diagnostics, the resolution sweep); :func:`stage_table` writes
 ``figures/table2_astar_comparison.csv`` / ``.md`` and :func:`save_fig2` the figure.
@@ -34,12 +34,14 @@ import numpy as np
 import pandas as pd
 from matplotlib.patches import Circle
 
+from pfnav.baselines.grid_planners import astar_paper, fast_marching, grid_optimum
+from pfnav.baselines.path_metrics import score_path
+from pfnav.control.feedback import FeedbackData
 from pfnav.errors import InputError
-from pfnav.feedback import FeedbackData
 from pfnav.io import atomic_path, read_json, save_npz_atomic, write_json_atomic
-from pfnav.operators import TransferOperators
-from pfnav.path_metrics import score_path
-from pfnav.pipeline import (
+from pfnav.learning.operators import TransferOperators
+from pfnav.program.problem import minimum_gamma, solve_checked
+from pfnav.workflow.pipeline import (
     artefacts,
     log,
     problem_for,
@@ -47,11 +49,9 @@ from pfnav.pipeline import (
     stage_operators,
     stage_snapshots,
 )
-from pfnav.planners import astar_paper, fast_marching, grid_optimum
-from pfnav.plotting import draw_terrain, save_figure
-from pfnav.program import minimum_gamma, solve_checked
-from pfnav.scenario import Scenario, merge
-from pfnav.terrain import GridTraversability, sample_on_grid
+from pfnav.workflow.plotting import draw_terrain, save_figure
+from pfnav.workflow.scenario import Scenario, merge
+from pfnav.world.terrain import GridTraversability, sample_on_grid
 
 EXPERIMENT = "astar"
 

@@ -1,9 +1,9 @@
 """The paper's Example 2 (Sec. V, Figs. 3 and 4): the Dubins car, with and without the
 curvature constraint of Sec. III-C.
 
-Two runs of the generic pipeline (:mod:`pfnav.pipeline`), config keys ``dubins`` (no
+Two runs of the generic pipeline (:mod:`pfnav.workflow.pipeline`), config keys ``dubins`` (no
 curvature limit) and ``dubins_curvature`` (``C |u2| <= u1``), both on the upwind Markov
-chain of :mod:`pfnav.markov` (why: that module's docstring and the config's comments).
+chain of :mod:`pfnav.learning.markov` (why: that module's docstring and the config's comments).
 This module adds what is particular to the example:
 
 * :func:`check_heading_domain`: the heading must be a periodic coordinate spanning one
@@ -27,11 +27,11 @@ import numpy as np
 import pandas as pd
 
 from pfnav.errors import InputError
-from pfnav.pipeline import load_results
-from pfnav.plotting import draw_sets, draw_terrain, save_figure
-from pfnav.scenario import Scenario
-from pfnav.sets import Box
-from pfnav.workflow_names import DUBINS_RUNS as RUNS
+from pfnav.workflow.names import DUBINS_RUNS as RUNS
+from pfnav.workflow.pipeline import load_results
+from pfnav.workflow.plotting import draw_sets, draw_terrain, save_figure
+from pfnav.workflow.scenario import Scenario
+from pfnav.world.sets import Box
 
 TITLES = {"dubins": "no curvature limit", "dubins_curvature": "curvature limited"}
 HEADING = 2  # state coordinate of the heading

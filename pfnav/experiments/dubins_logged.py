@@ -1,16 +1,16 @@
 """Example 2 learned from logged drives (issue 13): no designed experiments, only a log.
 
 The data are drives of the Dubins car under a random smooth policy
-(:func:`pfnav.dynamics.random_policy_drives`: episodes of smoothly varying random controls
+(:func:`pfnav.world.dynamics.random_policy_drives`: episodes of smoothly varying random controls
 started across X), as many transitions as the designed data of ``dubins`` (100 000
 samples x 3 flows), written as a drive log in the documented layout
-(:mod:`pfnav.data`) and read back through :func:`pfnav.data.load_drive_log` with its
-checks. The chain's velocities come from :func:`pfnav.data.local_affine_velocities`
+(:mod:`pfnav.learning.data`) and read back through :func:`pfnav.learning.data.load_drive_log` with its
+checks. The chain's velocities come from :func:`pfnav.learning.data.local_affine_velocities`
 (local linear regression of ``(y - x) / dt`` on ``[1, u]`` in each kernel window); the
 program, its solve and the closed loop are the ``dubins`` ones (the generic ``solution``
 stage reads the chain like any upwind model).
 
-Centres with too little data (:func:`pfnav.data.coverage`) are unknown. Until the
+Centres with too little data (:func:`pfnav.learning.data.coverage`) are unknown. Until the
 program takes a mask (``build_markov_problem`` belongs to the backend), they are kept out
 inside the chain (:func:`keep_out`): an unknown centre has no moves of its own, and a move
 *into* it leaves the chain like a move across a face of X, so the program counts it as
@@ -22,8 +22,8 @@ the program infeasible: a source centre next to the top face whose drift points 
 unknown face centre can hold no mass.)
 
 Stages (``workflow/rules/dubins_logged.smk``): :func:`stage_drive_log` ->
-:func:`stage_logged_operators` -> ``pfnav.pipeline.stage_solution`` ->
-``pfnav.pipeline.stage_simulation`` (its ``snapshots`` argument is the drive log, which
+:func:`stage_logged_operators` -> ``pfnav.workflow.pipeline.stage_solution`` ->
+``pfnav.workflow.pipeline.stage_simulation`` (its ``snapshots`` argument is the drive log, which
 carries its generation time in ``seconds``) -> :func:`save_table`.
 """
 
@@ -36,8 +36,10 @@ import numpy as np
 import pandas as pd
 import scipy.sparse as sp
 
-from pfnav.basis import GaussianRBFGrid
-from pfnav.data import (
+from pfnav.errors import InputError
+from pfnav.io import atomic_path, read_json, save_npz_atomic, write_json_atomic
+from pfnav.learning.basis import GaussianRBFGrid
+from pfnav.learning.data import (
     Coverage,
     DriveLog,
     Transitions,
@@ -46,12 +48,10 @@ from pfnav.data import (
     load_drive_log,
     local_affine_velocities,
 )
-from pfnav.diffusion import diffusion_generator
-from pfnav.dynamics import Drives, make_dynamics, random_policy_drives
-from pfnav.errors import InputError
-from pfnav.io import atomic_path, read_json, save_npz_atomic, write_json_atomic
-from pfnav.markov import METHOD, STENCILS, MarkovGenerators, face_outflow, upwind_generator
-from pfnav.scenario import basis_from_config, domain_from_config
+from pfnav.learning.diffusion import diffusion_generator
+from pfnav.learning.markov import METHOD, STENCILS, MarkovGenerators, face_outflow, upwind_generator
+from pfnav.workflow.scenario import basis_from_config, domain_from_config
+from pfnav.world.dynamics import Drives, make_dynamics, random_policy_drives
 
 #: column names of the Dubins car's drive log
 STATE_COLUMNS = ("x1", "x2", "heading")
@@ -61,7 +61,7 @@ CONTROL_COLUMNS = ("u1", "u2")
 def drives_with_transitions(cfg: dict) -> Drives:
     """Random-policy drives (``cfg["data"]``) holding exactly ``n_transitions`` transitions.
 
-    Episodes that leave X are cut there (:func:`pfnav.dynamics.random_policy_drives`), so
+    Episodes that leave X are cut there (:func:`pfnav.world.dynamics.random_policy_drives`), so
     20 % more episodes than ``n_transitions / n_steps`` are drawn and the drives are taken
     in order until the count is met (the last one shortened).
     """
@@ -96,7 +96,7 @@ def drives_with_transitions(cfg: dict) -> Drives:
 
 def stage_drive_log(cfg: dict, out, name: str = "dubins_logged") -> Drives:
     """Write the drive log (NPZ, the documented layout, plus ``seconds``)."""
-    from pfnav.pipeline import log
+    from pfnav.workflow.pipeline import log
 
     t0 = time.perf_counter()
     drives = drives_with_transitions(cfg)
@@ -118,7 +118,7 @@ def keep_out(generator: sp.spmatrix, unknown: np.ndarray) -> sp.csr_matrix:
 
     Columns of unknown centres become 0 (no moves); off-diagonal entries in their rows
     become 0, so a covered centre's move into an unknown one now only leaves the chain:
-    its column sums to minus that rate (:func:`pfnav.markov.face_outflow` counts it).
+    its column sums to minus that rate (:func:`pfnav.learning.markov.face_outflow` counts it).
     """
     gen = generator.tocoo()
     unknown = np.asarray(unknown, dtype=bool)
@@ -140,8 +140,8 @@ def upwind_from_transitions(
 
     Uncovered centres get velocity 0 in every flow and are kept out by :func:`keep_out`
     (moves into them leave the chain; see the module docstring). With ``diffusion``, the diffusion learned from the residuals
-    (:func:`pfnav.data.diffusion_from_transitions`, 0 at uncovered centres) is added to the
-    drift generator (:func:`pfnav.diffusion.diffusion_generator`).
+    (:func:`pfnav.learning.data.diffusion_from_transitions`, 0 at uncovered centres) is added to the
+    drift generator (:func:`pfnav.learning.diffusion.diffusion_generator`).
     """
     if stencil not in STENCILS:
         raise InputError(f"stencil={stencil!r}; expected one of {STENCILS}")
@@ -182,7 +182,7 @@ def stage_logged_operators(
     cfg: dict, drive_log, out, out_coverage, name: str = "dubins_logged"
 ) -> MarkovGenerators:
     """Read the log, learn the chain; write ``operators.npz`` and ``coverage.json``."""
-    from pfnav.pipeline import log
+    from pfnav.workflow.pipeline import log
 
     dyn = make_dynamics(cfg["dynamics"])
     domain = domain_from_config(cfg, dyn)

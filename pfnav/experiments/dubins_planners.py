@@ -5,7 +5,7 @@ Stages (Snakemake rules in ``workflow/rules/dubins_planners.smk``, config key
 ``dubins_planners``):
 
 1. :func:`plan_job`, one per (run, planner, budget): OMPL plans from each of the run's
-   starts (the same seeded starts as pfnav's closed loop, ``pfnav.pipeline.initial_states``,
+   starts (the same seeded starts as pfnav's closed loop, ``pfnav.workflow.pipeline.initial_states``,
    headings included) and every path is scored (:func:`score_states`). It reads only the
    config (sets, map, starts, planner settings), never pfnav's results, so a change of
    pfnav's program does not rerun it. It runs in its own process
@@ -17,8 +17,8 @@ Stages (Snakemake rules in ``workflow/rules/dubins_planners.smk``, config key
    and a cost-against-time chart.
 
 The metric, for every path (OMPL or pfnav): ``reached`` (last sample in XT3), ``collided``
-(a sample inside Xu5 itself, not inflated), ``int_b_ds`` (:func:`pfnav.path_metrics.line_integral`
-on the exact map), ``length``, ``max_curvature`` (:func:`pfnav.planners_ompl.heading_curvature`
+(a sample inside Xu5 itself, not inflated), ``int_b_ds`` (:func:`pfnav.baselines.path_metrics.line_integral`
+on the exact map), ``length``, ``max_curvature`` (:func:`pfnav.baselines.ompl_planners.heading_curvature`
 over the samples). A start that fails counts with ``int_b_ds = inf`` in the medians and
 percentiles: failures are counted, not dropped.
 """
@@ -36,16 +36,16 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from pfnav.dynamics import make_dynamics
+from pfnav.baselines.ompl_planners import PLANNERS, OMPLCarPlanner, heading_curvature, quiet_ompl
+from pfnav.baselines.path_metrics import score_path
 from pfnav.errors import InputError
 from pfnav.io import atomic_path, read_json, save_npz_atomic
-from pfnav.path_metrics import score_path
-from pfnav.pipeline import initial_states
-from pfnav.planners_ompl import PLANNERS, OMPLCarPlanner, heading_curvature, quiet_ompl
-from pfnav.plotting import draw_sets, draw_terrain, save_figure
-from pfnav.scenario import Scenario, domain_from_config, make_traversability
-from pfnav.sets import Disc
-from pfnav.workflow_names import DUBINS_RUNS as RUNS
+from pfnav.workflow.names import DUBINS_RUNS as RUNS
+from pfnav.workflow.pipeline import initial_states
+from pfnav.workflow.plotting import draw_sets, draw_terrain, save_figure
+from pfnav.workflow.scenario import Scenario, domain_from_config, make_traversability
+from pfnav.world.dynamics import make_dynamics
+from pfnav.world.sets import Disc
 
 #: the keys of a run's config a planning job reads (narrow: not the basis, data or program
 #: beyond the obstacle margin and the curvature)

@@ -9,8 +9,8 @@ step, so trajectory ``i`` sees the same noise under both laws):
 
 * ``density``: the example's solved density feedback (``results/<example>/solution.npz``
   of the noise-free workflow: the program does not know about the noise);
-* ``pure_pursuit``: :class:`pfnav.followers.PurePursuit` along the fast-marching optimum
-  of ``int b ds`` (:func:`pfnav.planners.fast_marching`) from the centre of each initial
+* ``pure_pursuit``: :class:`pfnav.control.followers.PurePursuit` along the fast-marching optimum
+  of ``int b ds`` (:func:`pfnav.baselines.grid_planners.fast_marching`) from the centre of each initial
   disc to the target's boundary (then on to its centre), with the obstacles (inflated by
   ``planner.obstacle_clearance``) blocked. The path optimises ``int b ds`` and the density
   feedback ``int b dt`` plus time and control effort, so their ``int b ds`` compare
@@ -29,15 +29,15 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from pfnav.feedback import DensityFeedback
-from pfnav.followers import PurePursuit
+from pfnav.baselines.grid_planners import fast_marching
+from pfnav.control.feedback import DensityFeedback
+from pfnav.control.followers import PurePursuit
+from pfnav.control.simulate import simulate
 from pfnav.io import atomic_path, write_json_atomic
-from pfnav.planners import fast_marching
-from pfnav.plotting import save_figure
-from pfnav.program import sample_initial
-from pfnav.scenario import Scenario
-from pfnav.simulate import simulate
-from pfnav.terrain import grid_axes
+from pfnav.program.problem import sample_initial
+from pfnav.workflow.plotting import save_figure
+from pfnav.workflow.scenario import Scenario
+from pfnav.world.terrain import grid_axes
 
 LAWS = ("density", "pure_pursuit")
 LABELS = {"density": "density feedback (pfnav)", "pure_pursuit": "pure pursuit of the FMM path"}
@@ -93,7 +93,7 @@ def laws(sc: Scenario, solution: Mapping, paths, follower: Mapping, form: str) -
 
 def sweep_example(cfg: dict, solution: Mapping, noise_cfg: dict, name: str) -> pd.DataFrame:
     """Rows (one per law and level) of the sweep for the example of config ``cfg``."""
-    from pfnav.pipeline import log
+    from pfnav.workflow.pipeline import log
 
     sc = Scenario.from_config(cfg, name)
     ex = noise_cfg["examples"][name]

@@ -3,10 +3,10 @@
 Config key ``nsdmd_timing``. Every timing is the wall-clock time to build the P-F matrices
 of all ``m + 1`` flows (``u = 0`` and ``u = e_j``) of the single integrator on Example 1's
 box, *from the same snapshot data*, with the basis evaluation and the Gram matrices
-included: :class:`pfnav.operators.TransferOperatorEstimator` ``fit`` for ``"ansdmd"``
+included: :class:`pfnav.learning.operators.TransferOperatorEstimator` ``fit`` for ``"ansdmd"``
 (Cholesky solve, row normalisation, generators) and ``"nsdmd"`` (the same, then the fast
-exact solver of :mod:`pfnav.nsdmd` started from A-NSDMD's matrix), and the same pipeline
-with :func:`pfnav.nsdmd.nsdmd_reference` (cvxpy + Clarabel) for ``"nsdmd_cvxpy"``. The
+exact solver of :mod:`pfnav.learning.nsdmd` started from A-NSDMD's matrix), and the same pipeline
+with :func:`pfnav.learning.nsdmd.nsdmd_reference` (cvxpy + Clarabel) for ``"nsdmd_cvxpy"``. The
 reported figure is the median over ``repeats`` runs; the reference runs once, in a child
 process stopped after ``cvxpy.time_limit`` seconds.
 
@@ -26,7 +26,7 @@ matrices ``K_j`` (``P_j = K_j^T``):
     i.e. relative to standing still (``K = I``); 1 means no better than no model.
 
 Example 1 (config ``example1``): the ``single_integrator`` experiment rerun with each
-operator method through :func:`pfnav.pipeline.run_experiment`: solver status, runs that
+operator method through :func:`pfnav.workflow.pipeline.run_experiment`: solver status, runs that
 reach the target, collisions, predicted ``d2 v`` against simulated ``∫ b dt``.
 
 Stages and artefacts (``results/nsdmd_timing/``): :func:`stage_table_runs` ->
@@ -51,19 +51,19 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from pfnav.basis import GaussianRBFGrid
-from pfnav.dynamics import generate_snapshots, make_dynamics
+from pfnav.control.feedback import FeedbackData
 from pfnav.errors import InfeasibleProblemError
-from pfnav.feedback import FeedbackData
 from pfnav.io import atomic_path, read_json, write_json_atomic
-from pfnav.nsdmd import nsdmd_objective, nsdmd_reference
-from pfnav.operators import (
+from pfnav.learning.basis import GaussianRBFGrid
+from pfnav.learning.nsdmd import nsdmd_objective, nsdmd_reference
+from pfnav.learning.operators import (
     TransferOperatorEstimator,
     TransferOperators,
     build_model,
     gram_matrices,
 )
-from pfnav.pipeline import (
+from pfnav.program.problem import minimum_gamma, solve
+from pfnav.workflow.pipeline import (
     artefacts,
     load_snapshots,
     log,
@@ -71,16 +71,16 @@ from pfnav.pipeline import (
     run_closed_loop,
     run_experiment,
 )
-from pfnav.plotting import save_figure
-from pfnav.program import minimum_gamma, solve
-from pfnav.scenario import Scenario, basis_from_config, domain_from_config, merge
+from pfnav.workflow.plotting import save_figure
+from pfnav.workflow.scenario import Scenario, basis_from_config, domain_from_config, merge
+from pfnav.world.dynamics import generate_snapshots, make_dynamics
 
 EXPERIMENT = "nsdmd_timing"
 METHODS = ("edmd", "ansdmd", "nsdmd")
 LABELS = {
     "edmd": "EDMD",
     "ansdmd": "A-NSDMD",
-    "nsdmd": "NSDMD (fast, pfnav.nsdmd)",
+    "nsdmd": "NSDMD (fast, pfnav.learning.nsdmd)",
     "nsdmd_cvxpy": "NSDMD (cvxpy + Clarabel)",
 }
 COLOURS = {"ansdmd": "tab:blue", "nsdmd": "tab:red", "nsdmd_cvxpy": "tab:grey"}
@@ -413,7 +413,7 @@ def example1_config(cfg: dict, example_cfg: dict, method: str) -> dict:
 def stage_example1(cfg: dict, example_cfg: dict, results_dir, out_json, name: str = EXPERIMENT):
     """Example 1 with each operator method, as configured and with a consistent h0.
 
-    ``as_configured``: :func:`pfnav.pipeline.run_experiment` with only the method changed.
+    ``as_configured``: :func:`pfnav.workflow.pipeline.run_experiment` with only the method changed.
     ``consistent_h0``: the same operators, with the coefficients of h0 fitted nonnegative
     (``initial_fit: nonnegative``) and set to zero on the blocked (obstacle) centres, at
     the configured gamma and without the gamma constraint. Why: the L2 projection of the

@@ -3,11 +3,11 @@
 One *case* is a map, a backend and a number of centres ``P = side^2``. The case runs the
 whole chain, each stage measured by :mod:`pfnav.profiling` (wall-clock and CPU seconds,
 peak resident memory): ``data`` (``samples_per_rbf * P`` snapshots), ``operators`` (the
-upwind Markov chain, :class:`pfnav.markov.UpwindMarkovEstimator`), ``assembly``,
+upwind Markov chain, :class:`pfnav.learning.markov.UpwindMarkovEstimator`), ``assembly``,
 ``min_gamma`` (the program's own smallest feasible gamma, an LP, with
 ``program.gamma_over_min``) and ``solve`` (the program, through :func:`solve_program`
 only), ``simulate`` (the closed loop from the start point and from samples of h0). The
-fast-marching baseline (:func:`pfnav.planners.fast_marching` on a grid of the map's
+fast-marching baseline (:func:`pfnav.baselines.grid_planners.fast_marching` on a grid of the map's
 ``fmm_grid_spacing``) runs before the program and is measured too, but is not part of
 the total.
 
@@ -15,7 +15,7 @@ Gamma (``scale.program``, at most one rule): ``gamma_over_min`` f: gamma = f x t
 program's own smallest feasible gamma (a tight budget that does not depend on the
 baseline); ``gamma_over_fmm`` f: f x fast marching's ∫ b ds from the start (ties the
 program to the baseline it is scored against); else ``gamma``. ``speed_bound``
-(:func:`pfnav.program.build_problem`): ``|u|_2 <= L``, so that at full speed
+(:func:`pfnav.program.problem.build_problem`): ``|u|_2 <= L``, so that at full speed
 ∫ b dt = ∫ b ds / L in every direction.
 
 Maps (registry :data:`MAPS`, config ``scale.maps``): ``astar``, the A* comparison's b2
@@ -26,11 +26,11 @@ elevation, slope and roughness, its start and goal, km).
 Per case the record holds ``predicted`` (``d2 v``, the program's E[∫ b dt] for h0),
 ``simulated`` (mean closed-loop ∫ b dt over samples of h0), ``int_b_ds`` (∫ b ds of the
 closed loop from the start point), ``cost_ratio_fmm`` (that over fast marching's ∫ b ds,
-both scored on the same fine grid by :func:`pfnav.path_metrics.score_path`), the
-relaxation ratio (predicted over the soundness lower bound, :mod:`pfnav.soundness`) and
+both scored on the same fine grid by :func:`pfnav.baselines.path_metrics.score_path`), the
+relaxation ratio (predicted over the soundness lower bound, :mod:`pfnav.program.soundness`) and
 the diagnostic of the excess (:func:`resolution_diagnostic`).
 
-Refinement (:func:`run_refined_case`, :mod:`pfnav.refinement`): solve on ``coarse^2``
+Refinement (:func:`run_refined_case`, :mod:`pfnav.planning.refinement`): solve on ``coarse^2``
 centres, then on ``fine^2`` centres restricted to the corridor the coarse solution uses;
 ``figures/table_refinement.csv`` and ``figures/fig_refinement.png`` set it against the
 uniform grids at equal CPU seconds.
@@ -54,25 +54,30 @@ import numpy as np
 import pandas as pd
 from scipy.ndimage import uniform_filter
 
-from pfnav.backends import estimator_from_config
-from pfnav.budget import Budget, solve_budgeted
-from pfnav.dynamics import generate_snapshots
+from pfnav.baselines.grid_planners import fast_marching
+from pfnav.baselines.path_metrics import score_path
+from pfnav.control.feedback import FeedbackData
 from pfnav.errors import InfeasibleProblemError, InputError
 from pfnav.experiments.terrains import terrain_of
-from pfnav.feedback import FeedbackData
 from pfnav.io import atomic_path, read_json, write_json_atomic
-from pfnav.path_metrics import score_path
-from pfnav.pipeline import log, run_closed_loop, solve_config
-from pfnav.planners import fast_marching
-from pfnav.plotting import save_figure
+from pfnav.learning.backends import estimator_from_config
+from pfnav.planning.refinement import (
+    CorridorWall,
+    RefinementSettings,
+    corridor_mask,
+    corridor_samples,
+)
 from pfnav.profiling import StageProfile
-from pfnav.program import sample_initial
-from pfnav.refinement import CorridorWall, RefinementSettings, corridor_mask, corridor_samples
-from pfnav.scenario import Scenario, merge
-from pfnav.soundness import check_scenario, geodesic_distance
-from pfnav.terrain import GridTraversability, sample_on_grid
-from pfnav.workflow_names import scale_case_name as case_name
-from pfnav.workflow_names import scale_refined_name as refined_name
+from pfnav.program.budget import Budget, solve_budgeted
+from pfnav.program.problem import sample_initial
+from pfnav.program.soundness import check_scenario, geodesic_distance
+from pfnav.workflow.names import scale_case_name as case_name
+from pfnav.workflow.names import scale_refined_name as refined_name
+from pfnav.workflow.pipeline import log, run_closed_loop, solve_config
+from pfnav.workflow.plotting import save_figure
+from pfnav.workflow.scenario import Scenario, merge
+from pfnav.world.dynamics import generate_snapshots
+from pfnav.world.terrain import GridTraversability, sample_on_grid
 
 EXPERIMENT = "scale"
 #: Stages of a case that make up its total, in order.
@@ -211,7 +216,7 @@ def astar_case(scale_cfg: dict, sources: dict, side: int) -> tuple[dict, np.ndar
 
 def terrain_spec(scenario: dict) -> dict:
     """The ``terrain`` section of a case for a ``terrains`` scenario: the registered kinds
-    of :mod:`pfnav.terrain_io` (``jacksboro_dem`` for matplotlib's DEM, ``grid_file`` for
+    of :mod:`pfnav.maps.grids` (``jacksboro_dem`` for matplotlib's DEM, ``grid_file`` for
     a file), with the scenario's weights and window, so b is the terrains experiment's."""
     features = {k: scenario[k] for k in ("weights", "window") if k in scenario}
     if scenario.get("source") == "jacksboro":
@@ -267,31 +272,31 @@ BACKENDS = ("upwind",)
 GAMMA_RULES = ("gamma_over_min", "gamma_over_fmm")
 
 
-# -- the program: the one call into pfnav.markov's program builder and solver ----------------
+# -- the program: the one call into pfnav.learning.markov's program builder and solver ----------------
 def solve_program(
     cfg: dict, sc: Scenario, model, profile: StageProfile, gamma_rule=None, reference=None
 ):
     """Assemble and solve the chain's program, as measured stages.
 
     The only place this experiment builds and solves a program, through the pipeline's
-    :func:`pfnav.pipeline.solve_config` (the one program of every backend, solved under a
-    :class:`pfnav.budget.Budget`).
+    :func:`pfnav.workflow.pipeline.solve_config` (the one program of every backend, solved under a
+    :class:`pfnav.program.budget.Budget`).
     ``gamma_rule = ("gamma_over_min", f)``: gamma is ``f`` times the program's own smallest
-    feasible gamma (:func:`pfnav.program.minimum_gamma`, an LP: stage ``min_gamma``);
+    feasible gamma (:func:`pfnav.program.problem.minimum_gamma`, an LP: stage ``min_gamma``);
     ``("gamma", g)``: gamma ``g`` (None: no budget). ``reference`` (``scale.reference_solve``):
     on cases of at most ``max_side^2`` centres the same program again by that path
     (:func:`reference_solve`).
 
     Returns
     -------
-    solution : pfnav.program.NavigationSolution
+    solution : pfnav.program.problem.NavigationSolution
     timings : dict
         The builder's and the solver's own timings (``assemble``, ``solve``,
         ``cvxpy_total``...), seconds.
         ``n_active``: the program's centres (free and outside every obstacle or wall).
     min_gamma : float or None
         The smallest feasible gamma when the rule needed it.
-    problem : pfnav.program.NavigationProblem
+    problem : pfnav.program.problem.NavigationProblem
         The program solved (its ``gamma`` the budget solved with).
     """
     rule, value = gamma_rule if gamma_rule is not None else ("gamma", cfg["program"].get("gamma"))
@@ -312,7 +317,7 @@ def solve_program(
 
 
 def rule_budget(rule: str, value) -> Budget:
-    """The :class:`pfnav.budget.Budget` of a gamma rule (``gamma_over_min`` f or ``gamma``)."""
+    """The :class:`pfnav.program.budget.Budget` of a gamma rule (``gamma_over_min`` f or ``gamma``)."""
     return Budget(over_min=value) if rule == "gamma_over_min" else Budget(gamma=value)
 
 
@@ -410,7 +415,7 @@ def closed_loops(cfg: dict, sc: Scenario, solution, problem, start, profile: Sta
 
 def quality_record(scale_cfg, sc, solution, from_start, from_h0, fmm_cost, b_grid) -> dict:
     """Path quality of a solved case: the closed loop against fast marching and the
-    prediction against the soundness bound (:mod:`pfnav.soundness`)."""
+    prediction against the soundness bound (:mod:`pfnav.program.soundness`)."""
     states = from_start.states[0]
     path = states[~np.isnan(states[:, 0]), :2]
     pf_cost = score_path(path, b_grid).cost
@@ -448,7 +453,7 @@ def resolution_diagnostic(
     """Where the program's excess over the optimum comes from (measured, per case).
 
     ``optimum_h0``: ``E_h0[T]``, the optimal ``∫ b ds`` from h0 (fast marching,
-    :func:`pfnav.soundness.geodesic_distance`); ``optimum_h0_cell_average``: the same on the
+    :func:`pfnav.program.soundness.geodesic_distance`); ``optimum_h0_cell_average``: the same on the
     map averaged over boxes of one chain spacing (what the chain's cell weights ``d2`` can
     see of ``b``). Their ratio ``b_resolution_ratio`` is the part of the excess due to
     the resolution of ``b``; ``chain_ratio = v_max min_gamma / optimum_h0_cell_average``
@@ -720,7 +725,7 @@ def run_refined_case(
     scale_cfg: dict, experiments: dict, map_name: str, backend: str, coarse: int, fine: int
 ) -> dict:
     """Solve on ``coarse^2`` centres, then on ``fine^2`` centres restricted to the corridor
-    the coarse solution uses (:mod:`pfnav.refinement`); returns the record of the fine
+    the coarse solution uses (:mod:`pfnav.planning.refinement`); returns the record of the fine
     solve, its seconds counting both solves (``coarse_stages`` and ``stages``).
 
     The fine program's data are the corridor's snapshots (:func:`corridor_samples`), its

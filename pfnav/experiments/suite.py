@@ -1,9 +1,9 @@
 """The random-scenario suite (issue 9): one pipeline run per (vehicle, backend, seed).
 
 Per scenario (:func:`run_scenario`, rule ``suite_scenario``): the config of
-:func:`pfnav.scenarios.random_scenario` runs through :func:`pfnav.pipeline.run_experiment`
+:func:`pfnav.workflow.random_scenarios.random_scenario` runs through :func:`pfnav.workflow.pipeline.run_experiment`
 (data -> operators -> solve -> closed loop) into ``<dir>/run/``; the soundness check
-(:mod:`pfnav.soundness`) and the closed loop's cost ratio to fast marching are added, and
+(:mod:`pfnav.program.soundness`) and the closed loop's cost ratio to fast marching are added, and
 one summary ``<dir>/summary.json`` holds the row of the suite's table. A program that is
 infeasible is a row too (``solver_status`` and nothing reached), not a crash of the suite.
 
@@ -23,9 +23,9 @@ import pandas as pd
 
 from pfnav.errors import InfeasibleProblemError, InputError
 from pfnav.io import atomic_path, read_json, write_json_atomic
-from pfnav.pipeline import load_results, log, run_experiment
-from pfnav.scenario import Scenario
-from pfnav.soundness import check_scenario
+from pfnav.program.soundness import check_scenario
+from pfnav.workflow.pipeline import load_results, log, run_experiment
+from pfnav.workflow.scenario import Scenario
 
 #: columns of figures/table_suite*.csv, in order
 TABLE_COLUMNS = (
@@ -59,7 +59,7 @@ def run_scenario(
     Parameters
     ----------
     cfg : dict
-        The scenario's experiment config (:func:`pfnav.scenarios.random_scenario`).
+        The scenario's experiment config (:func:`pfnav.workflow.random_scenarios.random_scenario`).
     soundness : dict
         The suite's ``soundness`` settings: ``cells``, ``grid_error_spacings``,
         ``h0_samples``.

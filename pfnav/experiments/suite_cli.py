@@ -1,6 +1,6 @@
 """``pfnav plan`` with its defaults on every scenario of the random suite (issue 20).
 
-The suite (:mod:`pfnav.scenarios`, :mod:`pfnav.experiments.suite`) draws seeded worlds per
+The suite (:mod:`pfnav.workflow.random_scenarios`, :mod:`pfnav.experiments.suite`) draws seeded worlds per
 vehicle and seed. Here each world is handed to the command line as a user would:
 
 * the map: ``map.npz`` with the ``traversability`` cells of the world's gridded hills (its
@@ -42,7 +42,7 @@ import pandas as pd
 
 from pfnav.errors import InputError
 from pfnav.io import atomic_path, read_json, save_npz_atomic, write_json_atomic
-from pfnav.scenarios import gridded_hills
+from pfnav.workflow.random_scenarios import gridded_hills
 
 #: columns of figures/table_suite_cli.csv, in order
 TABLE_COLUMNS = (
@@ -77,7 +77,7 @@ STDERR_TAIL = 40
 def write_scenario_map(cfg: dict, path) -> Path:
     """The world's traversability as an NPZ that ``pfnav plan --terrain`` reads as it is.
 
-    ``cfg`` is a :func:`pfnav.scenarios.random_scenario` config: its ``terrain`` (kind
+    ``cfg`` is a :func:`pfnav.workflow.random_scenarios.random_scenario` config: its ``terrain`` (kind
     ``gridded_hills``) is sampled on its ``grid_shape`` cells over the domain's position
     extent, stored transposed (file layout ``lower``, the CLI's default) with ``extent``.
     """
@@ -230,7 +230,7 @@ def run_scenario(
     Parameters
     ----------
     cfg : dict
-        The scenario (:func:`pfnav.scenarios.random_scenario`): its ``domain``,
+        The scenario (:func:`pfnav.workflow.random_scenarios.random_scenario`): its ``domain``,
         ``terrain`` and ``sets`` are read.
     out_summary : path
         ``.../summary.json``; ``map.npz``, ``plan/`` (the CLI's ``--out``) and its

@@ -1,10 +1,10 @@
 """Planning on real terrain: the authors' two maps and a real DEM (config key ``terrains``).
 
 Per scenario: (a) :func:`pfnav.planning.plan_to_goal` (the paper's formulation), (b)
-:func:`pfnav.authors_variant.plan_authors_variant` (the authors' code variant, where
-configured), the grid optimum of :func:`pfnav.planners.grid_optimum` and fast marching;
+:func:`pfnav.baselines.authors_variant.plan_authors_variant` (the authors' code variant, where
+configured), the grid optimum of :func:`pfnav.baselines.grid_planners.grid_optimum` and fast marching;
 then a table and one figure per terrain. Every path is scored by one metric: ``∫ b ds``
-of the bilinear map along the path (:func:`pfnav.path_metrics.line_integral`), its
+of the bilinear map along the path (:func:`pfnav.baselines.path_metrics.line_integral`), its
 length, and its time (simulated; for the grid optimum the fastest traversal at the speed
 bound, ``sum max(|dx1|, |dx2|) / speed``).
 """
@@ -17,13 +17,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pfnav.authors_variant import AuthorsSettings, plan_authors_variant
+from pfnav.baselines.authors_variant import AuthorsSettings, plan_authors_variant
+from pfnav.baselines.grid_planners import fast_marching
+from pfnav.baselines.path_metrics import line_integral, path_length
 from pfnav.io import atomic_path, read_json, save_npz_atomic, write_json_atomic
-from pfnav.path_metrics import line_integral, path_length
-from pfnav.planners import fast_marching
-from pfnav.planning import PlanSettings, log_stderr, plan_to_goal
-from pfnav.terrain import GridTraversability, sample_on_grid
-from pfnav.terrain_io import (
+from pfnav.maps.grids import (
     DEFAULT_WEIGHTS,
     TerrainGrid,
     cell_edges,
@@ -31,6 +29,8 @@ from pfnav.terrain_io import (
     load_jacksboro_dem,
     traversability_grid,
 )
+from pfnav.planning import PlanSettings, log_stderr, plan_to_goal
+from pfnav.world.terrain import GridTraversability, sample_on_grid
 
 EXPERIMENT = "terrains"
 _log = log_stderr
@@ -329,7 +329,7 @@ def terrain_figure(cfg: dict, name: str, npz, json_path):
 
 
 def save_terrain_figure(cfg: dict, name: str, npz, json_path, out) -> None:
-    from pfnav.plotting import save_figure
+    from pfnav.workflow.plotting import save_figure
 
     save_figure(terrain_figure(cfg, name, npz, json_path), out)
 

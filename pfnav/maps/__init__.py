@@ -3,12 +3,12 @@
 =====================  =========================================================
 suffix                 reader
 =====================  =========================================================
-``.csv .npy .npz``     :func:`pfnav.terrain_io.load_grid` (grids, extent given)
+``.csv .npy .npz``     :func:`pfnav.maps.grids.load_grid` (grids, extent given)
 ``.tif .tiff``         :func:`pfnav.maps.geotiff.read_geotiff` (rasterio; CRS, nodata)
 ``.yaml .yml``         :func:`pfnav.maps.ros.read_ros_map` (ROS map_server YAML + PGM)
 =====================  =========================================================
 
-Every reader returns a :class:`pfnav.terrain_io.TerrainGrid` in pfnav's layout (axis 0
+Every reader returns a :class:`pfnav.maps.grids.TerrainGrid` in pfnav's layout (axis 0
 along x1 = east, x2 = north, cell centres spanning ``extent``), with hard-obstacle cells
 (nodata, occupied, unknown if so chosen) in ``obstacle_mask`` and, when the file has a
 CRS, a :class:`GeoReference` that maps planning coordinates back to the file's CRS.
@@ -22,7 +22,7 @@ from pfnav.errors import InputError
 from pfnav.maps import geotiff, ros
 from pfnav.maps.base import READERS, USES, MapOptions, reader
 from pfnav.maps.georef import GeoReference
-from pfnav.terrain_io import TerrainGrid, load_grid
+from pfnav.maps.grids import TerrainGrid, load_grid
 
 __all__ = ["READERS", "GeoReference", "MapOptions", "geotiff", "read_map", "reader", "ros"]
 

@@ -27,8 +27,8 @@ from scipy.ndimage import distance_transform_edt
 from pfnav.errors import InputError
 from pfnav.maps.base import MapOptions, reader
 from pfnav.maps.georef import GeoReference, linear_units, local_metric_crs
-from pfnav.terrain import check_traversability_values
-from pfnav.terrain_io import KINDS, TerrainGrid, check_extent, to_pfnav_layout
+from pfnav.maps.grids import KINDS, TerrainGrid, check_extent, to_pfnav_layout
+from pfnav.world.terrain import check_traversability_values
 
 
 def fill_from_nearest(values: np.ndarray, invalid: np.ndarray) -> np.ndarray:

@@ -30,7 +30,7 @@ import numpy as np
 
 from pfnav.errors import InputError
 from pfnav.maps.base import MapOptions, reader
-from pfnav.terrain_io import TerrainGrid, check_extent, to_pfnav_layout
+from pfnav.maps.grids import TerrainGrid, check_extent, to_pfnav_layout
 
 UNKNOWN = ("obstacle", "free")
 MODES = ("trinary", "scale")

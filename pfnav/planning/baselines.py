@@ -11,8 +11,13 @@ from __future__ import annotations
 import dataclasses
 import multiprocessing
 
+from pfnav.baselines.grid_planners import (
+    PlannedPath,
+    fast_marching_shape,
+    grid_optimum,
+    pooled_fast_marching,
+)
 from pfnav.errors import InfeasibleProblemError
-from pfnav.planners import PlannedPath, fast_marching_shape, grid_optimum, pooled_fast_marching
 from pfnav.profiling import stage
 
 
@@ -22,7 +27,7 @@ class PlanBaseline:
     ``name`` is its ``--baseline`` value, ``label`` its name in messages and plots;
     ``costly``: worth a process of its own beside the learning on a large map.
     :meth:`check` refuses a task it cannot do (:class:`InputError`) before any learning;
-    :meth:`search` returns its :class:`pfnav.planners.PlannedPath` (or None: no path).
+    :meth:`search` returns its :class:`pfnav.baselines.grid_planners.PlannedPath` (or None: no path).
     """
 
     name = ""
@@ -41,7 +46,7 @@ class PlanBaseline:
 
 class GridOptimumBaseline(PlanBaseline):
     """The exact minimum of ``∫ b ds`` over 8-connected paths of the map's cells
-    (:func:`pfnav.planners.grid_optimum`, scikit-image ``MCP_Geometric``): about 17-27 CPU s
+    (:func:`pfnav.baselines.grid_planners.grid_optimum`, scikit-image ``MCP_Geometric``): about 17-27 CPU s
     and 1.3 GB at 4000 x 4000."""
 
     name = "grid_optimum"
@@ -53,7 +58,7 @@ class GridOptimumBaseline(PlanBaseline):
 
 class FastMarchingBaseline(PlanBaseline):
     """The continuous optimum of ``∫ b ds`` by fast marching on the map pooled to at most
-    ``settings.baseline_cells`` cells a side (:func:`pfnav.planners.pooled_fast_marching`):
+    ``settings.baseline_cells`` cells a side (:func:`pfnav.baselines.grid_planners.pooled_fast_marching`):
     about 1 CPU s at 4000 x 4000 (1000 cells a side), and a lower cost than the grid
     optimum's, which the 8 grid directions lengthen."""
 

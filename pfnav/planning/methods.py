@@ -1,11 +1,11 @@
 """How a plan learns and solves (:class:`PlanMethod`): an operator backend of
-:mod:`pfnav.backends` and a solve path of :mod:`pfnav.program`, chosen from the settings.
+:mod:`pfnav.learning.backends` and a solve path of :mod:`pfnav.program.problem`, chosen from the settings.
 
 Solve path (``settings.solve_via``, :func:`solve_path`): ``"auto"`` takes policy iteration
-(:mod:`pfnav.mdp`) wherever the plan is a Markov decision problem (the chain, but not the
+(:mod:`pfnav.program.mdp`) wherever the plan is a Markov decision problem (the chain, but not the
 forward-only car, whose smallest gamma has binding loss budgets) and Clarabel otherwise;
 ``solve_via: policy_iteration`` solves the same; the summary names the
-one used. The budget is :class:`pfnav.budget.Budget`: ``--gamma auto`` is the vehicle's
+one used. The budget is :class:`pfnav.program.budget.Budget`: ``--gamma auto`` is the vehicle's
 factor over the smallest feasible gamma.
 """
 
@@ -15,12 +15,12 @@ import dataclasses
 
 import numpy as np
 
-from pfnav import backends
-from pfnav.budget import Budget, solve_budgeted
 from pfnav.errors import InputError
-from pfnav.program import NavigationProblem, build_problem, initial_coefficients
+from pfnav.learning import backends
+from pfnav.program.budget import Budget, solve_budgeted
+from pfnav.program.problem import NavigationProblem, build_problem, initial_coefficients
 
-#: estimator option of pfnav.backends -> the PlanSettings field that holds it
+#: estimator option of pfnav.learning.backends -> the PlanSettings field that holds it
 ESTIMATOR_SETTINGS = {
     "regularization": "regularization",
     "drop_tolerance": "drop_tolerance",
@@ -32,7 +32,7 @@ LABELS = {"ansdmd": "A-NSDMD", "edmd": "EDMD", "nsdmd": "NSDMD", "upwind": "upwi
 CHAIN_CONIC_OPTIONS = {"tol_feas": 1e-7}
 
 #: why the planner does not solve the forward-only car by policy iteration: the program is
-#: an MDP (pfnav.mdp_car: the curvature cone, the charged lost mass) but the plan's smallest
+#: an MDP (pfnav.program.mdp_car: the curvature cone, the charged lost mass) but the plan's smallest
 #: gamma is an LP that charges nothing for lost mass, so its loss budgets bind
 FORWARD_ONLY_REASON = (
     "the forward-only car: its smallest gamma is an LP whose loss budgets bind, which "
@@ -57,7 +57,7 @@ def solve_path(settings, galerkin: bool, forward_only: bool) -> str:
 
 
 class PlanMethod:
-    """One operator backend and the program of :mod:`pfnav.program` under a budget.
+    """One operator backend and the program of :mod:`pfnav.program.problem` under a budget.
 
     A Galerkin model's h0 is fitted non-negatively on the few functions around the start
     (:func:`local_nonnegative_fit`); the chain's is h0's cell masses already. The
@@ -66,7 +66,7 @@ class PlanMethod:
 
     Parameters
     ----------
-    method : str           a name of :data:`pfnav.backends.BACKENDS`
+    method : str           a name of :data:`pfnav.learning.backends.BACKENDS`
     settings : PlanSettings
     vehicle : a vehicle of :data:`pfnav.planning.vehicles.VEHICLES`
     """
@@ -99,7 +99,7 @@ class PlanMethod:
         return backends.make_estimator(self.method, basis, **options).fit(data).fetch_model()
 
     def program_keys(self) -> dict:
-        """The keys of :func:`pfnav.program.build_problem` the method sets."""
+        """The keys of :func:`pfnav.program.problem.build_problem` the method sets."""
         s, fwd = self.s, self.forward_only
         return dict(
             collision_budget=s.loss_budget if fwd else 0.0,
@@ -138,9 +138,9 @@ class PlanMethod:
     def solve(self, problem, gamma_frame, time_factor: float, profile):
         """Solve under ``--gamma`` (``gamma_frame``: frame units, or None for ``auto``).
 
-        Returns a :class:`pfnav.budget.BudgetedSolution` (frame units); raises
+        Returns a :class:`pfnav.program.budget.BudgetedSolution` (frame units); raises
         :class:`InfeasibleProblemError` with status ``"infeasible"`` when no gamma is
-        feasible (:func:`pfnav.budget.infeasible_at_any_gamma`).
+        feasible (:func:`pfnav.program.budget.infeasible_at_any_gamma`).
         """
         factor = self.s.gamma_factor or self.vehicle.default_gamma_factor
         budget = Budget(over_min=factor) if gamma_frame is None else Budget(gamma=gamma_frame)
@@ -157,7 +157,7 @@ class PlanMethod:
 
 def local_nonnegative_fit(problem: NavigationProblem, basis, kw: dict, quad: int) -> np.ndarray:
     """Non-negative least-squares coefficients of h0 (``initial_fit="nonnegative"`` of
-    :func:`pfnav.program.initial_coefficients`), computed on the few basis functions whose
+    :func:`pfnav.program.problem.initial_coefficients`), computed on the few basis functions whose
     support meets the small start disc and the quadrature nodes they cover.
 
     Exact up to the basis cut-off: a function that does not meet ``supp h0`` only adds

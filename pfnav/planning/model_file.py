@@ -1,10 +1,10 @@
 """A learned model in one file, for plans in other processes: :class:`PlanModel`.
 
-A model is the operators of one backend (:mod:`pfnav.backends`) on one basis, learnt from
+A model is the operators of one backend (:mod:`pfnav.learning.backends`) on one basis, learnt from
 the vehicle's snapshots: it depends on the vehicle, the basis (its shape and planning-frame
 domain, sigma and cut-off) and the data settings (:data:`MODEL_SETTINGS`), not on the map,
 the goal or the start (:func:`pfnav.planning.task.model_key`). The file is the operator
-model's own ``.npz`` (``pfnav.backends.load_model`` reads it) with one more entry,
+model's own ``.npz`` (``pfnav.learning.backends.load_model`` reads it) with one more entry,
 ``pfnav_model``: a JSON record of the basis, the extent it was fitted for and those
 settings. It is written atomically (:func:`pfnav.io.atomic_path`).
 
@@ -23,13 +23,13 @@ from pathlib import Path
 
 import numpy as np
 
-from pfnav import backends
-from pfnav.basis import GaussianRBFGrid
 from pfnav.errors import InputError
 from pfnav.io import atomic_path
+from pfnav.learning import backends
+from pfnav.learning.basis import GaussianRBFGrid
 from pfnav.planning.settings import PlanSettings
 from pfnav.planning.task import model_key
-from pfnav.sets import Box
+from pfnav.world.sets import Box
 
 #: the file's record entry and its format version
 RECORD_KEY = "pfnav_model"

@@ -14,16 +14,16 @@ reported on one progress line):
 3. the model: snapshots of the vehicle and the operators (:class:`PlanMethod`), learnt once
    per basis and reused by every later plan on it (they depend on the vehicle, the basis
    and the data, not on the map, the goal or the start);
-4. the program and its solve under the budget (:mod:`pfnav.budget`), by policy iteration
+4. the program and its solve under the budget (:mod:`pfnav.program.budget`), by policy iteration
    where the program is an MDP and by Clarabel otherwise;
-5. the feedback (:func:`pfnav.feedback.feedback_for`: the value look-ahead where the solve
+5. the feedback (:func:`pfnav.control.feedback.feedback_for`: the value look-ahead where the solve
    gives a value function) and the closed loop from the start;
 6. the baseline (:mod:`pfnav.planning.baselines`), beside the learning on large maps.
 
 Frame. The plan works in any length unit: positions come back in the file's units, times
 in seconds for a vehicle with ``|u_j| <= speed`` (file units per second), ``gamma`` and
 ``∫ b dt`` in b x seconds. Every path is scored by one metric: ``∫ b ds`` of the bilinear
-map along the path (:func:`pfnav.path_metrics.line_integral`).
+map along the path (:func:`pfnav.baselines.path_metrics.line_integral`).
 """
 
 from __future__ import annotations
@@ -35,16 +35,18 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from pfnav.basis import GaussianRBFGrid
-from pfnav.dynamics import generate_snapshots
+from pfnav.baselines.grid_planners import check_reachable
+from pfnav.baselines.path_metrics import line_integral
+from pfnav.control.feedback import FeedbackData, feedback_for
+from pfnav.control.simulate import simulate
 from pfnav.errors import InfeasibleProblemError, InputError
-from pfnav.feedback import FeedbackData, feedback_for
-from pfnav.path_metrics import line_integral
-from pfnav.planners import check_reachable
+from pfnav.learning.basis import GaussianRBFGrid
+from pfnav.maps.grids import MaskObstacle, check_extent, obstacle_cells
 from pfnav.planning.baselines import BASELINES, BaselineSearch, FastMarchingBaseline
 from pfnav.planning.methods import PlanMethod
 from pfnav.planning.model_file import PlanModel, model_settings
 from pfnav.planning.progress import describe_baseline, log_stderr, stage_text
+from pfnav.planning.refinement import CorridorWall, corridor_snapshots, path_corridor
 from pfnav.planning.resolution import basis_shape, choose_resolution
 from pfnav.planning.results import PlanContext, PlanningFrame, TerrainPlan
 from pfnav.planning.settings import PlanSettings
@@ -52,15 +54,13 @@ from pfnav.planning.task import PlanScene, PlanTask, model_key
 from pfnav.planning.update import PlanState, replan
 from pfnav.planning.vehicles import VEHICLES
 from pfnav.profiling import StageProfile
-from pfnav.refinement import CorridorWall, corridor_snapshots, path_corridor
-from pfnav.sets import Disc
-from pfnav.simulate import simulate
-from pfnav.terrain import (
+from pfnav.world.dynamics import generate_snapshots
+from pfnav.world.sets import Disc
+from pfnav.world.terrain import (
     GridTraversability,
     ZeroOnTarget,
     cell_averages,
 )
-from pfnav.terrain_io import MaskObstacle, check_extent, obstacle_cells
 
 #: the corridor's half-width round the reference path, in basis spacings
 CORRIDOR_SPACINGS = 6.0
@@ -217,7 +217,7 @@ class Planner:
     ):
         """Stages ``snapshots`` and ``operators``, or the model learnt before on this basis.
         ``corridor`` (a mask of the centres, or None): data only where the corridor's
-        estimates need it (:func:`pfnav.refinement.corridor_snapshots`), not kept for
+        estimates need it (:func:`pfnav.planning.refinement.corridor_snapshots`), not kept for
         reuse. Returns ``(model, n_samples)``."""
         s = self.settings
         key = model_key(basis, s, method.method)
@@ -247,7 +247,7 @@ class Planner:
         return model, n_samples
 
     def solve(self, scene: PlanScene, method: PlanMethod, model, profile: StageProfile, say):
-        """Stages ``program``, ``min_gamma``, ``solve``: a :class:`pfnav.budget.BudgetedSolution`
+        """Stages ``program``, ``min_gamma``, ``solve``: a :class:`pfnav.program.budget.BudgetedSolution`
         (frame units) and the problem."""
         s, frame, tf = self.settings, scene.frame, scene.frame.time_factor
         task, v = scene.task, scene.vehicle
@@ -461,7 +461,7 @@ class Planner:
     def with_corridor(self, scene: PlanScene, path, profile, say) -> PlanScene:
         """Stage ``corridor``: the centres within :data:`CORRIDOR_SPACINGS` spacings of the
         reference path (or, without a baseline, of the fast-marching optimum) stay; the rest
-        of the grid becomes a wall of the program (:class:`pfnav.refinement.CorridorWall`)."""
+        of the grid becomes a wall of the program (:class:`pfnav.planning.refinement.CorridorWall`)."""
         task, frame = scene.task, scene.frame
         with profile.stage("corridor"):
             if path is None or not path.reached:

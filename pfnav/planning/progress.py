@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from pfnav.planners import PlannedPath
+from pfnav.baselines.grid_planners import PlannedPath
 from pfnav.profiling import StageRecord
 
 

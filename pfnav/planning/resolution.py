@@ -13,8 +13,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from pfnav.baselines.grid_planners import bottleneck_clearance
 from pfnav.errors import InputError
-from pfnav.planners import bottleneck_clearance
 
 if TYPE_CHECKING:
     from pfnav.planning.settings import PlanSettings
@@ -153,13 +153,13 @@ def choose_resolution(
     Lower bounds: :data:`BASE_N_RBF_BY_VIA` of the solve path (or the map's cells along its longer side, if fewer:
     a basis finer than the map adds no information); a given goal radius R needs a sink,
     spacing <= R / (sink margin + :data:`SINK_SPACINGS`); obstacles need the widest
-    passage from start to goal (:func:`pfnav.planners.bottleneck_clearance`, clearance r)
+    passage from start to goal (:func:`pfnav.baselines.grid_planners.bottleneck_clearance`, clearance r)
     to keep centres across it after the inflation, spacing <= r / (obstacle margin +
     :data:`PASSAGE_SPACINGS`). Upper bound: the largest resolution whose
     :func:`predicted_seconds` fit in ``settings.budget``. The goal and passage bounds are
     hard (without them the program has no sink or no way through): where the budget is
     below them, ``refine=True`` takes the hard bound with ``corridor=True`` (the plan
-    solves only a corridor of it, :mod:`pfnav.refinement`), else (or beyond
+    solves only a corridor of it, :mod:`pfnav.planning.refinement`), else (or beyond
     :data:`MAX_CORRIDOR_GRID`) an :class:`InputError` names both.
     """
     s = settings
@@ -188,7 +188,7 @@ def choose_resolution(
         reasons.append(f"budget {s.budget:g} s allows <= {max(n_budget, 0)}")
     if n_budget < hard and refine and basis_size(hard) <= MAX_CORRIDOR_GRID:
         # plan, do not refuse: the needed grid, solved in a corridor round the reference
-        # path only (pfnav.refinement.path_corridor)
+        # path only (pfnav.planning.refinement.path_corridor)
         size = basis_size(hard)
         reasons.append(
             f"a uniform grid of {hard} would take {predicted_seconds(s.vehicle, operators, size, via):.3g} s: "

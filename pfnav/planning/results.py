@@ -9,11 +9,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pfnav.basis import GaussianRBFGrid
-from pfnav.path_metrics import line_integral, path_length
-from pfnav.planners import PlannedPath
-from pfnav.program import NavigationSolution
-from pfnav.terrain import GridTraversability
+from pfnav.baselines.grid_planners import PlannedPath
+from pfnav.baselines.path_metrics import line_integral, path_length
+from pfnav.learning.basis import GaussianRBFGrid
+from pfnav.program.problem import NavigationSolution
+from pfnav.world.terrain import GridTraversability
 
 
 @dataclass(frozen=True)

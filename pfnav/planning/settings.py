@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pfnav.baselines.grid_planners import POOLED_MAX_SIDE
 from pfnav.errors import InputError
-from pfnav.planners import POOLED_MAX_SIDE
 from pfnav.planning.baselines import BASELINES
 
 

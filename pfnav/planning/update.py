@@ -6,14 +6,14 @@ only, so a replan reuses the plan's model (:attr:`pfnav.planning.Planner.models_
 enters the chain's program through the ``d2`` weights (cell means of b over the quadrature
 nodes), the obstacle cells through the active centres and the collision rows, the goal
 through the sink (``free``) and the start through the source ``m``. The program is rebuilt
-whole by :func:`pfnav.program.build_problem` (vectorised; about 0.02 s at 100 x 100
+whole by :func:`pfnav.program.problem.build_problem` (vectorised; about 0.02 s at 100 x 100
 centres, against 0.6-0.8 s of a cold solve: rebuilding only the rows a tile touches would
 save little of the update's time and is not done).
 
 The solve is what is warm-started: the smallest-gamma MDP from the earlier smallest-gamma
 policy (or, after a plan of :meth:`Planner.plan`, from its solve's policy), and the budgeted
 program from the earlier policy with a bracket of the multiplier round the earlier one
-(:mod:`pfnav.mdp_warm`). Where the multiplier moves far, a warm bracket is no better than
+(:mod:`pfnav.program.mdp_warm`). Where the multiplier moves far, a warm bracket is no better than
 the cold search: a new goal moves the sink, and there every warm start tried was worse than
 none (100 x 100 centres, 3 random goals: 72-82 sparse LUs from the earlier policy, the new
 smallest-gamma policy or the multiplier alone, against 55 cold), and a new start moves the
@@ -36,14 +36,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pfnav.budget import BudgetedSolution, infeasible_at_any_gamma
 from pfnav.errors import InputError
-from pfnav.mdp import minimum_gamma_pi, solve_policy_iteration
-from pfnav.mdp_warm import WarmStart
 from pfnav.planning.methods import PlanMethod
 from pfnav.planning.task import PlanTask
 from pfnav.profiling import StageProfile
-from pfnav.program import (
+from pfnav.program.budget import BudgetedSolution, infeasible_at_any_gamma
+from pfnav.program.mdp import minimum_gamma_pi, solve_policy_iteration
+from pfnav.program.mdp_warm import WarmStart
+from pfnav.program.problem import (
     GAMMA_SLACK,
     POLICY_ITERATION,
     policy_iteration_solution,
@@ -70,7 +70,7 @@ def _full(rates: np.ndarray, problem) -> np.ndarray:
 
 class WarmMethod(PlanMethod):
     """A :class:`PlanMethod` on the policy-iteration path whose solve starts from an earlier
-    policy (:mod:`pfnav.mdp_warm`; ``policy`` / ``min_policy`` None: the budgeted / the
+    policy (:mod:`pfnav.program.mdp_warm`; ``policy`` / ``min_policy`` None: the budgeted / the
     smallest-gamma solve from nothing, as a plan's);
     ``iterations`` holds the sparse LUs of its last solve (``min_gamma``, ``solve``)."""
 

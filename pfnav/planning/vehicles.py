@@ -15,11 +15,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from pfnav.dynamics import DubinsCar, SingleIntegrator
+from pfnav.control.feedback import candidate_controls
 from pfnav.errors import InputError
-from pfnav.feedback import candidate_controls
-from pfnav.program import initial_density
-from pfnav.sets import Box, Disc
+from pfnav.program.problem import initial_density
+from pfnav.world.dynamics import DubinsCar, SingleIntegrator
+from pfnav.world.sets import Box, Disc
 
 if TYPE_CHECKING:
     from pfnav.planning.results import PlanningFrame

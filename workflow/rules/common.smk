@@ -1,24 +1,24 @@
 # Rules shared by every experiment that follows the generic pipeline
-# (pfnav.pipeline): snapshots -> operators -> solution -> simulation.
+# (pfnav.workflow.pipeline): snapshots -> operators -> solution -> simulation.
 # {experiment} is a top-level key of config/config.yaml whose section has `program` and
 # `simulation` (PIPELINE_EXPERIMENTS). Each rule's params hold only the config keys its
 # stage reads (workflow_names.STAGE_KEYS), so that Snakemake reruns a stage exactly when one of
 # them changes. An experiment with `scene_from: other` takes other's snapshots and
 # operators (the config check requires its scene keys to be equal).
 #
-# Every rule that computes something is a `shell:` call of one stage of pfnav.workflow_cli
+# Every rule that computes something is a `shell:` call of one stage of pfnav.workflow.cli
 # (workflow_cli() below), its output and errors in its `log:` (logfile() below, logs/):
 # a job is then one Python process that imports what its stage needs, where a `run:` job
 # would reparse this workflow in a process of its own first (4-8 s a job). Params that a
-# stage takes as a whole are passed as Python literals (pfnav.workflow_cli.literal).
+# stage takes as a whole are passed as Python literals (pfnav.workflow.cli.literal).
 
 import importlib.util
 import os
 import shlex
 import sys
 
-import pfnav.workflow_names as names
-from pfnav.workflow_cli import literal
+import pfnav.workflow.names as names
+from pfnav.workflow.cli import literal
 
 # `python` in a job is the interpreter running Snakemake, as a `run:` block's was (also when
 # snakemake is called by its path in a virtual environment that is not activated); the
@@ -40,12 +40,12 @@ def logfile(rule, *wildcards):
 
 
 def workflow_cli(stage, **args):
-    """The shell command of a rule that runs `stage` of pfnav.workflow_cli: each keyword is
+    """The shell command of a rule that runs `stage` of pfnav.workflow.cli: each keyword is
     an argument of the stage, its value a field of the job ("output.npz", "params.cfg",
     "wildcards.experiment", "input": quoted by Snakemake), a string with wildcards in it
     ("results/backends/{wildcards.experiment}": wildcards are names, no quotes) or a
     literal string; stdout and stderr go to the rule's log."""
-    parts = ["python -m pfnav.workflow_cli", stage]
+    parts = ["python -m pfnav.workflow.cli", stage]
     for name, value in args.items():
         if value.split(".")[0].split("[")[0] in JOB_FIELDS:
             text = "{%s:q}" % value
@@ -216,7 +216,7 @@ rule table_summary:
 def notebook_cli(name):
     """The shell command of a notebook rule: execute notebooks/<name>.ipynb on the workflow's
     results with the config sections it shows (params.sections, written to output.config
-    and passed in PFNAV_CONFIG; see pfnav.notebook)."""
+    and passed in PFNAV_CONFIG; see pfnav.workflow.notebook)."""
     return workflow_cli(
         "notebook",
         name=name,

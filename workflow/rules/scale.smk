@@ -104,7 +104,7 @@ rule fig_convergence:
         workflow_cli("fig_convergence", table="input[0]", out="output[0]")
 
 
-# Resolution where it matters (pfnav.refinement): solve on coarse^2 centres, then on fine^2
+# Resolution where it matters (pfnav.planning.refinement): solve on coarse^2 centres, then on fine^2
 # centres restricted to the corridor the coarse density uses; figures/table_refinement.csv
 # sets each pair of scale.refinement.pairs against the uniform grids of scale.sides at
 # equal CPU seconds; figures/table_refinement_large.csv adds scale.refinement.pairs_large.

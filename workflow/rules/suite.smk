@@ -1,5 +1,5 @@
 # The random-scenario suite (issue 9): seeded random maps, obstacles, starts and targets
-# for the single integrator and the Dubins car (pfnav.scenarios), each run through the
+# for the single integrator and the Dubins car (pfnav.workflow.random_scenarios), each run through the
 # generic pipeline with every backend of config `suite.backends`, with the soundness
 # check and the cost ratio to fast marching (pfnav.experiments.suite).
 #
@@ -11,7 +11,7 @@
 # cluster executor can fan the suite out. Its params are the scenario's whole config, so
 # a change of any frozen setting reruns exactly the scenarios it changes.
 
-scenarios = lazy_module("pfnav.scenarios")
+scenarios = lazy_module("pfnav.workflow.random_scenarios")
 
 SUITE = config["suite"]
 

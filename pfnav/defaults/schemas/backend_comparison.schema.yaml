@@ -1,6 +1,6 @@
-# config key `backend_comparison`: every backend on every pipeline experiment (pfnav.experiments.backends)
+# config key `backend_comparison`: every backend on every pipeline experiment (pfnav.experiments.backend_comparison)
 $schema: https://json-schema.org/draft/2020-12/schema
-description: 'config key `backend_comparison`: every backend on every pipeline experiment (pfnav.experiments.backends).
+description: 'config key `backend_comparison`: every backend on every pipeline experiment (pfnav.experiments.backend_comparison).
   Each backend replaces the experiment''s `operators` and overrides keys of its `program`.'
 type: object
 additionalProperties: false

@@ -1,5 +1,5 @@
 # Schema of config/config.yaml (JSON Schema 2020-12 written in YAML). Checked before any job
-# by the Snakefile (snakemake.utils.validate) and by pfnav.config_schema.validate_config.
+# by the Snakefile (snakemake.utils.validate) and by pfnav.workflow.config_schema.validate_config.
 #
 # One schema file per kind of section. To add an experiment: write its schema file here
 # (a generic-pipeline experiment can reuse closed_experiment.schema.yaml, or $ref

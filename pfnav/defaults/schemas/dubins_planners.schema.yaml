@@ -1,13 +1,13 @@
 # config key `dubins_planners`: the OMPL comparison (pfnav.experiments.dubins_planners)
 $schema: https://json-schema.org/draft/2020-12/schema
 description: 'config key `dubins_planners`: OMPL planners against pfnav on the Dubins runs
-  (pfnav.experiments.dubins_planners, pfnav.planners_ompl).'
+  (pfnav.experiments.dubins_planners, pfnav.baselines.ompl_planners).'
 type: object
 additionalProperties: false
 required: [runs, planners, budgets, seed, n_starts, metric_step, ompl, figure]
 properties:
   runs:
-    description: Dubins experiment (pfnav.workflow_names.DUBINS_RUNS) -> OMPL's car
+    description: Dubins experiment (pfnav.workflow.names.DUBINS_RUNS) -> OMPL's car
     type: object
     minProperties: 1
     propertyNames: {enum: [dubins, dubins_curvature]}
@@ -16,7 +16,7 @@ properties:
       additionalProperties: false
       required: [state_space]
       properties:
-        state_space: {enum: [dubins, reeds_shepp]}   # pfnav.planners_ompl.STATE_SPACES
+        state_space: {enum: [dubins, reeds_shepp]}   # pfnav.baselines.ompl_planners.STATE_SPACES
         turning_radius:
           description: "null: the experiment's program.curvature"
           oneOf: [{type: "null"}, {$ref: "defs.schema.yaml#/$defs/positive"}]

@@ -1,4 +1,4 @@
-# One experiment of the generic pipeline (pfnav.pipeline, pfnav.scenario): snapshots ->
+# One experiment of the generic pipeline (pfnav.workflow.pipeline, pfnav.workflow.scenario): snapshots ->
 # operators -> solution -> simulation. Open at the top level so that an experiment with
 # extra sections (astar: comparison) can extend it; closed_experiment.schema.yaml closes it.
 $schema: "https://json-schema.org/draft/2020-12/schema"
@@ -11,7 +11,7 @@ properties:
     additionalProperties: false
     required: [kind]
     properties:
-      kind: {enum: [single_integrator, dubins]}   # pfnav.dynamics.DYNAMICS
+      kind: {enum: [single_integrator, dubins]}   # pfnav.world.dynamics.DYNAMICS
   domain:
     type: object
     additionalProperties: false
@@ -44,7 +44,7 @@ properties:
     additionalProperties: false
     required: [method]
     properties:
-      method: {enum: [edmd, ansdmd, nsdmd, upwind]}   # pfnav.operators.METHODS + pfnav.markov
+      method: {enum: [edmd, ansdmd, nsdmd, upwind]}   # pfnav.learning.operators.METHODS + pfnav.learning.markov
       regularization: {$ref: "defs.schema.yaml#/$defs/nonnegative"}
       drop_tolerance: {type: number, minimum: 0, exclusiveMaximum: 1}
       bandwidth: {$ref: "defs.schema.yaml#/$defs/positive"}           # upwind only
@@ -73,8 +73,8 @@ properties:
       - if: {properties: {kind: {const: grid_file}}}
         then: {required: [path]}
     properties:
-      kind: {enum: [gaussian_hills, grid_file, jacksboro_dem, gridded_hills]}   # pfnav.scenario.TERRAINS
-      # grid_file / jacksboro_dem (pfnav.terrain_io)
+      kind: {enum: [gaussian_hills, grid_file, jacksboro_dem, gridded_hills]}   # pfnav.workflow.scenario.TERRAINS
+      # grid_file / jacksboro_dem (pfnav.maps.grids)
       path: {type: string}
       grid_kind: {enum: [traversability, elevation]}
       extent: {type: array, items: {type: number}, minItems: 4, maxItems: 4}
@@ -103,7 +103,7 @@ properties:
         description: "budget of E[int b dt]; null: no traversability constraint"
         oneOf: [{type: "null"}, {$ref: "defs.schema.yaml#/$defs/positive"}]
       gamma_over_min:
-        description: "gamma = this x the program's smallest feasible gamma (pfnav.budget; not with gamma); null: off"
+        description: "gamma = this x the program's smallest feasible gamma (pfnav.program.budget; not with gamma); null: off"
         oneOf: [{type: "null"}, {type: number, minimum: 1}]
       control_bound:
         oneOf:
@@ -142,7 +142,7 @@ properties:
       seed: {$ref: "defs.schema.yaml#/$defs/seed"}
       dt: {$ref: "defs.schema.yaml#/$defs/positive"}
       t_max: {$ref: "defs.schema.yaml#/$defs/positive"}
-      feedback: {enum: [ratio, coefficient, value, auto]}   # pfnav.feedback.FEEDBACKS
+      feedback: {enum: [ratio, coefficient, value, auto]}   # pfnav.control.feedback.FEEDBACKS
       noise:
         oneOf: [{type: "null"}, {$ref: "defs.schema.yaml#/$defs/nonnegative"}, {type: array, items: {$ref: "defs.schema.yaml#/$defs/nonnegative"}}]
       noise_seed: {oneOf: [{type: "null"}, {$ref: "defs.schema.yaml#/$defs/seed"}]}

@@ -33,7 +33,7 @@ properties:
         n_trajectories: {$ref: "defs.schema.yaml#/$defs/positive_integer"}
         t_max: {$ref: "defs.schema.yaml#/$defs/positive"}
         follower:
-          description: pure pursuit (pfnav.followers)
+          description: pure pursuit (pfnav.control.followers)
           type: object
           additionalProperties: false
           required: [lookahead, speed]

@@ -37,7 +37,7 @@ properties:
   stencil:
     description: 'see config.yaml: scale.stencil'
   program:
-    description: 'see config.yaml: scale.program (keys of pfnav.program.build_problem and the
+    description: 'see config.yaml: scale.program (keys of pfnav.program.problem.build_problem and the
       scale-only gamma rules gamma_over_min, gamma_over_fmm)'
     type: object
     properties:
@@ -74,7 +74,7 @@ properties:
   n_trajectories:
     description: 'see config.yaml: scale.n_trajectories'
   refinement:
-    description: 'see config.yaml: scale.refinement (pfnav.refinement.RefinementSettings checks the values)'
+    description: 'see config.yaml: scale.refinement (pfnav.planning.refinement.RefinementSettings checks the values)'
     type: object
     additionalProperties: false
     required: [pairs, pairs_large]

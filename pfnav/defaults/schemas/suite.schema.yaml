@@ -1,6 +1,6 @@
-# config key `suite`: the seeded random-scenario suite (pfnav.scenarios, pfnav.experiments.suite)
+# config key `suite`: the seeded random-scenario suite (pfnav.workflow.random_scenarios, pfnav.experiments.suite)
 $schema: https://json-schema.org/draft/2020-12/schema
-description: 'config key `suite`: the seeded random-scenario suite (pfnav.scenarios, pfnav.experiments.suite).
+description: 'config key `suite`: the seeded random-scenario suite (pfnav.workflow.random_scenarios, pfnav.experiments.suite).
   A scenario is drawn from `world` by its seed, planned with a vehicle''s settings and a backend.'
 type: object
 additionalProperties: false
@@ -12,7 +12,7 @@ $defs:
     prefixItems: [{type: number}, {type: number}]
     minItems: 2
     maxItems: 2
-  vehicle_name: {enum: [single_integrator, dubins]}   # pfnav.scenarios.VEHICLES
+  vehicle_name: {enum: [single_integrator, dubins]}   # pfnav.workflow.random_scenarios.VEHICLES
   vehicle:
     type: object
     additionalProperties: false
@@ -92,7 +92,7 @@ properties:
       minItems: 1
       uniqueItems: true
   world:
-    description: the random world (pfnav.scenarios.draw_world)
+    description: the random world (pfnav.workflow.random_scenarios.draw_world)
     type: object
     additionalProperties: false
     required: [extent, terrain, obstacles, start_radius, target_radius, min_separation,
@@ -156,7 +156,7 @@ properties:
       clearance_spacings: {$ref: "defs.schema.yaml#/$defs/nonnegative"}
       max_draws: {$ref: "defs.schema.yaml#/$defs/positive_integer"}
   soundness:
-    description: the fast-marching lower bound of each scenario (pfnav.soundness)
+    description: the fast-marching lower bound of each scenario (pfnav.program.soundness)
     type: object
     additionalProperties: false
     required: [cells, grid_error_spacings, h0_samples]

@@ -16,8 +16,8 @@ $defs:
     properties:
       file: {type: string}
       source: {enum: [jacksboro]}
-      kind: {enum: [traversability, elevation]}    # pfnav.terrain_io.KINDS
-      orientation: {enum: [lower, upper, ij]}      # pfnav.terrain_io.ORIENTATIONS
+      kind: {enum: [traversability, elevation]}    # pfnav.maps.grids.KINDS
+      orientation: {enum: [lower, upper, ij]}      # pfnav.maps.grids.ORIENTATIONS
       extent: {type: array, items: {type: number}, minItems: 4, maxItems: 4}
       normalise_max: {type: boolean}
       weights: {type: array, items: {$ref: "defs.schema.yaml#/$defs/nonnegative"}, minItems: 3, maxItems: 3}
@@ -54,7 +54,7 @@ $defs:
       t_max_factor: {$ref: "defs.schema.yaml#/$defs/positive"}
       frame_size: {$ref: "defs.schema.yaml#/$defs/positive"}
       solver: {$ref: "defs.schema.yaml#/$defs/solver"}
-      operators: {enum: [upwind, ansdmd, nsdmd, edmd]}   # pfnav.backends.BACKENDS
+      operators: {enum: [upwind, ansdmd, nsdmd, edmd]}   # pfnav.learning.backends.BACKENDS
   authors:   # pfnav.experiments.terrains.AuthorsSettings
     type: object
     additionalProperties: false

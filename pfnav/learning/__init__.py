@@ -1,0 +1,18 @@
+"""Learning the dynamics of densities from data: basis, transitions, operators, the chain.
+
+================  =================================================================
+module            holds
+================  =================================================================
+``basis``         Gaussian RBFs on a grid of centres, evaluated sparsely
+``data``          transitions ``(x, u, x')``: designed snapshots, logged drives, coverage
+``velocities``    the sampled flows' velocities at the centres
+``diffusion``     the diffusion generator of process noise on the centres
+``operators``     EDMD / A-NSDMD estimators -> P-F matrices and generators
+``nsdmd``         exact NSDMD (positivity and the Markov property imposed)
+``markov``        the upwind Markov chain learned from the velocities
+``flow_terms``    the interface every backend's model gives the program
+``backends``      the registry ``operators.method`` -> estimator and model
+================  =================================================================
+
+Knows nothing of the program's constraints.
+"""

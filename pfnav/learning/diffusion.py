@@ -1,0 +1,70 @@
+"""Diffusion on the grid of basis centres: the chain's part of ``dx = ... + s dW``.
+
+For process noise of intensity ``s_i`` along coordinate ``i`` the density obeys the
+Fokker-Planck equation ``d rho / dt = -div(V rho) + sum_i D_i d^2 rho / dx_i^2`` with
+``D_i = s_i^2 / 2``. On the grid of centres (spacing ``d_i``) its Markov-chain
+approximation (Kushner-Dupuis) moves mass from centre ``k`` one step in each direction
+along ``i`` at rate ``D_ki / d_i^2``: the mean displacement is 0 and the variance grows by
+``2 D_ki`` per second along ``i``, exactly. Rates are non-negative (Metzler); a move that
+would cross a non-periodic face leaves the chain, so column ``k`` sums to minus its face
+outflow (0 in the interior), as in :func:`pfnav.learning.markov.upwind_generator`; periodic axes
+wrap. Add it to the drift generator of the chain to model noise in the program.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from pfnav.errors import InputError
+from pfnav.learning.basis import GaussianRBFGrid
+from pfnav.learning.markov import stencil_generator
+
+
+def diffusion_generator(basis: GaussianRBFGrid, diffusion) -> sp.csr_matrix:
+    """Generator ``(P, P)`` of the diffusion ``diffusion`` on the centres.
+
+    Parameters
+    ----------
+    basis : GaussianRBFGrid
+    diffusion : float, array (n,) or array (P, n)
+        Diffusion coefficient ``D`` (state units squared per second; ``s^2 / 2`` for noise
+        ``s``) per centre and coordinate, or one for all centres.
+
+    Returns
+    -------
+    csr_matrix (P, P)
+        Off-diagonal entries ``>= 0``; column sums 0 in the interior and minus the face
+        outflow ``D_ki / d_i^2`` per blocked direction at a face.
+    """
+    p, n = basis.size, basis.dim
+    d = np.asarray(diffusion, dtype=float)
+    if d.ndim == 0:
+        d = np.full((p, n), float(d))
+    elif d.shape == (n,):
+        d = np.broadcast_to(d, (p, n))
+    if d.shape != (p, n):
+        raise InputError(
+            f"diffusion has shape {np.shape(diffusion)}; expected (), ({n},) or ({p}, {n})"
+        )
+    if not np.all(np.isfinite(d)) or np.any(d < 0):
+        k = int(np.flatnonzero(~(np.isfinite(d) & (d >= 0)).all(axis=1))[0])
+        raise InputError(
+            f"diffusion at centre {k} ({basis.centres[k].tolist()}) is {d[k].tolist()}; "
+            "expected finite values >= 0 (unknown centres must be kept out before this)"
+        )
+    moves = []  # one step each way along every coordinate, at rate D_ki / d_i^2
+    for i in range(n):
+        rate = d[:, i] / basis.spacing[i] ** 2
+        for step in (-1, 1):
+            offset = np.zeros((p, n), dtype=int)
+            offset[:, i] = step
+            moves.append((offset, rate))
+    return stencil_generator(basis, moves)
+
+
+def noise_diffusion(noise, dim: int) -> np.ndarray:
+    """``D = s^2 / 2`` per coordinate, shape ``(n,)``, for noise ``s`` (scalar or ``(n,)``)."""
+    from pfnav.world.dynamics import check_noise
+
+    return 0.5 * check_noise(noise, dim) ** 2

@@ -1,0 +1,117 @@
+"""The traversability budget of a solve: none, a given gamma, or a factor over the smallest
+feasible gamma (:class:`Budget`), and the solve under it (:func:`solve_budgeted`).
+
+A factor over the smallest feasible gamma (``gamma_over_min``) is the planning objective
+that binds on every map: gamma = f x the program's own smallest ``d2 v`` (an LP, or the
+linear MDP on the policy-iteration path), so that the program minimises ``E[∫ b dt]``
+first and spends the slack ``f - 1`` on time and control effort. A fixed gamma means
+different things on different maps (Example 1's 0.6, Example 2's 0.7); no budget lets the
+program trade traversability against time freely. One function serves ``pfnav plan``,
+the library's :class:`pfnav.planning.Planner` and the workflow's stages.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from pfnav.errors import InfeasibleProblemError, InputError
+from pfnav.profiling import optional_stage
+from pfnav.program.problem import NavigationProblem, NavigationSolution, minimum_gamma, solve
+
+
+@dataclass(frozen=True)
+class Budget:
+    """``gamma`` (b x time units of the program, None: no row) or ``over_min`` (a factor
+    >= 1 over the smallest feasible gamma); at most one of them."""
+
+    gamma: float | None = None
+    over_min: float | None = None
+
+    def __post_init__(self):
+        if self.gamma is not None and self.over_min is not None:
+            raise InputError(
+                f"gamma={self.gamma!r} and gamma_over_min={self.over_min!r}; expected at most one"
+            )
+        if self.gamma is not None and not (np.isfinite(self.gamma) and self.gamma > 0):
+            raise InputError(f"gamma {self.gamma!r}; expected a positive number or none")
+        if self.over_min is not None and not (np.isfinite(self.over_min) and self.over_min >= 1):
+            raise InputError(f"gamma_over_min {self.over_min!r}; expected a number >= 1")
+
+    @classmethod
+    def from_program(cls, program: dict) -> Budget:
+        """The budget of a config ``program`` section (keys ``gamma``, ``gamma_over_min``)."""
+        return cls(program.get("gamma"), program.get("gamma_over_min"))
+
+    @property
+    def needs_minimum(self) -> bool:
+        return self.over_min is not None
+
+
+def infeasible_at_any_gamma() -> InfeasibleProblemError:
+    """The error of a program whose smallest-gamma problem is infeasible (status
+    ``"infeasible"``: no budget makes it feasible; a planner reports an unreachable goal)."""
+    return InfeasibleProblemError(
+        "the program has no feasible point at any gamma (its smallest-gamma problem is "
+        "infeasible); expected a target reachable from h0",
+        "infeasible",
+    )
+
+
+@dataclass(frozen=True)
+class BudgetedSolution:
+    """A solve under a :class:`Budget`: the solution, the gamma solved with (None: no row)
+    and the smallest feasible gamma where it was computed (program units)."""
+
+    solution: NavigationSolution
+    gamma: float | None
+    min_gamma: float | None
+    #: the smallest-gamma MDP's policy ``(n_blocks, P)`` where the solve kept it (a warm
+    #: start of a later one, :mod:`pfnav.planning.update`); None otherwise
+    min_policy: np.ndarray | None = dataclasses.field(default=None, repr=False)
+
+
+def solve_budgeted(
+    problem: NavigationProblem,
+    budget: Budget,
+    solver: str = "CLARABEL",
+    solver_options: dict | None = None,
+    profile=None,
+    with_minimum: bool = False,
+    units: tuple[float, str] = (1.0, ""),
+) -> BudgetedSolution:
+    """Solve ``problem`` (its own ``gamma`` ignored) under ``budget``.
+
+    ``with_minimum``: compute the smallest feasible gamma even where the budget does not
+    need it (to report it, and to refuse a given gamma below it before the solve).
+    ``units``: ``(factor, name)`` that turn program gammas into the caller's units in
+    messages (a plan's frame -> b x seconds).
+    Stages ``min_gamma`` (where computed) and ``solve`` of ``profile`` (a
+    :class:`pfnav.profiling.StageProfile`, or None). Raises
+    :class:`pfnav.errors.InfeasibleProblemError` (status ``"infeasible"``) when no gamma is
+    feasible, and :class:`InputError` for a given gamma below the smallest feasible one
+    (where that was computed).
+    """
+    g_min = None
+    gamma = budget.gamma
+    if budget.needs_minimum or with_minimum:
+        with optional_stage(profile, "min_gamma"):
+            g_min = minimum_gamma(dataclasses.replace(problem, gamma=None), solver, solver_options)
+        if g_min is None:
+            raise infeasible_at_any_gamma()
+        if budget.needs_minimum:
+            gamma = float(budget.over_min) * g_min
+        elif gamma is not None and gamma < g_min * (1 + 1e-6):
+            f, name = units
+            raise InputError(
+                f"gamma={gamma * f:g} is infeasible: the smallest feasible gamma (expected "
+                f"accumulated traversability{name}) is about {g_min * f:.4g}; expected a "
+                "larger gamma or 'auto'"
+            )
+    with optional_stage(profile, "solve"):
+        sol = solve(
+            dataclasses.replace(problem, gamma=gamma), solver, solver_options=solver_options
+        )
+    return BudgetedSolution(sol, gamma, g_min)

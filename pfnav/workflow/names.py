@@ -1,0 +1,76 @@
+"""What the workflow reads while Snakemake parses it: run lists, artefact names, seed lists
+and the config keys each pipeline stage reads.
+
+Every workflow job reparses the Snakefile in its own process, so this module imports only
+the standard library and :mod:`pfnav.errors` (with the package's own ``pfnav.control.simulate``:
+numpy and pandas); the solver, plotting and planner stacks are imported only by the job that
+runs them (seconds a process). The experiment modules take these names from here, so each
+is written once.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from itertools import accumulate
+
+from pfnav.errors import InputError
+
+#: the generic pipeline's stages, in order (pfnav.workflow.pipeline)
+STAGES = ("snapshots", "operators", "solution", "simulation")
+
+#: config keys each stage reads (cumulative): the workflow reruns a stage only when these change
+STAGE_KEYS = dict(
+    zip(
+        STAGES,
+        accumulate(
+            [
+                ("seed", "dynamics", "domain", "data"),
+                ("basis", "operators"),
+                ("sets", "terrain", "program"),
+                ("simulation",),
+            ]
+        ),
+        strict=True,
+    )
+)
+
+#: Example 2's runs (the paper's Dubins car without and with the curvature limit)
+DUBINS_RUNS = ("dubins", "dubins_curvature")
+
+
+def stage_config(cfg: dict, stage: str) -> dict:
+    """The part of an experiment's config that ``stage`` depends on."""
+    return {k: cfg[k] for k in STAGE_KEYS[stage] if k in cfg}
+
+
+def scale_case_name(map_name: str, backend: str, side: int) -> str:
+    """Name of one case of the scale sweep (a side x side grid of centres)."""
+    return f"{map_name}_{backend}_{int(side)}"
+
+
+def scale_refined_name(map_name: str, backend: str, coarse: int, fine: int) -> str:
+    """Name of one refined case of the scale sweep (coarse side -> fine side)."""
+    return f"{map_name}_{backend}_{int(coarse)}_{int(fine)}"
+
+
+def dubins_planner_job_name(run: str, planner: str, budget: float) -> str:
+    """Artefact path stem of one OMPL planner job on one Dubins run."""
+    return f"results/dubins_planners/{run}/{planner}_{budget:g}s"
+
+
+def dubins_planner_jobs(config: Mapping) -> list[tuple[str, str, float]]:
+    """Every (run, planner, budget) of the config's ``dubins_planners`` section."""
+    dp = config["dubins_planners"]
+    return [(r, p, float(b)) for r in DUBINS_RUNS for p in dp["planners"] for b in dp["budgets"]]
+
+
+def scenario_seeds(settings: dict, seed_set: str, vehicle: str) -> list[int]:
+    """Seeds of ``settings["seed_sets"][seed_set][vehicle]`` (``[first, count]``)."""
+    sets = settings["seed_sets"]
+    if seed_set not in sets or vehicle not in sets[seed_set]:
+        raise InputError(
+            f"seed set {seed_set!r} for {vehicle!r}; expected one of {sorted(sets)} with a "
+            f"[first, count] entry per vehicle"
+        )
+    first, count = (int(n) for n in sets[seed_set][vehicle])
+    return list(range(first, first + count))

@@ -1,0 +1,13 @@
+"""The world a vehicle plans in: its state box and discs, traversability, and dynamics.
+
+================  =================================================================
+module            holds
+================  =================================================================
+``sets``          :class:`Box` (the state domain) and :class:`Disc` (goal, obstacles)
+``terrain``       traversability maps ``b(x) >= 0``: Gaussian hills, gridded maps, walls
+``dynamics``      control-affine vehicles (single integrator, Dubins car, linear) and
+                  their snapshot data :func:`generate_snapshots`
+================  =================================================================
+
+Knows nothing of operators, programs or the workflow.
+"""
