@@ -68,3 +68,43 @@ def noise_diffusion(noise, dim: int) -> np.ndarray:
     from pfnav.dynamics import check_noise
 
     return 0.5 * check_noise(noise, dim) ** 2
+
+
+def program_diffusion(noise=None, diffusion=None, dim: int | None = None):
+    """The diffusion a program adds to its chain: from the noise ``s`` (a number or
+    ``(n,)``: ``D = s^2 / 2``) or given directly as ``diffusion`` (a number, ``(n,)`` or
+    ``(P, n)``, e.g. learned per centre by :func:`pfnav.data.diffusion_from_transitions`);
+    None when both are None. Giving both raises :class:`InputError`."""
+    if noise is not None and diffusion is not None:
+        raise InputError(
+            f"noise={noise!r} and diffusion given together; expected at most one (D = s^2 / 2)"
+        )
+    if noise is not None:
+        return noise_diffusion(noise, dim)
+    return diffusion
+
+
+def with_diffusion(terms, basis: GaussianRBFGrid, diffusion):
+    """The flow terms of a chain model with ``diffusion_generator(basis, diffusion)`` added
+    to its drift: noise is control-independent, so it adds one fixed generator to the
+    drift; mass it carries across a face leaves the chain (``drift_outflow``, recomputed)
+    and mass it carries into a blocked centre is counted as a collision by the program.
+
+    ``diffusion`` None returns ``terms`` unchanged. A Galerkin model (which keeps the rows
+    of blocked centres instead of counting the mass entering them) raises
+    :class:`InputError`: its absorbed mass, the collision probability, is not defined.
+    """
+    from dataclasses import replace
+
+    from pfnav.markov import face_outflow
+
+    if diffusion is None:
+        return terms
+    if not terms.counts_losses:
+        raise InputError(
+            "noise / diffusion in the program needs the Markov chain (operators.method: "
+            "upwind), which counts the mass entering obstacles and leaving X; got a Galerkin "
+            "model"
+        )
+    drift = (terms.drift + diffusion_generator(basis, diffusion)).tocsr()
+    return replace(terms, drift=drift, drift_outflow=face_outflow(drift))

@@ -1,8 +1,10 @@
 """Feedback laws read off a solved program (FORMULATION.md section 5).
 
-Two laws, one call signature (``u = law(x)``, ``(N, n) -> (N, m)``): :class:`DensityFeedback`
-(the paper's ratio of flux and density, and the authors' coefficient form) and
-:class:`ValueFeedback` (a one-step look-ahead on the value function of policy iteration).
+Three laws, one call signature (``u = law(x)``, ``(N, n) -> (N, m)``): :class:`DensityFeedback`
+(the paper's ratio of flux and density, and the authors' coefficient form),
+:class:`ValueFeedback` (a one-step look-ahead on the value function of policy iteration)
+and :func:`policy_feedback` (the policy of policy iteration, interpolated between the
+centres: defined at every centre the policy is, on the density's support or not).
 :data:`FEEDBACKS` names them; :func:`feedback_for` builds the one a solution supports.
 
 ``ratio`` (the paper's): ``u(x) = Psi(x)^T w / Psi(x)^T v``. Since it is a convex
@@ -45,7 +47,7 @@ FORMS = ("ratio", "coefficient")
 EVALUATIONS = ("stencil", "sparse")
 #: the feedback laws of a solved program (``"auto"``: ``value`` where the solution carries a
 #: value function, ``ratio`` otherwise; :func:`feedback_for`)
-FEEDBACKS = ("ratio", "coefficient", "value")
+FEEDBACKS = ("ratio", "coefficient", "value", "policy")
 
 
 class StencilWeights:
@@ -411,23 +413,73 @@ class ValueFeedback:
         return self.candidates[choice]
 
 
+def policy_feedback(basis: GaussianRBFGrid, policy_control) -> DensityFeedback:
+    """The policy of policy iteration as a feedback law, defined wherever a vehicle can be
+    pushed: ``u(x) = sum_k psi_k(x) u_k / sum_k psi_k(x)`` over the centres ``k`` where the
+    policy is defined, ``u_k`` its net control there (``sum_b dir_b a_bk`` over control
+    ``j``'s blocks).
+
+    It is the ratio law with the weights ``psi_k(x) v_k`` replaced by ``psi_k(x)``: where
+    the solution is one policy's occupation the ratio law is the same convex combination of
+    the same ``u_k = w_k / v_k`` weighted by the density, so both agree on the support's
+    centres, but this one needs no density: a vehicle that noise pushes off the support
+    still gets the policy's control of the centres around it. ``|u_j| <= L_j`` (and the
+    curvature cone) hold wherever it is defined, as for the ratio law; beyond every defined
+    centre's cutoff (deep in an obstacle, the sink) it returns ``u = 0`` and counts it.
+
+    Parameters
+    ----------
+    basis : GaussianRBFGrid
+    policy_control : ndarray, shape (m, P)
+        ``u_k`` per centre, NaN where the policy is undefined
+        (:meth:`FeedbackData.of`: obstacles, the sink, centres that cannot reach it).
+    """
+    u = np.atleast_2d(np.asarray(policy_control, dtype=float))
+    if u.shape[1] != basis.size:
+        raise InputError(f"policy controls of shape {u.shape}; expected (m, {basis.size})")
+    defined = np.all(np.isfinite(u), axis=0)
+    if not defined.any():
+        raise InputError("the policy is undefined at every centre; expected a solved program")
+    return DensityFeedback(basis, defined.astype(float), np.where(defined[None, :], u, 0.0))
+
+
+def policy_controls(solution, problem) -> np.ndarray | None:
+    """The net control ``u_k`` of a policy-iteration solution's policy at every centre,
+    ``(m, P)``, NaN where it is undefined (off the active centres, and where the value is
+    NaN: no move reaches the sink); None for a solution without a policy."""
+    policy = getattr(solution, "policy", None)
+    if policy is None or problem is None:
+        return None
+    u = np.zeros((problem.n_controls, problem.n_basis))
+    for bl, rates in zip(problem.blocks, policy, strict=True):
+        u[bl.control] += bl.direction * rates
+    defined = np.zeros(problem.n_basis, dtype=bool)
+    defined[problem.active] = True
+    if solution.value is not None:
+        defined &= np.isfinite(solution.value)
+    u[:, ~defined] = np.nan
+    return u
+
+
 @dataclass(frozen=True)
 class FeedbackData:
     """What a feedback law is read off: a solution's ``v`` ``(P,)`` and ``w`` ``(m, P)`` and,
-    from policy iteration, its value function ``value`` ``(P,)`` and the program's control
-    cost weights ``control_cost`` ``(m, P)`` (:meth:`NavigationProblem.control_cost`)."""
+    from policy iteration, its value function ``value`` ``(P,)``, the program's control
+    cost weights ``control_cost`` ``(m, P)`` (:meth:`NavigationProblem.control_cost`) and
+    the policy's net control per centre ``policy`` ``(m, P)`` (:func:`policy_controls`)."""
 
     v: np.ndarray
     w: np.ndarray
     value: np.ndarray | None = None
     control_cost: np.ndarray | None = None
+    policy: np.ndarray | None = None
 
     @classmethod
     def of(cls, solution, problem=None) -> FeedbackData:
         """From a :class:`pfnav.program.NavigationSolution` and its problem."""
         value = getattr(solution, "value", None)
         cost = None if value is None or problem is None else problem.control_cost()
-        return cls(solution.v, solution.w, value, cost)
+        return cls(solution.v, solution.w, value, cost, policy_controls(solution, problem))
 
     @classmethod
     def from_arrays(cls, arrays, prefix: str = "") -> FeedbackData:
@@ -441,6 +493,7 @@ class FeedbackData:
             get(f"w{prefix}"),
             get(f"value{prefix}"),
             get(f"control_cost{prefix}"),
+            get(f"policy{prefix}"),
         )
 
     def arrays(self, prefix: str = "") -> dict:
@@ -449,6 +502,8 @@ class FeedbackData:
         if self.value is not None:
             out[f"value{prefix}"] = self.value
             out[f"control_cost{prefix}"] = self.control_cost
+        if self.policy is not None:
+            out[f"policy{prefix}"] = self.policy
         return out
 
 
@@ -464,6 +519,13 @@ def feedback_for(
         form = "value" if data.value is not None else "ratio"
     if form not in FEEDBACKS:
         raise InputError(f"feedback {form!r}; expected 'auto' or one of {FEEDBACKS}")
+    if form == "policy":
+        if data.policy is None:
+            raise InputError(
+                "policy feedback of a solution without a policy; expected a solve by policy "
+                "iteration (solver_options via: policy_iteration) or the ratio feedback"
+            )
+        return policy_feedback(basis, data.policy)
     if form != "value":
         return DensityFeedback(basis, data.v, data.w, form)
     if data.value is None:

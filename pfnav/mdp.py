@@ -318,6 +318,8 @@ class PolicyIterationResult:
         follows); NaN on centres the MDP dropped (no move reaches the sink)
     rates : ndarray (n_blocks, n_active) or None
         That policy's rates ``a_bk`` (0 on dropped centres)
+    collision_multiplier : float
+        The collision budget's multiplier (:mod:`pfnav.mdp_noise`; 0 when it does not bind)
     """
 
     status: str
@@ -332,6 +334,7 @@ class PolicyIterationResult:
     timings: dict
     value: np.ndarray | None = None
     rates: np.ndarray | None = None
+    collision_multiplier: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -645,7 +648,7 @@ def minimum_gamma_pi(
 
 
 def solve_policy_iteration(
-    problem, gamma_bound: float | None, options: dict | None = None, warm=None
+    problem, gamma_bound: float | None, options: dict | None = None, warm=None, mdp=None
 ) -> PolicyIterationResult:
     """Solve the chain's program (module docstring) with ``d2 v <= gamma_bound`` (None: no
     gamma row) by policy iteration and a search for the gamma row's multiplier.
@@ -663,10 +666,13 @@ def solve_policy_iteration(
     earlier solve; the search then starts from that policy with a bracket round that
     multiplier (:func:`pfnav.mdp_warm.warm_bracket`) instead of from ``lambda = 0``. Without
     it the search is the one above, step for step.
+
+    ``mdp`` (optional): the :class:`ChainMDP` of ``problem`` to solve instead of
+    :func:`chain_mdp`'s (:mod:`pfnav.mdp_noise` passes one with a collision charge).
     """
     opts = check_options(options)
     t0 = time.perf_counter()
-    mdp = chain_mdp(problem)
+    mdp = chain_mdp(problem) if mdp is None else mdp
     t1 = time.perf_counter()
     timings = {"reach": t1 - t0}
     if mdp.unreachable_mass > 0 or not np.any(mdp.m > 0):

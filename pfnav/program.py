@@ -43,10 +43,12 @@ import scipy.sparse as sp
 
 from pfnav.basis import GaussianRBFGrid
 from pfnav.conic import conic_program, solve_conic
+from pfnav.diffusion import program_diffusion, with_diffusion
 from pfnav.discretisation import discretisation, initial_coefficients
 from pfnav.errors import InfeasibleProblemError, InputError
 from pfnav.flow_terms import FluxBlock, OperatorModel
-from pfnav.mdp import minimum_gamma_pi, solve_policy_iteration
+from pfnav.mdp import minimum_gamma_pi
+from pfnav.mdp_noise import solve_collision_budget
 from pfnav.sets import Box, Disc
 
 SUCCESS = ("optimal",)
@@ -280,8 +282,8 @@ def _check_settings(
     if curvature is not None and not curvature > 0:
         raise InputError(f"curvature C={curvature!r}; expected a positive number or None")
     for name, val in (("collision_budget", collision_budget), ("leak_budget", leak_budget)):
-        if not (np.isfinite(val) and 0 <= val < 1):
-            raise InputError(f"{name}={val!r}; expected a fraction 0 <= value < 1")
+        if not (np.isfinite(val) and 0 <= val <= 1):
+            raise InputError(f"{name}={val!r}; expected a probability 0 <= value <= 1")
     if not (np.isfinite(loss_penalty) and loss_penalty >= 0):
         raise InputError(f"loss_penalty={loss_penalty!r}; expected a number >= 0")
     for name, val in layers.items():
@@ -313,6 +315,8 @@ def build_problem(
     collision_budget: float = 0.0,
     leak_budget: float = 0.0,
     loss_penalty: float = 0.0,
+    noise=None,
+    diffusion=None,
 ) -> NavigationProblem:
     """Assemble the program's data for any backend's ``model``.
 
@@ -330,6 +334,11 @@ def build_problem(
     most L in every direction, unlike the box ``|u_j| <= L_j`` whose fastest direction is a
     diagonal). On the chain ``s_j = w_j+ + w_j-`` bounds the net flux ``|w_j+ - w_j-|`` and
     the rate the chain actually moves mass at.
+    ``noise`` s (a number or one per coordinate, state units per sqrt(second)) or
+    ``diffusion`` D (a number, ``(n,)`` or per centre ``(P, n)``; ``D = s^2 / 2``), at most
+    one (chain only, :func:`pfnav.diffusion.with_diffusion`): the diffusion generator is
+    added to the drift, so the mass the chain carries into the blocked centres is the
+    predicted collision probability and the mass across the faces the exit probability.
     """
     t0 = time.perf_counter()
     if model.n_basis != basis.size:
@@ -350,6 +359,7 @@ def build_problem(
         raise InputError(f"curvature needs a car with 2 controls (speed, turn rate); got {m_ctrl}")
     disc = discretisation(model.discretisation)
     terms = model.flow_terms(forward_only=(0,) if curvature is not None else ())
+    terms = with_diffusion(terms, basis, program_diffusion(noise, diffusion, basis.dim))
 
     centres = basis.centres
     free = np.flatnonzero(~target.contains(centres, margin=sink_margin))
@@ -731,8 +741,9 @@ def _solve_cvxpy(problem, solver, verbose, options, gamma_bound) -> NavigationSo
 
 
 def _solve_policy_iteration(problem, solver, verbose, options, gamma_bound) -> NavigationSolution:
-    """The chain's program as an MDP, solved by policy iteration (:mod:`pfnav.mdp`)."""
-    return policy_iteration_solution(problem, solve_policy_iteration(problem, gamma_bound, options))
+    """The chain's program as an MDP, solved by policy iteration (:mod:`pfnav.mdp`; a
+    positive collision budget by the search for its multiplier, :mod:`pfnav.mdp_noise`)."""
+    return policy_iteration_solution(problem, solve_collision_budget(problem, gamma_bound, options))
 
 
 def policy_iteration_solution(problem, res) -> NavigationSolution:
@@ -745,6 +756,7 @@ def policy_iteration_solution(problem, res) -> NavigationSolution:
         "dual_bound": res.dual_bound,
         "gap": res.gap,
         "bellman_residual": res.bellman_residual,
+        "collision_multiplier": res.collision_multiplier,
     }
     sol = solution_from_values(
         problem, res.status, res.objective, values, POLICY_ITERATION, timings

@@ -114,12 +114,10 @@ def test_policy_iteration_matches_the_conic_path_on_the_car(chain, variant, tigh
     if tightness is not None:
         pr = dataclasses.replace(free, gamma=tightness * lp_minimum_gamma(free))
     ref = solve(pr, via="conic", solver_options=CLARABEL)
-    bound = [pr.collision_budget, pr.leak_budget]
-    if any(
-        0 < b <= lost * (1 + 1e-4)
-        for b, lost in zip(bound, [ref.collision_mass, ref.leak_mass], strict=True)
-    ):
-        with pytest.raises(InputError, match="binds"):  # the conic optimum sits on a budget
+    if 0 < pr.leak_budget <= ref.leak_mass * (1 + 1e-4):
+        # the conic optimum sits on the leak budget; a binding collision budget is solved
+        # by its multiplier (pfnav.mdp_noise), a binding leak budget is refused
+        with pytest.raises(InputError, match="binds"):
             solve(pr, via="policy_iteration")
         return
     pi = solve(pr, via="policy_iteration")

@@ -131,6 +131,12 @@ properties:
       collision_budget: {$ref: "defs.schema.yaml#/$defs/fraction"}   # upwind only
       leak_budget: {$ref: "defs.schema.yaml#/$defs/fraction"}        # upwind only
       loss_penalty: {$ref: "defs.schema.yaml#/$defs/nonnegative"}    # upwind only
+      noise:                  # upwind only: the diffusion of s in the program (pfnav.diffusion)
+        description: "process noise s the program plans for (state units / sqrt(s)), scalar or per coordinate; null: none"
+        oneOf: [{type: "null"}, {$ref: "defs.schema.yaml#/$defs/nonnegative"}, {type: array, items: {$ref: "defs.schema.yaml#/$defs/nonnegative"}}]
+      diffusion:              # upwind only: D = s^2 / 2 given directly (at most one of noise, diffusion)
+        description: "diffusion coefficient D (state units^2 / s), scalar or per coordinate; null: none"
+        oneOf: [{type: "null"}, {$ref: "defs.schema.yaml#/$defs/nonnegative"}, {type: array, items: {$ref: "defs.schema.yaml#/$defs/nonnegative"}}]
       solver: {$ref: "defs.schema.yaml#/$defs/solver"}
       solver_options: {type: object}
   simulation:
@@ -142,7 +148,7 @@ properties:
       seed: {$ref: "defs.schema.yaml#/$defs/seed"}
       dt: {$ref: "defs.schema.yaml#/$defs/positive"}
       t_max: {$ref: "defs.schema.yaml#/$defs/positive"}
-      feedback: {enum: [ratio, coefficient, value, auto]}   # pfnav.feedback.FEEDBACKS
+      feedback: {enum: [ratio, coefficient, value, policy, auto]}   # pfnav.feedback.FEEDBACKS
       noise:
         oneOf: [{type: "null"}, {$ref: "defs.schema.yaml#/$defs/nonnegative"}, {type: array, items: {$ref: "defs.schema.yaml#/$defs/nonnegative"}}]
       noise_seed: {oneOf: [{type: "null"}, {$ref: "defs.schema.yaml#/$defs/seed"}]}
