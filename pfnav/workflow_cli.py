@@ -263,7 +263,7 @@ STAGES: dict[str, Stage] = {
     "table_dubins_logged": Stage(f"{_EXP}dubins_logged:save_table", "results_dirs:literal csv md"),
     "noise_sweep": Stage(
         f"{_EXP}noise:stage_noise_sweep",
-        "cfgs:literal solutions:literal noise:literal csv json",
+        "cfgs:literal solutions:literal records:literal snapshots:literal noise:literal csv json",
     ),
     "fig_noise": Stage(f"{_EXP}noise:save_fig_noise", "sweep out"),
     "table_noise": Stage(f"{_EXP}noise:save_table", "sweep out"),

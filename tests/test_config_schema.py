@@ -240,11 +240,24 @@ NESTED_BAD = {
                             "n_trajectories": 1,
                             "t_max": 1.0,
                             "follower": {"lookahead": 1.0, "speed": 1.0},
+                            "noise_aware": {
+                                "operators": {"method": "upwind"},
+                                "program": {},
+                                "feedback": "policy",
+                            },
                         }
                     }
                 }
             },
             r"config key noise\.examples\.example9: got 'example9'; expected a pipeline experiment",
+        ),
+        (
+            {"noise": {"collision_probability": 1.5}},
+            r"config key noise\.collision_probability: got 1\.5; expected a number <= 1",
+        ),
+        (
+            {"noise": {"examples": {"dubins": {"noise_aware": {"program": {"noise_level": 1}}}}}},
+            r"config key noise\.examples\.dubins\.noise_aware\.program\.noise_level: unknown key",
         ),
     ],
     "dubins_logged": [

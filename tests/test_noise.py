@@ -216,9 +216,21 @@ def test_noise_sweep_on_example1(example1):
         clearance = np.linalg.norm(p - sc.obstacles[0].centre, axis=1).min()
         assert clearance > sc.obstacles[0].radius + 0.25 - 0.05  # blocked cells: one cell slack
         assert sc.target.contains(p[-1:])[0]
-    sol = {"v": example1["solution"].v, "w": example1["solution"].w}
-    table = noise.sweep_example(cfg, sol, ncfg, "single_integrator")
-    assert len(table) == 4 and set(table["law"]) == set(noise.LAWS)
+    from pfnav.pipeline import solution_record
+
+    solved = example1["solution"]
+    sol = {"v": solved.v, "w": solved.w, "record": solution_record(solved)}
+    table = noise.sweep_example(cfg, sol, example1["data"], ncfg, "single_integrator")
+    assert len(table) == 8 and set(table["law"]) == set(noise.LAWS)
     quiet = table[table["noise"] == 0.0]
     assert (quiet["reached"] == 6).all() and (quiet["collided"] == 0).all()
     assert (table["reached"] + table["left_domain"] + table["stalled"] == 6).all()
+    aware = table[table["law"].str.startswith("noise_aware")]
+    # the noise-aware plans predict collisions and exits (more with more noise) ...
+    loud, calm = aware[aware["noise"] == 0.2], aware[aware["noise"] == 0.0]
+    assert (loud["predicted_exit"].to_numpy() > calm["predicted_exit"].to_numpy()).all()
+    budgeted = table[table["law"] == "noise_aware_budget"]
+    assert (budgeted["predicted_collision"] <= ncfg["collision_probability"] * (1 + 1e-9)).all()
+    # ... and pure pursuit predicts nothing
+    assert table.loc[table["law"] == "pure_pursuit", "predicted_collision"].isna().all()
+    assert (table["simulated_collision"] == table["collided"] / 6).all()

@@ -643,9 +643,10 @@ dubins_logged:               # Example 2 learned from a log of random-policy dri
     solver_options: {tol_feas: 1.0e-6, tol_gap_abs: 1.0e-6, tol_gap_rel: 1.0e-6}
   simulation: {n_trajectories: 200, seed: 1, dt: 0.01, t_max: 20.0, feedback: ratio}
 
-noise:                        # noise sweep (issue 13): density feedback vs pure pursuit
-  levels: [0.0, 0.05, 0.1, 0.2, 0.4]   # process noise s, state units per sqrt(s), every coordinate
-  noise_seed: 11              # the same noise draws for both laws at each level
+noise:                        # noise sweep (issues 13, 22): noise-free and noise-aware plans vs pure pursuit
+  levels: [0.0, 0.05, 0.1, 0.2, 0.3, 0.4]   # process noise s, state units per sqrt(s), every coordinate
+  noise_seed: 11              # the same noise draws for every law at each level
+  collision_probability: 0.01 # epsilon of the budgeted noise-aware plan: P(hit) <= epsilon
   planner:                    # fast-marching optimum of int b ds that the follower tracks
     grid_spacing: 0.05        # m
     obstacle_clearance: 0.25  # m: cells within obstacle radius + 0.25 m are blocked
@@ -655,10 +656,30 @@ noise:                        # noise sweep (issue 13): density feedback vs pure
       n_trajectories: 100
       t_max: 30.0
       follower: {lookahead: 0.4, speed: 1.0}                      # |u| = 1 m/s
+      noise_aware:            # the example's program on the chain, with the diffusion of s
+        operators: {method: upwind, bandwidth: 0.5, stencil: diagonal}   # from its snapshots
+        program:              # replace the example's settings (gamma 0.6 and the rest stay)
+          obstacle_margin: 0.25   # as Example 1: the blocked cells cover Xu1 (with 0 the cells
+                                  # cut by its edge are free, and 5 % collided at s = 0.2)
+          boundary_layers: 0  # no no-approach rows: the noise pushes across them anyway;
+                              # the exit probability is counted and charged instead
+          leak_budget: 1.0    # no exit budget (starts lie on the bottom face of X)
+          loss_penalty: 30.0  # per unit of collided or exited mass (a trip costs about 5)
+          solver_options: {via: policy_iteration}
+        feedback: policy      # the policy, defined at every centre (pfnav.feedback.policy_feedback)
     dubins:
       n_trajectories: 100
       t_max: 20.0
       follower: {lookahead: 0.7, speed: 2.0, turn_bound: 3.0, min_speed_fraction: 0.2}
+      noise_aware:
+        operators: {method: upwind, bandwidth: 0.5, stencil: diagonal}   # as dubins
+        program:              # gamma 0.7, obstacle_margin 0.706 and the rest as dubins
+          boundary_layers: 0
+          obstacle_layers: 0
+          leak_budget: 1.0
+          loss_penalty: 300.0 # as dubins_curvature (a trip costs about 65)
+          solver_options: {via: policy_iteration}
+        feedback: policy
 dubins_planners:              # issue 12: Example 2's car against OMPL (target `dubins_planners`, not in the default run)
   # OMPL plans from the same 200 starts as pfnav's closed loops (each run's `simulation`
   # seed and count, headings included) on the same map b3 and sets; the obstacle disc is

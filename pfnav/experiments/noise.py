@@ -1,23 +1,37 @@
-"""Noise sweep (issue 13): pfnav's density feedback against tracking one planned path.
+"""Noise sweep (issues 13 and 22): plans that ignore and plans that know the noise, against
+tracking one planned path.
 
 For every example (Example 1, the single integrator; Example 2, the Dubins car) and every
 process-noise level ``s`` (``noise.levels``, state units per sqrt(second), the same ``s``
-on every state coordinate, the Dubins heading included), two feedback laws drive the same
-starts (the example's ``simulation.seed``) under the same noise draws
-(``noise.noise_seed``; :func:`pfnav.simulate.simulate` draws for every trajectory at every
-step, so trajectory ``i`` sees the same noise under both laws):
+on every state coordinate, the Dubins heading included), four plans drive the same starts
+(the example's ``simulation.seed``) under the same noise draws (``noise.noise_seed``;
+:func:`pfnav.simulate.simulate` draws for every trajectory at every step, so trajectory
+``i`` sees the same noise under every law):
 
-* ``density``: the example's solved density feedback (``results/<example>/solution.npz``
-  of the noise-free workflow: the program does not know about the noise);
+* ``noise_free``: the example's noise-free solution (``results/<example>/solution.npz``)
+  with its density feedback (the example's ``simulation.feedback``);
+* ``noise_aware``: the example's program on the upwind chain learned from the example's
+  snapshots (``noise.examples.<example>.noise_aware``: its ``operators``, the ``program``
+  settings that replace the example's, the ``feedback`` law) with the diffusion of ``s``
+  in the chain (:func:`pfnav.program.build_problem`'s ``noise``): obstacles absorbing, the
+  absorbed mass the predicted collision probability, lost mass charged ``loss_penalty``,
+  no collision budget (``collision_budget: 1``);
+* ``noise_aware_budget``: the same with the collision-probability budget
+  ``P(hit) <= noise.collision_probability`` (a row; by policy iteration its multiplier,
+  :mod:`pfnav.mdp_noise`);
 * ``pure_pursuit``: :class:`pfnav.followers.PurePursuit` along the fast-marching optimum
   of ``int b ds`` (:func:`pfnav.planners.fast_marching`) from the centre of each initial
   disc to the target's boundary (then on to its centre), with the obstacles (inflated by
-  ``planner.obstacle_clearance``) blocked. The path optimises ``int b ds`` and the density
-  feedback ``int b dt`` plus time and control effort, so their ``int b ds`` compare
+  ``planner.obstacle_clearance``) blocked. The path optimises ``int b ds`` and the
+  programs ``int b dt`` plus time and control effort, so their ``int b ds`` compare
   objectives, not only robustness.
 
 Per (example, law, s): reached, collided, left the domain, stalled (none of these by
-``t_max``), and the mean ``int b ds`` and time of the runs that reached the target.
+``t_max``); the predicted collision and exit probabilities and ``E[int b dt]`` of the plan
+(the program's absorbed mass, face outflow and ``d2 v`` per unit mass; the noise-free plan's
+are its noise-free program's, pure pursuit has none) beside the simulated ones (the
+fraction that entered an obstacle, that left X, and the mean ``int b dt`` of all starts,
+each up to its stop); and the mean ``int b ds`` and time of the runs that reached.
 """
 
 from __future__ import annotations
@@ -29,9 +43,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from pfnav.feedback import DensityFeedback
+from pfnav.backends import estimator_from_config
+from pfnav.dynamics import SnapshotData
+from pfnav.feedback import DensityFeedback, FeedbackData
 from pfnav.followers import PurePursuit
-from pfnav.io import atomic_path, write_json_atomic
+from pfnav.io import atomic_path, read_json, write_json_atomic
 from pfnav.planners import fast_marching
 from pfnav.plotting import save_figure
 from pfnav.program import sample_initial
@@ -39,8 +55,16 @@ from pfnav.scenario import Scenario
 from pfnav.simulate import simulate
 from pfnav.terrain import grid_axes
 
-LAWS = ("density", "pure_pursuit")
-LABELS = {"density": "density feedback (pfnav)", "pure_pursuit": "pure pursuit of the FMM path"}
+LAWS = ("noise_free", "noise_aware", "noise_aware_budget", "pure_pursuit")
+LABELS = {
+    "noise_free": "noise-free plan, density feedback",
+    "noise_aware": "noise-aware plan",
+    "noise_aware_budget": "noise-aware plan, P(hit) budget",
+    "pure_pursuit": "pure pursuit of the FMM path",
+}
+#: the noise-aware plans: the collision budget they are solved with (None: the sweep's
+#: ``collision_probability``); 1 states no budget
+NOISE_AWARE = {"noise_aware": 1.0, "noise_aware_budget": None}
 
 
 def planned_paths(sc: Scenario, planner: Mapping) -> list[np.ndarray]:
@@ -77,34 +101,93 @@ def planned_paths(sc: Scenario, planner: Mapping) -> list[np.ndarray]:
     return paths
 
 
-def laws(sc: Scenario, solution: Mapping, paths, follower: Mapping, form: str) -> dict:
-    """The two feedback laws of the sweep for one example."""
+def noise_aware_config(cfg: dict, spec: Mapping, noise, collision_budget: float) -> dict:
+    """The example's config with the noise-aware program of ``spec``
+    (``noise.examples.<example>.noise_aware``): its ``program`` settings replace the
+    example's (key by key), with ``noise`` and ``collision_budget``, and its ``feedback``."""
+    program = {
+        **cfg["program"],
+        **spec["program"],
+        "noise": noise,
+        "collision_budget": float(collision_budget),
+    }
+    simulation = {**cfg["simulation"], "feedback": spec["feedback"]}
     return {
-        "density": DensityFeedback(sc.basis, solution["v"], solution["w"], form=form),
-        "pure_pursuit": PurePursuit(
-            paths,
-            lookahead=float(follower["lookahead"]),
-            speed=float(follower["speed"]),
-            turn_bound=follower.get("turn_bound"),
-            min_speed_fraction=float(follower.get("min_speed_fraction", 0.2)),
-        ),
+        **cfg,
+        "operators": dict(spec["operators"]),
+        "program": program,
+        "simulation": simulation,
     }
 
 
-def sweep_example(cfg: dict, solution: Mapping, noise_cfg: dict, name: str) -> pd.DataFrame:
-    """Rows (one per law and level) of the sweep for the example of config ``cfg``."""
+def prediction(record: Mapping) -> dict:
+    """A plan's predicted collision and exit probabilities and ``E[int b dt]`` from its
+    solution record (:func:`pfnav.pipeline.solution_record`)."""
+    return {
+        "predicted_collision": float(record["collision_mass"]),
+        "predicted_exit": float(record["leak_mass"]),
+        "predicted_int_b_dt": float(record["traversability"]),
+    }
+
+
+def noise_aware_plan(cfg: dict, sc: Scenario, chain, spec: Mapping, noise, budget: float):
+    """The noise-aware plan at noise ``noise``: its feedback law, its prediction and the
+    seconds its solve took."""
+    from pfnav.pipeline import feedback_of, solution_record, solve_config
+
+    c = noise_aware_config(cfg, spec, noise, budget)
+    t0 = time.perf_counter()
+    solved, problem = solve_config(c, sc, chain)
+    law = feedback_of(c, sc, FeedbackData.of(solved.solution, problem))
+    return law, prediction(solution_record(solved.solution)), time.perf_counter() - t0
+
+
+def sweep_example(
+    cfg: dict, solution: Mapping, snapshots: SnapshotData, noise_cfg: dict, name: str
+) -> pd.DataFrame:
+    """Rows (one per law and level) of the sweep for the example of config ``cfg``.
+
+    ``solution``: the noise-free plan, ``v`` ``(P,)``, ``w`` ``(m, P)`` and its solution
+    record ``record`` (predictions); ``snapshots``: the example's snapshot data, from which
+    the noise-aware plans' chain is learned.
+    """
     from pfnav.pipeline import log
 
     sc = Scenario.from_config(cfg, name)
     ex = noise_cfg["examples"][name]
+    spec = ex["noise_aware"]
     sim = cfg["simulation"]
     x0 = sample_initial(sc.initial, sc.domain, int(ex["n_trajectories"]), int(sim["seed"]))
     paths = planned_paths(sc, noise_cfg["planner"])
+    chain = estimator_from_config(spec["operators"], sc.basis).fit(snapshots).fetch_model()
+    follower = ex["follower"]
+    fixed = {
+        "noise_free": (
+            DensityFeedback(sc.basis, solution["v"], solution["w"], sim.get("feedback", "ratio")),
+            prediction(solution["record"]),
+        ),
+        "pure_pursuit": (
+            PurePursuit(
+                paths,
+                lookahead=float(follower["lookahead"]),
+                speed=float(follower["speed"]),
+                turn_bound=follower.get("turn_bound"),
+                min_speed_fraction=float(follower.get("min_speed_fraction", 0.2)),
+            ),
+            dict.fromkeys(("predicted_collision", "predicted_exit", "predicted_int_b_dt"), np.nan),
+        ),
+    }
+    eps = float(noise_cfg["collision_probability"])
     rows = []
     for s in noise_cfg["levels"]:
-        for law, fb in laws(
-            sc, solution, paths, ex["follower"], sim.get("feedback", "ratio")
-        ).items():
+        plans = {}
+        for law in LAWS:
+            if law in fixed:
+                plans[law] = (*fixed[law], 0.0)
+            else:
+                budget = eps if NOISE_AWARE[law] is None else NOISE_AWARE[law]
+                plans[law] = noise_aware_plan(cfg, sc, chain, spec, float(s), budget)
+        for law, (fb, predicted, solve_seconds) in plans.items():
             t0 = time.perf_counter()
             res = simulate(
                 sc.dynamics,
@@ -121,39 +204,60 @@ def sweep_example(cfg: dict, solution: Mapping, noise_cfg: dict, name: str) -> p
             )
             m = res.metrics
             ok = m["reached"]
+            n = int(len(m))
             rows.append(
                 {
                     "example": name,
                     "law": law,
                     "noise": float(s),
-                    "n": int(len(m)),
+                    "n": n,
                     "reached": int(ok.sum()),
                     "collided": int(m["collided"].sum()),
                     "left_domain": int(m["left_domain"].sum()),
                     "stalled": int((~ok & ~m["left_domain"]).sum()),
+                    **predicted,
+                    "simulated_collision": float(m["collided"].sum()) / n,
+                    "simulated_exit": float(m["left_domain"].sum()) / n,
+                    "simulated_int_b_dt": float(m["int_b_dt"].mean()),
                     "mean_int_b_ds_reached": float(m.loc[ok, "int_b_ds"].mean()),
                     "mean_time_reached": float(m.loc[ok, "time"].mean()),
-                    "seconds": time.perf_counter() - t0,
+                    "solve_seconds": solve_seconds,
+                    "seconds": time.perf_counter() - t0 + solve_seconds,
                 }
             )
             r = rows[-1]
             log(
                 "noise",
-                f"{name} s={s:g} {law}: {r['reached']}/{r['n']} reached, {r['collided']} "
-                f"collided, {r['left_domain']} left, int b ds {r['mean_int_b_ds_reached']:.3f}",
+                f"{name} s={s:g} {law}: {r['reached']}/{n} reached, {r['collided']} collided "
+                f"(predicted {100 * r['predicted_collision']:.2f} %), {r['left_domain']} left, "
+                f"int b dt {r['simulated_int_b_dt']:.3f} (predicted "
+                f"{r['predicted_int_b_dt']:.3f})",
             )
     return pd.DataFrame(rows)
 
 
 def stage_noise_sweep(
-    cfgs: Mapping[str, dict], solutions: Mapping[str, str], noise_cfg: dict, out_csv, out_json
+    cfgs: Mapping[str, dict],
+    solutions: Mapping[str, str],
+    records: Mapping[str, str],
+    snapshots: Mapping[str, str],
+    noise_cfg: dict,
+    out_csv,
+    out_json,
 ) -> pd.DataFrame:
-    """Run the sweep for every example in ``noise_cfg["examples"]``; write CSV and JSON."""
+    """Run the sweep for every example in ``noise_cfg["examples"]``; write CSV and JSON.
+
+    ``solutions``, ``records``, ``snapshots``: per example the noise-free
+    ``solution.npz``, its ``solution.json`` and the ``snapshots.npz`` of the workflow."""
+    from pfnav.pipeline import load_snapshots
+
     frames = []
     for name in noise_cfg["examples"]:
         with np.load(solutions[name]) as f:
             sol = {"v": f["v"], "w": f["w"]}
-        frames.append(sweep_example(cfgs[name], sol, noise_cfg, name))
+        sol["record"] = read_json(records[name])["solution"]
+        data = load_snapshots(snapshots[name])
+        frames.append(sweep_example(cfgs[name], sol, data, noise_cfg, name))
     table = pd.concat(frames, ignore_index=True)
     with atomic_path(out_csv, ".csv") as tmp:
         table.to_csv(tmp, index=False)
@@ -169,20 +273,38 @@ def save_table(sweep_csv, out_csv) -> pd.DataFrame:
     return table
 
 
+STYLES = {
+    "noise_free": "o-",
+    "noise_aware": "^-",
+    "noise_aware_budget": "v-",
+    "pure_pursuit": "s--",
+}
+
+
 def fig_noise(table: pd.DataFrame):
-    """Success, collisions and ``int b ds`` against ``s``, one column per example."""
+    """Per example (columns): success, collisions (simulated, and predicted dotted) and
+    ``E[int b dt]`` (simulated, and predicted dotted) against ``s``, one line per law."""
     examples = list(dict.fromkeys(table["example"]))
-    fig, axes = plt.subplots(3, len(examples), figsize=(5 * len(examples), 9), squeeze=False)
+    fig, axes = plt.subplots(3, len(examples), figsize=(5.5 * len(examples), 10), squeeze=False)
     for c, name in enumerate(examples):
-        for law, style in zip(LAWS, ("o-", "s--"), strict=True):
+        for law in LAWS:
             t = table[(table["example"] == name) & (table["law"] == law)].sort_values("noise")
-            axes[0, c].plot(t["noise"], 100 * t["reached"] / t["n"], style, label=LABELS[law])
-            axes[1, c].plot(t["noise"], 100 * t["collided"] / t["n"], style, label=LABELS[law])
-            axes[2, c].plot(t["noise"], t["mean_int_b_ds_reached"], style, label=LABELS[law])
+            if t.empty:
+                continue
+            style = STYLES[law]
+            line = axes[0, c].plot(
+                t["noise"], 100 * t["reached"] / t["n"], style, label=LABELS[law]
+            )
+            colour = line[0].get_color()
+            axes[1, c].plot(t["noise"], 100 * t["simulated_collision"], style, color=colour)
+            axes[2, c].plot(t["noise"], t["simulated_int_b_dt"], style, color=colour)
+            if law != "pure_pursuit":
+                axes[1, c].plot(t["noise"], 100 * t["predicted_collision"], ":", color=colour)
+                axes[2, c].plot(t["noise"], t["predicted_int_b_dt"], ":", color=colour)
         axes[0, c].set_title(name)
         axes[0, c].set_ylabel("reached target [%]")
-        axes[1, c].set_ylabel("entered obstacle [%]")
-        axes[2, c].set_ylabel("mean int b ds (reached)")
+        axes[1, c].set_ylabel("entered obstacle [%] (dotted: predicted)")
+        axes[2, c].set_ylabel("E[int b dt] (dotted: predicted)")
         axes[2, c].set_xlabel("noise s [state units / sqrt(s)]")
         for ax in axes[:, c]:
             ax.grid(alpha=0.3)

@@ -4,7 +4,7 @@ description: 'config key `noise`: the noise sweep (pfnav.experiments.noise): the
   path follower on the same Examples under process noise of each level.'
 type: object
 additionalProperties: false
-required: [levels, noise_seed, planner, examples]
+required: [levels, noise_seed, collision_probability, planner, examples]
 properties:
   levels:
     description: process-noise levels s (state units / sqrt(s))
@@ -12,6 +12,9 @@ properties:
     items: {$ref: "defs.schema.yaml#/$defs/nonnegative"}
     minItems: 1
   noise_seed: {$ref: "defs.schema.yaml#/$defs/seed"}
+  collision_probability:
+    description: epsilon of the budgeted noise-aware plan, P(hit) <= epsilon
+    $ref: "defs.schema.yaml#/$defs/fraction"
   planner:
     description: the grid planner whose paths the follower tracks
     type: object
@@ -28,7 +31,7 @@ properties:
     additionalProperties:
       type: object
       additionalProperties: false
-      required: [n_trajectories, t_max, follower]
+      required: [n_trajectories, t_max, follower, noise_aware]
       properties:
         n_trajectories: {$ref: "defs.schema.yaml#/$defs/positive_integer"}
         t_max: {$ref: "defs.schema.yaml#/$defs/positive"}
@@ -42,3 +45,16 @@ properties:
             speed: {$ref: "defs.schema.yaml#/$defs/positive"}
             turn_bound: {$ref: "defs.schema.yaml#/$defs/positive"}
             min_speed_fraction: {$ref: "defs.schema.yaml#/$defs/fraction"}
+        noise_aware:
+          description: the noise-aware plans (pfnav.experiments.noise)
+          type: object
+          additionalProperties: false
+          required: [operators, program, feedback]
+          properties:
+            operators:
+              description: the chain learned from the example's snapshots
+              $ref: "experiment.schema.yaml#/properties/operators"
+            program:
+              description: settings that replace the example's program settings (any program key)
+              $ref: "experiment.schema.yaml#/properties/program"
+            feedback: {$ref: "experiment.schema.yaml#/properties/simulation/properties/feedback"}
