@@ -602,7 +602,7 @@ TIME_REGULARISATION = 1e-9
 
 
 def minimum_gamma_pi(
-    problem, options: dict | None = None, start: np.ndarray | None = None
+    problem, options: dict | None = None, start: np.ndarray | None = None, charge=None
 ) -> PolicyIterationResult:
     """Smallest ``d2 v`` over the program's constraints: the linear MDP with running cost
     ``d2`` (``objective`` of the result; ``multiplier`` is 0).
@@ -621,10 +621,18 @@ def minimum_gamma_pi(
     Lost mass costs nothing here (the charge is the cost's, not the LP's), so under a
     positive loss budget the optimum usually loses as much as the budget allows: the budget
     binds and :class:`InputError` says so (:func:`pfnav.mdp_car.budget_excess`).
+
+    ``charge`` (optional, :mod:`pfnav.mdp_noise`): ``(per unit of v (n,), per unit of each
+    flux (n_blocks, n))`` on the MDP's centres, a charge on the collided mass added to the
+    running cost (the collision budget's multiplier); that budget is then not checked here.
     """
     opts = check_options(options)
     t0 = time.perf_counter()
     mdp = replace(chain_mdp(problem), loss_rate=None)
+    extra = 0.0
+    if charge is not None:
+        extra = charge[0]
+        mdp = replace(mdp, loss_rate=charge[1], budgets=(0.0, mdp.budgets[1]))
     t1 = time.perf_counter()
     if mdp.unreachable_mass > 0 or not np.any(mdp.m > 0):
         return _infeasible(0, {"reach": t1 - t0, "solve": 0.0})
@@ -635,7 +643,7 @@ def minimum_gamma_pi(
         if start is None
         else start_policy(mdp, start, initial_policy(mdp)).rates
     )
-    pv, residual, its, ok = policy_iteration(mdp, mdp.d2 + eps, zero, first, opts)
+    pv, residual, its, ok = policy_iteration(mdp, mdp.d2 + eps + extra, zero, first, opts)
     point = ProgramPoint.of(pv)
     excess = mdp_car.budget_excess(mdp, point.v, point.fluxes)
     if excess is not None:

@@ -44,6 +44,7 @@ from pfnav.mdp import (
     ProgramPoint,
     chain_mdp,
     check_options,
+    minimum_gamma_pi,
     solve_policy_iteration,
 )
 from pfnav.mdp_car import BUDGET_RTOL
@@ -108,17 +109,60 @@ def solve_collision_budget(
     end's ``mu``. Status ``infeasible`` when no charge brings the collided mass within the
     budget (h0 lies where the noise alone carries more than ``epsilon`` into an obstacle).
     """
+    base = chain_mdp(problem)
+    if problem.collision_budget == 0:
+        return solve_policy_iteration(problem, gamma_bound, options, mdp=base)
+
+    def solve_charged(multiplier):
+        return solve_policy_iteration(problem, gamma_bound, options, mdp=charged(base, multiplier))
+
+    return search_multiplier(
+        base, problem.collision_budget, solve_charged, base_cost(base), options
+    )
+
+
+def minimum_gamma_collision(problem, options: dict | None = None) -> PolicyIterationResult:
+    """The smallest ``d2 v`` under the collision row (1): :func:`pfnav.mdp.minimum_gamma_pi`
+    (the linear MDP) with the search of :func:`solve_collision_budget` for the row's
+    multiplier (``objective`` of the result is the smallest gamma)."""
+    if problem.collision_budget == 0:
+        return minimum_gamma_pi(problem, options)
+    base = replace(chain_mdp(problem), loss_rate=None)
+    mass = float(base.m.sum())
+    drift, blocks = collision_rates(base)
+
+    def solve_charged(multiplier):
+        charge = (multiplier / mass * drift, multiplier / mass * blocks)
+        return minimum_gamma_pi(problem, options, charge=charge)
+
+    def traversability(point: ProgramPoint) -> float:
+        return float(base.d2 @ point.v)
+
+    return search_multiplier(base, problem.collision_budget, solve_charged, traversability, options)
+
+
+def base_cost(mdp: ChainMDP):
+    """The program's objective of a point (:meth:`pfnav.mdp.ProgramPoint.cost`)."""
+    return lambda point: point.cost(mdp)
+
+
+def search_multiplier(
+    base: ChainMDP, eps: float, solve_charged, objective, options: dict | None
+) -> PolicyIterationResult:
+    """The search of :func:`solve_collision_budget` for the collision row's multiplier.
+
+    ``solve_charged(mu)`` solves the MDP with the collided mass charged ``mu`` per unit
+    fraction (a :class:`pfnav.mdp.PolicyIterationResult` on ``base``'s problem, whose
+    ``dual_bound`` bounds ``objective + mu collided`` from below); ``objective(point)`` is
+    the objective of a :class:`pfnav.mdp.ProgramPoint` on ``base``'s centres.
+    """
     opts = check_options(options)
     t0 = time.perf_counter()
-    base = chain_mdp(problem)
-    eps = float(problem.collision_budget)
-    if eps == 0:
-        return solve_policy_iteration(problem, gamma_bound, options, mdp=base)
     its = 0
 
     def at(multiplier: float) -> _Charged:
         nonlocal its
-        res = solve_policy_iteration(problem, gamma_bound, options, mdp=charged(base, multiplier))
+        res = solve_charged(multiplier)
         its += res.iterations
         if res.v is None:
             return _Charged(multiplier, res, None, np.inf, -np.inf)
@@ -128,7 +172,7 @@ def solve_collision_budget(
         return _Charged(multiplier, res, point, collided(base, point), bound)
 
     def finish(status, point, hi: _Charged, best: float, steps: int):
-        cost = point.cost(base)
+        cost = objective(point)
         res = hi.result
         timings = {**res.timings, "solve": time.perf_counter() - t0, "multiplier_steps": steps}
         return replace(
@@ -170,7 +214,7 @@ def solve_collision_budget(
     while True:
         theta = (eps - hi.collided) / (lo.collided - hi.collided)  # weight of the low end
         point = lo.point.mix(hi.point, theta)
-        cost = point.cost(base)
+        cost = objective(point)
         if cost - best <= opts["gap_rtol"] * abs(cost):
             return finish("optimal", point, hi, best, steps)
         if steps >= opts["max_multiplier_steps"]:

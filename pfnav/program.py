@@ -47,8 +47,7 @@ from pfnav.diffusion import program_diffusion, with_diffusion
 from pfnav.discretisation import discretisation, initial_coefficients
 from pfnav.errors import InfeasibleProblemError, InputError
 from pfnav.flow_terms import FluxBlock, OperatorModel
-from pfnav.mdp import minimum_gamma_pi
-from pfnav.mdp_noise import solve_collision_budget
+from pfnav.mdp_noise import minimum_gamma_collision, solve_collision_budget
 from pfnav.sets import Box, Disc
 
 SUCCESS = ("optimal",)
@@ -802,7 +801,7 @@ def _minimum_gamma_cvxpy(problem, solver, options):
 
 
 def _minimum_gamma_policy_iteration(problem, solver, options):
-    res = minimum_gamma_pi(problem, options)
+    res = minimum_gamma_collision(problem, options)
     return smallest_gamma_value(res.status, res.objective, POLICY_ITERATION)
 
 

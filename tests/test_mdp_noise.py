@@ -204,3 +204,15 @@ def test_policy_feedback_is_defined_off_the_density_and_keeps_the_bounds(chain):
     np.testing.assert_allclose(policy_feedback(basis, constant)(x), 0.7, rtol=1e-12)
     with pytest.raises(InputError, match="without a policy"):
         feedback_for("policy", FeedbackData(sol.v, sol.w), basis)
+
+
+@pytest.mark.parametrize("eps", [0.3, 0.02])
+def test_the_smallest_gamma_under_the_collision_budget_is_the_lps(chain, eps):
+    """The linear MDP charges nothing for lost mass, so without the budget's multiplier the
+    smallest gamma would send mass into the obstacle; with it, it is the LP's optimum."""
+    from pfnav.program import minimum_gamma
+
+    pr = problem(chain, collision_budget=eps, loss_penalty=0.0)
+    lp = minimum_gamma(pr, via="conic", solver_options=CLARABEL)
+    pi = minimum_gamma(pr, via="policy_iteration")
+    assert pi == pytest.approx(lp, rel=1e-5)

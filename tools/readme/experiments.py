@@ -289,23 +289,52 @@ def suite_cli(figures: Path) -> str:
 @table("noise")
 def noise(figures: Path) -> str:
     t = read_csv(figures, "table_noise.csv")
-    examples = list(dict.fromkeys(t["example"]))
     laws = list(dict.fromkeys(t["law"]))
+
+    def pct(x):
+        return fmt(100 * x, ".1f") + (" %" if not math.isnan(x) else "")
+
+    def error(r):
+        if math.isnan(r["predicted_int_b_dt"]):
+            return "-"
+        return f"{100 * (r['simulated_int_b_dt'] / r['predicted_int_b_dt'] - 1):+.0f} %"
+
     rows = []
-    for s in sorted(t["noise"].unique()):
-        row = [f"{s:g}"]
-        for ex in examples:
+    for ex in dict.fromkeys(t["example"]):
+        for s in sorted(t.loc[t["example"] == ex, "noise"].unique()):
             for law in laws:
-                r = t[(t["noise"] == s) & (t["example"] == ex) & (t["law"] == law)].iloc[0]
-                row.append(
-                    f"{r['reached']:.0f} / {r['collided']:.0f} / {r['left_domain']:.0f} "
-                    f"(∫ b ds {fmt(r['mean_int_b_ds_reached'], '.2f')})"
+                sel = t[(t["noise"] == s) & (t["example"] == ex) & (t["law"] == law)]
+                if sel.empty:
+                    continue
+                r = sel.iloc[0]
+                rows.append(
+                    [
+                        ex,
+                        f"{s:g}",
+                        law.replace("_", " "),
+                        f"{r['reached']:.0f} / {r['collided']:.0f} / {r['left_domain']:.0f}",
+                        f"{pct(r['predicted_collision'])} / {pct(r['simulated_collision'])}",
+                        f"{pct(r['predicted_exit'])} / {pct(r['simulated_exit'])}",
+                        f"{fmt(r['predicted_int_b_dt'], '.3f')} / {r['simulated_int_b_dt']:.3f}",
+                        error(r),
+                        fmt(r["mean_int_b_ds_reached"], ".2f"),
+                    ]
                 )
-        rows.append(row)
-    header = ["s"] + [f"{ex}, {law}" for ex in examples for law in laws]
+    header = [
+        "example",
+        "s",
+        "plan",
+        "reached / collided / left X",
+        "P(hit) predicted / simulated",
+        "P(exit) predicted / simulated",
+        "E[∫ b dt] predicted / simulated",
+        "error",
+        "∫ b ds (reached)",
+    ]
     head = (
-        "Measured (workflow run, `figures/table_noise.csv`; reached / collided / left X of "
-        f"{t['n'].iloc[0]:.0f} starts, mean ∫ b ds of the runs that reached):\n\n"
+        "Measured (workflow run, `figures/table_noise.csv`; of "
+        f"{t['n'].iloc[0]:.0f} starts; the noise-free plan's predictions are its noise-free "
+        "program's, pure pursuit has none):\n\n"
     )
     return head + md_table(header, rows)
 

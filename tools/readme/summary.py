@@ -44,6 +44,11 @@ def results(figures: Path) -> str:
     gaps = ", ".join(f"{k} {pct_above(r.int_b_ds, grid[k])}" for k, r in own.iterrows())
     big = sc[sc["map"] == "astar"].iloc[-1]
     loud = no[no.noise == no.noise.max()].set_index(["example", "law"])
+
+    def noisy(example, law="noise_aware_budget"):
+        r = loud.loc[(example, law)]
+        return f"{r.collided:.0f} / {r.n:.0f} (reached {r.reached:.0f})"
+
     op_d = op[op.run == "dubins"].set_index(["planner", "budget"]).median_int_b_ds
     rows = [
         _row(
@@ -110,9 +115,11 @@ def results(figures: Path) -> str:
             "Example 2 from a drive log; process noise",
             "-",
             f"{lo['reached']:.0f} / {lo['starts']:.0f} reached from the log; at noise "
-            f"s = {no.noise.max():g} the car's density law collides "
-            f"{loud.loc[('dubins', 'density'), 'collided']:.0f} / 100, pure pursuit "
-            f"{loud.loc[('dubins', 'pure_pursuit'), 'collided']:.0f} / 100",
+            f"s = {no.noise.max():g} the noise-aware plans with a collision-probability "
+            f"budget collide {noisy('single_integrator')} (point robot) and "
+            f"{noisy('dubins')} (car), "
+            f"pure pursuit {noisy('single_integrator', 'pure_pursuit')} and "
+            f"{noisy('dubins', 'pure_pursuit')}",
         ),
         _row(
             "scale",
