@@ -502,3 +502,35 @@ def test_display_grid_pools_for_the_plot_only():
     mask = np.zeros((7, 5), bool)
     mask[6, 4] = True
     assert display_grid(mask, 3, np.any).tolist() == [[False, False], [False, False], [False, True]]
+
+
+def test_a_noise_aware_plan_reports_its_predicted_collision_and_exit(terrain_csv, tmp_path, capsys):
+    """--noise plans with the diffusion in the chain and runs the closed loop with it;
+    --collision-probability bounds the predicted P(hit); summary.json has both predictions."""
+    out = tmp_path / "noisy"
+    code, _, err = _run(
+        _plan(
+            terrain_csv, out, "--noise", "0.05", "--collision-probability", "0.01", "--gamma", "4"
+        ),
+        capsys,
+    )
+    assert code == 0, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert 0 <= summary["predicted_collision_probability"] <= 0.01 * (1 + 1e-9)
+    assert 0 < summary["predicted_exit_probability"] < 0.05  # the noise reaches the faces
+    quiet = tmp_path / "quiet"
+    assert _run(_plan(terrain_csv, quiet), capsys)[0] == 0
+    calm = json.loads((quiet / "summary.json").read_text())
+    assert calm["predicted_collision_probability"] == calm["predicted_exit_probability"] == 0
+    bad = tmp_path / "bad"
+    for extra, pattern in (
+        (("--collision-probability", "1.5"), "--collision-probability '1.5'; expected a probab"),
+        (("--noise", "-0.1"), "--noise '-0.1'; expected a number >= 0"),
+        (("--noise", "0.1"), "--noise 0.1 with --gamma auto; expected a number --gamma G"),
+        (
+            ("--noise", "0.1", "--gamma", "4", "--operators", "ansdmd"),
+            "--noise / --collision-probability with --operators ansdmd; expected --operators upwind",
+        ),
+    ):
+        code, _, err = _run(_plan(terrain_csv, bad, *extra), capsys)
+        _assert_bad_input(code, err, bad, pattern)

@@ -40,6 +40,19 @@ FORWARD_ONLY_REASON = (
 )
 
 
+def frame_noise(settings, vehicle):
+    """``settings.noise`` in the planning frame per coordinate (None without noise):
+    positions ``y = scale x`` and time ``tau = scale speed t`` give ``s sqrt(scale / speed)``,
+    the car's heading ``s / sqrt(scale speed)``."""
+    if not settings.noise > 0:
+        return None
+    f = vehicle.frame
+    position = settings.noise * np.sqrt(f.scale / f.speed)
+    if vehicle.name == "dubins":
+        return np.array([position, position, settings.noise / np.sqrt(f.scale * f.speed)])
+    return np.array([position, position])
+
+
 def solve_path(settings, galerkin: bool, forward_only: bool) -> str:
     """``settings.solve_via``, or for ``"auto"`` policy iteration where the program is an MDP
     (a chain model; not the forward-only car, :data:`FORWARD_ONLY_REASON`) and ``"conic"``
@@ -82,10 +95,25 @@ class PlanMethod:
         self.method, self.s, self.vehicle = method, settings, vehicle
         self.galerkin = method != "upwind"
         self.forward_only = vehicle.curvature() is not None
+        #: the plan knows process noise or bounds the collision probability (issue 22)
+        self.noisy = settings.noise > 0 or settings.collision_probability is not None
+        if self.noisy and self.galerkin:
+            raise InputError(
+                f"--noise / --collision-probability with --operators {method}; expected "
+                "--operators upwind (the chain counts the mass absorbed by the obstacles)"
+            )
+        if settings.noise > 0 and settings.gamma == "auto":
+            raise InputError(
+                f"--noise {settings.noise:g} with --gamma auto; expected a number --gamma G "
+                "(b x seconds): under noise the chain loses mass across the faces, and the "
+                "smallest E[int b dt] of a program that may lose it is that of losing it at once"
+            )
         self.via = solve_path(settings, self.galerkin, self.forward_only)
         #: a grid too fine for the budget can be solved in a corridor (the point on the MDP
         #: path: the corridor's walls need a zero collision budget and no obstacle rows)
-        self.refinable = vehicle.name == "point" and self.via == "policy_iteration"
+        self.refinable = (
+            vehicle.name == "point" and self.via == "policy_iteration" and not self.noisy
+        )
 
     def label(self) -> str:
         return LABELS.get(self.method, self.method)
@@ -101,6 +129,8 @@ class PlanMethod:
     def program_keys(self) -> dict:
         """The keys of :func:`pfnav.program.build_problem` the method sets."""
         s, fwd = self.s, self.forward_only
+        if self.noisy:
+            return self._noisy_keys()
         return dict(
             collision_budget=s.loss_budget if fwd else 0.0,
             leak_budget=s.loss_budget if fwd else 0.0,
@@ -117,6 +147,27 @@ class PlanMethod:
             speed_bound=None if self.galerkin else self.vehicle.speed_bound(),
             initial_fit="projection" if self.galerkin else None,
         )
+
+    def _noisy_keys(self) -> dict:
+        """The noise-aware program (:mod:`pfnav.mdp_noise`): the diffusion of ``--noise`` in
+        the frame, ``P(hit) <= --collision-probability`` (none: 1), exits counted and
+        charged with collisions, no no-approach rows (the noise pushes across them)."""
+        s = self.s
+        eps = s.collision_probability
+        return dict(
+            noise=self.frame_noise(),
+            collision_budget=1.0 if eps is None else float(eps),
+            leak_budget=1.0,
+            loss_penalty=s.loss_penalty,
+            boundary_layers=0,
+            obstacle_layers=0,
+            speed_bound=self.vehicle.speed_bound(),
+            initial_fit=None,
+        )
+
+    def frame_noise(self):
+        """``--noise`` in the planning frame (:func:`frame_noise`)."""
+        return frame_noise(self.s, self.vehicle)
 
     def _layer_cap(self) -> int:
         return 1 if self.via == "policy_iteration" else 10**9

@@ -42,7 +42,7 @@ from pfnav.feedback import FeedbackData, feedback_for
 from pfnav.path_metrics import line_integral
 from pfnav.planners import check_reachable
 from pfnav.planning.baselines import BASELINES, BaselineSearch, FastMarchingBaseline
-from pfnav.planning.methods import PlanMethod
+from pfnav.planning.methods import PlanMethod, frame_noise
 from pfnav.planning.model_file import PlanModel, model_settings
 from pfnav.planning.progress import describe_baseline, log_stderr, stage_text
 from pfnav.planning.resolution import basis_shape, choose_resolution
@@ -311,6 +311,7 @@ class Planner:
                 dyn, fb, v.starts(scene.frame.to_frame(scene.task.start), scene.task.start_heading),
                 domain=basis.domain, target=scene.target, obstacles=scene.obstacles,
                 traversability=scene.b_frame, dt=s.dt, t_max=t_max,
+                noise=frame_noise(s, v), noise_seed=s.seed,
             )  # fmt: skip
         return fb, res
 

@@ -166,6 +166,10 @@ class TerrainPlan:
             "solver_status": self.solver_status,
             "solver": self.solution.solver,
             "obstacle_mass": self.solution.obstacle_mass,
+            # the mass the chain absorbs in the (inflated) obstacles and across the faces:
+            # with --noise, the predicted collision and exit probabilities
+            "predicted_collision_probability": self.solution.collision_mass,
+            "predicted_exit_probability": self.solution.leak_mass,
             "max_abs_u": float(np.nanmax(np.abs(self.controls))) if self.controls.size else 0.0,
             "feedback": self.feedback_form,
             "vehicle": self.vehicle,

@@ -79,6 +79,32 @@ def parse_baseline_cells(text):
     return value
 
 
+def parse_noise(text):
+    """A number >= 0 (the ``--noise`` option)."""
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        raise InputError(f"--noise {text!r}; expected a number >= 0 (per sqrt(second))") from None
+    if not (np.isfinite(value) and value >= 0):
+        raise InputError(f"--noise {text!r}; expected a number >= 0 (per sqrt(second))")
+    return value
+
+
+def parse_probability(text):
+    """None or a probability in [0, 1] (the ``--collision-probability`` option)."""
+    if text is None:
+        return None
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        raise InputError(
+            f"--collision-probability {text!r}; expected a probability 0 <= EPS <= 1"
+        ) from None
+    if not (np.isfinite(value) and 0 <= value <= 1):
+        raise InputError(f"--collision-probability {text!r}; expected a probability 0 <= EPS <= 1")
+    return value
+
+
 def parse_baseline(text):
     """A name of :data:`BASELINES` (the ``--baseline`` option)."""
     if text not in BASELINES:
@@ -250,7 +276,30 @@ class PlanSettings:
         0.05, "upwind chain, forward-only car: fraction of mass allowed into obstacles / out"
     )
     loss_penalty: float = setting(
-        300.0, "upwind chain, forward-only car: objective charge per unit of lost mass"
+        300.0,
+        "upwind chain, forward-only car, --noise or --collision-probability: objective charge "
+        "per unit of lost mass",
+    )
+    noise: float = setting(
+        0.0,
+        "process noise s the plan knows, dx = (f + g u) dt + s dW (file units per sqrt(second) "
+        "on the position; dubins: rad per sqrt(second) on the heading too): the upwind chain "
+        "gets its diffusion, obstacles absorb, lost mass is charged --loss-penalty, and the "
+        "closed loop runs with the same noise (seeded by --seed)",
+        "--noise",
+        metavar="S",
+        parse=parse_noise,
+    )
+    collision_probability: float | None = setting(
+        None,
+        "upper bound EPS on the predicted probability of entering an (inflated) obstacle, "
+        "P(hit) <= EPS, a linear row of the program (upwind chain; with --noise the mass the "
+        "chain absorbs in the obstacles is that probability); summary.json reports the "
+        "predicted collision and exit probabilities",
+        "--collision-probability",
+        metavar="EPS",
+        parse=parse_probability,
+        default_text="none (with --noise: no bound, collisions charged --loss-penalty)",
     )
     solver: str = setting("CLARABEL", "cvxpy solver")
     map_quadrature: str = setting(
@@ -316,6 +365,8 @@ class PlanSettings:
                 raise InputError(f"{name.replace('_', ' ')} {val!r}; expected a positive number")
         if int(self.samples_per_rbf) < 1:
             raise InputError(f"samples per RBF {self.samples_per_rbf!r}; expected an integer >= 1")
+        parse_noise(self.noise)
+        parse_probability(self.collision_probability)
         parse_baseline(self.baseline)
         parse_baseline_cells(self.baseline_cells)
         for name, allowed in (
