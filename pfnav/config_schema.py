@@ -335,3 +335,19 @@ def dubins_planners_figure_budget(cfg: dict):
             f"got {sec['figure']['budget']!r}; expected one of dubins_planners.budgets "
             f"{sec['budgets']}",
         )
+
+
+@cross_check
+def diffusion_accuracy_experiment(cfg: dict):
+    """``diffusion_accuracy.experiment`` names a drive-log experiment (``data.n_transitions``)."""
+    sec = cfg.get("diffusion_accuracy")
+    if sec is None:
+        return
+    logs = sorted(
+        k for k, v in cfg.items() if isinstance(v, dict) and "n_transitions" in v.get("data", {})
+    )
+    if sec["experiment"] not in logs:
+        yield (
+            "diffusion_accuracy.experiment",
+            f"got {sec['experiment']!r}; expected a drive-log experiment, one of {logs}",
+        )

@@ -12,7 +12,8 @@ estimators here take any transitions:
 * :func:`control_affine_edmd`: ``psi(y) ~ (K0 + sum_j u_j Kj)^T psi(x)``, the EDMD
   regression on the control (on designed data: today's EDMD fit);
 * :func:`diffusion_from_transitions`: the second moment of the displacement residuals per
-  centre, a diffusion coefficient ``D = s^2 / 2`` per coordinate;
+  centre after a local regression on the state and the control, a diffusion coefficient
+  ``D = s(c_k)^2 / 2`` per centre and coordinate;
 * :func:`coverage`: effective sample count and control spread per centre, and the mask of
   centres with enough data (the policy is documented there).
 
@@ -47,6 +48,10 @@ from pfnav.errors import InputError
 from pfnav.io import atomic_path, save_npz_atomic
 from pfnav.sets import Box
 
+#: window entries per chunk of :func:`diffusion_from_transitions` (memory: 2 x 8 a^2 bytes each)
+_CHUNK = 50_000
+#: smallest eigenvalue ratio of a window's scaled normal matrix that counts as full rank
+RANK_TOLERANCE = 1e-12
 #: fewest transitions a log must hold (fewer cannot determine any operator)
 MIN_TRANSITIONS = 10
 #: relative spread of ``dt`` below which a log counts as one fixed time step (EDMD needs one)
@@ -478,30 +483,76 @@ def diffusion_from_transitions(
 ) -> np.ndarray:
     """Diffusion coefficients ``D`` per centre and coordinate, shape ``(P, n)``.
 
-    For ``dx = (f + g u) dt + s dW`` a step's displacement is ``dt V + s sqrt(dt) xi``, so
-    the residual ``e_i = (y_i - x_i) - dt_i (a_k + B_k u_i)`` of the local regression
-    (:func:`local_affine_velocities`) has second moment ``s^2 dt_i = 2 D dt_i``. Per window:
-    ``D_k = sum_i K_k e_i^2 / dt_i / (2 sum_i K_k (1 - h_ki))`` with ``h_ki`` the leverage
-    of sample ``i`` in the weighted fit (the degrees-of-freedom correction, exact for equal
-    weights). The drift's variation across the window adds ``O(dt)`` to ``D``; with the
-    noise-free designed data, ``D`` is that bias alone. NaN at uncovered centres.
+    For ``dx = (f + g u) dt + s(x) dW`` (Ito) a step's displacement is ``dt V + s(x)
+    sqrt(dt) xi``, so once the drift is removed its second moment is ``s^2 dt = 2 D dt``:
+    ``D = E[(dx - V dt)^2] / (2 dt)``. The drift is removed by a weighted local regression
+    in the window ``K_k`` of each centre of ``(y_i - x_i) / dt_i`` on ``z = [1, u, d,
+    u (x) d]``, ``d = (x_i - c_k) / spacing`` (periodic differences wrapped): ``f`` and
+    ``g`` to first order in the state as well as the control (with ``[1, u]`` alone the
+    drift's change across the window stays in the residual: the car's ``u1 cos(heading)``
+    added 130 % to ``D`` at ``s = 0.05`` with a window of one sigma). Then
+    ``D_k = sum_i K_ki e_i^2 / dt_i / (2 sum_i K_ki (1 - h_ki))``, ``e_i`` the residual
+    displacement and ``h_ki`` the leverage of sample ``i`` (the degrees-of-freedom
+    correction, exact for equal weights). What is left is the drift's curvature across the
+    window (``O(dt bandwidth^4)``) and, for a state-dependent ``s``, the window's average of
+    ``s^2 / 2`` instead of its value at ``c_k``. NaN at uncovered centres and where the
+    window cannot determine the regression (rank-deficient, or fewer degrees of freedom
+    than regressors): unknown, to be kept out.
     """
     covered = _checked_coverage(basis, transitions, bandwidth, covered)
-    beta, win, z, s = _local_fit(basis, transitions, bandwidth, covered)
-    step = wrap_difference(transitions.y - transitions.x, basis.domain)
-    dt = transitions.dt
-    out = np.full((basis.size, basis.dim), np.nan)
-    win = win.tocsr()
-    for k in np.flatnonzero(covered):
-        lo, hi = win.indptr[k], win.indptr[k + 1]
-        idx, w = win.indices[lo:hi], win.data[lo:hi]
-        zk = z[idx]
-        resid = step[idx] - dt[idx, None] * (zk @ beta[k])
-        lev = w * np.einsum("ia,ia->i", zk, sla.solve(s[k], zk.T, assume_a="pos").T)
-        dof = float(np.sum(w * (1 - lev)))
-        if dof <= 0:
-            continue
-        out[k] = (w[:, None] * resid**2 / dt[idx, None]).sum(axis=0) / (2 * dof)
+    win = kernel_windows(basis, transitions.x, bandwidth).tocsr()
+    # homoscedastic form: step / sqrt(dt) = sqrt(dt) z beta + s xi, so the weighted
+    # residual sum of squares is sum K e^2 / dt for any mix of step lengths
+    sq = np.sqrt(transitions.dt)
+    resp = wrap_difference(transitions.y - transitions.x, basis.domain) / sq[:, None]
+    n, m = basis.dim, transitions.control_dim
+    a = (1 + m) * (1 + n)
+    s1 = np.zeros((basis.size, a, a))  # sum K z z^T
+    s2 = np.zeros((basis.size, a, a))  # sum K^2 z z^T (the leverages' sum)
+    rhs = np.zeros((basis.size, a, n))  # sum K z v^T
+    vv = np.zeros((basis.size, n))  # sum K v^2
+    rows = np.flatnonzero(covered)
+    counts = np.diff(win.indptr)
+    start = 0  # chunks of centres of at most _CHUNK window entries (a x a products each)
+    while start < rows.size:
+        stop, total = start, 0
+        while stop < rows.size and (stop == start or total + counts[rows[stop]] <= _CHUNK):
+            total += counts[rows[stop]]
+            stop += 1
+        ks = rows[start:stop]
+        seg = [np.arange(win.indptr[k], win.indptr[k + 1]) for k in ks]
+        ent = np.concatenate(seg)
+        owner = np.repeat(np.arange(ks.size), [g.size for g in seg])
+        i, w = win.indices[ent], win.data[ent]
+        d = wrap_difference(transitions.x[i] - basis.centres[ks[owner]], basis.domain)
+        d /= basis.spacing
+        uk = np.column_stack([np.ones(i.size), transitions.u[i]])
+        z = (uk[:, :, None] * np.column_stack([np.ones(i.size), d])[:, None, :]).reshape(-1, a)
+        z *= sq[i, None]
+        wz = w[:, None] * z
+        v = resp[i]
+        seg_sum = sp.csr_matrix(
+            (np.ones(i.size), (owner, np.arange(i.size))), shape=(ks.size, i.size)
+        )
+        s1[ks] = (seg_sum @ (wz[:, :, None] * z[:, None, :]).reshape(-1, a * a)).reshape(-1, a, a)
+        s2[ks] = (
+            seg_sum @ ((w[:, None] * wz)[:, :, None] * z[:, None, :]).reshape(-1, a * a)
+        ).reshape(-1, a, a)
+        rhs[ks] = (seg_sum @ (wz[:, :, None] * v[:, None, :]).reshape(-1, a * n)).reshape(-1, a, n)
+        vv[ks] = seg_sum @ (w[:, None] * v**2)
+        start = stop
+    out = np.full((basis.size, n), np.nan)
+    # determined windows: the regressors span (diagonally scaled s1 not near singular)
+    scale = np.sqrt(np.maximum(np.einsum("kaa->ka", s1[rows]), 1e-300))
+    unit = s1[rows] / (scale[:, :, None] * scale[:, None, :])
+    eig = np.linalg.eigvalsh(unit)
+    ok = rows[(counts[rows] >= a) & (eig[:, 0] > RANK_TOLERANCE * eig[:, -1])]
+    beta = np.linalg.solve(s1[ok], rhs[ok])
+    rss = vv[ok] - np.einsum("kan,kan->kn", rhs[ok], beta)
+    total_w = np.asarray(win[ok].sum(axis=1)).ravel()
+    dof = total_w - np.trace(np.linalg.solve(s1[ok], s2[ok]), axis1=1, axis2=2)
+    good = dof >= a
+    out[ok[good]] = np.maximum(rss[good], 0.0) / (2 * dof[good, None])
     return out
 
 

@@ -186,15 +186,9 @@ POLICY_STREAM = 2
 def check_noise(noise, dim: int, name: str = "noise") -> np.ndarray:
     """Noise intensity ``s`` (state units per sqrt(second)) as an array of shape ``(n,)``,
     from a scalar or one value per coordinate; every value finite and ``>= 0``."""
-    s = np.asarray(0.0 if noise is None else noise, dtype=float)
-    if s.ndim == 0:
-        s = np.full(dim, float(s))
-    if s.shape != (dim,) or not np.all(np.isfinite(s)) or np.any(s < 0):
-        raise InputError(
-            f"{name}={noise!r}; expected a number >= 0 or {dim} numbers >= 0 (state units "
-            "per sqrt(second), one per coordinate)"
-        )
-    return s
+    from pfnav.noise_models import intensity
+
+    return intensity(0.0 if noise is None else noise, dim, name)
 
 
 def generate_snapshots(
@@ -208,10 +202,12 @@ def generate_snapshots(
 ) -> SnapshotData:
     """Sample states and step each once with ``u = 0`` and with ``u = e_j``.
 
-    ``noise`` ``s`` (scalar or per coordinate, state units per sqrt(second)) adds process
-    noise ``dx = (f + g u) dt + s dW`` to every step (Euler-Maruyama on top of the
-    deterministic step: ``+ s sqrt(dt) xi``, ``xi`` standard normal, drawn from a generator
-    seeded by ``(seed, NOISE_STREAM)``). ``noise = 0`` gives the noise-free data exactly.
+    ``noise`` ``s`` (scalar or per coordinate, state units per sqrt(second), or a
+    :class:`pfnav.noise_models.NoiseModel` ``s(x)``) adds process noise
+    ``dx = (f + g u) dt + s(x) dW`` to every step (Euler-Maruyama, Ito, on top of the
+    deterministic step: ``+ s(x) sqrt(dt) xi`` with ``s`` at the step's start, ``xi``
+    standard normal, drawn from a generator seeded by ``(seed, NOISE_STREAM)``).
+    ``noise = 0`` gives the noise-free data exactly.
     """
     if not dt > 0:
         raise InputError(f"dt={dt!r}; expected a positive time step")
@@ -226,9 +222,12 @@ def snapshots_at(
     of :func:`generate_snapshots`, seeded by ``(seed, NOISE_STREAM)``)."""
     if not dt > 0:
         raise InputError(f"dt={dt!r}; expected a positive time step")
-    s = check_noise(noise, domain.dim)
+    from pfnav.noise_models import as_noise_model
+
+    model = as_noise_model(noise, domain.dim)
     n_samples, m = x.shape[0], dynamics.control_dim
-    rng = np.random.default_rng([int(seed), NOISE_STREAM]) if np.any(s > 0) else None
+    rng = None if model.is_zero else np.random.default_rng([int(seed), NOISE_STREAM])
+    s = None if rng is None else model(x)  # Ito: the intensity at the step's start
     ys = []
     for j in range(m + 1):
         u = np.zeros((n_samples, m))
@@ -313,7 +312,9 @@ def random_policy_drives(
         )
     if not dt > 0:
         raise InputError(f"dt={dt!r}; expected a positive time step")
-    s = check_noise(noise, domain.dim)
+    from pfnav.noise_models import as_noise_model
+
+    model = as_noise_model(noise, domain.dim)
     bound = np.broadcast_to(np.asarray(control_bound, dtype=float), (dynamics.control_dim,))
     rng = np.random.default_rng([int(seed), POLICY_STREAM])
     noise_rng = np.random.default_rng([int(seed), NOISE_STREAM])
@@ -325,8 +326,8 @@ def random_policy_drives(
     length = np.full(n_episodes, n_steps + 1)
     for k in range(n_steps):
         y = dynamics.step(x, u[:, k], dt)
-        if np.any(s > 0):
-            y = y + s * np.sqrt(dt) * noise_rng.standard_normal(y.shape)
+        if not model.is_zero:  # Ito: the intensity at the step's start
+            y = y + model(x) * np.sqrt(dt) * noise_rng.standard_normal(y.shape)
         y = domain.wrap(y)
         out = alive & ~domain.contains(y)
         length[out] = k + 1

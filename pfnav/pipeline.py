@@ -28,6 +28,7 @@ from pfnav.errors import InputError
 from pfnav.feedback import FeedbackData, candidate_controls, feedback_for
 from pfnav.flow_terms import OperatorModel
 from pfnav.io import atomic_path, read_json, save_npz_atomic, write_json_atomic
+from pfnav.noise_models import experiment_noise, noise_from_config
 from pfnav.profiling import optional_stage, stage
 from pfnav.program import build_problem, initial_density, sample_initial
 from pfnav.scenario import Scenario, basis_from_config, domain_from_config
@@ -55,15 +56,17 @@ def artefacts(results_dir) -> dict[str, Path]:
 # -- stage 1: data ---------------------------------------------------------------------------
 def stage_snapshots(cfg: dict, out, name: str = "experiment") -> SnapshotData:
     dyn = make_dynamics(cfg["dynamics"])
+    domain = domain_from_config(cfg, dyn)
+    noise = experiment_noise(cfg, cfg["data"].get("noise", 0.0), domain, "data.noise")
     with stage("snapshots") as meter:
         data = generate_snapshots(
             dyn,
-            domain_from_config(cfg, dyn),
+            domain,
             int(cfg["data"]["n_samples"]),
             float(cfg["data"]["dt"]),
             seed=int(cfg["seed"]),
             sampling=cfg["data"].get("sampling", "sobol"),
-            noise=cfg["data"].get("noise", 0.0),
+            noise=noise,
         )
     rec = meter.record
     seconds = rec.seconds
@@ -249,7 +252,9 @@ def run_closed_loop(
         dt=float(s["dt"]),
         t_max=float(s["t_max"]),
         progress=progress,
-        noise=s.get("noise"),
+        noise=noise_from_config(
+            s.get("noise"), sc.domain.dim, sc.traversability, sc.extent, "simulation.noise"
+        ),
         noise_seed=s.get("noise_seed"),
     )
 

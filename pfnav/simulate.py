@@ -1,9 +1,11 @@
 """Vectorised closed-loop simulation of many trajectories with per-trajectory metrics.
 
 All trajectories advance together with classical RK4 on ``xdot = f(x) + g(x) k(x)``
-(the feedback is evaluated at every stage). With process noise ``s`` (``simulation.noise``)
-the state follows ``dx = (f + g k) dt + s dW`` by Euler-Maruyama on top of the deterministic
-step: ``x_{k+1} = RK4(x_k) + s sqrt(dt) xi_k``. The draws ``xi_k`` of shape ``(N, n)`` come
+(the feedback is evaluated at every stage). With process noise ``s(x)`` (``simulation.noise``:
+a constant or a :class:`pfnav.noise_models.NoiseModel`) the state follows
+``dx = (f + g k) dt + s(x) dW`` (Ito) by Euler-Maruyama on top of the deterministic step:
+``x_{k+1} = RK4(x_k) + s(x_k) sqrt(dt) xi_k``, the intensity taken at the step's start, so
+one step's variance is ``s(x_k)^2 dt`` and the noise adds no drift. The draws ``xi_k`` of shape ``(N, n)`` come
 from one generator seeded by ``noise_seed`` and are drawn for every trajectory at every
 step (used or not), so trajectory ``i`` sees the same noise under any feedback law. A trajectory stops when it enters the target,
 leaves the domain, or reaches ``t_max``; entering an obstacle is recorded, not stopped,
@@ -20,8 +22,9 @@ import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
-from pfnav.dynamics import ControlAffine, check_noise
+from pfnav.dynamics import ControlAffine
 from pfnav.errors import InputError
+from pfnav.noise_models import as_noise_model
 from pfnav.sets import Box, Disc, as_points
 
 
@@ -97,14 +100,15 @@ def simulate(
     """Integrate the closed loop from every start in ``x0`` (shape ``(N, n)``).
 
     ``noise``: process noise ``s``, a number or one per coordinate (state units per
-    sqrt(second)); None or 0 is the deterministic loop. Noise needs ``noise_seed``.
+    sqrt(second)), or a :class:`pfnav.noise_models.NoiseModel` ``s(x)``; None or 0 is the
+    deterministic loop. Noise needs ``noise_seed``.
     """
     if not (dt > 0 and t_max > dt):
         raise InputError(f"dt={dt!r}, t_max={t_max!r}; expected 0 < dt < t_max")
     x0 = check_starts(as_points(x0, dynamics.state_dim, "start"), domain, obstacles)
-    s_noise = check_noise(noise, dynamics.state_dim, "simulation noise")
+    noise_model = as_noise_model(noise, dynamics.state_dim, "simulation noise")
     rng = None
-    if np.any(s_noise > 0):
+    if not noise_model.is_zero:
         if noise_seed is None or int(noise_seed) != noise_seed:
             raise InputError(
                 f"noise={noise!r} with noise_seed={noise_seed!r}; expected an integer seed "
@@ -141,7 +145,7 @@ def simulate(
         k4 = closed_loop(xa + dt * k3)
         xn = xa + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
         if xi is not None:
-            xn = xn + s_noise * np.sqrt(dt) * xi
+            xn = xn + noise_model(xa) * np.sqrt(dt) * xi  # Ito: s at the step's start
         xn = domain.wrap(xn)
         x[idx] = xn
         states[idx, k + 1] = xn

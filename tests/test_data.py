@@ -235,7 +235,8 @@ def test_diffusion_from_noisy_transitions():
     assert abs(d.mean() / 0.045 - 1) < 0.03
     quiet = generate_snapshots(SingleIntegrator(), Box([-3, -3], [3, 3]), 5000, 0.01, 4)
     d0 = diffusion_from_transitions(basis, Transitions.from_snapshots(quiet), 1.0)
-    assert np.abs(d0).max() < 1e-20  # exact steps: no residual at all
+    # exact steps: no residual but the round-off of the moments (~1e-16 |V|^2 dt)
+    assert np.abs(d0).max() < 1e-15
 
 
 # -- the dubins_logged glue -----------------------------------------------------------------

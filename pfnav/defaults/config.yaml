@@ -692,6 +692,21 @@ dubins_planners:              # issue 12: Example 2's car against OMPL (target `
     starts: [0, 1, 2, 3, 4]   # indices of the starts whose paths are drawn
     budget: 5                 # the OMPL budget drawn
 
+diffusion_accuracy:           # issue 22: the diffusion learned from noisy drive logs against s(x)^2 / 2
+  # benchmarks/bench_diffusion.py (not in the workflow's default run); recorded in
+  # docs/benchmarks.md. The scene, basis, drives and coverage policy are the experiment's;
+  # each case replaces the log's noise (data.noise) by its noise model.
+  experiment: dubins_logged
+  seed: 22                    # drive starts, controls and noise draws
+  bandwidth: 0.5              # estimator window / sigma (dubins_logged's chain has 0.5)
+  interior_layers: 1          # compared: covered centres >= 1 grid layer inside every face
+  n_transitions: [300000, 1000000, 3000000]
+  cases:
+    constant:
+      noise: {kind: constant, s0: 0.1}
+    terrain:                  # s = 0.05 on the smoothest ground, 0.2 on the roughest
+      noise: {kind: terrain, s0: 0.05, s1: 0.15, window: 5, resolution: 201}
+
 resources:                    # what a cluster scheduler reserves per job (profiles/)
   # One class per kind of job; every rule names its class (workflow/rules/*.smk).
   # mem_mb: resident memory in MB; runtime: wall-clock minutes on one 2-core node.

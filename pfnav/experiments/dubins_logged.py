@@ -51,6 +51,7 @@ from pfnav.dynamics import Drives, make_dynamics, random_policy_drives
 from pfnav.errors import InputError
 from pfnav.io import atomic_path, read_json, save_npz_atomic, write_json_atomic
 from pfnav.markov import METHOD, STENCILS, MarkovGenerators, face_outflow, upwind_generator
+from pfnav.noise_models import experiment_noise
 from pfnav.scenario import basis_from_config, domain_from_config
 
 #: column names of the Dubins car's drive log
@@ -78,7 +79,7 @@ def drives_with_transitions(cfg: dict) -> Drives:
         control_bound=d["control_bound"],
         seed=int(cfg["seed"]),
         correlation_time=float(d["correlation_time"]),
-        noise=d.get("noise", 0.0),
+        noise=experiment_noise(cfg, d.get("noise", 0.0), domain, "data.noise"),
     )
     ep = drives.episode
     # transitions end at rows whose predecessor is in the same episode
@@ -139,9 +140,11 @@ def upwind_from_transitions(
     """The glue: transitions -> coverage -> local-regression velocities -> upwind chain.
 
     Uncovered centres get velocity 0 in every flow and are kept out by :func:`keep_out`
-    (moves into them leave the chain; see the module docstring). With ``diffusion``, the diffusion learned from the residuals
-    (:func:`pfnav.data.diffusion_from_transitions`, 0 at uncovered centres) is added to the
-    drift generator (:func:`pfnav.diffusion.diffusion_generator`).
+    (moves into them leave the chain; see the module docstring). With ``diffusion``, the
+    per-centre diffusion ``(P, n)`` learned from the residuals
+    (:func:`pfnav.data.diffusion_from_transitions`) is added to the drift generator
+    (:func:`pfnav.diffusion.diffusion_generator`); a covered centre whose window cannot
+    determine it is kept out as unknown too (counted in ``no_diffusion_centres``).
     """
     if stencil not in STENCILS:
         raise InputError(f"stencil={stencil!r}; expected one of {STENCILS}")
@@ -153,12 +156,16 @@ def upwind_from_transitions(
     inputs = vel[1:] - drift_vel[None]
     drift = upwind_generator(basis, drift_vel, stencil)
     diag = {}
+    unknown = ~cov.covered
     if diffusion:
         dcoef = diffusion_from_transitions(basis, transitions, bandwidth, covered=cov.covered)
-        dcoef = np.where(cov.covered[:, None], np.maximum(dcoef, 0.0), 0.0)
+        # a covered window that cannot determine the residuals' regression is unknown too
+        no_diffusion = cov.covered & ~np.all(np.isfinite(dcoef), axis=1)
+        unknown = unknown | no_diffusion
+        dcoef = np.where(unknown[:, None], 0.0, dcoef)
         drift = (drift + diffusion_generator(basis, dcoef)).tocsr()
-        diag["median_diffusion"] = np.median(dcoef[cov.covered], axis=0).tolist()
-    unknown = ~cov.covered
+        diag["median_diffusion"] = np.median(dcoef[~unknown], axis=0).tolist()
+        diag["no_diffusion_centres"] = int(no_diffusion.sum())
     drift = keep_out(drift, unknown)
     forward = tuple(keep_out(upwind_generator(basis, g, stencil), unknown) for g in inputs)
     backward = tuple(keep_out(upwind_generator(basis, -g, stencil), unknown) for g in inputs)

@@ -23,3 +23,4 @@ properties:
   noise: {$ref: noise.schema.yaml}
   dubins_planners: {$ref: dubins_planners.schema.yaml}
   dubins_logged: {$ref: dubins_logged.schema.yaml}
+  diffusion_accuracy: {$ref: diffusion_accuracy.schema.yaml}

@@ -37,8 +37,8 @@ properties:
       dt: {$ref: "defs.schema.yaml#/$defs/positive"}
       sampling: {enum: [sobol, uniform]}
       noise:
-        description: "process noise s (state units / sqrt(s)), scalar or per coordinate"
-        oneOf: [{$ref: "defs.schema.yaml#/$defs/nonnegative"}, {type: array, items: {$ref: "defs.schema.yaml#/$defs/nonnegative"}}]
+        description: "process noise s (state units / sqrt(s)), scalar, per coordinate or a noise model"
+        $ref: "defs.schema.yaml#/$defs/noise"
   operators:
     type: object
     additionalProperties: false
@@ -144,7 +144,7 @@ properties:
       t_max: {$ref: "defs.schema.yaml#/$defs/positive"}
       feedback: {enum: [ratio, coefficient, value, auto]}   # pfnav.feedback.FEEDBACKS
       noise:
-        oneOf: [{type: "null"}, {$ref: "defs.schema.yaml#/$defs/nonnegative"}, {type: array, items: {$ref: "defs.schema.yaml#/$defs/nonnegative"}}]
+        oneOf: [{type: "null"}, {$ref: "defs.schema.yaml#/$defs/noise"}]
       noise_seed: {oneOf: [{type: "null"}, {$ref: "defs.schema.yaml#/$defs/seed"}]}
   scene_from:
     description: >-
