@@ -19,7 +19,8 @@ traversability ``b`` itself: a map read from a file keeps only ``b`` (for an ele
 file ``b`` mixes the normalised elevation, slope and roughness), and its local variation
 is where the ground changes. A map forced to 0 on the target
 (:class:`pfnav.terrain.ZeroOnTarget`) is read through to its base map, so the blend at the
-target is not counted as rough ground. A flat surface has ``r = 0`` everywhere.
+target is not counted as rough ground. A flat surface (range below ``FLAT_TOLERANCE`` of
+its magnitude: round-off) has ``r = 0`` everywhere.
 
 Config (``data.noise``, ``simulation.noise``, ``diffusion_accuracy.cases.*.noise``)::
 
@@ -56,6 +57,8 @@ KEYS = {"constant": {"kind", "s0"}, "terrain": {"kind", "s0", "s1", "window", "r
 #: default roughness window (cells of the roughness grid) and grid points per axis
 ROUGHNESS_WINDOW = 5
 ROUGHNESS_RESOLUTION = 201
+#: a surface whose range is below this fraction of its magnitude is flat (r = 0)
+FLAT_TOLERANCE = 1e-9
 
 
 @runtime_checkable
@@ -201,7 +204,16 @@ def roughness_map(
     g1, g2 = grid_axes((int(resolution), int(resolution)), extent)
     pts = np.stack(np.meshgrid(g1, g2, indexing="ij"), axis=-1).reshape(-1, 2)
     z = np.asarray(surface(pts), dtype=float).reshape(int(resolution), int(resolution))
-    return RoughnessMap(np.clip(normalise(roughness(z, int(window))), 0, 1), extent, source)
+    if not np.all(np.isfinite(z)):
+        raise InputError(f"the terrain's {source} is not finite on the roughness grid")
+    # flat up to round-off (an interpolated constant map varies by ulps): no rough ground,
+    # where normalising the round-off would invent some
+    if np.ptp(z) <= FLAT_TOLERANCE * np.abs(z).max():
+        return RoughnessMap(np.zeros_like(z), extent, source)
+    # shifted so the window's variance is not the difference of two large squares
+    return RoughnessMap(
+        np.clip(normalise(roughness(z - z.min(), int(window))), 0, 1), extent, source
+    )
 
 
 @dataclass(frozen=True)

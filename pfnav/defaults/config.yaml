@@ -700,7 +700,7 @@ diffusion_accuracy:           # issue 22: the diffusion learned from noisy drive
   seed: 22                    # drive starts, controls and noise draws
   bandwidth: 0.5              # estimator window / sigma (dubins_logged's chain has 0.5)
   interior_layers: 1          # compared: covered centres >= 1 grid layer inside every face
-  n_transitions: [300000, 1000000, 3000000]
+  n_transitions: [100000, 300000, 1000000]   # transitions per log (the chain has 300 000)
   cases:
     constant:
       noise: {kind: constant, s0: 0.1}

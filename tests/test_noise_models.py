@@ -1,0 +1,240 @@
+"""Noise models s(x) (pfnav.noise_models): the Ito step of the closed loop and of the data,
+constant and terrain-dependent noise learned back per centre
+(pfnav.data.diffusion_from_transitions, pfnav.experiments.diffusion_accuracy), and the
+models' input checks."""
+
+import numpy as np
+import pytest
+
+from pfnav.dynamics import DubinsCar, SingleIntegrator, generate_snapshots, random_policy_drives
+from pfnav.errors import InputError
+from pfnav.noise_models import (
+    ConstantNoise,
+    NoiseModel,
+    RoughnessMap,
+    TerrainNoise,
+    as_noise_model,
+    experiment_noise,
+    interior_centres,
+    noise_from_config,
+    roughness_map,
+    true_diffusion,
+)
+from pfnav.scenario import load_config, merge
+from pfnav.sets import Box, Disc
+from pfnav.simulate import simulate
+
+BIG = Box([-50.0, -50.0], [50.0, 50.0])
+
+
+def ramp(x):
+    """A roughness rising linearly along x1 over [-5, 5]."""
+    return np.clip((np.atleast_2d(x)[:, 0] + 5.0) / 10.0, 0.0, 1.0)
+
+
+def flat(x):
+    return np.zeros(np.atleast_2d(x).shape[0])
+
+
+def one_step(noise, n=20000, dt=0.5, seed=3):
+    """States after one step of dt from the origin at u = (1, 0), shape (n, 2)."""
+    res = simulate(
+        SingleIntegrator(),
+        lambda x: np.tile([1.0, 0.0], (x.shape[0], 1)),
+        np.zeros((n, 2)),
+        domain=BIG,
+        target=Disc([40.0, 40.0], 1.0),
+        traversability=flat,
+        dt=dt,
+        t_max=2 * dt,
+        noise=noise,
+        noise_seed=seed,
+    )
+    return res.states[:, 1]
+
+
+# -- the Ito step -------------------------------------------------------------------------------
+def test_one_step_variance_is_s_at_the_start_squared_dt():
+    model = TerrainNoise([0.1, 0.1], [1.0, 0.5], ramp)
+    dt, n = 0.5, 20000
+    end = one_step(model, n, dt)
+    s_start = model(np.zeros((1, 2)))[0]  # (0.6, 0.35); at the step's end it is (0.65, 0.375)
+    se = np.sqrt(2 / (n - 1))  # relative standard error of a sample variance
+    np.testing.assert_allclose(end.var(axis=0, ddof=1), s_start**2 * dt, rtol=4 * se)
+    s_end = model(np.array([[dt, 0.0]]))[0]
+    assert end.var(axis=0, ddof=1)[0] < (1 - 6 * se) * s_end[0] ** 2 * dt
+    # no noise-induced drift (a Stratonovich step would add s s' dt / 2 = 0.015 along x1)
+    for i, expected in enumerate((dt, 0.0)):
+        assert abs(end[:, i].mean() - expected) < 4 * s_start[i] * np.sqrt(dt / n)
+
+
+def test_data_steps_are_ito_too():
+    box = Box([-5.0, -5.0], [5.0, 5.0])
+    model = TerrainNoise([0.05, 0.05], [0.4, 0.4], ramp)
+    data = generate_snapshots(SingleIntegrator(), box, 20000, 0.01, 2, noise=model)
+    z = (data.y[1] - data.x - 0.01 * np.array([1.0, 0.0])) / (model(data.x) * np.sqrt(0.01))
+    np.testing.assert_allclose(z.var(axis=0), 1.0, rtol=4 * np.sqrt(2 / 20000))
+    car = Box([-5.0, -5.0, -np.pi], [5.0, 5.0, np.pi], (2,))
+    cmodel = TerrainNoise([0.05] * 3, [0.4] * 3, ramp)
+    drives = random_policy_drives(DubinsCar(), car, 400, 20, 0.01, [1.0, 1.0], 5, noise=cmodel)
+    same = drives.episode[1:] == drives.episode[:-1]
+    x, y, u = drives.states[:-1][same], drives.states[1:][same], drives.controls[:-1][same]
+    step = DubinsCar().step(x, u, 0.01) - x
+    resid = y - x - step
+    resid[:, 2] = (resid[:, 2] + np.pi) % (2 * np.pi) - np.pi
+    z = resid / (cmodel(x) * np.sqrt(0.01))
+    np.testing.assert_allclose(z.var(axis=0), 1.0, rtol=4 * np.sqrt(2 / z.shape[0]))
+
+
+def test_s1_zero_is_the_constant_model_exactly():
+    rough = RoughnessMap(np.linspace(0, 1, 20 * 30).reshape(20, 30), (-5, 5, -5, 5))
+    x = np.random.default_rng(0).uniform(-6, 6, (500, 2))
+    const, terr = ConstantNoise(np.array([0.2, 0.1])), TerrainNoise([0.2, 0.1], 0.0, rough)
+    np.testing.assert_array_equal(terr(x), const(x))
+    np.testing.assert_array_equal(one_step(terr, n=50), one_step(const, n=50))
+    # a number is the constant model, bit for bit, in the loop and in the data
+    np.testing.assert_array_equal(one_step(0.2, n=50), one_step(ConstantNoise([0.2, 0.2]), n=50))
+    box = Box([-5.0, -5.0], [5.0, 5.0])
+    a = generate_snapshots(SingleIntegrator(), box, 300, 0.01, 2, noise=[0.2, 0.1])
+    b = generate_snapshots(SingleIntegrator(), box, 300, 0.01, 2, noise=terr)
+    np.testing.assert_array_equal(a.y, b.y)
+    cfg_model = noise_from_config({"kind": "constant", "s0": [0.2, 0.1]}, 2)
+    np.testing.assert_array_equal(cfg_model(x), const(x))
+
+
+def test_terrain_noise_rises_with_the_roughness():
+    rough = RoughnessMap(np.tile(np.linspace(0, 1, 11)[:, None], (1, 5)), (0, 10, 0, 4))
+    model = TerrainNoise(0.05, [0.2, 0.2, 0.1], rough)
+    x = np.column_stack([np.linspace(0, 10, 50), np.full(50, 2.0), np.zeros(50)])
+    s = model(x)
+    assert s.shape == (50, 3) and isinstance(model, NoiseModel)
+    assert np.all(np.diff(s, axis=0) >= 0)
+    np.testing.assert_allclose(s[0], 0.05)
+    np.testing.assert_allclose(s[-1], [0.25, 0.25, 0.15])
+
+
+# -- the roughness feature --------------------------------------------------------------------
+def test_roughness_feature_of_the_configured_maps():
+    from pfnav.scenario import Scenario
+    from pfnav.terrain import GridTraversability
+
+    cfg = load_config(experiment="dubins_logged")
+    sc = Scenario.from_config(cfg)
+    r = roughness_map(sc.traversability, sc.extent)
+    assert r.source == "elevation"  # the hills' elevation, through the zero-on-target blend
+    assert r.values.min() == 0 and r.values.max() == pytest.approx(1)
+    # the tops of the hills are flat, their flanks rough
+    top, flank = np.array([[5.0, 3.0, 0.0]]), np.array([[5.0 + 1.2, 3.0, 0.0]])
+    assert r(flank)[0] > 0.5 > 0.1 > r(top)[0]
+    grid = GridTraversability(np.outer(np.linspace(0, 1, 30), np.ones(20)) ** 2, sc.extent)
+    assert roughness_map(grid, sc.extent).source == "traversability"
+    flat_map = GridTraversability(np.full((10, 10), 0.3), sc.extent)
+    assert np.all(roughness_map(flat_map, sc.extent).values == 0)
+    model = experiment_noise(cfg, {"kind": "terrain", "s0": 0.05, "s1": 0.15}, sc.domain)
+    s = model(np.vstack([top, flank]))
+    assert s.shape == (2, 3) and s[1, 0] > s[0, 0] >= 0.05
+
+
+# -- bad input ------------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "spec, message",
+    [
+        ({"kind": "terrain", "s0": -0.1, "s1": 0.1}, r"noise\.s0=-0\.1"),
+        ({"kind": "terrain", "s0": 0.1, "s1": -0.2}, r"noise\.s1=-0\.2"),
+        ({"kind": "terrain", "s0": 0.1, "s1": float("nan")}, r"noise\.s1=nan"),
+        ({"kind": "gusty", "s0": 0.1}, r"noise\.kind='gusty'"),
+        ({"kind": "constant", "s0": 0.1, "s1": 0.1}, r"unknown key\(s\) \['s1'\]"),
+        ({"kind": "terrain", "s0": 0.1}, "has no s1"),
+        ({"kind": "constant"}, "has no s0"),
+        ({"kind": "terrain", "s0": 0.1, "s1": 0.1}, "expected the terrain"),
+        ({"kind": "constant", "s0": [0.1, 0.2, 0.3]}, r"expected a number >= 0 or 2 numbers"),
+        (-0.3, r"noise=-0\.3"),
+    ],
+)
+def test_bad_noise_raises_naming_the_value(spec, message):
+    with pytest.raises(InputError, match=message):
+        noise_from_config(spec, 2)
+
+
+def test_bad_models_and_windows_raise():
+    with pytest.raises(InputError, match=r"noise s0"):
+        TerrainNoise([0.1, -0.1], [0.1, 0.1], ramp)
+    with pytest.raises(InputError, match="dimension 3; expected 2"):
+        as_noise_model(ConstantNoise([0.1, 0.1, 0.1]), 2)
+    with pytest.raises(InputError, match="config mapping"):
+        as_noise_model({"kind": "constant", "s0": 0.1}, 2)
+    with pytest.raises(InputError, match="roughness window=1"):
+        roughness_map(flat, (0, 1, 0, 1), window=1)
+    with pytest.raises(InputError, match=r"expected finite values in \[0, 1\]"):
+        RoughnessMap(np.full((3, 3), 1.5), (0, 1, 0, 1))
+
+
+# -- the diffusion learned back per centre ---------------------------------------------------------
+def small_log_config(dynamics="single_integrator", shape=(18, 18), bandwidth=0.5, n=100_000):
+    """The diffusion_accuracy section on a small drive-log scene (the dubins_logged map)."""
+    cfg = load_config()
+    exp = cfg["dubins_logged"]
+    if dynamics == "single_integrator":
+        exp = merge(
+            exp,
+            {
+                "dynamics": {"kind": "single_integrator"},
+                "domain": {"lower": [-3.0, -3.0], "upper": [9.0, 9.0], "periodic": []},
+            },
+        )
+    cfg["small_log"] = merge(exp, {"basis": {"shape": list(shape)}})
+    sec = merge(
+        cfg["diffusion_accuracy"],
+        {"experiment": "small_log", "bandwidth": bandwidth, "n_transitions": [n]},
+    )
+    return cfg, sec
+
+
+def test_constant_and_terrain_noise_are_learned_back_per_centre():
+    from pfnav.experiments.diffusion_accuracy import accuracy_table
+
+    cfg, sec = small_log_config()
+    table = accuracy_table(cfg, sec).set_index("case")
+    # measured 5.0 % and 5.6 % (140 effective samples per window); 10 % is issue 22's target
+    for case in ("constant", "terrain"):
+        row = table.loc[case]
+        assert row["compared"] >= 250 and row["unknown"] == 0
+        assert row["median_rel_error"] < 0.10, (case, row["median_rel_error"])
+        assert abs(row["bias"]) < 0.03, (case, row["bias"])
+    # the profile rises: the roughest quarter's D over the smoothest's (true 8.1)
+    assert (
+        table.loc["terrain", "rough_over_smooth"]
+        > 0.8 * table.loc["terrain", "true_rough_over_smooth"]
+    )
+    assert np.isnan(table.loc["constant", "rough_over_smooth"])
+
+
+def test_the_car_s_diffusion_is_learned_with_its_drift_removed():
+    """Dubins car, constant s = 0.1, a window of one sigma on 8 x 8 x 6 centres: the drift's
+    change across a window (u1 cos(heading)) is regressed out (the estimator on [1, u]
+    alone, before issue 22, was off by a median 27 % here: +67 % on x1, +37 % on x2)."""
+    from pfnav.experiments.diffusion_accuracy import case_config, measure_case
+
+    cfg, sec = small_log_config("dubins", (8, 8, 6), 1.0, 30_000)
+    exp = case_config(cfg, "small_log", sec["cases"]["constant"]["noise"], 30_000, sec["seed"])
+    res = measure_case(exp, 1.0, 1)
+    assert res["median_rel_error"] < 0.10, res["median_rel_error"]  # measured 5.8 %
+    np.testing.assert_allclose(res["true"][res["mask"]], 0.1**2 / 2)
+    again = measure_case(exp, 1.0, 1)  # the config's seed fixes the drives and the noise
+    np.testing.assert_array_equal(again["learned"], res["learned"])
+    other = measure_case(merge(exp, {"seed": exp["seed"] + 1}), 1.0, 1)
+    assert not np.array_equal(other["learned"], res["learned"])
+
+
+def test_true_diffusion_and_interior_centres():
+    from pfnav.basis import GaussianRBFGrid
+
+    basis = GaussianRBFGrid(Box([0, 0, -np.pi], [10, 4, np.pi], (2,)), (6, 5, 4))
+    rough = RoughnessMap(np.tile(np.linspace(0, 1, 11)[:, None], (1, 5)), (0, 10, 0, 4))
+    d = true_diffusion(basis, TerrainNoise([0.1] * 3, 0.3, rough))
+    assert d.shape == (basis.size, 3)
+    s = 0.1 + 0.3 * rough(basis.centres)
+    np.testing.assert_allclose(d, np.broadcast_to(0.5 * s[:, None] ** 2, d.shape))
+    inner = interior_centres(basis, 1)
+    assert inner.sum() == 4 * 3 * 4  # the heading is periodic: no face
+    np.testing.assert_allclose(true_diffusion(basis, 0.2), np.full((basis.size, 3), 0.02))
