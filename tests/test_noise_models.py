@@ -238,3 +238,32 @@ def test_true_diffusion_and_interior_centres():
     inner = interior_centres(basis, 1)
     assert inner.sum() == 4 * 3 * 4  # the heading is periodic: no face
     np.testing.assert_allclose(true_diffusion(basis, 0.2), np.full((basis.size, 3), 0.02))
+
+
+# -- the config's noise reaches the data and the closed loop ------------------------------------
+def test_configured_terrain_noise_in_the_snapshots_and_the_closed_loop(example1, tmp_path):
+    from pfnav.feedback import FeedbackData
+    from pfnav.pipeline import run_closed_loop, stage_snapshots
+
+    e = example1
+    spec = {"kind": "terrain", "s0": 0.0, "s1": 0.3}
+    cfg = merge(e["cfg"], {"data": {"noise": spec, "n_samples": 4000}})
+    data = stage_snapshots(cfg, tmp_path / "snapshots.npz")
+    sc = e["scenario"]
+    model = experiment_noise(cfg, spec, sc.domain)
+    s = model(data.x)
+    rough = s[:, 0] > 0.05  # where the noise is not negligible
+    moves = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]) * data.dt  # u = 0, e_1, e_2
+    z = (data.y - data.x[None] - moves[:, None]) / (s * np.sqrt(data.dt))
+    z = z[:, rough].reshape(-1, 2)
+    np.testing.assert_allclose(z.var(axis=0), 1.0, rtol=4 * np.sqrt(2 / z.shape[0]))
+    fb = FeedbackData.of(e["solution"], e["problem"])
+    sim = {"noise": spec, "noise_seed": 4, "n_trajectories": 5, "t_max": 2.0}
+    noisy = run_closed_loop(merge(e["cfg"], {"simulation": sim}), sc, fb)
+    quiet = run_closed_loop(merge(e["cfg"], {"simulation": {**sim, "noise": 0.0}}), sc, fb)
+    assert not np.array_equal(np.nan_to_num(noisy.states), np.nan_to_num(quiet.states))
+    const = {**sim, "noise": {"kind": "terrain", "s0": 0.1, "s1": 0.0}}
+    plain = {**sim, "noise": 0.1}
+    a = run_closed_loop(merge(e["cfg"], {"simulation": const}), sc, fb)
+    b = run_closed_loop(merge(e["cfg"], {"simulation": plain}), sc, fb)
+    np.testing.assert_array_equal(a.states, b.states)
