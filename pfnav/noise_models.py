@@ -32,8 +32,9 @@ Config (``data.noise``, ``simulation.noise``, ``diffusion_accuracy.cases.*.noise
 :func:`noise_from_config` turns any of them into a model (building the experiment's
 terrain only for ``kind: terrain``); :func:`true_diffusion` is the diffusion the chain
 should carry, ``D(c_k) = s(c_k)^2 / 2`` per centre ``(P, n)``, and
-:func:`pfnav.data.diffusion_from_transitions` learns it back from noisy transitions;
-:func:`diffusion_errors` compares the two over the interior centres. Either ``(P, n)``
+:func:`learned_diffusion` (:func:`pfnav.data.diffusion_from_transitions` on the centres
+the data cover) learns it back from noisy transitions; :func:`diffusion_errors` compares
+the two over the interior centres. Either ``(P, n)``
 array goes to :func:`pfnav.diffusion.diffusion_generator`.
 """
 
@@ -334,6 +335,31 @@ def true_diffusion(basis: GaussianRBFGrid, model: NoiseModel) -> np.ndarray:
     of the Fokker-Planck equation of ``dx = ... + s(x) dW`` at the centres."""
     model = as_noise_model(model, basis.dim)
     return 0.5 * model(basis.centres) ** 2
+
+
+def learned_diffusion(
+    basis: GaussianRBFGrid, transitions, bandwidth: float = 1.0, min_samples: float | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The diffusion learned back from noisy ``transitions`` (:class:`pfnav.data.Transitions`)
+    per centre, and where it is known.
+
+    :func:`pfnav.data.coverage` (``min_samples`` effective samples per window, default its
+    policy's) then :func:`pfnav.data.diffusion_from_transitions` on the covered centres.
+
+    Returns
+    -------
+    diffusion : ndarray (P, n)
+        ``D_k`` per centre and coordinate; NaN where unknown.
+    known : ndarray (P,) of bool
+        Covered and determined (the program must keep the other centres out, or give them
+        a diffusion of its own choosing explicitly).
+    """
+    from pfnav.data import MIN_EFFECTIVE_SAMPLES, coverage, diffusion_from_transitions
+
+    n_min = MIN_EFFECTIVE_SAMPLES if min_samples is None else float(min_samples)
+    cov = coverage(basis, transitions, bandwidth, min_samples=n_min)
+    d = diffusion_from_transitions(basis, transitions, bandwidth, covered=cov.covered)
+    return d, np.all(np.isfinite(d), axis=1)
 
 
 def interior_centres(basis: GaussianRBFGrid, layers: int = 1) -> np.ndarray:

@@ -16,6 +16,7 @@ from pfnav.noise_models import (
     as_noise_model,
     experiment_noise,
     interior_centres,
+    learned_diffusion,
     noise_from_config,
     roughness_map,
     true_diffusion,
@@ -267,3 +268,18 @@ def test_configured_terrain_noise_in_the_snapshots_and_the_closed_loop(example1,
     a = run_closed_loop(merge(e["cfg"], {"simulation": const}), sc, fb)
     b = run_closed_loop(merge(e["cfg"], {"simulation": plain}), sc, fb)
     np.testing.assert_array_equal(a.states, b.states)
+
+
+def test_learned_diffusion_marks_what_it_knows():
+    from pfnav.basis import GaussianRBFGrid
+    from pfnav.data import Transitions
+
+    box = Box([-3.0, -3.0], [3.0, 3.0])
+    data = generate_snapshots(SingleIntegrator(), box, 8000, 0.01, 4, noise=0.3)
+    tr = Transitions.from_snapshots(data)
+    half = Transitions(tr.x[tr.x[:, 0] < 0], tr.u[tr.x[:, 0] < 0], tr.y[tr.x[:, 0] < 0], 0.01)
+    basis = GaussianRBFGrid(box, (6, 6))
+    d, known = learned_diffusion(basis, half, 1.0)
+    assert d.shape == (36, 2) and 0 < known.sum() < 36
+    assert np.all(np.isnan(d[~known])) and np.all(basis.centres[known, 0] < 1.0)
+    np.testing.assert_allclose(np.median(d[known], axis=0), 0.045, rtol=0.1)
