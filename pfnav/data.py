@@ -483,74 +483,51 @@ def diffusion_from_transitions(
 ) -> np.ndarray:
     """Diffusion coefficients ``D`` per centre and coordinate, shape ``(P, n)``.
 
-    For ``dx = (f + g u) dt + s(x) dW`` (Ito) a step's displacement is ``dt V + s(x)
-    sqrt(dt) xi``, so once the drift is removed its second moment is ``s^2 dt = 2 D dt``:
-    ``D = E[(dx - V dt)^2] / (2 dt)``. The drift is removed by a weighted local regression
-    in the window ``K_k`` of each centre of ``(y_i - x_i) / dt_i`` on ``z = [1, u, d,
-    u (x) d]``, ``d = (x_i - c_k) / spacing`` (periodic differences wrapped): ``f`` and
-    ``g`` to first order in the state as well as the control (with ``[1, u]`` alone the
-    drift's change across the window stays in the residual: the car's ``u1 cos(heading)``
-    added 130 % to ``D`` at ``s = 0.05`` with a window of one sigma). Then
+    For ``dx = (f + g u) dt + s(x) dW`` (Ito), ``D = E[(dx - V dt)^2] / (2 dt) = s^2 / 2``.
+    In the window ``K_k`` of each centre the drift is removed by the weighted regression of
+    ``(y - x) / dt`` on ``z = [1, u, d, u (x) d]``, ``d = (x - c_k) / spacing`` (periodic
+    differences wrapped): first order in the state and the control (on ``[1, u]`` alone the
+    drift's change across the window stayed in ``D``; docs/method.md). Then
     ``D_k = sum_i K_ki e_i^2 / dt_i / (2 sum_i K_ki (1 - h_ki))``, ``e_i`` the residual
-    displacement and ``h_ki`` the leverage of sample ``i`` (the degrees-of-freedom
-    correction, exact for equal weights). What is left is the drift's curvature across the
-    window (``O(dt bandwidth^4)``) and, for a state-dependent ``s``, the window's average of
-    ``s^2 / 2`` instead of its value at ``c_k``. NaN at uncovered centres and where the
-    window cannot determine the regression (rank-deficient, or fewer degrees of freedom
-    than regressors): unknown, to be kept out.
+    displacement, ``h_ki`` the leverage (the degrees-of-freedom correction). NaN at
+    uncovered centres and where the window cannot determine the regression
+    (rank-deficient, or fewer degrees of freedom than regressors).
     """
     covered = _checked_coverage(basis, transitions, bandwidth, covered)
     win = kernel_windows(basis, transitions.x, bandwidth).tocsr()
-    # homoscedastic form: step / sqrt(dt) = sqrt(dt) z beta + s xi, so the weighted
-    # residual sum of squares is sum K e^2 / dt for any mix of step lengths
+    # homoscedastic form step / sqrt(dt) = sqrt(dt) z beta + s xi: any mix of step lengths
     sq = np.sqrt(transitions.dt)
     resp = wrap_difference(transitions.y - transitions.x, basis.domain) / sq[:, None]
-    n, m = basis.dim, transitions.control_dim
-    a = (1 + m) * (1 + n)
-    s1 = np.zeros((basis.size, a, a))  # sum K z z^T
-    s2 = np.zeros((basis.size, a, a))  # sum K^2 z z^T (the leverages' sum)
-    rhs = np.zeros((basis.size, a, n))  # sum K z v^T
-    vv = np.zeros((basis.size, n))  # sum K v^2
+    n, a = basis.dim, (1 + transitions.control_dim) * (1 + basis.dim)
+    s1, s2 = np.zeros((2, basis.size, a, a))  # sum K z z^T, sum K^2 z z^T (leverages)
+    rhs, vv = np.zeros((basis.size, a, n)), np.zeros((basis.size, n))  # sum K z v^T, K v^2
     rows = np.flatnonzero(covered)
     counts = np.diff(win.indptr)
-    start = 0  # chunks of centres of at most _CHUNK window entries (a x a products each)
-    while start < rows.size:
-        stop, total = start, 0
-        while stop < rows.size and (stop == start or total + counts[rows[stop]] <= _CHUNK):
-            total += counts[rows[stop]]
-            stop += 1
-        ks = rows[start:stop]
-        seg = [np.arange(win.indptr[k], win.indptr[k + 1]) for k in ks]
-        ent = np.concatenate(seg)
-        owner = np.repeat(np.arange(ks.size), [g.size for g in seg])
-        i, w = win.indices[ent], win.data[ent]
+    # moments from batched window entries (a^2 products each: chunks of ~_CHUNK entries)
+    for ks in np.array_split(rows, max(1, int(np.ceil(counts[rows].sum() / _CHUNK)))):
+        sub = win[ks]
+        owner = np.repeat(np.arange(ks.size), np.diff(sub.indptr))
+        i, w = sub.indices, sub.data
         d = wrap_difference(transitions.x[i] - basis.centres[ks[owner]], basis.domain)
-        d /= basis.spacing
         uk = np.column_stack([np.ones(i.size), transitions.u[i]])
-        z = (uk[:, :, None] * np.column_stack([np.ones(i.size), d])[:, None, :]).reshape(-1, a)
-        z *= sq[i, None]
-        wz = w[:, None] * z
-        v = resp[i]
-        seg_sum = sp.csr_matrix(
-            (np.ones(i.size), (owner, np.arange(i.size))), shape=(ks.size, i.size)
-        )
-        s1[ks] = (seg_sum @ (wz[:, :, None] * z[:, None, :]).reshape(-1, a * a)).reshape(-1, a, a)
-        s2[ks] = (
-            seg_sum @ ((w[:, None] * wz)[:, :, None] * z[:, None, :]).reshape(-1, a * a)
-        ).reshape(-1, a, a)
-        rhs[ks] = (seg_sum @ (wz[:, :, None] * v[:, None, :]).reshape(-1, a * n)).reshape(-1, a, n)
-        vv[ks] = seg_sum @ (w[:, None] * v**2)
-        start = stop
+        z = uk[:, :, None] * np.column_stack([np.ones(i.size), d / basis.spacing])[:, None, :]
+        z = z.reshape(-1, a) * sq[i, None]
+        seg = sp.csr_matrix((np.ones(i.size), (owner, np.arange(i.size))), (ks.size, i.size))
+        zz = (z[:, :, None] * z[:, None, :]).reshape(-1, a * a)
+        s1[ks] = (seg @ (w[:, None] * zz)).reshape(-1, a, a)
+        s2[ks] = (seg @ ((w * w)[:, None] * zz)).reshape(-1, a, a)
+        rhs[ks] = (
+            seg @ (w[:, None, None] * z[:, :, None] * resp[i][:, None, :]).reshape(-1, a * n)
+        ).reshape(-1, a, n)
+        vv[ks] = seg @ (w[:, None] * resp[i] ** 2)
     out = np.full((basis.size, n), np.nan)
-    # determined windows: the regressors span (diagonally scaled s1 not near singular)
     scale = np.sqrt(np.maximum(np.einsum("kaa->ka", s1[rows]), 1e-300))
-    unit = s1[rows] / (scale[:, :, None] * scale[:, None, :])
-    eig = np.linalg.eigvalsh(unit)
+    eig = np.linalg.eigvalsh(s1[rows] / (scale[:, :, None] * scale[:, None, :]))
     ok = rows[(counts[rows] >= a) & (eig[:, 0] > RANK_TOLERANCE * eig[:, -1])]
     beta = np.linalg.solve(s1[ok], rhs[ok])
     rss = vv[ok] - np.einsum("kan,kan->kn", rhs[ok], beta)
-    total_w = np.asarray(win[ok].sum(axis=1)).ravel()
-    dof = total_w - np.trace(np.linalg.solve(s1[ok], s2[ok]), axis1=1, axis2=2)
+    dof = np.asarray(win[ok].sum(axis=1)).ravel()
+    dof -= np.trace(np.linalg.solve(s1[ok], s2[ok]), axis1=1, axis2=2)
     good = dof >= a
     out[ok[good]] = np.maximum(rss[good], 0.0) / (2 * dof[good, None])
     return out
