@@ -283,3 +283,35 @@ def test_learned_diffusion_marks_what_it_knows():
     assert d.shape == (36, 2) and 0 < known.sum() < 36
     assert np.all(np.isnan(d[~known])) and np.all(basis.centres[known, 0] < 1.0)
     np.testing.assert_allclose(np.median(d[known], axis=0), 0.045, rtol=0.1)
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        (
+            {"dubins_logged": {"data": {"noise": {"kind": "gusty", "s0": 0.1}}}},
+            r"dubins_logged\.data\.noise: got \{'kind': 'gusty', 's0': 0\.1\}; expected "
+            r"'constant' or 'terrain'",
+        ),
+        (
+            {"single_integrator": {"simulation": {"noise": {"kind": "terrain", "s0": 0.1}}}},
+            r"single_integrator\.simulation\.noise: got .*the keys \['kind', 's0', 's1'\]",
+        ),
+        (
+            {"diffusion_accuracy": {"experiment": "dubins"}},
+            r"diffusion_accuracy\.experiment: got 'dubins'; expected a drive-log experiment, "
+            r"one of \['dubins_logged'\]",
+        ),
+        (
+            {"diffusion_accuracy": {"bandwidth": 2.0}},
+            r"diffusion_accuracy\.bandwidth: got 2\.0; expected a number <= 1",
+        ),
+    ],
+)
+def test_the_config_schema_checks_the_noise_keys(override, message):
+    from pfnav.config_schema import validate_config
+
+    with pytest.raises(InputError, match=message):
+        validate_config(merge(load_config(), override))
+    spec = {"kind": "terrain", "s0": 0.05, "s1": [0.1, 0.1, 0.05], "window": 3}
+    validate_config(merge(load_config(), {"dubins_logged": {"data": {"noise": spec}}}))
