@@ -221,13 +221,15 @@ def test_noise_sweep_on_example1(example1):
     solved = example1["solution"]
     sol = {"v": solved.v, "w": solved.w, "record": solution_record(solved)}
     table = noise.sweep_example(cfg, sol, example1["data"], ncfg, "single_integrator")
-    assert len(table) == 8 and set(table["law"]) == set(noise.LAWS)
+    assert len(table) == 12 and set(table["law"]) == set(noise.LAWS)  # 2 levels, 1 terrain
+    assert (table["noise_rise"] > 0).sum() == 4
     quiet = table[table["noise"] == 0.0]
     assert (quiet["reached"] == 6).all() and (quiet["collided"] == 0).all()
     assert (table["reached"] + table["left_domain"] + table["stalled"] == 6).all()
     aware = table[table["law"].str.startswith("noise_aware")]
     # the noise-aware plans predict collisions and exits (more with more noise) ...
-    loud, calm = aware[aware["noise"] == 0.2], aware[aware["noise"] == 0.0]
+    constant = aware[aware["noise_rise"] == 0]
+    loud, calm = constant[constant["noise"] == 0.2], constant[constant["noise"] == 0.0]
     assert (loud["predicted_exit"].to_numpy() > calm["predicted_exit"].to_numpy()).all()
     budgeted = table[table["law"] == "noise_aware_budget"]
     assert (budgeted["predicted_collision"] <= ncfg["collision_probability"] * (1 + 1e-9)).all()

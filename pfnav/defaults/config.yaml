@@ -647,6 +647,8 @@ noise:                        # noise sweep (issues 13, 22): noise-free and nois
   levels: [0.0, 0.05, 0.1, 0.2, 0.3, 0.4]   # process noise s, state units per sqrt(s), every coordinate
   noise_seed: 11              # the same noise draws for every law at each level
   collision_probability: 0.01 # epsilon of the budgeted noise-aware plan: P(hit) <= epsilon
+  terrain:                    # terrain-dependent noise s(x) = s0 + s1 r(x), r the map's roughness in [0, 1]
+    - {s0: 0.1, s1: 0.3}      # 0.1 on the smoothest ground (tops, valleys), 0.4 on the roughest flanks
   planner:                    # fast-marching optimum of int b ds that the follower tracks
     grid_spacing: 0.05        # m
     obstacle_clearance: 0.25  # m: cells within obstacle radius + 0.25 m are blocked
@@ -664,7 +666,8 @@ noise:                        # noise sweep (issues 13, 22): noise-free and nois
           boundary_layers: 0  # no no-approach rows: the noise pushes across them anyway;
                               # the exit probability is counted and charged instead
           leak_budget: 1.0    # no exit budget (starts lie on the bottom face of X)
-          loss_penalty: 30.0  # per unit of collided or exited mass (a trip costs about 5)
+          loss_penalty: 300.0 # per unit of collided or exited mass (a trip costs about 5):
+                              # with 30 the budgeted plan at s = 0.5 sent 38 % out of X
           solver_options: {via: policy_iteration}
         feedback: policy      # the policy, defined at every centre (pfnav.feedback.policy_feedback)
     dubins:

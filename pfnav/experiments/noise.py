@@ -26,6 +26,11 @@ on every state coordinate, the Dubins heading included), four plans drive the sa
   programs ``int b dt`` plus time and control effort, so their ``int b ds`` compare
   objectives, not only robustness.
 
+Besides the constant levels, ``noise.terrain`` lists terrain-dependent cases ``s(x) = s0 +
+s1 r(x)`` (:class:`pfnav.noise_models.TerrainNoise`, ``r`` the map's roughness in ``[0,
+1]``; columns ``noise`` = s0, ``noise_rise`` = s1), planned for with their diffusion
+``s(c_k)^2 / 2`` at the centres (:func:`pfnav.noise_models.true_diffusion`).
+
 Per (example, law, s): reached, collided, left the domain, stalled (none of these by
 ``t_max``); the predicted collision and exit probabilities and ``E[int b dt]`` of the plan
 (the program's absorbed mass, face outflow and ``d2 v`` per unit mass; the noise-free plan's
@@ -101,14 +106,16 @@ def planned_paths(sc: Scenario, planner: Mapping) -> list[np.ndarray]:
     return paths
 
 
-def noise_aware_config(cfg: dict, spec: Mapping, noise, collision_budget: float) -> dict:
+def noise_aware_config(cfg: dict, spec: Mapping, diffusion, collision_budget: float) -> dict:
     """The example's config with the noise-aware program of ``spec``
     (``noise.examples.<example>.noise_aware``): its ``program`` settings replace the
-    example's (key by key), with ``noise`` and ``collision_budget``, and its ``feedback``."""
+    example's (key by key), with the chain's ``diffusion`` (per centre ``(P, n)``) and
+    ``collision_budget``, and its ``feedback``."""
     program = {
         **cfg["program"],
         **spec["program"],
-        "noise": noise,
+        "noise": None,
+        "diffusion": diffusion,
         "collision_budget": float(collision_budget),
     }
     simulation = {**cfg["simulation"], "feedback": spec["feedback"]}
@@ -118,6 +125,22 @@ def noise_aware_config(cfg: dict, spec: Mapping, noise, collision_budget: float)
         "program": program,
         "simulation": simulation,
     }
+
+
+def noise_cases(noise_cfg: Mapping, sc: Scenario) -> list[tuple[float, float, object]]:
+    """``(s0, s1, model)`` per case of the sweep: the constant levels (``s1 = 0``) and the
+    terrain-dependent ones ``s(x) = s0 + s1 r(x)`` (``noise.terrain``,
+    :class:`pfnav.noise_models.TerrainNoise`, ``r`` the map's roughness), on every
+    coordinate."""
+    from pfnav.noise_models import noise_from_config
+
+    dim = sc.domain.dim
+    cases = [(float(s), 0.0, noise_from_config(float(s), dim)) for s in noise_cfg["levels"]]
+    for i, t in enumerate(noise_cfg["terrain"]):
+        spec = {"kind": "terrain", **t}
+        model = noise_from_config(spec, dim, sc.traversability, sc.extent, f"noise.terrain[{i}]")
+        cases.append((float(t["s0"]), float(t["s1"]), model))
+    return cases
 
 
 def prediction(record: Mapping) -> dict:
@@ -130,12 +153,13 @@ def prediction(record: Mapping) -> dict:
     }
 
 
-def noise_aware_plan(cfg: dict, sc: Scenario, chain, spec: Mapping, noise, budget: float):
-    """The noise-aware plan at noise ``noise``: its feedback law, its prediction and the
-    seconds its solve took."""
+def noise_aware_plan(cfg: dict, sc: Scenario, chain, spec: Mapping, model, budget: float):
+    """The noise-aware plan under the noise model ``model`` (its diffusion ``s(c_k)^2 / 2``
+    at the centres in the chain): its feedback law, its prediction and its solve's seconds."""
+    from pfnav.noise_models import true_diffusion
     from pfnav.pipeline import feedback_of, solution_record, solve_config
 
-    c = noise_aware_config(cfg, spec, noise, budget)
+    c = noise_aware_config(cfg, spec, true_diffusion(sc.basis, model), budget)
     t0 = time.perf_counter()
     solved, problem = solve_config(c, sc, chain)
     law = feedback_of(c, sc, FeedbackData.of(solved.solution, problem))
@@ -179,14 +203,14 @@ def sweep_example(
     }
     eps = float(noise_cfg["collision_probability"])
     rows = []
-    for s in noise_cfg["levels"]:
+    for s, rise, model in noise_cases(noise_cfg, sc):
         plans = {}
         for law in LAWS:
             if law in fixed:
                 plans[law] = (*fixed[law], 0.0)
             else:
                 budget = eps if NOISE_AWARE[law] is None else NOISE_AWARE[law]
-                plans[law] = noise_aware_plan(cfg, sc, chain, spec, float(s), budget)
+                plans[law] = noise_aware_plan(cfg, sc, chain, spec, model, budget)
         for law, (fb, predicted, solve_seconds) in plans.items():
             t0 = time.perf_counter()
             res = simulate(
@@ -199,7 +223,7 @@ def sweep_example(
                 traversability=sc.traversability,
                 dt=float(sim["dt"]),
                 t_max=float(ex["t_max"]),
-                noise=float(s),
+                noise=model,
                 noise_seed=int(noise_cfg["noise_seed"]),
             )
             m = res.metrics
@@ -209,7 +233,8 @@ def sweep_example(
                 {
                     "example": name,
                     "law": law,
-                    "noise": float(s),
+                    "noise": s,
+                    "noise_rise": rise,
                     "n": n,
                     "reached": int(ok.sum()),
                     "collided": int(m["collided"].sum()),
@@ -228,7 +253,7 @@ def sweep_example(
             r = rows[-1]
             log(
                 "noise",
-                f"{name} s={s:g} {law}: {r['reached']}/{n} reached, {r['collided']} collided "
+                f"{name} s={s:g}{f' + {rise:g} r(x)' if rise else ''} {law}: {r['reached']}/{n} reached, {r['collided']} collided "
                 f"(predicted {100 * r['predicted_collision']:.2f} %), {r['left_domain']} left, "
                 f"int b dt {r['simulated_int_b_dt']:.3f} (predicted "
                 f"{r['predicted_int_b_dt']:.3f})",
@@ -284,6 +309,7 @@ STYLES = {
 def fig_noise(table: pd.DataFrame):
     """Per example (columns): success, collisions (simulated, and predicted dotted) and
     ``E[int b dt]`` (simulated, and predicted dotted) against ``s``, one line per law."""
+    table = table[table["noise_rise"] == 0]  # the constant levels (the terrain cases: the table)
     examples = list(dict.fromkeys(table["example"]))
     fig, axes = plt.subplots(3, len(examples), figsize=(5.5 * len(examples), 10), squeeze=False)
     for c, name in enumerate(examples):

@@ -301,16 +301,23 @@ def noise(figures: Path) -> str:
 
     rows = []
     for ex in dict.fromkeys(t["example"]):
-        for s in sorted(t.loc[t["example"] == ex, "noise"].unique()):
+        cases = t.loc[t["example"] == ex, ["noise_rise", "noise"]].drop_duplicates()
+        for rise, s in sorted(cases.itertuples(index=False, name=None)):
+            label = f"{s:g} + {rise:g} r(x)" if rise > 0 else f"{s:g}"
             for law in laws:
-                sel = t[(t["noise"] == s) & (t["example"] == ex) & (t["law"] == law)]
+                sel = t[
+                    (t["noise"] == s)
+                    & (t["noise_rise"] == rise)
+                    & (t["example"] == ex)
+                    & (t["law"] == law)
+                ]
                 if sel.empty:
                     continue
                 r = sel.iloc[0]
                 rows.append(
                     [
                         ex,
-                        f"{s:g}",
+                        label,
                         law.replace("_", " "),
                         f"{r['reached']:.0f} / {r['collided']:.0f} / {r['left_domain']:.0f}",
                         f"{pct(r['predicted_collision'])} / {pct(r['simulated_collision'])}",
@@ -334,7 +341,8 @@ def noise(figures: Path) -> str:
     head = (
         "Measured (workflow run, `figures/table_noise.csv`; of "
         f"{t['n'].iloc[0]:.0f} starts; the noise-free plan's predictions are its noise-free "
-        "program's, pure pursuit has none):\n\n"
+        "program's, pure pursuit has none; `s0 + s1 r(x)`: the terrain-dependent noise, `r` "
+        "the map's roughness in [0, 1]):\n\n"
     )
     return head + md_table(header, rows)
 

@@ -43,6 +43,7 @@ def results(figures: Path) -> str:
     own = ter[ter.planner.str.startswith("(a)")].set_index("terrain")
     gaps = ", ".join(f"{k} {pct_above(r.int_b_ds, grid[k])}" for k, r in own.iterrows())
     big = sc[sc["map"] == "astar"].iloc[-1]
+    no = no[no.noise_rise == 0]  # the constant levels
     loud = no[no.noise == no.noise.max()].set_index(["example", "law"])
 
     def noisy(example, law="noise_aware_budget"):

@@ -4,7 +4,7 @@ description: 'config key `noise`: the noise sweep (pfnav.experiments.noise): the
   path follower on the same Examples under process noise of each level.'
 type: object
 additionalProperties: false
-required: [levels, noise_seed, collision_probability, planner, examples]
+required: [levels, noise_seed, collision_probability, terrain, planner, examples]
 properties:
   levels:
     description: process-noise levels s (state units / sqrt(s))
@@ -15,6 +15,16 @@ properties:
   collision_probability:
     description: epsilon of the budgeted noise-aware plan, P(hit) <= epsilon
     $ref: "defs.schema.yaml#/$defs/fraction"
+  terrain:
+    description: terrain-dependent noise cases s(x) = s0 + s1 r(x) (pfnav.noise_models.TerrainNoise)
+    type: array
+    items:
+      type: object
+      additionalProperties: false
+      required: [s0, s1]
+      properties:
+        s0: {$ref: "defs.schema.yaml#/$defs/nonnegative"}
+        s1: {$ref: "defs.schema.yaml#/$defs/nonnegative"}
   planner:
     description: the grid planner whose paths the follower tracks
     type: object
