@@ -42,14 +42,15 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
-from scipy.interpolate import RegularGridInterpolator
 
-from pfnav.basis import GaussianRBFGrid
 from pfnav.errors import InputError
 from pfnav.sets import as_points
+
+if TYPE_CHECKING:  # pfnav.basis loads scipy, which the workflow's entry point must not
+    from pfnav.basis import GaussianRBFGrid
 
 #: noise-model kinds of the config's mapping form
 KINDS = ("constant", "terrain")
@@ -162,6 +163,10 @@ class RoughnessMap:
         self.extent = tuple(float(e) for e in extent)
         self.axes = grid_axes(v.shape, self.extent)
         self.source = source
+        # scipy on first use: the workflow's entry point imports this module (via
+        # pfnav.simulate) and must not load the solver stack
+        from scipy.interpolate import RegularGridInterpolator
+
         self._interp = RegularGridInterpolator(self.axes, v, method="linear")
 
     def __call__(self, x) -> np.ndarray:

@@ -14,7 +14,7 @@
 # * `figures/table_suite_quick*.csv`, `figures/fig_suite_quick.png`: the seeded
 #   random-scenario suite (`pfnav.scenarios`), ten seeds per vehicle, frozen settings;
 # * `figures/table_dubins_logged.csv`: Example 2 from a log of random-policy drives;
-# * `figures/fig_noise.png`: density feedback against a path follower under process noise;
+# * `figures/fig_noise.png`: noise-free and noise-aware plans against a path follower under process noise;
 # * `figures/table_scale.csv`, `figures/fig_scale.png`, `figures/fig_convergence.png`: the
 #   resolution sweep.
 #
@@ -75,7 +75,7 @@ show("fig_suite_quick.png")
 pd.read_csv(figures / "table_dubins_logged.csv")
 
 # %% [markdown]
-# ## Process noise: density feedback against a path follower
+# ## Process noise: noise-free and noise-aware plans against a path follower
 
 # %%
 show("fig_noise.png")
