@@ -49,9 +49,8 @@ from scipy.ndimage import binary_erosion, uniform_filter
 from scipy.spatial import cKDTree
 
 from pfnav.errors import InputError
-from pfnav.workflow.scenario import terrain_kind
 from pfnav.world.sets import Disc
-from pfnav.world.terrain import GridTraversability, check_traversability_values, grid_axes
+from pfnav.world.terrain import check_traversability_values, grid_axes
 
 ORIENTATIONS = ("lower", "upper", "ij")
 KINDS = ("traversability", "elevation")
@@ -552,35 +551,3 @@ def discs_from_triples(values) -> tuple[Disc, ...]:
             )
         out.append(Disc((x, y), r))
     return tuple(out)
-
-
-# -- scenario-config terrain kinds --------------------------------------------------------------
-@terrain_kind("grid_file")
-def _grid_file(spec, extent, target):
-    """``{kind: grid_file, path, grid_kind, orientation, extent (default: the domain),
-    normalise_max, weights, window}``: a traversability or elevation file (``grid_kind``,
-    default as :func:`load_grid`), bilinearly interpolated; a relative ``path`` is read from
-    the current folder (the workflow's, where snakemake runs)."""
-    grid = load_grid(
-        spec["path"],
-        kind=spec.get("grid_kind"),
-        extent=spec.get("extent", extent),
-        orientation=spec.get("orientation", "lower"),
-    )
-    values = traversability_grid(
-        grid,
-        spec.get("weights", DEFAULT_WEIGHTS),
-        int(spec.get("window", 3)),
-        bool(spec.get("normalise_max", False)),
-    )
-    return GridTraversability(values, grid.extent)
-
-
-@terrain_kind("jacksboro_dem")
-def _jacksboro(spec, extent, target):
-    """``{kind: jacksboro_dem, weights, window}``: matplotlib's DEM in km (its own extent)."""
-    grid = load_jacksboro_dem()
-    values = traversability_grid(
-        grid, spec.get("weights", DEFAULT_WEIGHTS), int(spec.get("window", 3))
-    )
-    return GridTraversability(values, grid.extent)

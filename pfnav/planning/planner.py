@@ -43,7 +43,7 @@ from pfnav.errors import InfeasibleProblemError, InputError
 from pfnav.learning.basis import GaussianRBFGrid
 from pfnav.maps.grids import MaskObstacle, check_extent, obstacle_cells
 from pfnav.planning.baselines import BASELINES, BaselineSearch, FastMarchingBaseline
-from pfnav.planning.methods import PlanMethod
+from pfnav.planning.methods import PlanMethod, frame_noise
 from pfnav.planning.model_file import PlanModel, model_settings
 from pfnav.planning.progress import describe_baseline, log_stderr, stage_text
 from pfnav.planning.refinement import CorridorWall, corridor_snapshots, path_corridor
@@ -311,6 +311,7 @@ class Planner:
                 dyn, fb, v.starts(scene.frame.to_frame(scene.task.start), scene.task.start_heading),
                 domain=basis.domain, target=scene.target, obstacles=scene.obstacles,
                 traversability=scene.b_frame, dt=s.dt, t_max=t_max,
+                noise=frame_noise(s, v), noise_seed=s.seed,
             )  # fmt: skip
         return fb, res
 

@@ -318,6 +318,8 @@ class PolicyIterationResult:
         follows); NaN on centres the MDP dropped (no move reaches the sink)
     rates : ndarray (n_blocks, n_active) or None
         That policy's rates ``a_bk`` (0 on dropped centres)
+    collision_multiplier : float
+        The collision budget's multiplier (:mod:`pfnav.program.mdp_noise`; 0 when it does not bind)
     """
 
     status: str
@@ -332,6 +334,7 @@ class PolicyIterationResult:
     timings: dict
     value: np.ndarray | None = None
     rates: np.ndarray | None = None
+    collision_multiplier: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -599,7 +602,7 @@ TIME_REGULARISATION = 1e-9
 
 
 def minimum_gamma_pi(
-    problem, options: dict | None = None, start: np.ndarray | None = None
+    problem, options: dict | None = None, start: np.ndarray | None = None, charge=None
 ) -> PolicyIterationResult:
     """Smallest ``d2 v`` over the program's constraints: the linear MDP with running cost
     ``d2`` (``objective`` of the result; ``multiplier`` is 0).
@@ -618,10 +621,18 @@ def minimum_gamma_pi(
     Lost mass costs nothing here (the charge is the cost's, not the LP's), so under a
     positive loss budget the optimum usually loses as much as the budget allows: the budget
     binds and :class:`InputError` says so (:func:`pfnav.program.mdp_car.budget_excess`).
+
+    ``charge`` (optional, :mod:`pfnav.program.mdp_noise`): ``(per unit of v (n,), per unit of each
+    flux (n_blocks, n))`` on the MDP's centres, a charge on the collided mass added to the
+    running cost (the collision budget's multiplier); that budget is then not checked here.
     """
     opts = check_options(options)
     t0 = time.perf_counter()
     mdp = replace(chain_mdp(problem), loss_rate=None)
+    extra = 0.0
+    if charge is not None:
+        extra = charge[0]
+        mdp = replace(mdp, loss_rate=charge[1], budgets=(0.0, mdp.budgets[1]))
     t1 = time.perf_counter()
     if mdp.unreachable_mass > 0 or not np.any(mdp.m > 0):
         return _infeasible(0, {"reach": t1 - t0, "solve": 0.0})
@@ -632,7 +643,7 @@ def minimum_gamma_pi(
         if start is None
         else start_policy(mdp, start, initial_policy(mdp)).rates
     )
-    pv, residual, its, ok = policy_iteration(mdp, mdp.d2 + eps, zero, first, opts)
+    pv, residual, its, ok = policy_iteration(mdp, mdp.d2 + eps + extra, zero, first, opts)
     point = ProgramPoint.of(pv)
     excess = mdp_car.budget_excess(mdp, point.v, point.fluxes)
     if excess is not None:
@@ -645,7 +656,7 @@ def minimum_gamma_pi(
 
 
 def solve_policy_iteration(
-    problem, gamma_bound: float | None, options: dict | None = None, warm=None
+    problem, gamma_bound: float | None, options: dict | None = None, warm=None, mdp=None
 ) -> PolicyIterationResult:
     """Solve the chain's program (module docstring) with ``d2 v <= gamma_bound`` (None: no
     gamma row) by policy iteration and a search for the gamma row's multiplier.
@@ -663,10 +674,13 @@ def solve_policy_iteration(
     earlier solve; the search then starts from that policy with a bracket round that
     multiplier (:func:`pfnav.program.mdp_warm.warm_bracket`) instead of from ``lambda = 0``. Without
     it the search is the one above, step for step.
+
+    ``mdp`` (optional): the :class:`ChainMDP` of ``problem`` to solve instead of
+    :func:`chain_mdp`'s (:mod:`pfnav.program.mdp_noise` passes one with a collision charge).
     """
     opts = check_options(options)
     t0 = time.perf_counter()
-    mdp = chain_mdp(problem)
+    mdp = chain_mdp(problem) if mdp is None else mdp
     t1 = time.perf_counter()
     timings = {"reach": t1 - t0}
     if mdp.unreachable_mass > 0 or not np.any(mdp.m > 0):

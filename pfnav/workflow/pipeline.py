@@ -31,8 +31,14 @@ from pfnav.profiling import optional_stage, stage
 from pfnav.program.budget import Budget, solve_budgeted
 from pfnav.program.problem import build_problem, initial_density, sample_initial
 from pfnav.program.soundness import check_scenario
-from pfnav.workflow.scenario import Scenario, basis_from_config, domain_from_config
+from pfnav.workflow.scenario import (
+    Scenario,
+    basis_from_config,
+    domain_from_config,
+    experiment_noise,
+)
 from pfnav.world.dynamics import SnapshotData, generate_snapshots, make_dynamics
+from pfnav.world.noise import noise_from_config
 
 
 def log(experiment: str, message: str) -> None:
@@ -55,15 +61,17 @@ def artefacts(results_dir) -> dict[str, Path]:
 # -- stage 1: data ---------------------------------------------------------------------------
 def stage_snapshots(cfg: dict, out, name: str = "experiment") -> SnapshotData:
     dyn = make_dynamics(cfg["dynamics"])
+    domain = domain_from_config(cfg, dyn)
+    noise = experiment_noise(cfg, cfg["data"].get("noise", 0.0), domain, "data.noise")
     with stage("snapshots") as meter:
         data = generate_snapshots(
             dyn,
-            domain_from_config(cfg, dyn),
+            domain,
             int(cfg["data"]["n_samples"]),
             float(cfg["data"]["dt"]),
             seed=int(cfg["seed"]),
             sampling=cfg["data"].get("sampling", "sobol"),
-            noise=cfg["data"].get("noise", 0.0),
+            noise=noise,
         )
     rec = meter.record
     seconds = rec.seconds
@@ -249,7 +257,9 @@ def run_closed_loop(
         dt=float(s["dt"]),
         t_max=float(s["t_max"]),
         progress=progress,
-        noise=s.get("noise"),
+        noise=noise_from_config(
+            s.get("noise"), sc.domain.dim, sc.traversability, sc.extent, "simulation.noise"
+        ),
         noise_seed=s.get("noise_seed"),
     )
 

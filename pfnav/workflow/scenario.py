@@ -23,7 +23,7 @@ A disc is ``{centre: [x1, x2], radius: r}``.
 from __future__ import annotations
 
 import copy
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -35,8 +35,9 @@ from pfnav.errors import InputError
 from pfnav.learning.basis import GaussianRBFGrid
 from pfnav.workflow.random_scenarios import gridded_hills
 from pfnav.world.dynamics import ControlAffine, make_dynamics
+from pfnav.world.noise import NoiseModel, noise_from_config
 from pfnav.world.sets import Box, Disc
-from pfnav.world.terrain import GaussianHills, ZeroOnTarget
+from pfnav.world.terrain import GaussianHills, GridTraversability, ZeroOnTarget
 
 #: the default config, shipped with the package (the checkout's ``config/config.yaml``)
 DEFAULT_CONFIG = package_file("config.yaml")
@@ -90,6 +91,42 @@ def _gaussian_hills(spec, extent, target):
 terrain_kind("gridded_hills")(
     gridded_hills
 )  # the random suite's maps (pfnav.workflow.random_scenarios)
+
+
+# map files as terrains (pfnav.maps.grids, imported when such a terrain is built)
+@terrain_kind("grid_file")
+def _grid_file(spec, extent, target):
+    """``{kind: grid_file, path, grid_kind, orientation, extent (default: the domain),
+    normalise_max, weights, window}``: a traversability or elevation file (``grid_kind``,
+    default as :func:`load_grid`), bilinearly interpolated; a relative ``path`` is read from
+    the current folder (the workflow's, where snakemake runs)."""
+    from pfnav.maps.grids import DEFAULT_WEIGHTS, load_grid, traversability_grid
+
+    grid = load_grid(
+        spec["path"],
+        kind=spec.get("grid_kind"),
+        extent=spec.get("extent", extent),
+        orientation=spec.get("orientation", "lower"),
+    )
+    values = traversability_grid(
+        grid,
+        spec.get("weights", DEFAULT_WEIGHTS),
+        int(spec.get("window", 3)),
+        bool(spec.get("normalise_max", False)),
+    )
+    return GridTraversability(values, grid.extent)
+
+
+@terrain_kind("jacksboro_dem")
+def _jacksboro(spec, extent, target):
+    """``{kind: jacksboro_dem, weights, window}``: matplotlib's DEM in km (its own extent)."""
+    from pfnav.maps.grids import DEFAULT_WEIGHTS, load_jacksboro_dem, traversability_grid
+
+    grid = load_jacksboro_dem()
+    values = traversability_grid(
+        grid, spec.get("weights", DEFAULT_WEIGHTS), int(spec.get("window", 3))
+    )
+    return GridTraversability(values, grid.extent)
 
 
 def make_traversability(spec: dict, domain: Box, target: Disc):
@@ -160,3 +197,13 @@ def basis_from_config(cfg: dict, domain: Box) -> GaussianRBFGrid:
     return GaussianRBFGrid(
         domain, spec["shape"], spec.get("sigma_factor", 0.5), spec.get("cutoff", 4.0)
     )
+
+
+def experiment_noise(cfg: dict, spec, domain, name: str = "noise") -> NoiseModel:
+    """:func:`noise_from_config` for an experiment's ``cfg`` (its ``terrain`` and ``sets``
+    give the map for ``kind: terrain``; nothing is built for the other forms)."""
+    if not (isinstance(spec, Mapping) and spec.get("kind") == "terrain"):
+        return noise_from_config(spec, domain.dim, name=name)
+    b = make_traversability(cfg["terrain"], domain, Disc.from_config(cfg["sets"]["target"]))
+    extent = (domain.lower[0], domain.upper[0], domain.lower[1], domain.upper[1])
+    return noise_from_config(spec, domain.dim, b, extent, name)
