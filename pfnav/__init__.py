@@ -55,7 +55,7 @@ _LAZY = {
     "generate_snapshots": "pfnav.world.dynamics",
     "plan": "pfnav.planning",
     "simulate": "pfnav.control.simulate",
-    "solve": "pfnav.program.problem",
+    "solve": "pfnav.program.solve",
 }
 
 __all__ = list(_LAZY)

@@ -13,7 +13,7 @@ import pytest
 
 from pfnav.control.feedback import FeedbackData
 from pfnav.learning.operators import TransferOperatorEstimator
-from pfnav.program.problem import solve
+from pfnav.program.solve import solve
 from pfnav.workflow.pipeline import problem_for, run_closed_loop
 from pfnav.workflow.scenario import Scenario, load_config
 from pfnav.world.dynamics import generate_snapshots

@@ -14,13 +14,8 @@ from pfnav.errors import InputError
 from pfnav.learning.backends import BACKENDS, make_estimator
 from pfnav.learning.basis import GaussianRBFGrid
 from pfnav.program.conic import conic_program, direct_solve_method, solve_conic
-from pfnav.program.problem import (
-    NavigationProblem,
-    build_problem,
-    minimum_gamma,
-    solve,
-    solve_via,
-)
+from pfnav.program.problem import NavigationProblem, build_problem
+from pfnav.program.solve import minimum_gamma, solve, solve_via
 from pfnav.world.dynamics import SingleIntegrator, generate_snapshots
 
 #: (backend, estimator options): every backend, the Galerkin ones in both forms

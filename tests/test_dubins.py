@@ -16,7 +16,8 @@ from pfnav.learning.markov import UpwindMarkovEstimator, face_outflow, upwind_ge
 from pfnav.learning.operators import TransferOperatorEstimator
 from pfnav.learning.velocities import centre_velocities
 from pfnav.program.discretisation import Cells, cell_memberships
-from pfnav.program.problem import build_problem, initial_density, solve
+from pfnav.program.problem import build_problem, initial_density
+from pfnav.program.solve import solve
 from pfnav.workflow.pipeline import load_results, problem_for, run_experiment
 from pfnav.workflow.scenario import Scenario, load_config
 from pfnav.world.dynamics import DubinsCar, SingleIntegrator, generate_snapshots

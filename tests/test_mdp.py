@@ -10,7 +10,8 @@ from pfnav.errors import InputError
 from pfnav.learning.backends import make_estimator
 from pfnav.learning.basis import GaussianRBFGrid
 from pfnav.program.mdp import chain_mdp, check_options, minimum_gamma_pi, onto_speed_ball
-from pfnav.program.problem import build_problem, initial_density, minimum_gamma, solve
+from pfnav.program.problem import build_problem, initial_density
+from pfnav.program.solve import minimum_gamma, solve
 from pfnav.world.dynamics import SingleIntegrator, generate_snapshots
 from pfnav.world.sets import Box, Disc
 from pfnav.world.terrain import GaussianHills, ZeroOnTarget

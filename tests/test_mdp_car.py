@@ -15,14 +15,8 @@ from pfnav.learning.basis import GaussianRBFGrid
 from pfnav.program.conic import conic_program
 from pfnav.program.mdp import chain_mdp, evaluate, minimum_gamma_pi, solve_policy_iteration
 from pfnav.program.mdp_car import curved_polygon, curved_speeds, polygon_minimum
-from pfnav.program.problem import (
-    GAMMA_SLACK,
-    NoApproachRows,
-    build_problem,
-    initial_density,
-    minimum_gamma,
-    solve,
-)
+from pfnav.program.problem import GAMMA_SLACK, NoApproachRows, build_problem, initial_density
+from pfnav.program.solve import minimum_gamma, solve
 from pfnav.world.dynamics import DubinsCar, generate_snapshots
 from pfnav.world.sets import Box, Disc
 from pfnav.world.terrain import GaussianHills, ZeroOnTarget

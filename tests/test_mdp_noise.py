@@ -13,7 +13,8 @@ from pfnav.errors import InputError
 from pfnav.learning.backends import make_estimator
 from pfnav.learning.basis import GaussianRBFGrid
 from pfnav.program.mdp import solve_policy_iteration
-from pfnav.program.problem import GAMMA_SLACK, build_problem, initial_density, solve
+from pfnav.program.problem import GAMMA_SLACK, build_problem, initial_density
+from pfnav.program.solve import solve
 from pfnav.world.dynamics import SingleIntegrator, generate_snapshots
 from pfnav.world.sets import Box, Disc
 from pfnav.world.terrain import GaussianHills, ZeroOnTarget
@@ -210,7 +211,7 @@ def test_policy_feedback_is_defined_off_the_density_and_keeps_the_bounds(chain):
 def test_the_smallest_gamma_under_the_collision_budget_is_the_lps(chain, eps):
     """The linear MDP charges nothing for lost mass, so without the budget's multiplier the
     smallest gamma would send mass into the obstacle; with it, it is the LP's optimum."""
-    from pfnav.program.problem import minimum_gamma
+    from pfnav.program.solve import minimum_gamma
 
     pr = problem(chain, collision_budget=eps, loss_penalty=0.0)
     lp = minimum_gamma(pr, via="conic", solver_options=CLARABEL)

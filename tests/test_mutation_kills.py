@@ -532,7 +532,7 @@ def reference_violations(problem, v, fluxes):
 def test_constraints_are_the_documented_ones_at_arbitrary_points(program_case):
     """At random points (most constraints violated, by generic amounts) the violations of
     ``constraints`` are those of the numpy reference, entry for entry."""
-    from pfnav.program.problem import ProgramVariables, constraints
+    from pfnav.program.cvxpy_form import ProgramVariables, constraints
 
     name, problem = program_case
     if name == "chain":
@@ -593,7 +593,8 @@ def test_enforce_pointwise_clips_onto_the_bound_and_the_curvature_cone():
 def test_read_solution_maps_the_block_values_onto_the_full_basis(program_case):
     from types import SimpleNamespace
 
-    from pfnav.program.problem import ProgramVariables, enforce_pointwise, read_solution
+    from pfnav.program.cvxpy_form import ProgramVariables, read_solution
+    from pfnav.program.problem import enforce_pointwise
 
     name, problem = program_case
     rng = np.random.default_rng(5)
@@ -1318,7 +1319,7 @@ def _windy_chain(**kw):
     ids=["zero_budgets", "binding_budgets", "charged_losses"],
 )
 def test_conic_path_matches_cvxpy_with_a_drift(budgets, status):
-    from pfnav.program.problem import solve
+    from pfnav.program.solve import solve
 
     problem = _windy_chain(**budgets)
     assert np.any(problem.drift_outflow > 0) and np.any(problem.collision[0] > 0)

@@ -9,7 +9,7 @@ from pfnav.learning.basis import GaussianRBFGrid
 from pfnav.planning import PlanSettings, choose_resolution, plan_to_goal
 from pfnav.planning.refinement import corridor_snapshots, path_corridor
 from pfnav.program.budget import Budget, solve_budgeted
-from pfnav.program.problem import minimum_gamma, solve
+from pfnav.program.solve import minimum_gamma, solve
 from pfnav.world.dynamics import SingleIntegrator
 from pfnav.world.sets import Box, Disc
 

@@ -7,12 +7,8 @@ from navigation_scene import dense_grid, scene_problem
 
 from pfnav.control.feedback import DensityFeedback
 from pfnav.errors import InfeasibleProblemError, InputError
-from pfnav.program.problem import (
-    minimum_gamma,
-    solve,
-    solve_checked,
-    solve_reference,
-)
+from pfnav.program.cvxpy_form import solve_reference
+from pfnav.program.solve import minimum_gamma, solve, solve_checked
 
 
 def small_problem(shape=(9, 9), method="ansdmd", **kw):

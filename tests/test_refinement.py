@@ -20,7 +20,8 @@ from pfnav.planning.refinement import (
     corridor_samples,
     nearest_cell,
 )
-from pfnav.program.problem import build_problem, initial_density, minimum_gamma, solve
+from pfnav.program.problem import build_problem, initial_density
+from pfnav.program.solve import minimum_gamma, solve
 from pfnav.workflow.scenario import load_config
 from pfnav.world.dynamics import SingleIntegrator, generate_snapshots
 from pfnav.world.sets import Box, Disc

@@ -16,7 +16,7 @@ from pfnav.control.feedback import (
 from pfnav.control.simulate import simulate
 from pfnav.errors import InputError
 from pfnav.learning.basis import GaussianRBFGrid
-from pfnav.program.problem import solve
+from pfnav.program.solve import solve
 from pfnav.world.dynamics import DubinsCar, SingleIntegrator
 from pfnav.world.sets import Box
 

@@ -43,15 +43,13 @@ from pfnav.planning import (
     check_point,
     log_stderr,
 )
-from pfnav.program.problem import (
-    NavigationProblem,
-    NavigationSolution,
+from pfnav.program.cvxpy_form import (
     ProgramVariables,
-    build_problem,
     flow_expression,
     read_solution,
     run_solver,
 )
+from pfnav.program.problem import NavigationProblem, NavigationSolution, build_problem
 from pfnav.world.dynamics import SingleIntegrator, generate_snapshots
 from pfnav.world.sets import Box, Disc
 from pfnav.world.terrain import GridTraversability, check_traversability_values

@@ -40,7 +40,7 @@ from pfnav.control.feedback import FeedbackData
 from pfnav.errors import InputError
 from pfnav.io import atomic_path, read_json, save_npz_atomic, write_json_atomic
 from pfnav.learning.operators import TransferOperators
-from pfnav.program.problem import minimum_gamma, solve_checked
+from pfnav.program.solve import minimum_gamma, solve_checked
 from pfnav.workflow.pipeline import (
     artefacts,
     log,

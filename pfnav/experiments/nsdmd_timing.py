@@ -62,7 +62,7 @@ from pfnav.learning.operators import (
     build_model,
     gram_matrices,
 )
-from pfnav.program.problem import minimum_gamma, solve
+from pfnav.program.solve import minimum_gamma, solve
 from pfnav.workflow.pipeline import (
     artefacts,
     load_snapshots,

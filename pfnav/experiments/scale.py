@@ -282,7 +282,7 @@ def solve_program(
     :func:`pfnav.workflow.pipeline.solve_config` (the one program of every backend, solved under a
     :class:`pfnav.program.budget.Budget`).
     ``gamma_rule = ("gamma_over_min", f)``: gamma is ``f`` times the program's own smallest
-    feasible gamma (:func:`pfnav.program.problem.minimum_gamma`, an LP: stage ``min_gamma``);
+    feasible gamma (:func:`pfnav.program.solve.minimum_gamma`, an LP: stage ``min_gamma``);
     ``("gamma", g)``: gamma ``g`` (None: no budget). ``reference`` (``scale.reference_solve``):
     on cases of at most ``max_side^2`` centres the same program again by that path
     (:func:`reference_solve`).

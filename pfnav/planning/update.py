@@ -43,12 +43,8 @@ from pfnav.profiling import StageProfile
 from pfnav.program.budget import BudgetedSolution, infeasible_at_any_gamma
 from pfnav.program.mdp import minimum_gamma_pi, solve_policy_iteration
 from pfnav.program.mdp_warm import WarmStart
-from pfnav.program.problem import (
-    GAMMA_SLACK,
-    POLICY_ITERATION,
-    policy_iteration_solution,
-    smallest_gamma_value,
-)
+from pfnav.program.problem import GAMMA_SLACK, smallest_gamma_value
+from pfnav.program.solve import POLICY_ITERATION, policy_iteration_solution
 
 
 @dataclass(frozen=True)

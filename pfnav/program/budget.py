@@ -19,7 +19,8 @@ import numpy as np
 
 from pfnav.errors import InfeasibleProblemError, InputError
 from pfnav.profiling import optional_stage
-from pfnav.program.problem import NavigationProblem, NavigationSolution, minimum_gamma, solve
+from pfnav.program.problem import NavigationProblem, NavigationSolution
+from pfnav.program.solve import minimum_gamma, solve
 
 
 @dataclass(frozen=True)

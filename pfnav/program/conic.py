@@ -1,6 +1,6 @@
 """The navigation program in Clarabel's conic form, assembled directly in scipy.sparse.
 
-:func:`pfnav.program.problem.solve` builds the program through cvxpy; at 10^4 centres cvxpy's
+:func:`pfnav.program.solve.solve` builds the program through cvxpy; at 10^4 centres cvxpy's
 canonicalisation and Clarabel's setup from cvxpy's matrices cost ~1.5 s of a ~20 s CPU
 solve. This module writes the *same* program (same variables, same constraints, same
 objective; :mod:`pfnav.program.problem`'s docstring states it) as the data of Clarabel's

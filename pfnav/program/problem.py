@@ -24,20 +24,21 @@ so is its net inflow); the chain drops them and *counts* what flows into them
 (``leak <= leak_budget * mass``), charging the lost mass ``loss_penalty`` per unit.
 
 The cost is one vectorised second-order cone ``t_k v_k >= sum_j R_j s_jk^2``.
-:func:`solve` assembles the program's conic form directly in scipy.sparse and calls Clarabel
-(:mod:`pfnav.program.conic`, ``via="conic"``, the default for Clarabel), or builds it through cvxpy
-(``via="cvxpy"``, any solver); :func:`solve_reference` states the same program term by
-term (dense, a Python loop of ``quad_over_lin``) and is the test oracle of the cvxpy build,
-which is the oracle of the conic path (tests/test_conic.py).
+:func:`pfnav.program.solve.solve` assembles the program's conic form directly in
+scipy.sparse and calls Clarabel (:mod:`pfnav.program.conic`, ``via="conic"``, the default for
+Clarabel), builds it through cvxpy (:mod:`pfnav.program.cvxpy_form`, ``via="cvxpy"``, any
+solver; with :func:`pfnav.program.cvxpy_form.solve_reference`, the same program term by
+term, its test oracle), or solves the chain's program by policy iteration
+(``via="policy_iteration"``). This module holds the program (:func:`build_problem`), its
+frozen result (:class:`NavigationSolution`) and how a solver's values are read into it.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
-import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
 
@@ -45,9 +46,7 @@ from pfnav.errors import InfeasibleProblemError, InputError
 from pfnav.learning.basis import GaussianRBFGrid
 from pfnav.learning.diffusion import program_diffusion, with_diffusion
 from pfnav.learning.flow_terms import FluxBlock, OperatorModel
-from pfnav.program.conic import conic_program, solve_conic
 from pfnav.program.discretisation import discretisation, initial_coefficients
-from pfnav.program.mdp_noise import minimum_gamma_collision, solve_collision_budget
 from pfnav.world.sets import Box, Disc
 
 SUCCESS = ("optimal",)
@@ -64,14 +63,8 @@ __all__ = [
     "build_problem",
     "initial_coefficients",
     "initial_density",
-    "minimum_gamma",
-    "policy_iteration_solution",
     "sample_initial",
-    "solve",
-    "solve_checked",
-    "solve_reference",
     "solution_from_values",
-    "solve_via",
 ]
 
 
@@ -486,127 +479,6 @@ def no_approach_rows(
     return tuple(out)
 
 
-# -- the program in cvxpy ----------------------------------------------------------------------
-@dataclass(frozen=True)
-class ProgramVariables:
-    """cvxpy variables of a program: ``v`` and one flux per block (active centres)."""
-
-    v: cp.Variable
-    fluxes: tuple
-
-    @classmethod
-    def create(cls, problem: NavigationProblem) -> ProgramVariables:
-        na = int(problem.active_mask.sum())
-        fluxes = tuple(
-            cp.Variable(na, name=f"w{bl.control}{'+-'[bl.sign < 0] if bl.sign else ''}")
-            for bl in problem.blocks
-        )
-        return cls(cp.Variable(na, name="v"), fluxes)
-
-    def net(self, problem: NavigationProblem, j: int):
-        """``u_j v``: the net flux of control ``j``."""
-        terms = [
-            bl.direction * w
-            for bl, w in zip(problem.blocks, self.fluxes, strict=True)
-            if bl.control == j
-        ]
-        return sum(terms[1:], terms[0])
-
-    def speed(self, problem: NavigationProblem, j: int):
-        """``s_j``: the flux magnitude of control ``j`` (the net flux of a signed block)."""
-        terms = [w for bl, w in zip(problem.blocks, self.fluxes, strict=True) if bl.control == j]
-        return sum(terms[1:], terms[0])
-
-
-def flow_expression(problem: NavigationProblem, x: ProgramVariables, dense: bool = False):
-    """``M0 v + sum_b M_b w_b`` on the Liouville rows."""
-
-    def mat(a):
-        return a.toarray() if dense else a
-
-    flow = mat(problem.drift) @ x.v
-    for bl, w in zip(problem.blocks, x.fluxes, strict=True):
-        flow = flow + mat(bl.generator) @ w
-    return flow
-
-
-def lost_mass(problem: NavigationProblem, x: ProgramVariables):
-    """(collided, left X) as cvxpy expressions; None if the model keeps that mass."""
-    if not problem.counts_losses:
-        return None
-    coll = problem.collision[0] @ x.v
-    leak = problem.drift_outflow @ x.v
-    for i, (bl, w) in enumerate(zip(problem.blocks, x.fluxes, strict=True)):
-        coll = coll + problem.collision[i + 1] @ w
-        leak = leak + bl.outflow @ w
-    return coll, leak
-
-
-def constraints(
-    problem: NavigationProblem, x: ProgramVariables, dense: bool = False, speed_cone: bool = True
-) -> list:
-    """Every constraint but the cost cone and gamma (shared by solve, the reference and
-    the smallest-gamma LP). ``speed_cone=False`` leaves out the speed bound's cone (the
-    reference states it per centre)."""
-    cons = [x.v >= 0, -flow_expression(problem, x, dense) == problem.m]
-    cons += [w >= 0 for bl, w in zip(problem.blocks, x.fluxes, strict=True) if bl.sign != 0]
-    signed = {bl.control for bl in problem.blocks if bl.sign == 0}
-    if problem.control_bound is not None:
-        for j in range(problem.n_controls):
-            s = x.speed(problem, j)
-            lim = problem.control_bound[j] * x.v
-            cons += [cp.abs(s) <= lim] if j in signed else [s <= lim]
-    if problem.speed_bound is not None and speed_cone:
-        speeds = cp.vstack([x.speed(problem, j) for j in range(problem.n_controls)])
-        cons.append(cp.SOC(problem.speed_bound * x.v, speeds, axis=0))
-    if problem.curvature is not None:
-        forward = x.net(problem, 0)
-        turn = x.speed(problem, 1)
-        cons += [
-            forward >= 0,
-            problem.curvature * (cp.abs(turn) if 1 in signed else turn) <= forward,
-        ]
-    for rows in problem.no_approach:
-        normal = cp.multiply(rows.drift, x.v[rows.index])
-        for coef, w in zip(rows.blocks, x.fluxes, strict=True):
-            normal = normal + cp.multiply(coef, w[rows.index])
-        cons.append(normal <= 0)
-    lost = lost_mass(problem, x)
-    if lost is not None:
-        mass = float(problem.m.sum())
-        cons += [lost[0] <= problem.collision_budget * mass, lost[1] <= problem.leak_budget * mass]
-    return cons
-
-
-def _gamma_constraint(problem: NavigationProblem, v):
-    return problem.d2[problem.active_mask] @ v <= problem.gamma * (1 - GAMMA_SLACK)
-
-
-def _loss_charge(problem: NavigationProblem, x: ProgramVariables):
-    # lost mass (collided or left X) stops costing anything, so without a charge losing it
-    # is a cheap way to lower the cost and the budgets fill up
-    lost = lost_mass(problem, x)
-    if lost is None or problem.loss_penalty == 0:
-        return 0.0
-    return problem.loss_penalty * (lost[0] + lost[1]) / float(problem.m.sum())
-
-
-def run_solver(prob: cp.Problem, solver: str, verbose: bool = False, options=None) -> dict:
-    """Solve ``prob``; seconds ``solve`` (the solver's own) and ``cvxpy_total``. A solver
-    error leaves the status ``solver_error`` for the caller to report."""
-    t0 = time.perf_counter()
-    try:
-        prob.solve(solver=solver, verbose=verbose, **(options or {}))
-    except cp.error.SolverError:
-        pass
-    total = time.perf_counter() - t0
-    stats = prob.solver_stats
-    solve_time = stats.solve_time if stats is not None and stats.solve_time else float("nan")
-    if prob.status is None:
-        prob._status = "solver_error"
-    return {"solve": total if np.isnan(solve_time) else solve_time, "cvxpy_total": total}
-
-
 def enforce_pointwise(problem: NavigationProblem, v: np.ndarray, w: np.ndarray) -> np.ndarray:
     """Clip the net fluxes ``w`` onto ``|w_j| <= L_j v`` (and the curvature cone) exactly.
 
@@ -627,17 +499,6 @@ def enforce_pointwise(problem: NavigationProblem, v: np.ndarray, w: np.ndarray) 
         lim = (1 - ROUNDING) * problem.speed_bound * v
         w = w * np.where(norm > lim, lim / np.where(norm > 0, norm, 1.0), 1.0)[None, :]
     return w
-
-
-def read_solution(
-    problem: NavigationProblem, prob: cp.Problem, x: ProgramVariables, solver: str, timings
-) -> NavigationSolution:
-    """The frozen result of a solved cvxpy program on ``problem``."""
-    values = None
-    if x.v.value is not None:
-        values = (x.v.value, [w.value for w in x.fluxes])
-    objective = float(prob.value) if prob.value is not None else float("nan")
-    return solution_from_values(problem, prob.status, objective, values, solver, timings)
 
 
 def solution_from_values(
@@ -696,82 +557,6 @@ def solution_from_values(
     )
 
 
-def _solve_conic(problem, solver, verbose, options, gamma_bound) -> NavigationSolution:
-    """The program's conic form assembled directly and solved by ``clarabel`` (:mod:`pfnav.program.conic`)."""
-    t0 = time.perf_counter()
-    program = conic_program(problem, gamma_bound)
-    assembled = time.perf_counter() - t0
-    if verbose:
-        options["verbose"] = True
-    res = solve_conic(program, options)
-    values = None if res.x is None else program.split(res.x)
-    timings = {
-        "conic_assemble": assembled,
-        "solve": res.timings["solve"],
-        "clarabel_setup": res.timings["setup"],
-        "iterations": res.iterations,
-    }
-    return solution_from_values(problem, res.status, res.objective, values, solver, timings)
-
-
-def _solve_cvxpy(problem, solver, verbose, options, gamma_bound) -> NavigationSolution:
-    """The program built through cvxpy (any solver cvxpy knows)."""
-    x = ProgramVariables.create(problem)
-    act = problem.active_mask
-    na, mctrl = int(act.sum()), problem.n_controls
-    t = cp.Variable(na, name="t")
-    cons = constraints(problem, x, dense=False)
-    if problem.gamma is not None:
-        cons.append(_gamma_constraint(problem, x.v))
-    scaled = cp.vstack(
-        [2.0 * np.sqrt(problem.control_weight[j]) * x.speed(problem, j) for j in range(mctrl)]
-    )
-    cons.append(
-        cp.SOC(t + x.v, cp.vstack([scaled, cp.reshape(t - x.v, (1, na), order="C")]), axis=0)
-    )
-    objective = (
-        problem.q_weight * (problem.q_moment[act] @ x.v)
-        + problem.c[act] @ t
-        + _loss_charge(problem, x)
-    )
-    prob = cp.Problem(cp.Minimize(objective), cons)
-    timings = run_solver(prob, solver, verbose, options)
-    return read_solution(problem, prob, x, solver, timings)
-
-
-def _solve_policy_iteration(problem, solver, verbose, options, gamma_bound) -> NavigationSolution:
-    """The chain's program as an MDP, solved by policy iteration (:mod:`pfnav.program.mdp`; a
-    positive collision budget by the search for its multiplier, :mod:`pfnav.program.mdp_noise`)."""
-    return policy_iteration_solution(problem, solve_collision_budget(problem, gamma_bound, options))
-
-
-def policy_iteration_solution(problem, res) -> NavigationSolution:
-    """The frozen result of :func:`pfnav.program.mdp.solve_policy_iteration`'s ``res`` on ``problem``
-    (its certificate, value function and policy on the full basis)."""
-    values = None if res.v is None else (res.v, res.fluxes)
-    timings = {**res.timings, "iterations": res.iterations}
-    certificate = {
-        "multiplier": res.multiplier,
-        "dual_bound": res.dual_bound,
-        "gap": res.gap,
-        "bellman_residual": res.bellman_residual,
-        "collision_multiplier": res.collision_multiplier,
-    }
-    sol = solution_from_values(
-        problem, res.status, res.objective, values, POLICY_ITERATION, timings
-    )
-    value = None
-    if res.value is not None:
-        value = np.zeros(problem.n_basis)  # the sink: nothing left to pay
-        value[problem.free] = np.nan
-        value[problem.active] = res.value
-    policy = None
-    if res.rates is not None:
-        policy = np.zeros((res.rates.shape[0], problem.n_basis))
-        policy[:, problem.active] = res.rates
-    return replace(sol, certificate=certificate, value=value, policy=policy)
-
-
 def smallest_gamma_value(status: str, objective, solver: str) -> float | None:
     """The smallest-gamma problem's value: the objective where it was solved, None where
     it is infeasible (no gamma is feasible); any other end (an iteration limit, an
@@ -786,151 +571,3 @@ def smallest_gamma_value(status: str, objective, solver: str) -> float | None:
         "'optimal' (a larger iteration limit or another solve path may solve it)",
         status,
     )
-
-
-def _minimum_gamma_conic(problem, solver, options):
-    res = solve_conic(conic_program(problem, None, objective="traversability"), options)
-    return smallest_gamma_value(res.status, res.objective, "CLARABEL")
-
-
-def _minimum_gamma_cvxpy(problem, solver, options):
-    x = ProgramVariables.create(problem)
-    prob = cp.Problem(cp.Minimize(problem.d2[problem.active_mask] @ x.v), constraints(problem, x))
-    run_solver(prob, solver, False, options)
-    return smallest_gamma_value(prob.status, prob.value, solver)
-
-
-def _minimum_gamma_policy_iteration(problem, solver, options):
-    res = minimum_gamma_collision(problem, options)
-    return smallest_gamma_value(res.status, res.objective, POLICY_ITERATION)
-
-
-#: the solver name a policy-iteration solution reports
-POLICY_ITERATION = "POLICY_ITERATION"
-
-
-@dataclass(frozen=True)
-class SolvePath:
-    """One way of solving the program: the program and its smallest-gamma LP."""
-
-    name: str
-    solve: Callable
-    minimum_gamma: Callable
-    #: the path works with this cvxpy solver name only (None: any)
-    only_solver: str | None = None
-
-
-#: how :func:`solve` solves the program: its conic form directly with Clarabel, through
-#: cvxpy (any solver), or, for the chain with zero loss budgets, as an MDP by policy iteration
-SOLVE_PATHS = {
-    p.name: p
-    for p in (
-        SolvePath("conic", _solve_conic, _minimum_gamma_conic, "CLARABEL"),
-        SolvePath("cvxpy", _solve_cvxpy, _minimum_gamma_cvxpy),
-        SolvePath("policy_iteration", _solve_policy_iteration, _minimum_gamma_policy_iteration),
-    )
-}
-VIAS = tuple(SOLVE_PATHS)
-
-
-def solve_via(solver: str, via: str | None) -> str:
-    """The path :func:`solve` uses: ``via`` if given, else ``"conic"`` for Clarabel (the
-    direct path exists for Clarabel only) and ``"cvxpy"`` for any other solver.
-    ``"policy_iteration"`` ignores ``solver`` (it is pfnav's own, :mod:`pfnav.program.mdp`)."""
-    if via is None:
-        return "conic" if solver == "CLARABEL" else "cvxpy"
-    if via not in SOLVE_PATHS:
-        raise InputError(f"via={via!r}; expected one of {VIAS}")
-    only = SOLVE_PATHS[via].only_solver
-    if only is not None and solver != only:
-        raise InputError(f"via={via!r} calls {only} directly; got solver={solver!r}")
-    return via
-
-
-def _split_via(solver, via, solver_options):
-    options = dict(solver_options or {})
-    via = solve_via(solver, via if via is not None else options.pop("via", None))
-    options.pop("via", None)
-    return SOLVE_PATHS[via], options
-
-
-def solve(
-    problem: NavigationProblem,
-    solver: str = "CLARABEL",
-    verbose: bool = False,
-    solver_options: dict | None = None,
-    via: str | None = None,
-) -> NavigationSolution:
-    """Solve the program with sparse generators and one vectorised cone for the cost.
-
-    ``via`` (:data:`SOLVE_PATHS`, :func:`solve_via`): ``"conic"`` (the default for Clarabel)
-    assembles the program's conic form directly (:mod:`pfnav.program.conic`) and calls ``clarabel``;
-    ``"cvxpy"`` builds it through cvxpy (the reference of the fast path; any solver cvxpy
-    knows); ``"policy_iteration"`` solves the chain's program with zero loss budgets as a
-    Markov decision problem (:mod:`pfnav.program.mdp`; the same optimum, tested against the conic
-    path, with a duality gap in ``certificate``). ``solver_options`` may also carry ``via``.
-    ``solver_options`` go to the solver (e.g. Clarabel's ``tol_feas``: on coarse chains the
-    primal residual can stall just above Clarabel's default 1e-8, which is reported as
-    ``optimal_inaccurate``; the residual reached is recorded as ``liouville_residual``).
-    """
-    path, options = _split_via(solver, via, solver_options)
-    gamma_bound = None if problem.gamma is None else problem.gamma * (1 - GAMMA_SLACK)
-    return path.solve(problem, solver, verbose, options, gamma_bound)
-
-
-def solve_reference(
-    problem: NavigationProblem, solver: str = "CLARABEL", solver_options: dict | None = None
-) -> NavigationSolution:
-    """The same program written term by term (dense, per-basis-function cost): test oracle."""
-    x = ProgramVariables.create(problem)
-    act = problem.active_mask
-    na, mctrl = int(act.sum()), problem.n_controls
-    cons = constraints(problem, x, dense=True, speed_cone=False)
-    speeds = [x.speed(problem, j) for j in range(mctrl)]
-    if problem.speed_bound is not None:
-        for k in range(na):
-            magnitude = cp.norm(cp.hstack([speeds[j][k] for j in range(mctrl)]), 2)
-            cons.append(magnitude <= problem.speed_bound * x.v[k])
-    if problem.gamma is not None:
-        d2 = problem.d2[act]
-        cons.append(sum(d2[k] * x.v[k] for k in range(na)) <= problem.gamma * (1 - GAMMA_SLACK))
-    c, qm = problem.c[act], problem.q_moment[act]
-    cost = problem.q_weight * sum(qm[k] * x.v[k] for k in range(na)) + _loss_charge(problem, x)
-    for k in range(na):
-        scaled = cp.hstack(
-            [np.sqrt(problem.control_weight[j]) * speeds[j][k] for j in range(mctrl)]
-        )
-        cost = cost + c[k] * cp.quad_over_lin(scaled, x.v[k])
-    prob = cp.Problem(cp.Minimize(cost), cons)
-    timings = run_solver(prob, solver, False, solver_options)
-    return read_solution(problem, prob, x, solver, timings)
-
-
-def minimum_gamma(
-    problem: NavigationProblem,
-    solver: str = "CLARABEL",
-    solver_options: dict | None = None,
-    via: str | None = None,
-) -> float | None:
-    """Smallest ``d2 v`` over the program's other constraints (an LP; on the policy-iteration
-    path the linear MDP); None if infeasible. ``via`` as for :func:`solve`."""
-    path, options = _split_via(solver, via, solver_options)
-    return path.minimum_gamma(problem, solver, options)
-
-
-def solve_checked(
-    problem: NavigationProblem,
-    solver: str = "CLARABEL",
-    verbose: bool = False,
-    solver_options: dict | None = None,
-    via: str | None = None,
-) -> NavigationSolution:
-    """:func:`solve`, raising :class:`InfeasibleProblemError` (with the smallest feasible
-    gamma when gamma is what makes it infeasible) instead of returning a failed result."""
-    result = solve(problem, solver, verbose, solver_options, via)
-    if not result.success:
-        min_gamma = None
-        if problem.gamma is not None and result.status.startswith("infeasible"):
-            min_gamma = minimum_gamma(problem, solver, solver_options, via)
-        result.check(problem.gamma, min_gamma)
-    return result
