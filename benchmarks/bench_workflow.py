@@ -11,7 +11,7 @@ Each job's seconds run from the log line that starts it to the one that reports 
 finished (with ``--cores 2`` two jobs overlap, so their sum is about twice the wall clock).
 The summary holds the run's wall clock (first job start to last job end), the number of
 jobs, the sum of job seconds, and the sums per rule, largest first. The README's statement
-of the default workflow's duration is checked against the summary by tests/test_readme.py.
+of the default workflow's duration is checked against the summary by tests/project/test_readme.py.
 """
 
 from __future__ import annotations

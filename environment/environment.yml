@@ -1,5 +1,5 @@
 # conda env create -f environment/environment.yml && conda activate pfnav && pip install -e . --no-deps
-# Same pins as environment/requirements.txt (tests/test_environment.py checks that they agree).
+# Same pins as environment/requirements.txt (tests/project/test_environment.py checks that they agree).
 name: pfnav
 channels:
   - conda-forge

@@ -28,16 +28,38 @@ SLOW_FIXTURES = {
     "small_penalty_problem",
     "integrator_ops",
 }
-#: modules whose tests plan on terrains or run cvxpy references / snakemake throughout
-SLOW_MODULES = {"test_cli.py", "test_nsdmd.py", "test_terrain_io.py", "test_workflow.py"}
+#: modules (paths below tests/) whose tests plan on terrains or run cvxpy references /
+#: snakemake throughout
+SLOW_MODULES = {
+    "cli/test_cli.py",
+    "learning/test_nsdmd.py",
+    "maps/test_terrain_io.py",
+    "workflow/test_workflow.py",
+}
+TESTS = Path(__file__).resolve().parent
+
+
+def check_packages(path: Path) -> None:
+    """Stop the session on a test file below tests/ in a folder without ``__init__.py``: it
+    would be imported by its bare name, which another folder's file of that name shadows."""
+    for folder in path.parents:
+        if folder == TESTS.parent:
+            return
+        if not (folder / "__init__.py").is_file():
+            raise pytest.UsageError(
+                f"{path.relative_to(TESTS.parent)} lies in {folder.relative_to(TESTS.parent)}/, "
+                "which has no __init__.py; expected every folder below tests/ to be a package"
+            )
 
 
 def pytest_collection_modifyitems(config, items):
     for item in items:
-        path = str(item.fspath)
+        path = Path(str(item.fspath)).resolve()
+        if TESTS in path.parents:
+            check_packages(path)
         if (
-            path.endswith(".ipynb")
-            or Path(path).name in SLOW_MODULES
+            path.suffix == ".ipynb"
+            or (TESTS in path.parents and path.relative_to(TESTS).as_posix() in SLOW_MODULES)
             or SLOW_FIXTURES & set(getattr(item, "fixturenames", ()))
         ):
             item.add_marker(pytest.mark.slow)

@@ -1,9 +1,12 @@
-"""The small navigation scene shared by the program tests (test_program, test_conic,
-test_speed_bound): the box [-3, 3]^2, a target disc at (2, 0), one hill at (0, 0.5) that is
-zero on the target, a start disc at (-2, 0) and one disc obstacle below the hill.
+"""The small navigation scene shared by the program, control and planning tests
+(program/test_program, test_conic, test_mdp, test_speed_bound, control/test_value_feedback,
+planning/test_planning_core, test_update): the box [-3, 3]^2, a target disc at (2, 0), one
+hill at (0, 0.5) that is zero on the target, a start disc at (-2, 0) and one disc obstacle
+below the hill.
 
-Test modules import it by name (``from navigation_scene import ...``): pytest puts the
-``tests`` folder on ``sys.path`` (the folder is not a package).
+Test modules import it as a module of the ``tests`` package (``from tests.navigation_scene
+import ...``): every test folder is a package, so pytest puts the repository's root on
+``sys.path``.
 """
 
 import numpy as np

@@ -19,7 +19,7 @@ nsdmd_timing:
   cvxpy: {time_limit: 30, scaling_sides: [5]}
   scaling: {ansdmd_sides: [6, 8, 10], nsdmd_sides: [6, 8]}
   example1: {overrides: {data: {n_samples: 10000}, program: {compare_unconstrained: false}, simulation: {n_trajectories: 10}}}
-# the TINY scene of tests/test_dubins.py (a half-size scene on a 13 x 13 x 8 grid)
+# the TINY scene of tests/experiments/test_dubins.py (a half-size scene on a 13 x 13 x 8 grid)
 dubins:
   domain: {lower: [-2.0, -2.0, -3.141592653589793], upper: [4.0, 4.0, 3.141592653589793]}
   basis: {shape: [13, 13, 8]}

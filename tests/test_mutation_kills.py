@@ -1284,7 +1284,7 @@ def _windy_chain(**kw):
     no-approach coefficients to match."""
     import dataclasses
 
-    from navigation_scene import scene_problem
+    from tests.navigation_scene import scene_problem
 
     _, problem = scene_problem(
         "upwind", (7, 7), 4000, control_bound=1.5, boundary_layers=1, obstacle_layers=1, **kw

@@ -9,7 +9,7 @@ has exactly one block over all pages; everything between the markers is replaced
     python tools/render_readme.py            # rewrite the pages
     python tools/render_readme.py --check    # exit 1 (and show a diff) if any would change
 
-``tests/test_readme.py`` runs the check on every page, so a number that disagrees with the
+``tests/project/test_readme.py`` runs the check on every page, so a number that disagrees with the
 committed artefacts fails the tests. Only committed inputs are read (``results/`` is not
 committed: its summaries reach ``figures/table_<experiment>_summary.csv`` through the
 workflow rule ``table_summary``).

@@ -26,28 +26,28 @@ work="${MUTATION_DIR:-/tmp/pfnav-mutation/$module}"
 # tests per module: fast unit tests that call the module (and the mutation-kill tests)
 case "$module" in
 simulate)
-    tests='"tests/test_closed_loop.py", "tests/test_mutation_kills.py", "-m", "not slow"'
+    tests='"tests/control/test_closed_loop.py", "tests/test_mutation_kills.py", "-m", "not slow"'
     default_glob=() ;;
 feedback)
-    tests='"tests/test_closed_loop.py", "tests/test_program.py", "tests/test_mutation_kills.py", "-m", "not slow"'
+    tests='"tests/control/test_closed_loop.py", "tests/program/test_program.py", "tests/test_mutation_kills.py", "-m", "not slow"'
     default_glob=() ;;
 program)
-    tests='"tests/test_program.py", "tests/test_mutation_kills.py", "-m", "not slow"'
+    tests='"tests/program/test_program.py", "tests/test_mutation_kills.py", "-m", "not slow"'
     default_glob=("pfnav.program.problem.x_constraints__mutmut_*" "pfnav.program.problem.x_enforce_pointwise__mutmut_*"
         "pfnav.program.problem.x_read_solution__mutmut_*") ;;
 markov)
-    tests='"tests/test_markov_chain.py", "tests/test_mutation_kills.py", "-m", "not slow"'
+    tests='"tests/learning/test_markov_chain.py", "tests/test_mutation_kills.py", "-m", "not slow"'
     default_glob=("pfnav.learning.markov.x_upwind_generator__mutmut_*" "pfnav.learning.markov.x_face_outflow__mutmut_*") ;;
 soundness)
-    tests='"tests/test_soundness.py", "tests/test_mutation_kills.py", "-m", "not slow"'
+    tests='"tests/program/test_soundness.py", "tests/test_mutation_kills.py", "-m", "not slow"'
     # check_scenario (glue that runs a whole scenario per test) is left out: too slow
     default_glob=("*GeodesicField*" "*x__grid_cells__*" "*x_geodesic_distance__*" "*x_max_speed__*"
         "*x_max_speed_rule__*" "*x_lower_bound__*" "*x_soundness_report__*" "*x_cost_ratio_fmm__*") ;;
 conic)
-    tests='"tests/test_conic.py", "tests/test_mutation_kills.py", "-m", "not slow"'
+    tests='"tests/program/test_conic.py", "tests/test_mutation_kills.py", "-m", "not slow"'
     default_glob=() ;;
 path_metrics)
-    tests='"tests/test_path_metrics.py", "tests/test_mutation_kills.py", "-m", "not slow"'
+    tests='"tests/baselines/test_path_metrics.py", "tests/test_mutation_kills.py", "-m", "not slow"'
     default_glob=() ;;
 *)
     echo "unknown module '$module'; expected one of: simulate feedback program markov soundness conic path_metrics" >&2
@@ -66,7 +66,7 @@ rm -rf "$work"
 mkdir -p "$work"
 (cd "$root" && git ls-files -z | xargs -0 tar cf - 2>/dev/null) | tar xf - -C "$work"
 # the tests of the worktree (possibly uncommitted) are the ones to measure
-cp "$root"/tests/*.py "$work/tests/"
+(cd "$root" && find tests -name '*.py' -print0 | xargs -0 tar cf -) | tar xf - -C "$work"
 # MUTATION_BASELINE=1 leaves tests/test_mutation_kills.py out (the survivors before it existed)
 if [ -n "${MUTATION_BASELINE:-}" ]; then
     rm -f "$work/tests/test_mutation_kills.py"

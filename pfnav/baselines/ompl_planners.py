@@ -26,7 +26,7 @@ never called from C++ (the path cost silently comes out as the path length, the 
 class's ``stateCost = 1``). :class:`TraversabilityObjective` therefore subclasses
 ``OptimizationObjective`` and overrides ``motionCost``, which *is* dispatched to Python, and
 integrates ``b`` along OMPL's own interpolation of the motion (trapezoid rule in arc
-length). ``tests/test_planners_ompl.py`` checks that the planner's cost is ``∫ b ds``.
+length). ``tests/baselines/test_planners_ompl.py`` checks that the planner's cost is ``∫ b ds``.
 
 Time budgets are **CPU seconds** of the planning process (``time.process_time``), not
 wall-clock seconds: on a loaded machine a wall-clock budget would give the planner less

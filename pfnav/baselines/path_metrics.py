@@ -148,7 +148,7 @@ def line_integral(path, b, step: float = DEFAULT_STEP) -> float:
     along the segment. A bilinear grid map is piecewise quadratic along a segment with
     kinks at cell edges; a piece that straddles a kink adds at most ``h**2 * J / 8``
     (``J`` the jump of the slope there), so the error stays ``O(h**2)``. Tested against an
-    exact piecewise-quadratic reference in ``tests/test_path_metrics.py``.
+    exact piecewise-quadratic reference in ``tests/baselines/test_path_metrics.py``.
     """
     points, weights = resample(path, step)
     return float(weights @ _evaluate(b, points))

@@ -27,7 +27,7 @@ The stencil is the cutoff's box less the corners no point can bring within the c
 stencil form (best of 3 on the loaded machine; per call 0.22 against 0.40 ms for 1 point,
 1.5 against 2.1 ms for 200); its trajectories move by at most 1e-14 (round-off: the
 dropped terms are exact zeros, only the order of the sum changes).
-tests/test_closed_loop.py checks the stencil against the sparse evaluation and a
+tests/control/test_closed_loop.py checks the stencil against the sparse evaluation and a
 brute-force sum over every centre.
 """
 

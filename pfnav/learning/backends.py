@@ -10,7 +10,7 @@
 The Galerkin backends take ``form``: ``"moment"`` (the paper's ``P = U^T``, which propagates
 moments ``int psi rho``) or ``"coefficient"`` (``G^-1 U^T G``, which propagates the
 coefficients ``v`` of ``rho = Psi^T v``; FORMULATION.md section 3). Every model satisfies
-:class:`pfnav.learning.flow_terms.OperatorModel`; ``tests/test_backends.py`` holds the contract
+:class:`pfnav.learning.flow_terms.OperatorModel`; ``tests/learning/test_backends.py`` holds the contract
 tests each must pass.
 """
 

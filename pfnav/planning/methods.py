@@ -108,7 +108,7 @@ class PlanMethod:
             # on the MDP path one layer: its rows are implied by the removed fluxes
             boundary_layers=0 if fwd else min(int(s.boundary_layers), self._layer_cap()),
             # obstacle rows are a setting of the chain; the paper's program has none
-            # (measured with them on A-NSDMD: the plan of tests/test_cli.py's walled map
+            # (measured with them on A-NSDMD: the plan of tests/cli/test_cli.py's walled map
             # stalled at the wall); on the MDP path none: a zero collision budget already
             # removes every move into an obstacle, and rows towards one can bind
             obstacle_layers=0

@@ -21,7 +21,7 @@ multiplier by up to 6x (3 random starts: 70 LUs in the budgeted solve warm, 45 c
 new start warm-starts only the smallest-gamma MDP (9 LUs against 23) and a new goal
 neither; both reuse the operators. The search stops on the same duality gap as a cold one, so the
 update equals a plan from nothing on the changed task to the solver's tolerance
-(``tests/test_update.py``). The budget is the plan's own rule (``--gamma auto``: the
+(``tests/planning/test_update.py``). The budget is the plan's own rule (``--gamma auto``: the
 vehicle's factor over the new smallest feasible gamma), recomputed on the new program.
 
 Only plans solved by policy iteration outside a corridor can be updated (their state is

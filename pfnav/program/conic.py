@@ -24,7 +24,7 @@ The builder knows every field of :class:`pfnav.program.problem.NavigationProblem
 (:data:`KNOWN_FIELDS`); a problem with any other field set to something but its default
 raises :class:`pfnav.errors.InputError` instead of being solved without it.
 
-The tests (tests/test_conic.py) check that this path and the cvxpy build agree on every
+The tests (tests/program/test_conic.py) check that this path and the cvxpy build agree on every
 backend's program (objective, ``v``, ``w``, status, infeasible instances included).
 """
 

@@ -28,7 +28,7 @@ The cost is one vectorised second-order cone ``t_k v_k >= sum_j R_j s_jk^2``.
 (:mod:`pfnav.program.conic`, ``via="conic"``, the default for Clarabel), or builds it through cvxpy
 (``via="cvxpy"``, any solver); :func:`solve_reference` states the same program term by
 term (dense, a Python loop of ``quad_over_lin``) and is the test oracle of the cvxpy build,
-which is the oracle of the conic path (tests/test_conic.py).
+which is the oracle of the conic path (tests/program/test_conic.py).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 # A local stand-in for a cluster: every job is submitted through the cluster-generic
 # executor (snakemake-executor-plugin-cluster-generic, pinned in environment/) to
 # submit.sh, which runs it as its own background process with the job's resources in its
-# log. Tested by tests/test_profiles.py:
+# log. Tested by tests/workflow/test_profiles.py:
 #   snakemake --profile profiles/local-cluster <targets>
 executor: cluster-generic
 cluster-generic-submit-cmd: "profiles/local-cluster/submit.sh {resources.mem_mb} {resources.runtime} {threads}"

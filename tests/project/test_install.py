@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 #: top-level modules of the extras workflow and ompl, none of which the core may import
 BLOCKED = (
     "snakemake",

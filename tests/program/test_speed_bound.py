@@ -4,7 +4,6 @@ and the analytic straight run on a constant map (min int b dt = b * distance / L
 
 import numpy as np
 import pytest
-from navigation_scene import dense_grid, scene_problem
 
 from pfnav.control.feedback import DensityFeedback
 from pfnav.control.simulate import simulate
@@ -21,6 +20,7 @@ from pfnav.program.problem import (
 )
 from pfnav.world.dynamics import SingleIntegrator, generate_snapshots
 from pfnav.world.sets import Box, Disc
+from tests.navigation_scene import dense_grid, scene_problem
 
 
 def small_problem(method, **kw):

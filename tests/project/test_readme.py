@@ -8,7 +8,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 _spec = importlib.util.spec_from_file_location("render_readme", ROOT / "tools" / "render_readme.py")
 render_readme = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(render_readme)

@@ -139,9 +139,8 @@ def test_updates_refuse_bad_changes_and_plans_without_state(planned):
 
 
 def test_a_warm_start_finds_the_cold_optimum_and_checks_its_policy():
-    from navigation_scene import scene_problem
-
     from pfnav.program.mdp import minimum_gamma_pi
+    from tests.navigation_scene import scene_problem
 
     _, problem = scene_problem("upwind", boundary_layers=1, control_bound=[1.0, 1.0])
     least = minimum_gamma_pi(problem)

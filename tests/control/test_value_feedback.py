@@ -3,7 +3,6 @@ value function policy iteration returns (pfnav.program.mdp, NavigationSolution.v
 
 import numpy as np
 import pytest
-from navigation_scene import DOMAIN, TARGET, scene_problem
 from scipy.interpolate import RegularGridInterpolator
 
 from pfnav.control.feedback import (
@@ -19,6 +18,7 @@ from pfnav.learning.basis import GaussianRBFGrid
 from pfnav.program.problem import solve
 from pfnav.world.dynamics import DubinsCar, SingleIntegrator
 from pfnav.world.sets import Box
+from tests.navigation_scene import DOMAIN, TARGET, scene_problem
 
 
 def test_grid_values_match_scipy_and_wrap_the_periodic_axis():

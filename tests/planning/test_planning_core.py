@@ -22,7 +22,7 @@ def _hills(n=40, extent=(0.0, 8.0, 0.0, 8.0)):
 
 
 def test_budget_checks_and_the_factor_over_the_smallest_gamma():
-    from navigation_scene import scene_problem
+    from tests.navigation_scene import scene_problem
 
     with pytest.raises(InputError, match="at most one"):
         Budget(gamma=1.0, over_min=1.1)

@@ -7,7 +7,6 @@ import dataclasses
 import numpy as np
 import pytest
 import scipy.sparse as sp
-from navigation_scene import DOMAIN, scene_arguments
 
 import pfnav.program.conic as conic
 from pfnav.errors import InputError
@@ -22,6 +21,7 @@ from pfnav.program.problem import (
     solve_via,
 )
 from pfnav.world.dynamics import SingleIntegrator, generate_snapshots
+from tests.navigation_scene import DOMAIN, scene_arguments
 
 #: (backend, estimator options): every backend, the Galerkin ones in both forms
 MODELS = [

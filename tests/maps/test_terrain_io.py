@@ -29,7 +29,7 @@ from pfnav.workflow.scenario import make_traversability
 from pfnav.world.sets import Box, Disc
 from pfnav.world.terrain import GridTraversability
 
-DATA = Path(__file__).resolve().parent.parent / "data" / "terrains"
+DATA = Path(__file__).resolve().parents[2] / "data" / "terrains"
 HILL = DATA / "hill_and_pit.csv"
 CSHAPE = DATA / "c_shaped.csv"
 

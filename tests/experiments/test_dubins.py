@@ -23,7 +23,7 @@ from pfnav.world.dynamics import DubinsCar, SingleIntegrator, generate_snapshots
 from pfnav.world.sets import Box, Disc
 
 PI = np.pi
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 DUBINS_DOMAIN = Box([-3, -3, -PI], [9, 9, PI], periodic=(2,))
 
 #: small Example 2 for the end-to-end tests and nbval: half the size, the same structure

@@ -129,7 +129,7 @@ def test_policy_iteration_matches_the_conic_path_on_the_car(chain, variant, tigh
     assert -1e-12 * pi.objective <= cert["gap"] <= 1e-8 * pi.objective  # round-off below 0
     # Next to the obstacle's rows, 1 % above the smallest gamma, Clarabel stops 2e-4 below
     # the optimum (its smallest gamma is 3e-6 below the simplex's there, policy
-    # iteration's 1e-8 above it: tests/test_mdp_car.py::test_smallest_gamma_is_the_lp_optimum)
+    # iteration's 1e-8 above it: tests/program/test_mdp_car.py::test_smallest_gamma_is_the_lp_optimum)
     rel = 5e-4 if (variant, tightness) == ("reverse_obstacle_rows", 1.01) else 1e-5
     # weak duality: the bound is below the optimum (Clarabel's, up to its tolerance)
     assert cert["dual_bound"] <= ref.objective * (1 + rel)

@@ -7,7 +7,7 @@ import pytest
 
 from pfnav.workflow.notebook import MissingArtefactError, require
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 _spec = importlib.util.spec_from_file_location("make_notebook", ROOT / "tools" / "make_notebook.py")
 make_notebook = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(make_notebook)

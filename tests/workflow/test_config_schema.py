@@ -9,7 +9,7 @@ from pfnav.errors import InputError
 from pfnav.workflow.config_schema import SCHEMA_DIR, SCHEMA_FILE, config_errors, validate_config
 from pfnav.workflow.scenario import load_config, merge
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ import pytest
 
 from pfnav.errors import InputError
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 _spec = importlib.util.spec_from_file_location(
     "bench_workflow", ROOT / "benchmarks" / "bench_workflow.py"
 )

@@ -3,7 +3,6 @@ constraints at the solution, and the pointwise guarantees of the feedback."""
 
 import numpy as np
 import pytest
-from navigation_scene import dense_grid, scene_problem
 
 from pfnav.control.feedback import DensityFeedback
 from pfnav.errors import InfeasibleProblemError, InputError
@@ -13,6 +12,7 @@ from pfnav.program.problem import (
     solve_checked,
     solve_reference,
 )
+from tests.navigation_scene import dense_grid, scene_problem
 
 
 def small_problem(shape=(9, 9), method="ansdmd", **kw):

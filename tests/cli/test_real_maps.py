@@ -22,7 +22,8 @@ import sys
 
 import numpy as np
 from rasterio.transform import from_origin
-from test_maps import write_geotiff, write_ros_map
+
+from tests.maps.test_maps import write_geotiff, write_ros_map
 
 # -- the floor: ROS map_server ------------------------------------------------------------------
 RES = 0.05  # m per cell

@@ -2,7 +2,7 @@
 
 On such a map the optimal density splits evenly between two mirror-image routes, and the
 ratio feedback's net flux where they part can cancel: with the chain backend the closed
-loop once stalled 0.5 m from the start on ``tests/test_cli.py``'s elevation map (the
+loop once stalled 0.5 m from the start on ``tests/cli/test_cli.py``'s elevation map (the
 ``test_npz_elevation_with_its_own_extent`` case, symmetric about its start-goal
 diagonal). Each map here is planned by :func:`pfnav.planning.plan_to_goal` with the
 default settings (only the task: the goal radius where the map needs one) and again with
@@ -29,7 +29,7 @@ HALF = 3.5  # start and goal 3.5 m either side of the centre, on the line
 
 
 def elevation_map():
-    """tests/test_cli.py's elevation case: a 16 x 16 DEM on [0, 6]^2 with one hill at the
+    """tests/cli/test_cli.py's elevation case: a 16 x 16 DEM on [0, 6]^2 with one hill at the
     centre, start (1, 1) and goal (5, 5) on the diagonal, goal radius 1.2; b from the
     CLI's default weights (elevation, slope, roughness)."""
     a = np.linspace(0, 6, 16)

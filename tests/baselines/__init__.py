@@ -1,0 +1,1 @@
+"""Tests of baseline planners and path metrics (pfnav.baselines)."""

@@ -1,0 +1,1 @@
+"""Tests of the pfnav command line (pfnav.cli)."""

@@ -1,0 +1,1 @@
+"""Tests of feedback laws and closed-loop simulation (pfnav.control)."""

@@ -1,0 +1,1 @@
+"""Tests of pfnav's top-level modules (pfnav.profiling)."""

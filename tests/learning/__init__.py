@@ -1,0 +1,1 @@
+"""Tests of basis, data, operators and the chain (pfnav.learning)."""

@@ -1,0 +1,1 @@
+"""Tests of map files and grids (pfnav.maps)."""

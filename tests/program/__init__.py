@@ -1,0 +1,1 @@
+"""Tests of the convex program and its solves (pfnav.program)."""

@@ -1,0 +1,1 @@
+"""Repository-level checks: README, docs links, install, environment, notebooks, benchmarks."""

@@ -1,0 +1,1 @@
+"""Tests of config-driven scenarios and the Snakemake stages (pfnav.workflow)."""
