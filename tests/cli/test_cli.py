@@ -10,26 +10,17 @@ import numpy as np
 import pytest
 
 from pfnav.cli import build_parser, main
+from tests.map_files import diagonal_hill
 
 EXTENT = ["0", "6", "0", "6"]
 FAST = ["--rbf", "10", "--samples-per-rbf", "40"]
-
-
-def _terrain(n=16):
-    """A hill across the diagonal with a low pass near (4.5, 1.5): values in [0.05, 1]."""
-    a = np.linspace(0, 6, n)
-    x1, x2 = np.meshgrid(a, a, indexing="ij")
-    hill = np.exp(-((x1 - x2) ** 2) / 0.8) * (
-        1 - 0.8 * np.exp(-((x1 - 4.5) ** 2 + (x2 - 1.5) ** 2) / 0.8)
-    )
-    return 0.05 + 0.95 * hill
 
 
 @pytest.fixture
 def terrain_csv(tmp_path):
     # file layout "lower": rows along x2, so write the transpose of the (x1, x2) grid
     path = tmp_path / "terrain.csv"
-    np.savetxt(path, _terrain().T, delimiter=",")
+    np.savetxt(path, diagonal_hill().T, delimiter=",")
     return path
 
 
@@ -117,7 +108,7 @@ def test_plan_on_a_csv_reaches_the_goal_and_writes_outputs(terrain_csv, tmp_path
     from pfnav.baselines.path_metrics import line_integral
     from pfnav.world.terrain import GridTraversability
 
-    b = GridTraversability(_terrain(), (0, 6, 0, 6))
+    b = GridTraversability(diagonal_hill(), (0, 6, 0, 6))
     assert summary["traversability"] == pytest.approx(line_integral(data[:, 1:3], b), rel=1e-3)
     # one progress line per stage, with its seconds, CPU seconds and peak memory
     for stage in (
@@ -189,7 +180,7 @@ def test_npz_elevation_with_its_own_extent(tmp_path, capsys):
     ],
 )
 def test_bad_cells(tmp_path, capsys, cell, pattern):
-    a = _terrain().T
+    a = diagonal_hill().T
     a[2, 3] = cell
     np.savetxt(tmp_path / "bad.csv", a, delimiter=",")
     out = tmp_path / "out"

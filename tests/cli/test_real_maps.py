@@ -23,7 +23,7 @@ import sys
 import numpy as np
 from rasterio.transform import from_origin
 
-from tests.maps.test_maps import write_geotiff, write_ros_map
+from tests.map_files import write_geotiff, write_ros_map
 
 # -- the floor: ROS map_server ------------------------------------------------------------------
 RES = 0.05  # m per cell

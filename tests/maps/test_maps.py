@@ -6,7 +6,6 @@ edge), extent, nodata / occupied cells as obstacles and the CRS.
 
 import numpy as np
 import pytest
-import rasterio
 from pyproj import Geod
 from rasterio.transform import Affine, from_origin
 
@@ -14,47 +13,7 @@ from pfnav.errors import InputError
 from pfnav.maps import MapOptions, read_map
 from pfnav.maps.georef import local_metric_crs
 from pfnav.maps.ros import read_pgm
-
-UTM16 = "EPSG:32616"
-
-
-def write_geotiff(path, array, transform, crs=UTM16, nodata=None, dtype="float32"):
-    """A one-band GeoTIFF of ``array`` (rows, cols) as stored: row 0 first."""
-    array = np.asarray(array)
-    with rasterio.open(
-        path,
-        "w",
-        driver="GTiff",
-        height=array.shape[0],
-        width=array.shape[1],
-        count=1,
-        dtype=dtype,
-        crs=crs,
-        transform=transform,
-        nodata=nodata,
-    ) as ds:
-        ds.write(array.astype(dtype), 1)
-    return path
-
-
-def write_ros_map(tmp_path, pixels, *, resolution=0.5, origin=(0, 0, 0), negate=0, **extra):
-    """A map_server pair: map.pgm (P5, maxval 255) and map.yaml beside it."""
-    pixels = np.asarray(pixels, dtype=np.uint8)
-    h, w = pixels.shape
-    (tmp_path / "map.pgm").write_bytes(
-        f"P5\n# written by a test\n{w} {h}\n255\n".encode() + pixels.tobytes()
-    )
-    lines = [
-        "image: map.pgm",
-        f"resolution: {resolution}",
-        f"origin: [{origin[0]}, {origin[1]}, {origin[2]}]",
-        f"negate: {negate}",
-        "occupied_thresh: 0.65",
-        "free_thresh: 0.196",
-        *[f"{k}: {v}" for k, v in extra.items()],
-    ]
-    (tmp_path / "map.yaml").write_text("\n".join(lines) + "\n")
-    return tmp_path / "map.yaml"
+from tests.map_files import UTM16, diagonal_hill, write_geotiff, write_ros_map
 
 
 # -- GeoTIFF ------------------------------------------------------------------------------------
@@ -204,12 +163,7 @@ X0, Y0, CELL = 500000.0, 4000000.0, 400.0  # UTM zone 16 N, 16 x 16 cells of 400
 
 def _hill(n=16):
     """Rows north -> south as a raster stores them: a hill across the diagonal."""
-    a = np.linspace(0, 6, n)
-    x1, x2 = np.meshgrid(a, a, indexing="ij")
-    hill = np.exp(-((x1 - x2) ** 2) / 0.8) * (
-        1 - 0.8 * np.exp(-((x1 - 4.5) ** 2 + (x2 - 1.5) ** 2) / 0.8)
-    )
-    return (0.05 + 0.95 * hill).T[::-1]  # (x1, x2) -> raster rows from the north
+    return diagonal_hill(n).T[::-1]  # (x1, x2) -> raster rows from the north
 
 
 def _utm(x_km, y_km):

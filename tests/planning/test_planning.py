@@ -13,6 +13,7 @@ from rasterio.transform import from_origin
 from pfnav.cli import main
 from pfnav.errors import InputError
 from pfnav.maps.grids import load_jacksboro_dem
+from tests.map_files import diagonal_hill
 
 UTM16 = "EPSG:32616"
 SMALL = ["--rbf", "20", "--samples-per-rbf", "40", "--quiet"]
@@ -86,19 +87,10 @@ def test_jacksboro_geotiff_in_utm_plans_the_npz_path(jacksboro_geotiff, tmp_path
 
 
 # -- vehicles and operator backends ----------------------------------------------------------------
-def _hill(n=16):
-    a = np.linspace(0, 6, n)
-    x1, x2 = np.meshgrid(a, a, indexing="ij")
-    hill = np.exp(-((x1 - x2) ** 2) / 0.8) * (
-        1 - 0.8 * np.exp(-((x1 - 4.5) ** 2 + (x2 - 1.5) ** 2) / 0.8)
-    )
-    return 0.05 + 0.95 * hill
-
-
 @pytest.fixture
 def hill_csv(tmp_path):
     path = tmp_path / "hill.csv"
-    np.savetxt(path, _hill().T, delimiter=",")
+    np.savetxt(path, diagonal_hill().T, delimiter=",")
     return path
 
 

@@ -20,7 +20,6 @@ from pfnav.program.problem import (
     solve,
     solve_via,
 )
-from pfnav.world.dynamics import SingleIntegrator, generate_snapshots
 from tests.navigation_scene import DOMAIN, scene_arguments
 
 #: (backend, estimator options): every backend, the Galerkin ones in both forms
@@ -42,24 +41,19 @@ VARIANTS = {
 CHAIN_ONLY = {"budgets": {"collision_budget": 0.05, "leak_budget": 0.05, "loss_penalty": 10.0}}
 
 
-@pytest.fixture(scope="module")
-def data():
-    return generate_snapshots(SingleIntegrator(), DOMAIN, 4000, 0.01, seed=3)
-
-
 _MODELS = {}
 
 
-def model(method, options, data, basis):
+def model(method, options, scene_data, basis):
     key = (method, tuple(sorted(options.items())))
     if key not in _MODELS:
-        _MODELS[key] = make_estimator(method, basis, **options).fit(data).fetch_model()
+        _MODELS[key] = make_estimator(method, basis, **options).fit(scene_data).fetch_model()
     return _MODELS[key]
 
 
-def problem_for(method, options, data, **kw):
+def problem_for(method, options, scene_data, **kw):
     basis = GaussianRBFGrid(DOMAIN, (7, 7))
-    ops = model(method, options, data, basis)
+    ops = model(method, options, scene_data, basis)
     args = scene_arguments(**{"control_bound": 1.5, **kw})
     if ops.discretisation == "cells":
         args.pop("initial_fit", None)
@@ -81,16 +75,18 @@ def assert_same(fast, ref):
 
 @pytest.mark.parametrize("variant", [*VARIANTS, *CHAIN_ONLY])
 @pytest.mark.parametrize("method,options", MODELS, ids=[f"{m}-{o}" for m, o in MODELS])
-def test_conic_path_matches_cvxpy(method, options, variant, data):
+def test_conic_path_matches_cvxpy(method, options, variant, scene_data):
     if variant in CHAIN_ONLY and method != "upwind":
         pytest.skip("budgets are the chain's (Galerkin programs keep the lost mass)")
     kw = dict({**VARIANTS, **CHAIN_ONLY}[variant])
     if kw.get("gamma") == "mid":
-        free = problem_for(method, options, data, **{k: v for k, v in kw.items() if k != "gamma"})
+        free = problem_for(
+            method, options, scene_data, **{k: v for k, v in kw.items() if k != "gamma"}
+        )
         lo = minimum_gamma(free, via="cvxpy")
         assert minimum_gamma(free, via="conic") == pytest.approx(lo, rel=1e-4, abs=1e-8)
         kw["gamma"] = 0.5 * (solve(free, via="cvxpy").traversability + lo)
-    problem = problem_for(method, options, data, **kw)
+    problem = problem_for(method, options, scene_data, **kw)
     fast = solve(problem, via="conic", solver_options={"tol_feas": 1e-7})
     ref = solve(problem, via="cvxpy", solver_options={"tol_feas": 1e-7})
     # NSDMD's moment form under the curvature limit is infeasible: both must say so
@@ -99,18 +95,18 @@ def test_conic_path_matches_cvxpy(method, options, variant, data):
 
 
 @pytest.mark.parametrize("method,options", [("ansdmd", {"form": "moment"}), ("upwind", {})])
-def test_infeasible_instance_is_infeasible_on_both_paths(method, options, data):
-    free = problem_for(method, options, data)
+def test_infeasible_instance_is_infeasible_on_both_paths(method, options, scene_data):
+    free = problem_for(method, options, scene_data)
     lo = minimum_gamma(free, via="conic")
-    problem = problem_for(method, options, data, gamma=0.5 * lo)
+    problem = problem_for(method, options, scene_data, gamma=0.5 * lo)
     fast, ref = solve(problem, via="conic"), solve(problem, via="cvxpy")
     assert ref.status == "infeasible"
     assert fast.status == ref.status
     assert not fast.success and fast.objective == ref.objective == np.inf
 
 
-def test_unknown_constraint_kind_raises(data):
-    problem = problem_for("upwind", {}, data)
+def test_unknown_constraint_kind_raises(scene_data):
+    problem = problem_for("upwind", {}, scene_data)
     extended = dataclasses.make_dataclass(
         "Extended",
         [("speed_limit", object, dataclasses.field(default=None))],
@@ -132,8 +128,8 @@ def test_via_is_checked():
         solve_via("SCS", "conic")
 
 
-def test_conic_form_drops_only_the_implied_v_rows(data):
-    problem = problem_for("upwind", {}, data, boundary_layers=1)
+def test_conic_form_drops_only_the_implied_v_rows(scene_data):
+    problem = problem_for("upwind", {}, scene_data, boundary_layers=1)
     na = int(problem.active_mask.sum())
     cost = conic_program(problem, 1.0)
     lp = conic_program(problem, None, objective="traversability")
@@ -149,8 +145,8 @@ def test_conic_form_drops_only_the_implied_v_rows(data):
     assert with_speed.socs == ((na, problem.n_controls + 2), (na, problem.n_controls + 1))
 
 
-def test_zero_budgets_drop_the_losing_fluxes_and_lose_nothing(data):
-    problem = problem_for("upwind", {}, data, boundary_layers=1)
+def test_zero_budgets_drop_the_losing_fluxes_and_lose_nothing(scene_data):
+    problem = problem_for("upwind", {}, scene_data, boundary_layers=1)
     assert problem.collision_budget == problem.leak_budget == 0.0
     program = conic_program(problem, None)
     assert program.columns.size < program.n_x  # the fluxes that would lose mass are out
@@ -164,21 +160,23 @@ def test_zero_budgets_drop_the_losing_fluxes_and_lose_nothing(data):
     assert fast.objective == pytest.approx(ref.objective, rel=1e-4)
 
 
-def test_solver_options_select_the_build(data):
+def test_solver_options_select_the_build(scene_data):
     # a config selects the cvxpy build with program.solver_options: {via: cvxpy}
-    problem = problem_for("upwind", {}, data)
+    problem = problem_for("upwind", {}, scene_data)
     assert "cvxpy_total" in solve(problem, solver_options={"via": "cvxpy"}).timings
     assert "conic_assemble" in solve(problem).timings
 
 
-def test_the_kkt_solver_is_chosen_by_the_constraint_matrix_unless_told(data, capfd, monkeypatch):
+def test_the_kkt_solver_is_chosen_by_the_constraint_matrix_unless_told(
+    scene_data, capfd, monkeypatch
+):
     """QDLDL for sparse columns, faer from FAER_FROM_NNZ_PER_COLUMN non-zeros per column
     (Clarabel's own default would be faer always); a setting names either, and both reach
     the same optimum to the solver's tolerance."""
     k = conic.FAER_FROM_NNZ_PER_COLUMN
     assert direct_solve_method(sp.random(200, 10, density=(k - 1) / 200, format="csc")) == "qdldl"
     assert direct_solve_method(sp.random(200, 10, density=k / 200, format="csc")) == "faer"
-    program = conic_program(problem_for("upwind", {}, data, boundary_layers=1), None)
+    program = conic_program(problem_for("upwind", {}, scene_data, boundary_layers=1), None)
     assert program.A.nnz < k * program.A.shape[1]
     capfd.readouterr()
     default = solve_conic(program, {"verbose": True})

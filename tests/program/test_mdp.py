@@ -13,38 +13,21 @@ from pfnav.program.mdp import chain_mdp, check_options, minimum_gamma_pi, onto_s
 from pfnav.program.problem import build_problem, initial_density, minimum_gamma, solve
 from pfnav.world.dynamics import SingleIntegrator, generate_snapshots
 from pfnav.world.sets import Box, Disc
-from pfnav.world.terrain import GaussianHills, ZeroOnTarget
+from tests.navigation_scene import DOMAIN, TARGET, scene_arguments
 
-DOMAIN = Box([-3, -3], [3, 3])
-TARGET = Disc((2.0, 0.0), 0.8)
 CLARABEL = {"tol_feas": 1e-9, "tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10}
 
 
 @pytest.fixture(scope="module")
-def data():
-    return generate_snapshots(SingleIntegrator(), DOMAIN, 4000, 0.01, seed=3)
-
-
-@pytest.fixture(scope="module")
-def chain(data):
+def chain(scene_data):
     basis = GaussianRBFGrid(DOMAIN, (9, 9))
-    return basis, make_estimator("upwind", basis).fit(data).fetch_model()
+    return basis, make_estimator("upwind", basis).fit(scene_data).fetch_model()
 
 
 def problem(chain, **kw):
+    """The scene's program on the chain, control bound 1.5, updated by ``kw``."""
     basis, model = chain
-    b = ZeroOnTarget(GaussianHills(((0.0, 0.5),), (1.0,), (0.8,), (-3, 3, -3, 3)), TARGET, 0.5)
-    args = dict(
-        initial=initial_density([Disc((-2.0, 0.0), 0.8)]),
-        target=TARGET,
-        obstacles=[Disc((0.0, -1.5), 0.6)],
-        traversability=b,
-        gamma=None,
-        control_bound=1.5,
-        obstacle_margin=0.3,
-    )
-    args.update(kw)
-    return build_problem(basis, model, **args)
+    return build_problem(basis, model, **scene_arguments(**{"control_bound": 1.5, **kw}))
 
 
 def assert_same_optimum(pi, ref, rel=2e-6):
@@ -178,7 +161,7 @@ def test_speed_ball_minimiser_against_a_brute_force_search():
         assert f(s[:, k]) <= f(grid).min() + 1e-9
 
 
-def test_what_is_not_an_mdp_is_refused(chain, data):
+def test_what_is_not_an_mdp_is_refused(chain, scene_data):
     # without a charge on lost mass the optimum fills the budget: its row binds
     with pytest.raises(InputError, match="collision_budget=0.05 binds"):
         solve(problem(chain, collision_budget=0.05), via="policy_iteration")
@@ -190,7 +173,7 @@ def test_what_is_not_an_mdp_is_refused(chain, data):
     with pytest.raises(InputError, match="curvature cone with a speed_bound"):
         chain_mdp(problem(chain, curvature=0.1, speed_bound=1.2))
     basis = GaussianRBFGrid(DOMAIN, (7, 7))
-    edmd = make_estimator("ansdmd", basis).fit(data).fetch_model()
+    edmd = make_estimator("ansdmd", basis).fit(scene_data).fetch_model()
     galerkin = build_problem(
         basis,
         edmd,
