@@ -7,8 +7,11 @@
 # MODULE is one of: simulate feedback program markov soundness conic path_metrics.
 # MUTATION_NAMES_FILE=f reruns the mutants named in f (one per line, e.g. survivors.txt).
 # MUTATION_SAMPLE=k keeps every k-th mutant of the selection (a sample, for big modules).
+# MUTATION_BASELINE=1 leaves the mutation-kill tests out (-m "not mutation_kill": the survivors
+# before they existed).
 # MUTANT_GLOB restricts the run to some mutants (mutmut names them
-# pfnav.<module>.x_<function>__mutmut_<n>, methods pfnav.<module>.xǁ<Class>ǁ<method>__mutmut_<n>);
+# pfnav.<package>.<module>.x_<function>__mutmut_<n>, methods
+# pfnav.<package>.<module>.xǁ<Class>ǁ<method>__mutmut_<n>);
 # for program and markov the record uses the defaults listed below (the functions of the
 # brief, not the whole file).
 #
@@ -23,36 +26,49 @@ shift
 root="$(cd "$(dirname "$0")/.." && pwd)"
 work="${MUTATION_DIR:-/tmp/pfnav-mutation/$module}"
 
-# tests per module: fast unit tests that call the module (and the mutation-kill tests)
+# per module: its file and the fast unit tests that call it (the module's mutation-kill tests
+# live in those test files, marked mutation_kill)
 case "$module" in
 simulate)
-    tests='"tests/control/test_closed_loop.py", "tests/test_mutation_kills.py", "-m", "not slow"'
+    source=pfnav/control/simulate.py
+    tests='"tests/control/test_closed_loop.py"'
     default_glob=() ;;
 feedback)
-    tests='"tests/control/test_closed_loop.py", "tests/program/test_program.py", "tests/test_mutation_kills.py", "-m", "not slow"'
+    source=pfnav/control/feedback.py
+    tests='"tests/control/test_closed_loop.py", "tests/program/test_program.py"'
     default_glob=() ;;
 program)
-    tests='"tests/program/test_program.py", "tests/test_mutation_kills.py", "-m", "not slow"'
+    source=pfnav/program/problem.py
+    tests='"tests/program/test_program.py"'
     default_glob=("pfnav.program.problem.x_constraints__mutmut_*" "pfnav.program.problem.x_enforce_pointwise__mutmut_*"
         "pfnav.program.problem.x_read_solution__mutmut_*") ;;
 markov)
-    tests='"tests/learning/test_markov_chain.py", "tests/test_mutation_kills.py", "-m", "not slow"'
+    source=pfnav/learning/markov.py
+    tests='"tests/learning/test_markov_chain.py"'
     default_glob=("pfnav.learning.markov.x_upwind_generator__mutmut_*" "pfnav.learning.markov.x_face_outflow__mutmut_*") ;;
 soundness)
-    tests='"tests/program/test_soundness.py", "tests/test_mutation_kills.py", "-m", "not slow"'
+    source=pfnav/program/soundness.py
+    tests='"tests/program/test_soundness.py"'
     # check_scenario (glue that runs a whole scenario per test) is left out: too slow
     default_glob=("*GeodesicField*" "*x__grid_cells__*" "*x_geodesic_distance__*" "*x_max_speed__*"
         "*x_max_speed_rule__*" "*x_lower_bound__*" "*x_soundness_report__*" "*x_cost_ratio_fmm__*") ;;
 conic)
-    tests='"tests/program/test_conic.py", "tests/test_mutation_kills.py", "-m", "not slow"'
+    source=pfnav/program/conic.py
+    tests='"tests/program/test_conic.py"'
     default_glob=() ;;
 path_metrics)
-    tests='"tests/baselines/test_path_metrics.py", "tests/test_mutation_kills.py", "-m", "not slow"'
+    source=pfnav/baselines/path_metrics.py
+    tests='"tests/baselines/test_path_metrics.py"'
     default_glob=() ;;
 *)
     echo "unknown module '$module'; expected one of: simulate feedback program markov soundness conic path_metrics" >&2
     exit 2 ;;
 esac
+if [ -n "${MUTATION_BASELINE:-}" ]; then
+    tests="$tests"', "-m", "not slow and not mutation_kill"'
+else
+    tests="$tests"', "-m", "not slow"'
+fi
 globs=("$@")
 if [ ${#globs[@]} -eq 0 ] && [ ${#default_glob[@]} -gt 0 ]; then
     globs=("${default_glob[@]}")
@@ -67,16 +83,12 @@ mkdir -p "$work"
 (cd "$root" && git ls-files -z | xargs -0 tar cf - 2>/dev/null) | tar xf - -C "$work"
 # the tests of the worktree (possibly uncommitted) are the ones to measure
 (cd "$root" && find tests -name '*.py' -print0 | xargs -0 tar cf -) | tar xf - -C "$work"
-# MUTATION_BASELINE=1 leaves tests/test_mutation_kills.py out (the survivors before it existed)
-if [ -n "${MUTATION_BASELINE:-}" ]; then
-    rm -f "$work/tests/test_mutation_kills.py"
-fi
 cd "$work"
 # replace the project's pytest options (nbval, notebooks) by a plain unit-test run
-python - "$module" "$tests" <<'EOF'
+python - "$source" "$tests" <<'EOF'
 import re, sys
 import os
-module, tests = sys.argv[1], sys.argv[2]
+source, tests = sys.argv[1], sys.argv[2]
 # a test file not (yet) there is left out, so a baseline runs before the kill tests exist
 tests = ", ".join(
     a for a in (s.strip() for s in tests.split(","))
@@ -88,7 +100,7 @@ text = re.sub(r'testpaths = \[.*\]\n', 'testpaths = ["tests"]\n', text)
 text += f"""
 [tool.mutmut]
 source_paths = ["pfnav"]
-only_mutate = ["pfnav/{module}.py"]
+only_mutate = ["{source}"]
 also_copy = ["conftest.py", "config", "data", "pfnav"]
 pytest_add_cli_args_test_selection = [{tests}]
 pytest_add_cli_args = ["-q", "-x"]
@@ -100,10 +112,10 @@ export MPLBACKEND=Agg
 # pass 1 generates the mutants only (a filter that matches none stops it before any test)
 nice -n 10 mutmut run --max-children 1 "generate-only" >/dev/null 2>&1 || true
 # the selection: the globs (default: every mutant of the module), every SAMPLE-th of them
-python - "$module" "${MUTATION_SAMPLE:-1}" "${globs[@]}" > selected.txt <<'PY'
+python - "$source" "${MUTATION_SAMPLE:-1}" "${globs[@]}" > selected.txt <<'PY'
 import fnmatch, json, sys
-module, every, globs = sys.argv[1], int(sys.argv[2]), sys.argv[3:] or ["*"]
-names = json.load(open(f"mutants/pfnav/{module}.py.meta"))["exit_code_by_key"]
+source, every, globs = sys.argv[1], int(sys.argv[2]), sys.argv[3:] or ["*"]
+names = json.load(open(f"mutants/{source}.meta"))["exit_code_by_key"]
 chosen = [n for n in names if any(fnmatch.fnmatchcase(n, g) for g in globs)]
 print("\n".join(chosen[::every]))
 PY

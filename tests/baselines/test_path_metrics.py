@@ -167,3 +167,54 @@ def test_bad_step_and_bad_map_raise():
         line_integral(path, lambda x: np.ones((np.atleast_2d(x).shape[0], 2)))
     with pytest.raises(InputError, match="non-finite"):
         paper_cost(path, constant(np.inf))
+
+
+# === mutation-kill tests ==========================================================================
+# Written to kill the survivors of the mutation run of pfnav.baselines.path_metrics
+# (docs/mutation.md, tools/run_mutation.sh). Each is an analytic case or checks a message that a
+# user reads (the key, the row, the count), so a one-line change of the code makes it fail; each is
+# marked mutation_kill (MUTATION_BASELINE=1 tools/run_mutation.sh leaves them out).
+
+
+# --- pfnav.baselines.path_metrics ------------------------------------------------------------------
+def quadratic_map(x):
+    """b(x) = x1^2: not affine, so the trapezoid rule's result depends on the step."""
+    return np.atleast_2d(x)[:, 0] ** 2
+
+
+@pytest.mark.mutation_kill
+def test_score_path_uses_its_step_and_counts_vertices():
+    path = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+    coarse = score_path(path, quadratic_map, step=0.5)
+    # trapezoid on [0, 1] with h = 0.5 of x^2: (0 + 2 * 0.25 + 1) * 0.5 / 2 = 0.375, then
+    # b = 1 along the vertical unit segment
+    assert coarse.cost == pytest.approx(0.375 + 1.0, abs=1e-12)
+    assert coarse.step == 0.5
+    assert coarse.n_vertices == 3
+    fine = score_path(path, quadratic_map)
+    assert fine.cost == pytest.approx(1.0 / 3.0 + 1.0, abs=1e-4)
+
+
+@pytest.mark.mutation_kill
+def test_a_segment_shorter_than_the_step_is_one_piece():
+    points, weights = resample([[0.0, 0.0], [0.004, 0.0], [0.004, 0.003]], step=0.01)
+    np.testing.assert_allclose(points, [[0.0, 0.0], [0.004, 0.0], [0.004, 0.003]])
+    np.testing.assert_allclose(weights, [0.002, 0.0035, 0.0015])
+
+
+@pytest.mark.mutation_kill
+def test_path_errors_name_the_path_and_the_bad_row():
+    bad = [[0.0, 0.0], [1.0, 0.0], [np.inf, 2.0], [3.0, 3.0]]
+    with pytest.raises(InputError, match=r"^path has a non-finite vertex \[inf, 2.0\] at row 2;"):
+        score_path(bad, quadratic_map)
+    with pytest.raises(InputError, match=r"^path has 1 point"):
+        score_path([[0.0, 0.0]], quadratic_map)
+
+
+@pytest.mark.mutation_kill
+def test_map_errors_name_the_number_of_points_and_the_quantity():
+    path = [[0.0, 0.0], [0.05, 0.0]]  # 6 nodes at step 0.01
+    with pytest.raises(InputError, match=r"shape \(6, 2\) for 6 points; expected \(6,\)"):
+        line_integral(path, lambda x: np.ones((np.atleast_2d(x).shape[0], 2)))
+    with pytest.raises(InputError, match=r"^traversability along the path has a negative"):
+        line_integral(path, lambda x: -np.ones(np.atleast_2d(x).shape[0]))

@@ -263,3 +263,321 @@ def test_a_map_that_costs_nothing_has_a_zero_bound():
     assert field.grid_error == 0
     assert np.nanmax(field.lower) == 0.0
     assert np.nanmax(field.estimate) == 0.0
+
+
+# === mutation-kill tests ==========================================================================
+# Written to kill the survivors of the mutation run of pfnav.program.soundness (docs/mutation.md,
+# tools/run_mutation.sh). Each is an analytic case or checks a message that a user reads (the key,
+# the row, the count), so a one-line change of the code makes it fail; each is marked mutation_kill
+# (MUTATION_BASELINE=1 tools/run_mutation.sh leaves them out).
+
+
+# --- pfnav.program.soundness: a hand-built field (lower_at, estimate_at), the input checks
+def _hand_field():
+    """Anisotropic grid: x1 nodes -1, 0, 1, 2 (h1 = 1), x2 nodes 0, 3, 6 (h2 = 3); values
+    that are not bilinear, so a wrong cell or corner changes the result."""
+    from pfnav.program.soundness import GeodesicField
+
+    rng = np.random.default_rng(11)
+    axes = (np.array([-1.0, 0.0, 1.0, 2.0]), np.array([0.0, 3.0, 6.0]))
+    estimate = rng.uniform(1.0, 9.0, (4, 3))
+    estimate[0, 0] = estimate[1, 0] = np.nan  # masked: filled from the nearest reached node
+    lower = rng.uniform(0.0, 20.0, (4, 3))
+    b_cell = rng.uniform(0.1, 3.0, (3, 2))
+    return GeodesicField(axes, estimate, lower, b_cell, 0.0)
+
+
+def _cell(axis, p):
+    """Lower-left node index of the cell holding p (the last cell for the upper edge)."""
+    return min(int(np.searchsorted(axis, p, side="right")) - 1, axis.size - 2)
+
+
+#: inside cells (first, last, middle), on nodes and edges, outside the grid (clipped)
+FIELD_POINTS = np.array(
+    [
+        [-0.7, 0.4],
+        [1.6, 5.1],
+        [0.3, 3.9],
+        [0.0, 3.0],
+        [2.0, 6.0],
+        [-1.0, 0.0],
+        [2.0, 1.0],
+        [-5.0, 10.0],
+        [7.0, -3.0],
+    ]
+)
+
+
+@pytest.mark.mutation_kill
+def test_lower_at_is_the_best_corner_bound_of_the_point_cell():
+    field = _hand_field()
+    (a1, a2), out = field.axes, []
+    for x in FIELD_POINTS:
+        p = np.clip(x, [a1[0], a2[0]], [a1[-1], a2[-1]])
+        i, j = _cell(a1, p[0]), _cell(a2, p[1])
+        corners = [
+            field.lower[i + di, j + dj]
+            - field.b_cell_max[i, j] * np.hypot(p[0] - a1[i + di], p[1] - a2[j + dj])
+            for di in (0, 1)
+            for dj in (0, 1)
+        ]
+        out.append(max(max(corners), 0.0))
+    np.testing.assert_allclose(field.lower_at(FIELD_POINTS), out, rtol=1e-12)
+    # extra state columns are not read; a nan heading is allowed
+    with_heading = np.column_stack([FIELD_POINTS, np.full(len(FIELD_POINTS), np.nan)])
+    np.testing.assert_allclose(field.lower_at(with_heading), out, rtol=1e-12)
+
+
+@pytest.mark.mutation_kill
+def test_estimate_at_is_bilinear_with_masked_nodes_filled_from_the_nearest_reached_node():
+    field = _hand_field()
+    (a1, a2), h = field.axes, field.spacing
+    assert h == (1.0, 3.0)
+    filled = field.estimate.copy()
+    # (0, 0) is 2 h1 = 2 from (2, 0) and h2 = 3 from (0, 1): the metric picks (2, 0);
+    # (1, 0) is 1 from (2, 0)
+    filled[0, 0] = filled[1, 0] = field.estimate[2, 0]
+    out = []
+    for x in FIELD_POINTS:
+        p = np.clip(x, [a1[0], a2[0]], [a1[-1], a2[-1]])
+        i, j = _cell(a1, p[0]), _cell(a2, p[1])
+        s, t = (p[0] - a1[i]) / h[0], (p[1] - a2[j]) / h[1]
+        out.append(
+            (1 - s) * (1 - t) * filled[i, j]
+            + s * (1 - t) * filled[i + 1, j]
+            + (1 - s) * t * filled[i, j + 1]
+            + s * t * filled[i + 1, j + 1]
+        )
+    np.testing.assert_allclose(field.estimate_at(FIELD_POINTS), out, rtol=1e-12)
+    assert field.estimate_at([[-1.0, 0.0]])[0] == field.estimate[2, 0]
+
+
+@pytest.mark.mutation_kill
+def test_field_points_must_be_finite_positions():
+    field = _hand_field()
+    for bad in (np.zeros((3, 1)), [[np.nan, 0.0]], [[0.0, np.inf, 0.0]], np.zeros((2, 1, 2))):
+        with pytest.raises(
+            InputError,
+            match=r"^points of shape \(.*\); expected finite \(N, n\) with n >= 2 \(positions "
+            r"in the first two columns\)$",
+        ):
+            field.lower_at(bad)
+    with pytest.raises(InputError, match=r"^points of shape \(3, 1\);"):
+        field.estimate_at(np.zeros((3, 1)))
+
+
+@pytest.mark.mutation_kill
+def test_geodesic_distance_takes_a_pair_of_node_counts():
+    from pfnav.program.soundness import geodesic_distance
+    from pfnav.world.sets import Disc
+
+    field = geodesic_distance(
+        lambda x: np.ones(len(x)), (0.0, 4.0, 0.0, 6.0), Disc((3.0, 3.0), 1.0), cells=(5, 7)
+    )
+    assert [a.size for a in field.axes] == [5, 7]
+    assert field.lower.shape == field.estimate.shape == (5, 7)
+    assert field.spacing == (1.0, 1.0)
+
+
+@pytest.mark.mutation_kill
+def test_max_speed_rejects_zero_bounds_and_names_the_vehicle(monkeypatch):
+    from pfnav.program.soundness import MAX_SPEED, max_speed
+
+    with pytest.raises(InputError, match=r"^speed_bound 0; expected a positive finite number$"):
+        max_speed("single_integrator", [1.0, 1.0], speed_bound=0)
+    with pytest.raises(
+        InputError,
+        match=r"^control_bound \[1\.0, 0\.0\]; expected two positive finite numbers \[L_1, L_2\]$",
+    ):
+        max_speed("single_integrator", [1.0, 0.0])
+    with pytest.raises(
+        InputError,
+        match=r"^control_bound None: without a control bound the speed is unbounded and no lower "
+        r"bound on the accumulated traversability exists; expected \[L_1, L_2\]$",
+    ):
+        max_speed("dubins", None)
+    # a vehicle with a speed rule but no known relation between its speed and |u|_2
+    monkeypatch.setitem(MAX_SPEED, "hovercraft", lambda bound: float(bound.sum()))
+    assert max_speed("hovercraft", [1.0, 2.0]) == 3.0
+    with pytest.raises(
+        InputError,
+        match=r"^dynamics kind 'hovercraft': its planar speed is not known to be at most "
+        r"\|u\|_2; expected one of \('single_integrator', 'dubins'\) with a speed_bound$",
+    ):
+        max_speed("hovercraft", [1.0, 2.0], speed_bound=1.0)
+
+
+@pytest.mark.mutation_kill
+def test_lower_bound_is_the_mean_lower_field_over_the_speed():
+    from pfnav.program.soundness import lower_bound
+
+    field = _hand_field()
+    one = FIELD_POINTS[:1]
+    assert lower_bound(field, one, 0.5) == pytest.approx(field.lower_at(one)[0] / 0.5, rel=1e-12)
+    assert lower_bound(field, FIELD_POINTS, 2.0) == pytest.approx(
+        field.lower_at(FIELD_POINTS).mean() / 2.0, rel=1e-12
+    )
+    with pytest.raises(
+        InputError, match=r"^x0_samples is empty; expected at least one sample of h0$"
+    ):
+        lower_bound(field, np.zeros((0, 2)), 1.0)
+    with pytest.raises(InputError, match=r"^v_max 0\.0; expected a positive finite speed$"):
+        lower_bound(field, one, 0.0)
+
+
+@pytest.mark.mutation_kill
+def test_soundness_report_checks_both_numbers(capsys):
+    from pfnav.program.soundness import soundness_report
+
+    zero = soundness_report(0.0, 2.0)  # a zero prediction is a number, and unsound
+    assert zero == {"lower_bound": 2.0, "relaxation_ratio": 0.0, "sound": False}
+    assert "is 0.000 x the lower bound 2" in capsys.readouterr().err
+    for bad in (np.inf, -1.0, np.nan):
+        with pytest.raises(InputError, match=r"^predicted .*; expected a finite number >= 0$"):
+            soundness_report(bad, 1.0)
+    for bad in (-1.0, np.nan):
+        with pytest.raises(InputError, match=rf"^lower_bound {bad!r}; expected a number >= 0$"):
+            soundness_report(1.0, bad)
+
+
+@pytest.mark.mutation_kill
+def test_cost_ratio_fmm_on_the_hand_field():
+    import warnings
+
+    import pandas as pd
+
+    from pfnav.program.soundness import cost_ratio_fmm
+
+    field = _hand_field()
+    field.estimate[3, 2] = 0.0  # a node on the target: T = 0 there
+    field.estimate[3, 1] = 0.5  # T below 1 is a ratio like any other
+    starts = np.array([[2.0, 6.0], [2.0, 3.0], [0.0, 3.0], [0.0, 3.0], [2.0, 6.0]])
+    metrics = pd.DataFrame(
+        {"int_b_ds": [1.0, 2.0, 3.0, 4.0, 0.0], "reached": [1.0, 1.0, 1.0, 0.0, 1.0]}
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # x / 0 and 0 / 0 are handled, not warned about
+        ratio = cost_ratio_fmm(metrics, starts, field)
+    t = field.estimate[1, 1]
+    np.testing.assert_allclose(ratio, [np.nan, 4.0, 3.0 / t, np.nan, np.nan], rtol=1e-12)
+    with pytest.raises(InputError, match=r"^3 starts for 5 metrics rows; expected one per row$"):
+        cost_ratio_fmm(metrics, starts[:3], field)
+
+
+#: a constant map b = 2 on an anisotropic grid off the origin (h1 = 0.1, h2 = 0.2)
+GEO_EXTENT, GEO_CELLS, GEO_B = (-3.0, 1.0, 2.0, 8.0), (41, 31), 2.0
+
+
+def _constant_geodesic(**kw):
+    from pfnav.program.soundness import geodesic_distance
+    from pfnav.world.sets import Disc
+
+    target = Disc((-2.0, 4.0), 0.5)
+    field = geodesic_distance(
+        lambda x: np.full(len(x), GEO_B), GEO_EXTENT, target, cells=GEO_CELLS, **kw
+    )
+    g1, g2 = np.meshgrid(*field.axes, indexing="ij")
+    phi = np.hypot(g1 - target.centre[0], g2 - target.centre[1]) - target.radius
+    return field, g1, g2, phi
+
+
+@pytest.mark.mutation_kill
+def test_geodesic_distance_on_a_constant_map_is_b_times_the_distance():
+    field, _, _, phi = _constant_geodesic()
+    exact = GEO_B * np.maximum(phi, 0.0)
+    assert field.spacing == pytest.approx((0.1, 0.2), rel=1e-12)
+    h = 0.2  # the larger spacing
+    assert field.grid_error == pytest.approx(1.5 * h * GEO_B, rel=1e-12)
+    np.testing.assert_allclose(field.estimate, exact, atol=0.12)  # measured 0.09 (second order)
+    assert np.all(field.lower <= exact + 1e-12)  # a lower bound ...
+    assert np.all(field.lower >= exact - field.grid_error - 0.9 * h * GEO_B)  # ... not too low
+    assert field.b_cell_max.shape == (40, 30) and np.all(field.b_cell_max == GEO_B)
+    # the subtracted error follows grid_error_spacings, 0 included
+    for spacings in (0.0, 0.5):
+        other, *_ = _constant_geodesic(grid_error_spacings=spacings)
+        assert other.grid_error == pytest.approx(spacings * h * GEO_B, rel=1e-12)
+    for bad in (np.inf, -1.0, np.nan):
+        with pytest.raises(
+            InputError, match=rf"^grid_error_spacings {bad!r}; expected a number >= 0$"
+        ):
+            _constant_geodesic(grid_error_spacings=bad)
+
+
+@pytest.mark.mutation_kill
+def test_geodesic_distance_masks_every_obstacle_node_and_shrinks_them_for_the_bound():
+    from pfnav.program.soundness import geodesic_distance
+    from pfnav.world.sets import Disc
+
+    # one obstacle off the axes' diagonal, one touching the target (nodes with 0 < phi < 1)
+    obstacles = [Disc((0.0, 7.0), 0.6), Disc((-2.0, 5.2), 0.5)]
+    target = Disc((-2.0, 4.0), 0.5)
+    field = geodesic_distance(
+        lambda x: np.full(len(x), GEO_B), GEO_EXTENT, target, obstacles, cells=GEO_CELLS
+    )
+    g1, g2 = np.meshgrid(*field.axes, indexing="ij")
+    phi = np.hypot(g1 + 2.0, g2 - 4.0) - 0.5
+    h = max(field.spacing)
+    inside = np.zeros(g1.shape, dtype=bool)
+    shrunk = np.zeros(g1.shape, dtype=bool)
+    for obs in obstacles:
+        dist = np.hypot(g1 - obs.centre[0], g2 - obs.centre[1])
+        inside |= dist < obs.radius
+        shrunk |= dist < obs.radius - 2.0 * h
+    assert np.any(inside & (phi > 0) & (phi < 1))
+    np.testing.assert_array_equal(np.isnan(field.estimate), inside & (phi > 0))
+    assert np.all(field.lower[shrunk & (phi > 0)] == 0.0)  # masked nodes
+    assert np.all(np.isfinite(field.lower)) and np.all(field.estimate[phi <= 0] == 0.0)
+
+
+@pytest.mark.mutation_kill
+def test_geodesic_distance_floors_b_at_a_millionth_of_its_maximum():
+    from pfnav.program.soundness import geodesic_distance
+    from pfnav.world.sets import Disc
+
+    # b = 0 on a strip holding the target, 1000 elsewhere: T in the strip is 1e-3 * distance
+    field = geodesic_distance(
+        lambda x: np.where(x[:, 0] < -0.5, 0.0, 1000.0),
+        GEO_EXTENT,
+        Disc((-2.0, 4.0), 0.5),
+        cells=GEO_CELLS,
+    )
+    assert field.axes[0][0] == -3.0 and field.axes[1][10] == pytest.approx(4.0)
+    assert field.estimate[0, 10] == pytest.approx(1e-3 * 0.5, rel=0.02)  # x = (-3, 4)
+
+
+@pytest.mark.mutation_kill
+def test_geodesic_distance_grid_sizes_and_a_target_with_no_node_inside():
+    from pfnav.program.soundness import geodesic_distance
+    from pfnav.world.sets import Disc
+
+    def flat(x):
+        return np.ones(len(x))
+
+    assert [a.size for a in geodesic_distance(flat, (0, 2, 0, 2), Disc((1, 1), 0.5)).axes] == [
+        401,
+        401,
+    ]
+    smallest = geodesic_distance(flat, (0, 2, 0, 2), Disc((1, 1), 0.5), cells=3)
+    assert smallest.estimate.shape == (3, 3)
+    with pytest.raises(InputError, match=r"^cells 2; expected an integer >= 3 or a pair of them$"):
+        geodesic_distance(flat, (0, 2, 0, 2), Disc((1, 1), 0.5), cells=2)
+    # nodes (0, 0) and (1, 0) lie on the circle (phi = 0 exactly), none inside it
+    with pytest.raises(
+        InputError,
+        match=r"^target disc \(centre \[0\.5, 0\.0\], radius 0\.5\) holds no node of the 5 x 5 "
+        r"grid over \(0, 4, 0, 4\); expected a finer grid or a target inside the extent$",
+    ):
+        geodesic_distance(flat, (0, 4, 0, 4), Disc((0.5, 0.0), 0.5), cells=5)
+
+
+@pytest.mark.mutation_kill
+def test_geodesic_distance_cell_bound_is_the_largest_b_around_the_cell():
+    """b = 4 - x1 on nodes x1 = 0..4: around node i the 3 x 3 maximum is b at node i - 1;
+    over a cell's corners, b_cell_max[i] = b at node max(i - 1, 0)."""
+    from pfnav.program.soundness import geodesic_distance
+    from pfnav.world.sets import Disc
+
+    field = geodesic_distance(
+        lambda x: 4.0 - x[:, 0], (0.0, 4.0, 0.0, 2.0), Disc((4.0, 1.0), 0.5), cells=(5, 3)
+    )
+    np.testing.assert_array_equal(field.b_cell_max, [[4, 4], [4, 4], [3, 3], [2, 2]])
