@@ -16,7 +16,7 @@ window's median effective samples, and, for a terrain case, the learned ``D`` on
 roughest quarter of the centres over that on the smoothest quarter (the profile must rise).
 
 Run by ``benchmarks/bench_diffusion.py`` (full size, recorded in docs/benchmarks.md) and
-``tests/test_noise_models.py`` (a small configuration).
+``tests/world/test_noise_models.py`` (a small configuration).
 """
 
 from __future__ import annotations

@@ -28,7 +28,7 @@ The cost is one vectorised second-order cone ``t_k v_k >= sum_j R_j s_jk^2``.
 scipy.sparse and calls Clarabel (:mod:`pfnav.program.conic`, ``via="conic"``, the default for
 Clarabel), builds it through cvxpy (:mod:`pfnav.program.cvxpy_form`, ``via="cvxpy"``, any
 solver; with :func:`pfnav.program.cvxpy_form.solve_reference`, the same program term by
-term, its test oracle), or solves the chain's program by policy iteration
+term, its test oracle, tests/program/test_conic.py), or solves the chain's program by policy iteration
 (``via="policy_iteration"``). This module holds the program (:func:`build_problem`), its
 frozen result (:class:`NavigationSolution`) and how a solver's values are read into it.
 """
