@@ -248,9 +248,9 @@ def test_result_is_frozen():
 @pytest.mark.parametrize(
     "kwargs, match",
     [
-        ({"start": (5.0, 1.0)}, r"start \[5.0, 1.0\] lies outside the grid extent"),
-        ({"goal": (1.0, -0.1)}, r"goal \[1.0, -0.1\] lies outside"),
-        ({"start": (np.nan, 1.0)}, "start .* expected two finite coordinates"),
+        ({"start": (5.0, 1.0)}, r"start \(5, 1\) lies outside the terrain's extent"),
+        ({"goal": (1.0, -0.1)}, r"goal \(1, -0.1\) lies outside"),
+        ({"start": (np.nan, 1.0)}, "start .* expected two finite numbers"),
         ({"start": (1.0, 3.4)}, "inside the goal disc"),
         ({"goal_radius": -1.0}, "goal_radius"),
     ],

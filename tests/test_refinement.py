@@ -18,12 +18,12 @@ from pfnav.planning.refinement import (
     RefinementSettings,
     corridor_mask,
     corridor_samples,
-    nearest_cell,
 )
 from pfnav.program.problem import build_problem, initial_density, minimum_gamma, solve
 from pfnav.workflow.scenario import load_config
 from pfnav.world.dynamics import SingleIntegrator, generate_snapshots
 from pfnav.world.sets import Box, Disc
+from pfnav.world.terrain import nearest_cell
 
 DOMAIN = Box([0, 0], [10, 10])
 TARGET, START = Disc((8.0, 8.0), 1.0), Disc((2.0, 2.0), 0.6)
@@ -111,7 +111,7 @@ def test_corridor_contains_the_coarse_support(straight):
     used = coarse.centres[v >= straight["settings"].density_fraction * v.max()]
     assert used.shape[0] > 0
     # the fine cell of every used coarse centre, and its neighbours, are in the corridor
-    idx = nearest_cell(fine, used)
+    idx = nearest_cell(fine.axes, fine.spacing, used)
     grid = mask.reshape(fine.shape)
     assert grid[idx[:, 0], idx[:, 1]].all()
     for di in (-1, 0, 1):

@@ -39,8 +39,6 @@ from pfnav.planning import (
     PlanContext,
     PlanningFrame,
     TerrainPlan,
-    check_inside_extent,
-    check_point,
     log_stderr,
 )
 from pfnav.program.problem import (
@@ -52,6 +50,7 @@ from pfnav.program.problem import (
     read_solution,
     run_solver,
 )
+from pfnav.world.checks import check_inside_extent, check_point
 from pfnav.world.dynamics import SingleIntegrator, generate_snapshots
 from pfnav.world.sets import Box, Disc
 from pfnav.world.terrain import GridTraversability, check_traversability_values

@@ -37,7 +37,8 @@ from scipy.ndimage import distance_transform_edt, label
 from skimage.graph import MCP_Geometric
 
 from pfnav.errors import InputError
-from pfnav.world.terrain import check_traversability_values, grid_axes
+from pfnav.world.checks import check_inside_extent, check_point
+from pfnav.world.terrain import check_traversability_values, grid_axes, nearest_cell
 
 #: The 8 moves of the grid graph, as (di, dj) index offsets.
 MOVES_8 = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
@@ -195,23 +196,6 @@ def descend(axes, v1, v2, start, goal, goal_radius: float, step: float, max_step
     return points, False, f"stopped after max_steps={max_steps}"
 
 
-def _check_point(p, name: str, extent) -> np.ndarray:
-    arr = np.asarray(p, dtype=float)
-    if arr.shape != (2,) or not np.all(np.isfinite(arr)):
-        raise InputError(f"{name} {np.asarray(p).tolist()!r}; expected two finite coordinates")
-    x1min, x1max, x2min, x2max = extent
-    if not (x1min <= arr[0] <= x1max and x2min <= arr[1] <= x2max):
-        raise InputError(
-            f"{name} {arr.tolist()} lies outside the grid extent "
-            f"[{x1min:g}, {x1max:g}] x [{x2min:g}, {x2max:g}]"
-        )
-    return arr
-
-
-def _nearest_cell(p: np.ndarray, axes) -> tuple[int, int]:
-    return (int(np.argmin(np.abs(axes[0] - p[0]))), int(np.argmin(np.abs(axes[1] - p[1]))))
-
-
 def disc_cells(axes, centre, radius: float) -> np.ndarray:
     """Indices of the grid cells whose centres lie in a disc, in row-major order.
 
@@ -250,8 +234,9 @@ def _prepare(values, extent, start, goal, goal_radius, blocked) -> _Problem:
         raise InputError(f"extent {extent}; expected (x1_min, x1_max, x2_min, x2_max)")
     axes = grid_axes(values.shape, extent)
     spacing = (float(axes[0][1] - axes[0][0]), float(axes[1][1] - axes[1][0]))
-    start = _check_point(start, "start", extent)
-    goal = _check_point(goal, "goal", extent)
+    start, goal = check_point(start, "start"), check_point(goal, "goal")
+    check_inside_extent(start, "start", extent)
+    check_inside_extent(goal, "goal", extent)
     if not (np.isfinite(goal_radius) and goal_radius >= 0):
         raise InputError(f"goal_radius {goal_radius!r}; expected a finite number >= 0")
     goal_radius = float(goal_radius)
@@ -269,13 +254,13 @@ def _prepare(values, extent, start, goal, goal_radius, blocked) -> _Problem:
                 f"blocked mask has shape {blocked.shape} and dtype {blocked.dtype}; "
                 f"expected a boolean array of shape {values.shape}"
             )
-    start_cell = _nearest_cell(start, axes)
+    start_cell = tuple(int(c) for c in nearest_cell(axes, spacing, start)[0])
     if blocked[start_cell]:
         raise InputError(f"start {start.tolist()} lies in blocked cell {start_cell}")
     goal_cells = disc_cells(axes, goal, goal_radius)
     goal_tolerance = 0.0
     if goal_cells.shape[0] == 0:  # disc smaller than a cell: the goal's own cell is the target
-        goal_cells = np.array([_nearest_cell(goal, axes)], dtype=np.intp)
+        goal_cells = nearest_cell(axes, spacing, goal).astype(np.intp)
         goal_tolerance = 0.5 * math.hypot(*spacing)
     goal_cells = goal_cells[~blocked[goal_cells[:, 0], goal_cells[:, 1]]]
     if goal_cells.size == 0:
@@ -608,11 +593,12 @@ def free_path_exists(blocked, extent, start, goal, goal_radius: float) -> bool:
     """
     blocked = np.asarray(blocked, dtype=bool)
     axes = grid_axes(blocked.shape, extent)
-    s_cell = _nearest_cell(np.asarray(start, dtype=float), axes)
+    spacing = (axes[0][1] - axes[0][0], axes[1][1] - axes[1][0])
+    s_cell = tuple(nearest_cell(axes, spacing, start)[0])
     goal = np.asarray(goal, dtype=float)
     g_cells = disc_cells(axes, goal, float(goal_radius))
     if g_cells.shape[0] == 0:
-        g_cells = np.array([_nearest_cell(goal, axes)], dtype=np.intp)
+        g_cells = nearest_cell(axes, spacing, goal).astype(np.intp)
     if blocked[s_cell]:
         return False
     if not blocked.any():
@@ -825,10 +811,10 @@ def bottleneck_clearance(blocked, extent, start, goal, goal_radius: float, max_s
     clearance = distance_transform_edt(~coarse, sampling=h)
     if k > 1:
         clearance = np.maximum(clearance - 0.5 * math.hypot(*h), 0.0)
-    s_cell = _nearest_cell(np.asarray(start, dtype=float), c_axes)
+    s_cell = tuple(nearest_cell(c_axes, h, start)[0])
     g_cells = disc_cells(c_axes, np.asarray(goal, dtype=float), float(goal_radius))
     if g_cells.shape[0] == 0:
-        g_cells = np.array([_nearest_cell(np.asarray(goal, dtype=float), c_axes)])
+        g_cells = nearest_cell(c_axes, h, goal)
     structure = np.ones((3, 3), dtype=bool)
 
     def joined(r: float) -> bool:

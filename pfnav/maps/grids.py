@@ -51,7 +51,12 @@ from scipy.spatial import cKDTree
 from pfnav.errors import InputError
 from pfnav.workflow.scenario import terrain_kind
 from pfnav.world.sets import Disc
-from pfnav.world.terrain import GridTraversability, check_traversability_values, grid_axes
+from pfnav.world.terrain import (
+    GridTraversability,
+    check_traversability_values,
+    grid_axes,
+    nearest_cell,
+)
 
 ORIENTATIONS = ("lower", "upper", "ij")
 KINDS = ("traversability", "elevation")
@@ -486,15 +491,6 @@ class MaskObstacle:
         self._blocked = np.column_stack([self.axes[0][i], self.axes[1][j]])
         self._tree = cKDTree(self._blocked) if self._blocked.size else None
 
-    def _nearest(self, p):
-        i = np.clip(
-            np.rint((p[:, 0] - self.axes[0][0]) / self.spacing[0]), 0, self.mask.shape[0] - 1
-        )
-        j = np.clip(
-            np.rint((p[:, 1] - self.axes[1][0]) / self.spacing[1]), 0, self.mask.shape[1] - 1
-        )
-        return i.astype(int), j.astype(int)
-
     #: position coordinates of the state the mask lives in (as :attr:`pfnav.world.sets.Disc.dims`)
     dims = (0, 1)
 
@@ -509,8 +505,8 @@ class MaskObstacle:
 
     def contains(self, x, margin: float = 0.0) -> np.ndarray:
         p = np.atleast_2d(np.asarray(x, dtype=float))[:, :2]
-        i, j = self._nearest(p)
-        inside = self.mask[i, j]
+        cell = nearest_cell(self.axes, self.spacing, p)
+        inside = self.mask[cell[:, 0], cell[:, 1]]
         if margin > 0 and self._tree is not None:
             reach = margin + 0.5 * float(np.hypot(*self.spacing))
             dist, _ = self._tree.query(p, k=1, distance_upper_bound=reach)

@@ -12,7 +12,6 @@ Catalog::
     resolution   choose_resolution (--rbf auto), the cost models
     baselines    fast marching / grid optimum / none (BASELINES), BaselineSearch
     results      TerrainPlan (the frozen plan), PlanningFrame, PlanContext
-    checks       checks of points, extent and obstacles
     progress     progress lines
     model_file   PlanModel: a learned model in one file (Planner.save_model / load_model)
     update       replan: a plan after a change of the map, start or goal, warm-started
@@ -31,7 +30,6 @@ from pfnav.planning.baselines import (
     NoBaseline,
     PlanBaseline,
 )
-from pfnav.planning.checks import check_inside_extent, check_not_in_obstacles, check_point
 from pfnav.planning.methods import PlanMethod, local_nonnegative_fit, solve_path
 from pfnav.planning.planner import Planner, PlanScene, PlanTask, model_key, plan, plan_to_goal
 from pfnav.planning.progress import describe_baseline, log_stderr, stage_text
@@ -74,8 +72,7 @@ __all__ = [
     "BaselineSearch", "DubinsVehicle", "FastMarchingBaseline", "GridOptimumBaseline",
     "HeadingDisc", "NoBaseline", "PlanBaseline", "PlanContext", "PlanMethod", "PlanScene",
     "PlanSettings", "PlanTask", "Planner", "PlanningFrame", "PointVehicle", "ResolutionChoice",
-    "TerrainPlan", "basis_shape", "check_inside_extent", "check_not_in_obstacles",
-    "check_point", "choose_resolution", "describe_baseline", "local_nonnegative_fit",
+    "TerrainPlan", "basis_shape", "choose_resolution", "describe_baseline", "local_nonnegative_fit",
     "log_stderr", "model_key", "n_rbf_for_spacing", "parse_baseline", "parse_baseline_cells",
     "parse_budget", "parse_gamma", "parse_rbf", "plan", "plan_to_goal", "predicted_seconds",
     "setting", "solve_path", "spacing_of", "stage_text", "wrap_angle",

@@ -44,6 +44,7 @@ from pfnav.errors import InputError
 from pfnav.learning.basis import GaussianRBFGrid
 from pfnav.world.dynamics import SnapshotData, snapshots_at
 from pfnav.world.sets import Disc
+from pfnav.world.terrain import nearest_cell
 
 __all__ = [
     "CorridorWall",
@@ -61,22 +62,6 @@ def _planar(basis: GaussianRBFGrid, name: str) -> None:
             f"{name} has {basis.dim} coordinates (periodic {list(basis.periodic)}); expected a "
             "planar, non-periodic grid (the single integrator's)"
         )
-
-
-def nearest_cell(basis: GaussianRBFGrid, x) -> np.ndarray:
-    """Grid index ``(N, 2)`` of the centre nearest to each point of ``x`` (``(N, >=2)``),
-    clipped to the grid."""
-    x = np.atleast_2d(np.asarray(x, dtype=float))
-    return np.column_stack(
-        [
-            np.clip(
-                np.rint((x[:, i] - basis.axes[i][0]) / basis.spacing[i]).astype(int),
-                0,
-                basis.shape[i] - 1,
-            )
-            for i in range(2)
-        ]
-    )
 
 
 @dataclass(frozen=True)
@@ -156,7 +141,7 @@ def corridor_mask(
     if not v.max() > 0:
         raise InputError("the coarse solution has no mass (v = 0); expected a solved program")
     centres = fine.centres
-    idx = nearest_cell(coarse, centres)
+    idx = nearest_cell(coarse.axes, coarse.spacing, centres)
     coarse_v = v.reshape(coarse.shape)[idx[:, 0], idx[:, 1]]
     support = (coarse_v >= settings.density_fraction * v.max()).reshape(fine.shape)
     square = np.ones((3, 3), dtype=bool)
@@ -211,7 +196,7 @@ class CorridorWall:
         if margin > 0:
             cells = int(np.ceil(margin / float(np.min(self.fine.spacing)) - 1e-9))
             inside = binary_erosion(inside, np.ones((3, 3), dtype=bool), iterations=cells)
-        idx = nearest_cell(self.fine, x)
+        idx = nearest_cell(self.fine.axes, self.fine.spacing, x)
         return ~inside[idx[:, 0], idx[:, 1]]
 
     def towards(self, x) -> np.ndarray:
@@ -238,7 +223,7 @@ def corridor_samples(
     mask = np.asarray(mask, dtype=bool).reshape(fine.shape)
     reach = int(np.max(np.ceil(fine.cutoff * fine.sigma / fine.spacing)))
     grown = binary_dilation(mask, np.ones((3, 3), dtype=bool), iterations=max(reach, 1))
-    idx = nearest_cell(fine, data.x)
+    idx = nearest_cell(fine.axes, fine.spacing, data.x)
     near = grown[idx[:, 0], idx[:, 1]]
     cell = np.ravel_multi_index((idx[:, 0], idx[:, 1]), fine.shape)
     order = np.argsort(cell, kind="stable")
@@ -275,7 +260,7 @@ def path_corridor(
     starts = np.repeat(path[:-1, :2], n, axis=0)
     dense = np.vstack([starts + t[:, None] * np.repeat(seg, n, axis=0), path[-1:, :2]])
     on_path = np.ones(fine.shape, dtype=bool)
-    idx = nearest_cell(fine, dense)
+    idx = nearest_cell(fine.axes, fine.spacing, dense)
     on_path[idx[:, 0], idx[:, 1]] = False
     dist = distance_transform_edt(on_path, sampling=tuple(fine.spacing[:2]))
     mask = dist <= half_width

@@ -11,9 +11,9 @@ import numpy as np
 from pfnav.errors import InputError
 from pfnav.learning.basis import GaussianRBFGrid
 from pfnav.maps.grids import MaskObstacle, check_extent
-from pfnav.planning.checks import check_inside_extent, check_not_in_obstacles, check_point
 from pfnav.planning.results import PlanningFrame
 from pfnav.planning.settings import PlanSettings
+from pfnav.world.checks import check_inside_extent, check_not_in_obstacles, check_point
 from pfnav.world.terrain import check_traversability_values
 
 

@@ -4,7 +4,9 @@
 module            holds
 ================  =================================================================
 ``sets``          :class:`Box` (the state domain) and :class:`Disc` (goal, obstacles)
-``terrain``       traversability maps ``b(x) >= 0``: Gaussian hills, gridded maps, walls
+``checks``        a task's points: finite, inside the extent, outside the obstacles
+``terrain``       traversability maps ``b(x) >= 0``: Gaussian hills, gridded maps, walls;
+                  the cell centres of a grid and the nearest one to a point
 ``dynamics``      control-affine vehicles (single integrator, Dubins car, linear) and
                   their snapshot data :func:`generate_snapshots`
 ================  =================================================================

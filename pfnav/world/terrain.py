@@ -46,6 +46,33 @@ def grid_axes(shape: tuple[int, int], extent) -> tuple[np.ndarray, np.ndarray]:
     return np.linspace(x1min, x1max, shape[0]), np.linspace(x2min, x2max, shape[1])
 
 
+def nearest_cell(axes, spacing, x) -> np.ndarray:
+    """Index of the cell centre nearest to each point, clipped to the grid.
+
+    Parameters
+    ----------
+    axes : sequence of ndarray
+        Evenly spaced centre coordinates; ``axes[0]`` along x1, ``axes[1]`` along x2 (more
+        axes, as a basis's heading, are ignored).
+    spacing : sequence of float
+        The spacing of ``axes[0]`` and ``axes[1]``.
+    x : array_like, shape (N, >= 2) or (2,)
+        Points, position in the first two columns.
+
+    Returns
+    -------
+    ndarray of int, shape (N, 2)
+        ``(i, j)`` per point: ``round((x_k - axes[k][0]) / spacing[k])`` clipped to the axis.
+    """
+    x = np.atleast_2d(np.asarray(x, dtype=float))
+    return np.column_stack(
+        [
+            np.clip(np.rint((x[:, k] - axes[k][0]) / spacing[k]).astype(int), 0, len(axes[k]) - 1)
+            for k in range(2)
+        ]
+    )
+
+
 class GridTraversability:
     """Traversability from a grid of values, bilinearly interpolated.
 
