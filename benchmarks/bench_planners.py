@@ -35,7 +35,8 @@ import argparse
 import statistics
 import time
 
-from pfnav.baselines.grid_planners import astar_paper, fast_marching, grid_optimum
+from pfnav.baselines.fast_marching import fast_marching
+from pfnav.baselines.grid_planners import astar_paper, grid_optimum
 from pfnav.baselines.path_metrics import score_path
 from pfnav.profiling import stage
 from pfnav.world.terrain import GaussianHills, GridTraversability, sample_on_grid

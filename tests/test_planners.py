@@ -1,4 +1,4 @@
-"""Tests of the baseline planners (pfnav.baselines.grid_planners) against analytic optima and references."""
+"""Tests of the baseline planners (pfnav.baselines.grid_planners, .fast_marching) against analytic optima and references."""
 
 import math
 
@@ -7,11 +7,11 @@ import pytest
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from pfnav.baselines.fast_marching import fast_marching
 from pfnav.baselines.grid_planners import (
     MOVES_8,
     PlannedPath,
     astar_paper,
-    fast_marching,
     grid_optimum,
 )
 from pfnav.baselines.path_metrics import line_integral, score_path
@@ -552,7 +552,7 @@ def test_fast_marching_reads_a_fortran_ordered_map_as_itself():
 
 
 def test_pooled_fast_marching_on_uniform_b_is_the_straight_line():
-    from pfnav.baselines.grid_planners import pooled_fast_marching
+    from pfnav.baselines.fast_marching import pooled_fast_marching
 
     extent, start, goal, r = (0.0, 10.0, 0.0, 10.0), (1.0, 2.0), (8.0, 9.0), 0.5
     values = np.full((401, 401), 0.3)
@@ -570,7 +570,7 @@ def test_pooled_fast_marching_goes_through_a_gap_the_pooling_would_close():
     """A wall along x1 = 5 (cells of 0.025) with a gap of 4 free cells at x2 in [6.95, 7.05]:
     pooled 8 x 8 every pooled cell across the gap holds a wall cell, so the pooling is
     halved until the gap stays open; the path is the two straight segments through it."""
-    from pfnav.baselines.grid_planners import pooled_fast_marching
+    from pfnav.baselines.fast_marching import pooled_fast_marching
 
     n, extent = 401, (0.0, 10.0, 0.0, 10.0)
     x1, x2 = np.meshgrid(*grid_axes((n, n), extent), indexing="ij")
@@ -592,7 +592,7 @@ def test_pooled_fast_marching_agrees_with_the_grid_optimum_on_a_smooth_map():
     """Within discretisation error: the continuous optimum is below the 8-connected grid
     optimum (its paths take 8 directions) by less than the octile excess 1/cos(22.5°) - 1,
     and pooling 4 x 4 changes it by well under 1 %."""
-    from pfnav.baselines.grid_planners import pooled_fast_marching
+    from pfnav.baselines.fast_marching import pooled_fast_marching
 
     extent = SMOOTH_EXTENT
     values = 0.05 + np.maximum(smooth_map(201), 0.0)
@@ -609,7 +609,7 @@ def test_pooled_fast_marching_agrees_with_the_grid_optimum_on_a_smooth_map():
 
 
 def test_pooled_fast_marching_samples_finer_for_a_goal_smaller_than_a_cell():
-    from pfnav.baselines.grid_planners import fast_marching_shape, pooled_fast_marching
+    from pfnav.baselines.fast_marching import fast_marching_shape, pooled_fast_marching
 
     extent, values = (0.0, 10.0, 0.0, 10.0), np.full((11, 11), 0.4)  # cells of 1
     p = pooled_fast_marching(values, extent, (1.0, 1.0), (8.0, 5.0), 0.25)

@@ -34,7 +34,8 @@ import numpy as np
 import pandas as pd
 from matplotlib.patches import Circle
 
-from pfnav.baselines.grid_planners import astar_paper, fast_marching, grid_optimum
+from pfnav.baselines.fast_marching import fast_marching
+from pfnav.baselines.grid_planners import astar_paper, grid_optimum
 from pfnav.baselines.path_metrics import score_path
 from pfnav.control.feedback import FeedbackData
 from pfnav.errors import InputError

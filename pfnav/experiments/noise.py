@@ -10,7 +10,7 @@ step, so trajectory ``i`` sees the same noise under both laws):
 * ``density``: the example's solved density feedback (``results/<example>/solution.npz``
   of the noise-free workflow: the program does not know about the noise);
 * ``pure_pursuit``: :class:`pfnav.control.followers.PurePursuit` along the fast-marching optimum
-  of ``int b ds`` (:func:`pfnav.baselines.grid_planners.fast_marching`) from the centre of each initial
+  of ``int b ds`` (:func:`pfnav.baselines.fast_marching.fast_marching`) from the centre of each initial
   disc to the target's boundary (then on to its centre), with the obstacles (inflated by
   ``planner.obstacle_clearance``) blocked. The path optimises ``int b ds`` and the density
   feedback ``int b dt`` plus time and control effort, so their ``int b ds`` compare
@@ -29,7 +29,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from pfnav.baselines.grid_planners import fast_marching
+from pfnav.baselines.fast_marching import fast_marching
 from pfnav.control.feedback import DensityFeedback
 from pfnav.control.followers import PurePursuit
 from pfnav.control.simulate import simulate

@@ -7,7 +7,7 @@ upwind Markov chain, :class:`pfnav.learning.markov.UpwindMarkovEstimator`), ``as
 ``min_gamma`` (the program's own smallest feasible gamma, an LP, with
 ``program.gamma_over_min``) and ``solve`` (the program, through :func:`solve_program`
 only), ``simulate`` (the closed loop from the start point and from samples of h0). The
-fast-marching baseline (:func:`pfnav.baselines.grid_planners.fast_marching` on a grid of the map's
+fast-marching baseline (:func:`pfnav.baselines.fast_marching.fast_marching` on a grid of the map's
 ``fmm_grid_spacing``) runs before the program and is measured too, but is not part of
 the total.
 
@@ -54,7 +54,7 @@ import numpy as np
 import pandas as pd
 from scipy.ndimage import uniform_filter
 
-from pfnav.baselines.grid_planners import fast_marching
+from pfnav.baselines.fast_marching import fast_marching
 from pfnav.baselines.path_metrics import score_path
 from pfnav.control.feedback import FeedbackData
 from pfnav.errors import InfeasibleProblemError, InputError

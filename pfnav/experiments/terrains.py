@@ -18,7 +18,7 @@ import numpy as np
 import pandas as pd
 
 from pfnav.baselines.authors_variant import AuthorsSettings, plan_authors_variant
-from pfnav.baselines.grid_planners import fast_marching
+from pfnav.baselines.fast_marching import fast_marching
 from pfnav.baselines.path_metrics import line_integral, path_length
 from pfnav.io import atomic_path, read_json, save_npz_atomic, write_json_atomic
 from pfnav.maps.grids import (

@@ -11,12 +11,8 @@ from __future__ import annotations
 import dataclasses
 import multiprocessing
 
-from pfnav.baselines.grid_planners import (
-    PlannedPath,
-    fast_marching_shape,
-    grid_optimum,
-    pooled_fast_marching,
-)
+from pfnav.baselines.fast_marching import fast_marching_shape, pooled_fast_marching
+from pfnav.baselines.grid_planners import PlannedPath, grid_optimum
 from pfnav.errors import InfeasibleProblemError
 from pfnav.profiling import stage
 
@@ -58,7 +54,7 @@ class GridOptimumBaseline(PlanBaseline):
 
 class FastMarchingBaseline(PlanBaseline):
     """The continuous optimum of ``∫ b ds`` by fast marching on the map pooled to at most
-    ``settings.baseline_cells`` cells a side (:func:`pfnav.baselines.grid_planners.pooled_fast_marching`):
+    ``settings.baseline_cells`` cells a side (:func:`pfnav.baselines.fast_marching.pooled_fast_marching`):
     about 1 CPU s at 4000 x 4000 (1000 cells a side), and a lower cost than the grid
     optimum's, which the 8 grid directions lengthen."""
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pfnav.baselines.grid_planners import POOLED_MAX_SIDE
+from pfnav.baselines.fast_marching import POOLED_MAX_SIDE
 from pfnav.errors import InputError
 from pfnav.planning.baselines import BASELINES
 

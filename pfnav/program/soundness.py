@@ -14,9 +14,9 @@ lower_bound`` below 0.9 is reported as unsound (and warned about on stderr).
 
 How the bound is made a bound (fast marching over-estimates ``T`` on a grid)
 ----------------------------------------------------------------------------
-``T`` is computed by fast marching (scikit-fmm, the eikonal equation ``|grad T| = b``)
-on a grid of ``cells`` nodes per axis over the extent. Every discretisation choice of the
-*lower* field errs low:
+``T`` is computed by fast marching (:func:`pfnav.baselines.fast_marching.travel_time`,
+scikit-fmm's eikonal equation ``|grad T| = b``) on a grid of ``cells`` nodes per axis over
+the extent. Every discretisation choice of the *lower* field errs low:
 
 - ``b`` at a node is the minimum of ``b`` over the node and its 8 neighbours (so a path
   between nodes never sees a cheaper ``b`` than the scheme assumes, up to variation of
@@ -45,14 +45,15 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import skfmm
 from scipy.ndimage import distance_transform_edt, maximum_filter, minimum_filter
 
+from pfnav.baselines.fast_marching import travel_time
 from pfnav.errors import InputError
 from pfnav.world.sets import Disc
 from pfnav.world.terrain import check_traversability_values, grid_axes
 
-#: b is raised to at least this fraction of max(b) before the speed 1 / b is formed
+#: b is raised to at least this fraction of max(b) before the speed 1 / b is formed: 1e-6, far
+#: below fast marching's 1e-3, as the floor raises T and every raise loosens the lower bound
 B_FLOOR = 1.0e-6
 #: relaxation ratios below this are reported as unsound
 SOUND_RATIO = 0.9
@@ -184,7 +185,6 @@ def geodesic_distance(
     pts = np.column_stack([g1.ravel(), g2.ravel()])
     b = check_traversability_values(np.asarray(traversability(pts)).reshape(n1, n2))
     b_max = float(b.max())
-    floor = B_FLOOR * b_max if b_max > 0 else 1.0
     phi = np.hypot(g1 - target.centre[0], g2 - target.centre[1]) - target.radius
     if not np.any(phi < 0):
         raise InputError(
@@ -200,11 +200,10 @@ def geodesic_distance(
             if r > 0:
                 blocked |= np.hypot(g1 - obs.centre[0], g2 - obs.centre[1]) < r
         blocked &= phi > 0
-        speed = 1.0 / np.maximum(values, floor)
-        field = np.ma.MaskedArray(phi, mask=blocked) if blocked.any() else phi
-        t = skfmm.travel_time(field, speed, dx=spacing, order=order)
-        mask = np.ma.getmaskarray(t)
-        t = np.ma.filled(np.ma.asarray(t, dtype=float), np.nan)
+        # the floor is relative to the map's own max(b), also for its minimum-filtered values
+        t, mask = travel_time(
+            values, phi, spacing, b_floor=B_FLOOR, b_max=b_max, blocked=blocked, order=order
+        )
         t[phi <= 0] = 0.0
         return t, blocked | (mask & (phi > 0))
 
