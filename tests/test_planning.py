@@ -248,7 +248,8 @@ def _flat(n=41, extent=(0.0, 10.0, 0.0, 10.0)):
 
 
 def test_auto_resolution_bounds():
-    from pfnav.planning import BASE_N_RBF, PlanSettings, choose_resolution, spacing_of
+    from pfnav.learning.basis import spacing_of
+    from pfnav.planning import BASE_N_RBF, PlanSettings, basis_shape, choose_resolution
 
     values, ext = _flat()
     blocked = np.zeros(values.shape, bool)
@@ -264,8 +265,13 @@ def test_auto_resolution_bounds():
     assert tiny.predicted_seconds <= 2.0 and "budget 2 s allows" in tiny.describe()
     # the goal radius: a sink one spacing deep inside the goal disc
     choice = pick(goal_radius=0.6)
-    assert choice.n_rbf > BASE_N_RBF and spacing_of(ext, choice.n_rbf) <= 0.3 + 1e-12
-    assert spacing_of(ext, choice.n_rbf - 1) > 0.3 and "goal radius 0.6 needs" in choice.describe()
+    assert (
+        choice.n_rbf > BASE_N_RBF and spacing_of(ext, basis_shape(ext, choice.n_rbf)) <= 0.3 + 1e-12
+    )
+    assert (
+        spacing_of(ext, basis_shape(ext, choice.n_rbf - 1)) > 0.3
+        and "goal radius 0.6 needs" in choice.describe()
+    )
     # a map with fewer cells than the base: no finer basis than the map
     assert pick().n_rbf == BASE_N_RBF
     small = choose_resolution(PlanSettings(), ext, (12, 9), (1, 1), (9, 9), blocked, "ansdmd")
@@ -290,7 +296,8 @@ def test_auto_resolution_bounds():
 
 
 def test_auto_resolution_sees_the_narrowest_passage():
-    from pfnav.planning import PlanSettings, choose_resolution, spacing_of
+    from pfnav.learning.basis import spacing_of
+    from pfnav.planning import PlanSettings, basis_shape, choose_resolution
 
     n, ext = 201, (0.0, 10.0, 0.0, 10.0)
     a = np.linspace(0, 10, n)
@@ -300,7 +307,7 @@ def test_auto_resolution_sees_the_narrowest_passage():
     choice = choose_resolution(s, ext, wall.shape, (1, 1), (9, 1), wall, "ansdmd")
     assert "narrowest passage" in choice.describe()
     # clearance ~0.4: spacing <= 0.4 / (1 margin + 1) = 0.2
-    assert 0.17 <= spacing_of(ext, choice.n_rbf) <= 0.2
+    assert 0.17 <= spacing_of(ext, basis_shape(ext, choice.n_rbf)) <= 0.2
     open_map = choose_resolution(s, ext, wall.shape, (1, 1), (4, 1), wall, "ansdmd")
     assert open_map.n_rbf < choice.n_rbf  # start and goal on one side: a wide passage
 

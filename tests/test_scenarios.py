@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from pfnav.errors import InputError
+from pfnav.learning.basis import spacing_of
 from pfnav.workflow.names import scenario_seeds
-from pfnav.workflow.random_scenarios import gridded_hills, random_scenario, spacing_of
+from pfnav.workflow.random_scenarios import gridded_hills, random_scenario
 from pfnav.workflow.scenario import Scenario, load_config
 from pfnav.world.terrain import GaussianHills, grid_axes
 
@@ -28,7 +29,7 @@ def test_same_seed_same_scenario_and_seeds_differ(settings, vehicle):
 @pytest.mark.parametrize("vehicle", ["single_integrator", "dubins"])
 def test_scenarios_meet_the_world_settings(settings, vehicle):
     w = settings["world"]
-    d = spacing_of(settings["vehicles"][vehicle], w["extent"])
+    d = spacing_of(w["extent"], settings["vehicles"][vehicle]["basis"]["shape"])
     clear = w["clearance_spacings"] * d
     for seed in SEEDS:
         cfg = random_scenario(vehicle, seed, settings)

@@ -31,6 +31,23 @@ from pfnav.world.sets import Box, as_points
 CHUNK_ENTRIES = 2**21
 
 
+def spacing_of(extent, shape) -> float:
+    """The larger spacing of a planar grid of ``shape`` centres over ``extent``.
+
+    Parameters
+    ----------
+    extent : (x1_min, x1_max, x2_min, x2_max)
+    shape : sequence of int
+        Centres along x1 and x2 (more entries, as a heading's, are ignored); each >= 2.
+
+    Returns
+    -------
+    float
+        ``max((x1_max - x1_min) / (n1 - 1), (x2_max - x2_min) / (n2 - 1))``, file units.
+    """
+    return max((extent[1] - extent[0]) / (shape[0] - 1), (extent[3] - extent[2]) / (shape[1] - 1))
+
+
 class GaussianRBFGrid:
     """Gaussian RBFs with centres on a uniform grid over a box.
 

@@ -44,7 +44,6 @@ from pfnav.planning.resolution import (
     choose_resolution,
     n_rbf_for_spacing,
     predicted_seconds,
-    spacing_of,
 )
 from pfnav.planning.results import PlanContext, PlanningFrame, TerrainPlan
 from pfnav.planning.settings import (
@@ -75,5 +74,5 @@ __all__ = [
     "TerrainPlan", "basis_shape", "choose_resolution", "describe_baseline", "local_nonnegative_fit",
     "log_stderr", "model_key", "n_rbf_for_spacing", "parse_baseline", "parse_baseline_cells",
     "parse_budget", "parse_gamma", "parse_rbf", "plan", "plan_to_goal", "predicted_seconds",
-    "setting", "solve_path", "spacing_of", "stage_text", "wrap_angle",
+    "setting", "solve_path", "stage_text", "wrap_angle",
 ]  # fmt: skip

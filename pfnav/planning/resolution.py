@@ -15,6 +15,7 @@ import numpy as np
 
 from pfnav.baselines.grid_planners import bottleneck_clearance
 from pfnav.errors import InputError
+from pfnav.learning.basis import spacing_of
 
 if TYPE_CHECKING:
     from pfnav.planning.settings import PlanSettings
@@ -99,17 +100,13 @@ class ResolutionChoice:
         return "; ".join(self.reasons)
 
 
-def spacing_of(extent, n_rbf: int) -> float:
-    """The larger basis spacing (file units) of ``n_rbf`` centres along the longer side."""
-    shape = basis_shape(extent, n_rbf)
-    return max((extent[1] - extent[0]) / (shape[0] - 1), (extent[3] - extent[2]) / (shape[1] - 1))
-
-
 def n_rbf_for_spacing(extent, spacing: float) -> int:
     """The fewest centres along the longer side whose spacing is at most ``spacing``."""
     longer = max(extent[1] - extent[0], extent[3] - extent[2])
     n = max(4, int(math.ceil(longer / spacing)) + 1)
-    while spacing_of(extent, n) > spacing * (1 + 1e-12):  # the shorter side is rounded
+    while spacing_of(extent, basis_shape(extent, n)) > spacing * (
+        1 + 1e-12
+    ):  # the shorter side is rounded
         n += 1
     return n
 

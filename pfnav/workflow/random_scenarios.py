@@ -26,6 +26,7 @@ import numpy as np
 from scipy.ndimage import label
 
 from pfnav.errors import InputError
+from pfnav.learning.basis import spacing_of
 from pfnav.world.terrain import GaussianHills, GridTraversability, grid_axes
 
 #: vehicles the generator knows, in the order that enters the seed (their seed streams)
@@ -57,13 +58,6 @@ def _uniform(rng: np.random.Generator, bounds, name: str) -> float:
             f"suite setting {name} = {list(bounds)}; expected [low, high], low <= high"
         )
     return float(rng.uniform(lo, hi))
-
-
-def spacing_of(vehicle_settings: dict, extent) -> float:
-    """Largest basis spacing in the position plane for a vehicle's ``basis.shape``."""
-    shape = vehicle_settings["basis"]["shape"]
-    x1min, x1max, x2min, x2max = extent
-    return max((x1max - x1min) / (shape[0] - 1), (x2max - x2min) / (shape[1] - 1))
 
 
 def _connected(extent, obstacles, start, goal, cells: int = 101) -> bool:
@@ -198,7 +192,7 @@ def random_scenario(vehicle: str, seed: int, settings: dict, backend: str | None
     seed = int(seed)
     vs = settings["vehicles"][vehicle]
     extent = tuple(float(e) for e in settings["world"]["extent"])
-    d = spacing_of(vs, extent)
+    d = spacing_of(extent, vs["basis"]["shape"])
     rng = np.random.default_rng([seed, VEHICLES.index(vehicle)])
     world = draw_world(rng, settings["world"], d)
     data_seed, sim_seed = (int(s) for s in rng.integers(0, 2**31 - 1, size=2))
