@@ -245,7 +245,7 @@ def test_diffusion_from_noisy_transitions():
 
 # -- the dubins_logged glue -----------------------------------------------------------------
 def test_chain_from_designed_transitions_equals_the_upwind_estimator():
-    from pfnav.experiments.dubins_logged import upwind_from_transitions
+    from pfnav.learning.logged_chain import upwind_from_transitions
     from pfnav.learning.markov import UpwindMarkovEstimator
 
     basis = GaussianRBFGrid(CAR, (6, 6, 8))
@@ -265,7 +265,7 @@ def test_chain_from_designed_transitions_equals_the_upwind_estimator():
 
 
 def test_unknown_centres_have_no_moves_and_moves_into_them_leave_the_chain():
-    from pfnav.experiments.dubins_logged import upwind_from_transitions
+    from pfnav.learning.logged_chain import upwind_from_transitions
 
     rng = np.random.default_rng(1)
     x = np.column_stack([rng.uniform(-1, -0.2, 4000), rng.uniform(-1, 1, 4000)])
@@ -299,8 +299,8 @@ def test_drives_hold_exactly_the_configured_transitions():
 
 
 def test_chain_with_learned_diffusion():
-    from pfnav.experiments.dubins_logged import upwind_from_transitions
     from pfnav.learning.diffusion import diffusion_generator
+    from pfnav.learning.logged_chain import upwind_from_transitions
 
     box = Box([-3, -3], [3, 3])
     data = generate_snapshots(SingleIntegrator(), box, 20000, 0.01, 4, noise=0.3)
@@ -317,8 +317,8 @@ def test_chain_with_learned_diffusion():
 def test_logged_chain_with_diffusion_round_trips_through_the_registry(tmp_path):
     """The model the logged-drive stage saves (an upwind chain learnt from transitions,
     with diffusion) loads back unchanged, diagnostics included."""
-    from pfnav.experiments.dubins_logged import upwind_from_transitions
     from pfnav.learning.backends import load_model
+    from pfnav.learning.logged_chain import upwind_from_transitions
 
     box = Box([-3, -3], [3, 3])
     data = generate_snapshots(SingleIntegrator(), box, 8000, 0.01, 4, noise=0.3)

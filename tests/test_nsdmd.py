@@ -291,7 +291,7 @@ def test_bad_options_raise():
 
 def test_operator_quality_of_standing_still_and_of_edmd():
     """K = I predicts Psi(Y) by Psi(X): prediction error exactly 1; EDMD does better."""
-    from pfnav.experiments.nsdmd_timing import operator_quality
+    from pfnav.learning.quality import operator_quality
 
     basis = GaussianRBFGrid(SQUARE, (6, 6))
     data = generate_snapshots(SingleIntegrator(), SQUARE, 2000, 0.05, seed=1)

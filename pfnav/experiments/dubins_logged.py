@@ -12,7 +12,8 @@ stage reads the chain like any upwind model).
 
 Centres with too little data (:func:`pfnav.learning.data.coverage`) are unknown. Until the
 program takes a mask (``build_markov_problem`` belongs to the backend), they are kept out
-inside the chain (:func:`keep_out`): an unknown centre has no moves of its own, and a move
+inside the chain (:func:`pfnav.learning.markov.keep_out`,
+:func:`pfnav.learning.logged_chain.upwind_from_transitions`): an unknown centre has no moves of its own, and a move
 *into* it leaves the chain like a move across a face of X, so the program counts it as
 lost mass (``leak_budget``, charged ``loss_penalty``). Their number and the first few are
 logged and saved in ``coverage.json``. (First tried: no moves at unknown centres but
@@ -34,22 +35,12 @@ from collections.abc import Mapping
 
 import numpy as np
 import pandas as pd
-import scipy.sparse as sp
 
 from pfnav.errors import InputError
 from pfnav.io import atomic_path, read_json, save_npz_atomic, write_json_atomic
-from pfnav.learning.basis import GaussianRBFGrid
-from pfnav.learning.data import (
-    Coverage,
-    DriveLog,
-    Transitions,
-    coverage,
-    diffusion_from_transitions,
-    load_drive_log,
-    local_affine_velocities,
-)
-from pfnav.learning.diffusion import diffusion_generator
-from pfnav.learning.markov import METHOD, STENCILS, MarkovGenerators, face_outflow, upwind_generator
+from pfnav.learning.data import DriveLog, load_drive_log
+from pfnav.learning.logged_chain import upwind_from_transitions
+from pfnav.learning.markov import MarkovGenerators
 from pfnav.workflow.scenario import basis_from_config, domain_from_config
 from pfnav.world.dynamics import Drives, make_dynamics, random_policy_drives
 
@@ -111,71 +102,6 @@ def stage_drive_log(cfg: dict, out, name: str = "dubins_logged") -> Drives:
         f"episodes ({seconds:.2f} s)",
     )
     return drives
-
-
-def keep_out(generator: sp.spmatrix, unknown: np.ndarray) -> sp.csr_matrix:
-    """``generator`` with the moves out of and into the ``unknown`` centres removed.
-
-    Columns of unknown centres become 0 (no moves); off-diagonal entries in their rows
-    become 0, so a covered centre's move into an unknown one now only leaves the chain:
-    its column sums to minus that rate (:func:`pfnav.learning.markov.face_outflow` counts it).
-    """
-    gen = generator.tocoo()
-    unknown = np.asarray(unknown, dtype=bool)
-    drop = unknown[gen.col] | (unknown[gen.row] & (gen.row != gen.col))
-    out = sp.csr_matrix((gen.data[~drop], (gen.row[~drop], gen.col[~drop])), shape=generator.shape)
-    out.eliminate_zeros()
-    return out
-
-
-def upwind_from_transitions(
-    basis: GaussianRBFGrid,
-    transitions: Transitions,
-    bandwidth: float,
-    stencil: str = "diagonal",
-    min_samples: float = 10.0,
-    diffusion: bool = False,
-) -> tuple[MarkovGenerators, Coverage]:
-    """The glue: transitions -> coverage -> local-regression velocities -> upwind chain.
-
-    Uncovered centres get velocity 0 in every flow and are kept out by :func:`keep_out`
-    (moves into them leave the chain; see the module docstring). With ``diffusion``, the diffusion learned from the residuals
-    (:func:`pfnav.learning.data.diffusion_from_transitions`, 0 at uncovered centres) is added to the
-    drift generator (:func:`pfnav.learning.diffusion.diffusion_generator`).
-    """
-    if stencil not in STENCILS:
-        raise InputError(f"stencil={stencil!r}; expected one of {STENCILS}")
-    t0 = time.perf_counter()
-    cov = coverage(basis, transitions, bandwidth, min_samples=min_samples)
-    vel = local_affine_velocities(basis, transitions, bandwidth, covered=cov.covered)
-    vel = np.where(cov.covered[None, :, None], vel, 0.0)
-    drift_vel = vel[0]
-    inputs = vel[1:] - drift_vel[None]
-    drift = upwind_generator(basis, drift_vel, stencil)
-    diag = {}
-    if diffusion:
-        dcoef = diffusion_from_transitions(basis, transitions, bandwidth, covered=cov.covered)
-        dcoef = np.where(cov.covered[:, None], np.maximum(dcoef, 0.0), 0.0)
-        drift = (drift + diffusion_generator(basis, dcoef)).tocsr()
-        diag["median_diffusion"] = np.median(dcoef[cov.covered], axis=0).tolist()
-    unknown = ~cov.covered
-    drift = keep_out(drift, unknown)
-    forward = tuple(keep_out(upwind_generator(basis, g, stencil), unknown) for g in inputs)
-    backward = tuple(keep_out(upwind_generator(basis, -g, stencil), unknown) for g in inputs)
-    gens = (drift, *forward, *backward)
-    offdiag = [g - sp.diags(g.diagonal()) for g in gens]
-    diag.update(
-        {
-            "max_speed": float(np.linalg.norm(vel, axis=2).max()),
-            "min_offdiagonal": float(min(o.min() for o in offdiag)),
-            "max_column_sum": float(max(np.asarray(g.sum(axis=0)).max() for g in gens)),
-            "outflow_columns": int(sum(np.count_nonzero(face_outflow(g)) for g in gens)),
-            "uncovered_centres": cov.n_uncovered,
-            "seconds": time.perf_counter() - t0,
-        }
-    )
-    dt = float(np.median(transitions.dt))
-    return MarkovGenerators(vel, drift, forward, backward, dt, METHOD, diag), cov
 
 
 def stage_logged_operators(

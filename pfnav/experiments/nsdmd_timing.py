@@ -10,20 +10,9 @@ with :func:`pfnav.learning.nsdmd.nsdmd_reference` (cvxpy + Clarabel) for ``"nsdm
 reported figure is the median over ``repeats`` runs; the reference runs once, in a child
 process stopped after ``cvxpy.time_limit`` seconds.
 
-Operator quality, per method (``edmd``, ``ansdmd``, ``nsdmd``), over the ``m + 1``
-matrices ``K_j`` (``P_j = K_j^T``):
-
-``min_entry``
-    smallest entry (negative: not a positive operator);
-``markov_residual``
-    ``max |K_j 1 - 1|``;
-``fit_residual``
-    ``sqrt(sum_j ||G K_j - A_j||_F^2 / sum_j ||A_j||_F^2)`` on the training data (EDMD
-    minimises it without constraints);
-``prediction_error``
-    one-step prediction error of ``Psi(Y)`` on held-out snapshots,
-    ``sqrt(sum_j ||Psi(X) K_j - Psi(Y_j)||_F^2 / sum_j ||Psi(X) - Psi(Y_j)||_F^2)``,
-    i.e. relative to standing still (``K = I``); 1 means no better than no model.
+Operator quality, per method (``edmd``, ``ansdmd``, ``nsdmd``): the figures of
+:func:`pfnav.learning.quality.operator_quality` (smallest entry, Markov residual, fit
+residual, held-out one-step prediction error relative to standing still).
 
 Example 1 (config ``example1``): the ``single_integrator`` experiment rerun with each
 operator method through :func:`pfnav.workflow.pipeline.run_experiment`: solver status, runs that
@@ -55,13 +44,14 @@ from pfnav.control.feedback import FeedbackData
 from pfnav.errors import InfeasibleProblemError
 from pfnav.io import atomic_path, read_json, write_json_atomic
 from pfnav.learning.basis import GaussianRBFGrid
-from pfnav.learning.nsdmd import nsdmd_objective, nsdmd_reference
+from pfnav.learning.nsdmd import nsdmd_reference
 from pfnav.learning.operators import (
     TransferOperatorEstimator,
     TransferOperators,
     build_model,
     gram_matrices,
 )
+from pfnav.learning.quality import operator_quality
 from pfnav.program.problem import minimum_gamma, solve
 from pfnav.workflow.pipeline import (
     artefacts,
@@ -153,30 +143,6 @@ def time_fits(basis, data, methods, repeats: int) -> dict:
             runs[m].append(est.timings_["total"])
             last[m] = est
     return {m: (statistics.median(runs[m]), runs[m], last[m]) for m in methods}
-
-
-def operator_quality(basis, data, pf: np.ndarray, holdout) -> dict:
-    """Quality figures of P-F matrices ``pf`` (m + 1, P, P); see the module docstring."""
-    psi_x = basis.evaluate(data.x)
-    hx = basis.evaluate(holdout.x)
-    fit_num = fit_den = pred_num = pred_den = 0.0
-    for j, y in enumerate(data.y):
-        k = pf[j].T
-        g, a = gram_matrices(psi_x, basis.evaluate(y))
-        fit_num += nsdmd_objective(g, a, k) ** 2
-        fit_den += float(np.sum(a * a))
-        hy = basis.evaluate(holdout.y[j])
-        r = np.asarray(hx @ k) - hy.toarray()  # dense (N_h, P): K is dense
-        pred_num += float(np.sum(r * r))
-        pred_den += float((hx - hy).multiply(hx - hy).sum())
-    ks = np.transpose(pf, (0, 2, 1))
-    return {
-        "min_entry": float(pf.min()),
-        "negative_fraction": float(np.mean(pf < 0)),
-        "markov_residual": float(np.abs(ks.sum(axis=2) - 1.0).max()),
-        "fit_residual": math.sqrt(fit_num / fit_den),
-        "prediction_error": math.sqrt(pred_num / pred_den) if pred_den > 0 else float("nan"),
-    }
 
 
 # -- the cvxpy reference in a child process with a time limit -------------------------------

@@ -58,9 +58,9 @@ from pfnav.baselines.fast_marching import fast_marching
 from pfnav.baselines.path_metrics import score_path
 from pfnav.control.feedback import FeedbackData
 from pfnav.errors import InfeasibleProblemError, InputError
-from pfnav.experiments.terrains import terrain_of
 from pfnav.io import atomic_path, read_json, write_json_atomic
 from pfnav.learning.backends import estimator_from_config
+from pfnav.maps.grids import terrain_of
 from pfnav.planning.refinement import (
     CorridorWall,
     RefinementSettings,

@@ -25,8 +25,7 @@ from pfnav.maps.grids import (
     DEFAULT_WEIGHTS,
     TerrainGrid,
     cell_edges,
-    load_grid,
-    load_jacksboro_dem,
+    terrain_of,
     traversability_grid,
 )
 from pfnav.planning import PlanSettings, log_stderr, plan_to_goal
@@ -37,18 +36,6 @@ _log = log_stderr
 
 
 # -- the experiment (config key ``terrains``) ---------------------------------------------------
-def terrain_of(spec: dict) -> TerrainGrid:
-    """The grid of one scenario: a file (``file``) or matplotlib's DEM (``source: jacksboro``)."""
-    if spec.get("source") == "jacksboro":
-        return load_jacksboro_dem()
-    return load_grid(
-        spec["file"],  # relative to the workflow's folder, where snakemake runs
-        kind=spec.get("kind"),
-        extent=spec.get("extent"),
-        orientation=spec.get("orientation", "lower"),
-    )
-
-
 def scenario_values(spec: dict, grid: TerrainGrid) -> np.ndarray:
     return traversability_grid(
         grid,

@@ -9,7 +9,9 @@ module            holds
 ``diffusion``     the diffusion generator of process noise on the centres
 ``operators``     EDMD / A-NSDMD estimators -> P-F matrices and generators
 ``nsdmd``         exact NSDMD (positivity and the Markov property imposed)
+``quality``       quality figures of P-F matrices: signs, Markov residual, fit, prediction
 ``markov``        the upwind Markov chain learned from the velocities
+``logged_chain``  the chain from logged drives: coverage, unknown centres kept out
 ``flow_terms``    the interface every backend's model gives the program
 ``backends``      the registry ``operators.method`` -> estimator and model
 ================  =================================================================

@@ -278,6 +278,91 @@ class MarkovGenerators:
             )
 
 
+def upwind_chain(
+    basis: GaussianRBFGrid,
+    velocities: np.ndarray,
+    stencil: str,
+    dt: float,
+    t0: float,
+    *,
+    added_drift: sp.spmatrix | None = None,
+    unknown: np.ndarray | None = None,
+    notes: dict | None = None,
+) -> MarkovGenerators:
+    """The upwind chain of velocities at the centres: one for designed data
+    (:class:`UpwindMarkovEstimator`) and for logged drives
+    (:func:`pfnav.learning.logged_chain.upwind_from_transitions`).
+
+    Parameters
+    ----------
+    basis : GaussianRBFGrid
+        ``P`` centres, the chain's states.
+    velocities : ndarray, shape (m + 1, P, n)
+        ``V_j`` at the centres, flow 0 the drift (``u = 0``), flow ``j`` ``u = e_j``;
+        control-affine, so ``g_j = V_j - V_0``.
+    stencil : {"diagonal", "axis"}
+        Moves of the chain (:func:`upwind_generator`).
+    dt : float
+        The data's time step, kept with the model.
+    t0 : float
+        ``time.perf_counter()`` when the fit began (``diagnostics["seconds"]`` counts from it).
+    added_drift : sparse (P, P), optional
+        Added to the drift generator before ``unknown`` is applied (a diffusion generator).
+    unknown : ndarray of bool, shape (P,), optional
+        Centres without data: their moves out of and into them removed (:func:`keep_out`).
+    notes : dict, optional
+        Diagnostics written before the chain's own (``max_speed`` ... ``outflow_columns``).
+
+    Returns
+    -------
+    MarkovGenerators
+        ``diagnostics`` also holds ``uncovered_centres`` with ``unknown`` and ``seconds``.
+    """
+    if stencil not in STENCILS:
+        raise InputError(f"stencil={stencil!r}; expected one of {STENCILS}")
+    drift_vel = velocities[0]
+    inputs = velocities[1:] - drift_vel[None]  # control-affine: g_j = V(e_j) - V(0)
+    drift = upwind_generator(basis, drift_vel, stencil)
+    if added_drift is not None:
+        drift = (drift + added_drift).tocsr()
+    forward = tuple(upwind_generator(basis, g, stencil) for g in inputs)
+    backward = tuple(upwind_generator(basis, -g, stencil) for g in inputs)
+    if unknown is not None:
+        drift = keep_out(drift, unknown)
+        forward = tuple(keep_out(g, unknown) for g in forward)
+        backward = tuple(keep_out(g, unknown) for g in backward)
+    gens = (drift, *forward, *backward)
+    offdiag = [g - sp.diags(g.diagonal()) for g in gens]
+    diagnostics = dict(notes or {})
+    diagnostics.update(
+        {
+            "max_speed": float(np.linalg.norm(velocities, axis=2).max()),
+            "min_offdiagonal": float(min(o.min() for o in offdiag)),
+            "max_column_sum": float(max(np.asarray(g.sum(axis=0)).max() for g in gens)),
+            "outflow_columns": int(sum(np.count_nonzero(face_outflow(g)) for g in gens)),
+        }
+    )
+    if unknown is not None:
+        diagnostics["uncovered_centres"] = int(np.count_nonzero(unknown))
+    diagnostics["seconds"] = time.perf_counter() - t0
+    return MarkovGenerators(velocities, drift, forward, backward, dt, METHOD, diagnostics)
+
+
+def keep_out(generator: sp.spmatrix, unknown: np.ndarray) -> sp.csr_matrix:
+    """``generator`` with the moves out of and into the ``unknown`` centres removed.
+
+    Columns of unknown centres become 0 (no moves); off-diagonal entries in their rows
+    become 0, so a covered centre's move into an unknown one now only leaves the chain:
+    its column sums to minus that rate (:func:`face_outflow` counts it).
+    """
+    gen = generator.tocoo()
+    unknown = np.asarray(unknown, dtype=bool)
+    drop = unknown[gen.col] | (unknown[gen.row] & (gen.row != gen.col))
+    out = sp.csr_matrix((gen.data[~drop], (gen.row[~drop], gen.col[~drop])), shape=generator.shape)
+    out.eliminate_zeros()
+    return out
+
+
 class UpwindMarkovEstimator:
     """Learn upwind Markov generators from snapshot data (estimator; model: MarkovGenerators).
 
@@ -299,26 +384,8 @@ class UpwindMarkovEstimator:
     def fit(self, data: SnapshotData) -> UpwindMarkovEstimator:
         t0 = time.perf_counter()
         vel = centre_velocities(self.basis, data, float(self.bandwidth))
-        drift_vel = vel[0]
-        inputs = vel[1:] - drift_vel[None]  # control-affine: g_j = V(e_j) - V(0)
-        if self.stencil not in STENCILS:
-            raise InputError(f"stencil={self.stencil!r}; expected one of {STENCILS}")
-        drift = upwind_generator(self.basis, drift_vel, self.stencil)
-        forward = tuple(upwind_generator(self.basis, g, self.stencil) for g in inputs)
-        backward = tuple(upwind_generator(self.basis, -g, self.stencil) for g in inputs)
-        gens = (drift, *forward, *backward)
-        offdiag = [g - sp.diags(g.diagonal()) for g in gens]
-        diagnostics = {
-            "max_speed": float(np.linalg.norm(vel, axis=2).max()),
-            "min_offdiagonal": float(min(o.min() for o in offdiag)),
-            "max_column_sum": float(max(np.asarray(g.sum(axis=0)).max() for g in gens)),
-            "outflow_columns": int(sum(np.count_nonzero(face_outflow(g)) for g in gens)),
-        }
-        self.timings_ = {"total": time.perf_counter() - t0}
-        diagnostics["seconds"] = self.timings_["total"]
-        self.model_ = MarkovGenerators(
-            vel, drift, forward, backward, float(data.dt), METHOD, diagnostics
-        )
+        self.model_ = upwind_chain(self.basis, vel, self.stencil, float(data.dt), t0)
+        self.timings_ = {"total": self.model_.diagnostics["seconds"]}
         return self
 
     def fetch_model(self) -> MarkovGenerators:

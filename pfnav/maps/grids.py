@@ -331,6 +331,20 @@ def load_jacksboro_dem() -> TerrainGrid:
     return replace(grid, source="matplotlib sample data: jacksboro_fault_dem.npz")
 
 
+def terrain_of(spec: dict) -> TerrainGrid:
+    """The grid a config's terrain ``spec`` names: a file (``file``, with ``kind``,
+    ``extent``, ``orientation``; relative to the folder snakemake runs in) or matplotlib's
+    DEM (``source: jacksboro``)."""
+    if spec.get("source") == "jacksboro":
+        return load_jacksboro_dem()
+    return load_grid(
+        spec["file"],
+        kind=spec.get("kind"),
+        extent=spec.get("extent"),
+        orientation=spec.get("orientation", "lower"),
+    )
+
+
 # -- elevation -> traversability ------------------------------------------------------------
 def normalise(values) -> np.ndarray:
     """``(z - min z) / (max z - min z)``; all zeros for a constant array."""
