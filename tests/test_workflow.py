@@ -243,3 +243,14 @@ def test_bad_nested_key_of_a_newer_section_stops_the_dry_run(tmp_path):
         in text
     )
     assert "Building DAG" not in text and not (wd / "results").exists()
+
+
+def test_markdown_table_writes_one_pipe_table_and_refuses_a_ragged_row():
+    from pfnav.workflow.tables import markdown_table, table_lines
+
+    assert markdown_table(["", "a"], [["x", 1.5], ["y", "p\\|q"]]) == (
+        "|  | a |\n|---|---|\n| x | 1.5 |\n| y | p\\|q |\n"
+    )
+    assert table_lines(("a", "b"), []) == ["| a | b |", "|---|---|"]
+    with pytest.raises(ValueError, match="has 1 cells; expected 2"):
+        markdown_table(["a", "b"], [["only one"]])

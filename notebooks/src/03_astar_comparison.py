@@ -25,7 +25,7 @@ from pfnav.experiments.astar import (
     PLANNERS,
     comparison_files,
     fig2_astar_comparison,
-    markdown_table,
+    markdown_page,
 )
 from pfnav.io import read_json
 from pfnav.workflow.notebook import experiment_config, require, results_root
@@ -99,7 +99,7 @@ sweep.pivot_table(
 # ## Notes of the table (as written to `figures/table2_astar_comparison.md`)
 
 # %%
-print(markdown_table(table, record).split("## Notes")[1].split("## Sensitivity")[0])
+print(markdown_page(table, record).split("## Notes")[1].split("## Sensitivity")[0])
 
 # %% [markdown]
 # ## Checks that hold for any configuration (checked by nbval)

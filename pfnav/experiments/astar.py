@@ -52,6 +52,7 @@ from pfnav.workflow.pipeline import (
 )
 from pfnav.workflow.plotting import draw_terrain, save_figure
 from pfnav.workflow.scenario import Scenario, merge
+from pfnav.workflow.tables import table_lines
 from pfnav.world.terrain import GridTraversability, sample_on_grid
 
 EXPERIMENT = "astar"
@@ -344,20 +345,18 @@ def _notes(record: dict) -> list[str]:
     return notes
 
 
-def markdown_table(table: pd.DataFrame, record: dict) -> str:
+def markdown_page(table: pd.DataFrame, record: dict) -> str:
+    """``figures/table2_astar_comparison.md``: the table, the paper's figures, the notes and
+    the grid-spacing sweep."""
     shown = table.copy()
     shown["planner"] = [f"{PLANNERS[p]} (`{p}`)" for p in shown["planner"]]
     for col, fmt in (("cost", "{:.3f}"), ("length", "{:.3f}"), ("paper_cost", "{:.2f}")):
         shown[col] = [fmt.format(v) for v in shown[col]]
     shown["seconds"] = [f"{v:.3g}" for v in shown["seconds"]]
-    header = "| " + " | ".join(shown.columns) + " |"
-    rule = "|" + "|".join("---" for _ in shown.columns) + "|"
     lines = [
         "# Table II, reproduced: P-F against A* and the optima on map b2",
         "",
-        header,
-        rule,
-        *("| " + " | ".join(str(v) for v in row) + " |" for row in shown.itertuples(index=False)),
+        *table_lines(shown.columns, shown.itertuples(index=False)),
         "",
         "Paper (Table II): A* 8.24 vs P-F 6.1 from (4.5, 3.2); A* 9.34 vs P-F 4.3 from "
         "(1.7, 4.2) (sum of b along the trajectories).",
@@ -372,14 +371,21 @@ def markdown_table(table: pd.DataFrame, record: dict) -> str:
             "",
             "## Sensitivity to the grid spacing (scored on the same interpolant)",
             "",
-            "| grid spacing (m) | start | planner | cost | paper_cost | n_vertices |",
-            "|---|---|---|---|---|---|",
+            *table_lines(
+                ["grid spacing (m)", "start", "planner", "cost", "paper_cost", "n_vertices"],
+                (
+                    [
+                        f"{r.grid_spacing:g}",
+                        r.start,
+                        f"`{r.planner}`",
+                        f"{r.cost:.3f}",
+                        f"{r.paper_cost:.2f}",
+                        r.n_vertices,
+                    ]
+                    for r in sweep.itertuples(index=False)
+                ),
+            ),
         ]
-        for r in sweep.itertuples(index=False):
-            lines.append(
-                f"| {r.grid_spacing:g} | {r.start} | `{r.planner}` | {r.cost:.3f} | "
-                f"{r.paper_cost:.2f} | {r.n_vertices} |"
-            )
     return "\n".join(lines) + "\n"
 
 
@@ -389,7 +395,7 @@ def stage_table(comparison_csv, comparison_json, out_csv, out_md) -> pd.DataFram
     with atomic_path(out_csv, ".csv") as tmp:
         table.to_csv(tmp, index=False, float_format="%.6g")
     with atomic_path(out_md, ".md") as tmp:
-        tmp.write_text(markdown_table(table, record))
+        tmp.write_text(markdown_page(table, record))
     return table
 
 

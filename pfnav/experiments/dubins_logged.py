@@ -42,6 +42,7 @@ from pfnav.learning.data import DriveLog, load_drive_log
 from pfnav.learning.logged_chain import upwind_from_transitions
 from pfnav.learning.markov import MarkovGenerators
 from pfnav.workflow.scenario import basis_from_config, domain_from_config
+from pfnav.workflow.tables import markdown_table
 from pfnav.world.dynamics import Drives, make_dynamics, random_policy_drives
 
 #: column names of the Dubins car's drive log
@@ -186,7 +187,7 @@ def summary_table(results_dirs: Mapping[str, object]) -> pd.DataFrame:
     return pd.DataFrame(rows).T
 
 
-def markdown_table(table: pd.DataFrame) -> str:
+def summary_markdown(table: pd.DataFrame) -> str:
     """A pipe table of ``table`` (index as the first column), numbers to 4 significant digits."""
 
     def cell(v):
@@ -194,11 +195,10 @@ def markdown_table(table: pd.DataFrame) -> str:
             return "-" if np.isnan(v) else f"{v:.4g}"
         return str(v).replace("|", "\\|")  # a literal bar, not a column break
 
-    head = ["", *(cell(c) for c in table.columns)]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for idx, row in table.iterrows():
-        lines.append("| " + " | ".join([str(idx), *map(cell, row.tolist())]) + " |")
-    return "\n".join(lines) + "\n"
+    return markdown_table(
+        ["", *(cell(c) for c in table.columns)],
+        ([idx, *map(cell, row.tolist())] for idx, row in table.iterrows()),
+    )
 
 
 def save_table(results_dirs: Mapping[str, object], out_csv, out_md) -> pd.DataFrame:
@@ -206,5 +206,5 @@ def save_table(results_dirs: Mapping[str, object], out_csv, out_md) -> pd.DataFr
     with atomic_path(out_csv, ".csv") as tmp:
         table.to_csv(tmp)
     with atomic_path(out_md, ".md") as tmp:
-        tmp.write_text(markdown_table(table))
+        tmp.write_text(summary_markdown(table))
     return table

@@ -63,6 +63,7 @@ from pfnav.workflow.pipeline import (
 )
 from pfnav.workflow.plotting import save_figure
 from pfnav.workflow.scenario import Scenario, basis_from_config, domain_from_config, merge
+from pfnav.workflow.tables import table_lines
 from pfnav.world.dynamics import generate_snapshots, make_dynamics
 
 EXPERIMENT = "nsdmd_timing"
@@ -569,74 +570,110 @@ def _fmt(v, spec="{:.3g}") -> str:
     return spec.format(v) if isinstance(v, int | float) else str(v)
 
 
+#: the columns of the operator-quality tables
+QUALITY_HEADER = ("min entry", "Markov residual", "fit residual", "one-step prediction error")
+
+
+def quality_cells(q: dict) -> list[str]:
+    """The cells of :data:`QUALITY_HEADER` from :func:`pfnav.learning.quality.operator_quality`."""
+    return [
+        f"{q['min_entry']:.3g}",
+        f"{q['markov_residual']:.2g}",
+        f"{q['fit_residual']:.4g}",
+        f"{q['prediction_error']:.4g}",
+    ]
+
+
 def markdown(record: dict, scaling: dict | None, example: dict) -> str:
     m = record["machine"]
     t = table_frame(record)
     lines = [
         "# Table I, reproduced: P-F operator computation time, A-NSDMD against exact NSDMD",
         "",
-        "| # RBF | grid | samples | A-NSDMD (s) | NSDMD fast (s) | NSDMD solver alone, last run (s) | "
-        "NSDMD cvxpy (s) | paper NSDMD, MATLAB (s) | paper A-NSDMD, MATLAB (s) | "
-        "fastest run A-NSDMD / NSDMD (s) |",
-        "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for r in t.itertuples(index=False):
-        cvx = _fmt(r.nsdmd_cvxpy_seconds) if r.nsdmd_cvxpy_seconds is not None else "—"
-        lines.append(
-            f"| {r.n_rbf} | {r.grid} | {r.n_samples} | {_fmt(r.ansdmd_seconds)} | "
-            f"{_fmt(r.nsdmd_seconds)} | {_fmt(r.nsdmd_solver_seconds)} | {cvx} | "
-            f"{_fmt(r.paper_nsdmd_matlab_seconds)} | {_fmt(r.paper_ansdmd_matlab_seconds)} | "
-            f"{_fmt(r.ansdmd_min_seconds)} / {_fmt(r.nsdmd_min_seconds)} |"
-        )
+    lines += table_lines(
+        [
+            "# RBF",
+            "grid",
+            "samples",
+            "A-NSDMD (s)",
+            "NSDMD fast (s)",
+            "NSDMD solver alone, last run (s)",
+            "NSDMD cvxpy (s)",
+            "paper NSDMD, MATLAB (s)",
+            "paper A-NSDMD, MATLAB (s)",
+            "fastest run A-NSDMD / NSDMD (s)",
+        ],
+        (
+            [
+                r.n_rbf,
+                r.grid,
+                r.n_samples,
+                _fmt(r.ansdmd_seconds),
+                _fmt(r.nsdmd_seconds),
+                _fmt(r.nsdmd_solver_seconds),
+                _fmt(r.nsdmd_cvxpy_seconds) if r.nsdmd_cvxpy_seconds is not None else "—",
+                _fmt(r.paper_nsdmd_matlab_seconds),
+                _fmt(r.paper_ansdmd_matlab_seconds),
+                f"{_fmt(r.ansdmd_min_seconds)} / {_fmt(r.nsdmd_min_seconds)}",
+            ]
+            for r in t.itertuples(index=False)
+        ),
+    )
     notes = sorted({r.nsdmd_cvxpy_note for r in t.itertuples() if r.nsdmd_cvxpy_note})
     lines += [
         "",
         "## Operator quality (all m + 1 = 3 flows)",
         "",
-        "| # RBF | method | min entry | Markov residual | fit residual | one-step prediction error |",
-        "|---|---|---|---|---|---|",
     ]
-    for r in record["rows"]:
-        for method in METHODS:
-            q = r[method]
-            lines.append(
-                f"| {r['n_rbf']} | {LABELS[method]} | {q['min_entry']:.3g} | "
-                f"{q['markov_residual']:.2g} | {q['fit_residual']:.4g} | "
-                f"{q['prediction_error']:.4g} |"
-            )
+    lines += table_lines(
+        ["# RBF", "method", *QUALITY_HEADER],
+        ([r["n_rbf"], LABELS[m], *quality_cells(r[m])] for r in record["rows"] for m in METHODS),
+    )
     lines += [
         "",
         f"## What the choice does to Example 1 (configured gamma = {example['gamma']})",
         "",
-        "| method | h0 coefficients | gamma | solver status | smallest feasible gamma | "
-        "reached | collided | predicted d2 v | simulated ∫ b dt | rel. error |",
-        "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for method, e in example["methods"].items():
-        for r in e["runs"]:
-            reached = f"{r['n_reached']}/{r['n_trajectories']}" if "n_reached" in r else "—"
-            low = r.get("min_gamma", "")
-            if "min_gamma" in r and low is None:
-                low = "none (infeasible for every gamma)"
-            lines.append(
-                f"| {LABELS[method]} | {r['variant']} | "
-                f"{'none' if r['gamma'] is None else r['gamma']} | {r['status']} | "
-                f"{_fmt(low, '{:.3f}')} | {reached} | {_fmt(r.get('n_collided'), '{}')} | "
-                f"{_fmt(r.get('traversability_predicted'), '{:.4f}')} | "
-                f"{_fmt(r.get('traversability_simulated'), '{:.4f}')} | "
-                f"{_fmt(r.get('traversability_relative_error'), '{:.3f}')} |"
-            )
-    lines += [
-        "",
-        "| method | min entry | Markov residual | fit residual | one-step prediction error |",
-        "|---|---|---|---|---|",
-    ]
-    for method, e in example["methods"].items():
-        q = e["quality"]
-        lines.append(
-            f"| {LABELS[method]} | {q['min_entry']:.3g} | {q['markov_residual']:.2g} | "
-            f"{q['fit_residual']:.4g} | {q['prediction_error']:.4g} |"
-        )
+
+    def run_cells(method: str, r: dict) -> list:
+        reached = f"{r['n_reached']}/{r['n_trajectories']}" if "n_reached" in r else "—"
+        low = r.get("min_gamma", "")
+        if "min_gamma" in r and low is None:
+            low = "none (infeasible for every gamma)"
+        return [
+            LABELS[method],
+            r["variant"],
+            "none" if r["gamma"] is None else r["gamma"],
+            r["status"],
+            _fmt(low, "{:.3f}"),
+            reached,
+            _fmt(r.get("n_collided"), "{}"),
+            _fmt(r.get("traversability_predicted"), "{:.4f}"),
+            _fmt(r.get("traversability_simulated"), "{:.4f}"),
+            _fmt(r.get("traversability_relative_error"), "{:.3f}"),
+        ]
+
+    lines += table_lines(
+        [
+            "method",
+            "h0 coefficients",
+            "gamma",
+            "solver status",
+            "smallest feasible gamma",
+            "reached",
+            "collided",
+            "predicted d2 v",
+            "simulated ∫ b dt",
+            "rel. error",
+        ],
+        (run_cells(m, r) for m, e in example["methods"].items() for r in e["runs"]),
+    )
+    lines.append("")
+    lines += table_lines(
+        ["method", *QUALITY_HEADER],
+        ([LABELS[m], *quality_cells(e["quality"])] for m, e in example["methods"].items()),
+    )
     lines += ["", "## Protocol and notes", ""]
     lines += [
         f"- Seconds: median of {record['repeats']} runs in one process (A-NSDMD and NSDMD "

@@ -29,6 +29,7 @@ from pfnav.maps.grids import (
     traversability_grid,
 )
 from pfnav.planning import PlanSettings, log_stderr, plan_to_goal
+from pfnav.workflow.tables import table_lines
 from pfnav.world.terrain import GridTraversability, sample_on_grid
 
 EXPERIMENT = "terrains"
@@ -186,6 +187,21 @@ def terrain_table(records: Sequence[dict]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+#: the columns of ``figures/table_terrains.md``
+TABLE_HEADER = (
+    "terrain",
+    "planner",
+    "success",
+    "∫ b ds",
+    "length",
+    "time [s]",
+    "predicted ∫ b dt",
+    "simulated ∫ b dt",
+    "RBFs",
+    "seconds",
+)
+
+
 def stage_table(json_paths, out_csv, out_md) -> pd.DataFrame:
     records = [read_json(p) for p in json_paths]
     table = terrain_table(records)
@@ -201,21 +217,29 @@ def stage_table(json_paths, out_csv, out_md) -> pd.DataFrame:
         "success = reached the goal disc without entering an obstacle. seconds = wall clock "
         "of the whole planner (learning included).",
         "",
-        "| terrain | planner | success | ∫ b ds | length | time [s] | predicted ∫ b dt | "
-        "simulated ∫ b dt | RBFs | seconds |",
-        "|---|---|---|---|---|---|---|---|---|---|",
     ]
 
     def f(x, fmt="{:.3f}"):
         return "" if x is None or (isinstance(x, float) and np.isnan(x)) else fmt.format(x)
 
-    for _, r in table.iterrows():
-        lines.append(
-            f"| {r.terrain} ({units[r.terrain]}) | {r.planner} | {'yes' if r.success else 'no'} | "
-            f"{f(r.int_b_ds)} | {f(r.length, '{:.2f}')} | {f(r.time_s, '{:.1f}')} | "
-            f"{f(r.predicted_int_b_dt)} | {f(r.simulated_int_b_dt)} | "
-            f"{f(r.n_rbf, '{:.0f}')} | {f(r.seconds, '{:.1f}')} |"
-        )
+    lines += table_lines(
+        TABLE_HEADER,
+        (
+            [
+                f"{r.terrain} ({units[r.terrain]})",
+                r.planner,
+                "yes" if r.success else "no",
+                f(r.int_b_ds),
+                f(r.length, "{:.2f}"),
+                f(r.time_s, "{:.1f}"),
+                f(r.predicted_int_b_dt),
+                f(r.simulated_int_b_dt),
+                f(r.n_rbf, "{:.0f}"),
+                f(r.seconds, "{:.1f}"),
+            ]
+            for _, r in table.iterrows()
+        ),
+    )
     with atomic_path(out_md, ".md") as tmp:
         tmp.write_text("\n".join(lines) + "\n")
     return table

@@ -13,6 +13,7 @@ module                 holds
 ``cli``                the one entry point of every rule (``python -m pfnav.workflow.cli``)
 ``notebook``           the artefact paths a notebook shows
 ``plotting``           terrain maps, sets and trajectories as figures
+``tables``             markdown pipe tables (``figures/*.md``, the rendered pages)
 =====================  ============================================================
 
 Algorithms live in the other subpackages; this one composes them for the workflow.

@@ -92,12 +92,6 @@ def pct_above(x: float, ref: float) -> str:
     return f"{100 * (x / ref - 1):+.0f} %"
 
 
-def md_table(header: list[str], rows: list[list[str]]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(lines) + "\n"
-
-
 def bullets(lines: list[str]) -> str:
     return "\n" + "\n".join(f"- {line}" for line in lines) + "\n"
 

@@ -8,7 +8,9 @@ from pathlib import Path
 
 import pandas as pd
 
-from .core import bullets, fmt, include, md_table, pct_above, read_csv, table
+from pfnav.workflow.tables import markdown_table
+
+from .core import bullets, fmt, include, pct_above, read_csv, table
 
 # experiments that write their own markdown table: the page includes it as it is
 include("table1", "table1_nsdmd_timing.md")
@@ -58,7 +60,7 @@ def example1(figures: Path) -> str:
         f"Measured (workflow run, `figures/table_single_integrator_summary.csv`, "
         f"{g.n_trajectories:.0f} starts):\n\n"
     )
-    return head + md_table(["", f"with gamma = {g.gamma:g}", "without gamma"], rows)
+    return head + markdown_table(["", f"with gamma = {g.gamma:g}", "without gamma"], rows)
 
 
 # -- Example 2 ---------------------------------------------------------------------------------
@@ -93,7 +95,7 @@ def dubins(figures: Path) -> str:
             f"{c.seconds_total:.1f}",
         ],
     ]
-    return md_table(
+    return markdown_table(
         [
             "",
             "`dubins`",
@@ -128,7 +130,7 @@ def astar_gaps(figures: Path) -> str:
         + [pct_above(t.loc[(s, p), "cost"], t.loc[(s, "fast_marching"), "cost"]) for s in starts]
         for p, label in names.items()
     ]
-    return md_table(["∫ b ds above fast marching"] + [f"from {s}" for s in starts], rows)
+    return markdown_table(["∫ b ds above fast marching"] + [f"from {s}" for s in starts], rows)
 
 
 # -- terrains ----------------------------------------------------------------------------------
@@ -154,7 +156,7 @@ def terrain_gaps(figures: Path) -> str:
             if planner in by:
                 x = by[planner].int_b_ds
                 rows.append([terrain, label, pct_above(x, grid), pct_above(x, fm)])
-    return md_table(
+    return markdown_table(
         ["terrain", "planner", "∫ b ds above grid optimum", "above fast marching"], rows
     )
 
@@ -193,7 +195,7 @@ def backends(figures: Path) -> str:
         "smallest off-diagonal generator entry",
         "seconds",
     ]
-    return head + md_table(header, rows)
+    return head + markdown_table(header, rows)
 
 
 def suite_rows(t: pd.DataFrame) -> list[list[str]]:
@@ -235,7 +237,7 @@ def _suite_table(seed_set: str, what: str):
             f"Measured (workflow run, `figures/table_{seed_set}_statistics.csv` from "
             f"`figures/table_{seed_set}.csv`, {what}, 50 starts per scenario):\n\n"
         )
-        return head + md_table(SUITE_HEADER, suite_rows(t))
+        return head + markdown_table(SUITE_HEADER, suite_rows(t))
 
     return render
 
@@ -282,7 +284,7 @@ def suite_cli(figures: Path) -> str:
         "median wall s",
         "max peak MB",
     ]
-    return head + md_table(header, rows)
+    return head + markdown_table(header, rows)
 
 
 # -- noise and the OMPL comparison ------------------------------------------------------------
@@ -307,7 +309,7 @@ def noise(figures: Path) -> str:
         "Measured (workflow run, `figures/table_noise.csv`; reached / collided / left X of "
         f"{t['n'].iloc[0]:.0f} starts, mean ∫ b ds of the runs that reached):\n\n"
     )
-    return head + md_table(header, rows)
+    return head + markdown_table(header, rows)
 
 
 @table("dubins_planners")
@@ -350,7 +352,7 @@ def dubins_planners(figures: Path) -> str:
         "seconds for one start",
         "seconds for all starts",
     ]
-    return head + md_table(header, rows) + dubins_planners_summary(t)
+    return head + markdown_table(header, rows) + dubins_planners_summary(t)
 
 
 def dubins_planners_summary(t: pd.DataFrame) -> str:

@@ -10,9 +10,10 @@ import numpy as np
 import pandas as pd
 
 from pfnav.experiments.scale import loglog_slope  # the slope fig_scale draws
+from pfnav.workflow.tables import markdown_table
 
 from . import core
-from .core import RenderError, bullets, fmt, md_table, pct_above, read_csv, table
+from .core import RenderError, bullets, fmt, pct_above, read_csv, table
 
 
 # -- scale (issue 10) --------------------------------------------------------------------------
@@ -51,7 +52,7 @@ def scale(figures: Path) -> str:
         "smallest gamma over the optimum = b's resolution x the chain",
         "closed loop's ∫ b ds over fast marching",
     ]
-    return head + md_table(header, rows) + scale_summary(t)
+    return head + markdown_table(header, rows) + scale_summary(t)
 
 
 @table("scale_large")
@@ -174,7 +175,7 @@ def solver_reference(figures: Path) -> str:
         "objective: policy iteration over Clarabel - 1",
         "duality gap / objective",
     ]
-    return head + md_table(header, rows)
+    return head + markdown_table(header, rows)
 
 
 def scale_summary(t: pd.DataFrame) -> str:
@@ -250,7 +251,7 @@ def refinement(figures: Path) -> str:
         "E[∫ b dt] predicted vs simulated",
         "closed loop's ∫ b ds over fast marching",
     ]
-    return head + md_table(header, rows) + refinement_summary(t)
+    return head + markdown_table(header, rows) + refinement_summary(t)
 
 
 @table("refinement_large")

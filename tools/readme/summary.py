@@ -6,8 +6,10 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from pfnav.workflow.tables import markdown_table
+
 from . import core
-from .core import md_table, pct_above, read_csv, table
+from .core import pct_above, read_csv, table
 
 PAGE = "docs/results/{}.md"
 
@@ -129,7 +131,7 @@ def results(figures: Path) -> str:
             f"{op_d['rrtconnect', 5]:.3f}, pfnav {op_d['pfnav'].iloc[0]:.3f}",
         ),
     ]
-    return md_table(["experiment", "paper", "pfnav", "page"], rows)
+    return markdown_table(["experiment", "paper", "pfnav", "page"], rows)
 
 
 @table("workflow_time")
