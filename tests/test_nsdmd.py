@@ -7,15 +7,10 @@ import scipy.sparse as sp
 
 from pfnav.errors import InputError
 from pfnav.learning.basis import GaussianRBFGrid
-from pfnav.learning.nsdmd import (
-    NSDMDResult,
-    markov_projection,
-    nsdmd,
-    nsdmd_objective,
-    nsdmd_reference,
-    project_rows_to_simplex,
-)
+from pfnav.learning.nsdmd import NSDMDResult, markov_projection, nsdmd, nsdmd_objective
+from pfnav.learning.nsdmd_reference import nsdmd_reference
 from pfnav.learning.operators import TransferOperatorEstimator, edmd, gram_matrices, row_normalise
+from pfnav.learning.simplex import project_rows_to_simplex
 from pfnav.world.dynamics import DubinsCar, SingleIntegrator, generate_snapshots
 from pfnav.world.sets import Box
 

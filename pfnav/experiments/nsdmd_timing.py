@@ -6,7 +6,7 @@ box, *from the same snapshot data*, with the basis evaluation and the Gram matri
 included: :class:`pfnav.learning.operators.TransferOperatorEstimator` ``fit`` for ``"ansdmd"``
 (Cholesky solve, row normalisation, generators) and ``"nsdmd"`` (the same, then the fast
 exact solver of :mod:`pfnav.learning.nsdmd` started from A-NSDMD's matrix), and the same pipeline
-with :func:`pfnav.learning.nsdmd.nsdmd_reference` (cvxpy + Clarabel) for ``"nsdmd_cvxpy"``. The
+with :func:`pfnav.learning.nsdmd_reference.nsdmd_reference` (cvxpy + Clarabel) for ``"nsdmd_cvxpy"``. The
 reported figure is the median over ``repeats`` runs; the reference runs once, in a child
 process stopped after ``cvxpy.time_limit`` seconds.
 
@@ -44,7 +44,7 @@ from pfnav.control.feedback import FeedbackData
 from pfnav.errors import InfeasibleProblemError
 from pfnav.io import atomic_path, read_json, write_json_atomic
 from pfnav.learning.basis import GaussianRBFGrid
-from pfnav.learning.nsdmd import nsdmd_reference
+from pfnav.learning.nsdmd_reference import nsdmd_reference
 from pfnav.learning.operators import (
     TransferOperatorEstimator,
     TransferOperators,

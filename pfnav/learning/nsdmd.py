@@ -11,10 +11,12 @@ drops ``K >= 0`` and replaces the Markov constraint by normalisation.
 
 Two solvers return the same :class:`NSDMDResult`:
 
-- :func:`nsdmd_reference`: the problem written directly in cvxpy (a QP in ``P^2`` unknowns,
-  solved by Clarabel). Generic, and the oracle of the tests; only for a few dozen functions.
+- :func:`pfnav.learning.nsdmd_reference.nsdmd_reference`: the problem written directly in
+  cvxpy (a QP in ``P^2`` unknowns, solved by Clarabel). Generic, and the oracle of the
+  tests; only for a few dozen functions.
 - :func:`nsdmd` (the default, fast): accelerated projected gradient on a working set of
-  basis neighbours, with an exact per-row simplex projection and a certificate of optimality
+  basis neighbours, with an exact per-row simplex projection
+  (:func:`pfnav.learning.simplex.project_rows_to_simplex`) and a certificate of optimality
   over the *full* ``P x P`` problem. See its docstring for why this is the default.
 
 The objective reported everywhere is ``||G K - A||_F`` (not squared); the optimality
@@ -30,15 +32,15 @@ import numpy as np
 import scipy.sparse as sp
 
 from pfnav.errors import InputError
+from pfnav.learning.simplex import project_rows_to_simplex
 
 __all__ = [
     "NSDMDResult",
     "check_gram_pair",
+    "constraint_summary",
     "markov_projection",
     "nsdmd",
     "nsdmd_objective",
-    "nsdmd_reference",
-    "project_rows_to_simplex",
 ]
 
 
@@ -127,142 +129,15 @@ def nsdmd_objective(g, a, k) -> float:
     return float(np.linalg.norm(np.asarray(r)))
 
 
-def _constraint_summary(k: np.ndarray) -> tuple[float, float]:
+def constraint_summary(k: np.ndarray) -> tuple[float, float]:
+    """``(max_i |sum_j K_ij - 1|, min_ij K_ij)`` of ``K`` ``(P, P)``: how far from the set."""
     return float(np.abs(k.sum(axis=1) - 1.0).max()), float(k.min())
-
-
-def project_rows_to_simplex(v, tau=None, method: str = "newton") -> tuple[np.ndarray, np.ndarray]:
-    """Euclidean projection of every row of ``v`` onto ``{x >= 0, sum(x) = 1}``.
-
-    The projection of a row is ``max(v - tau, 0)`` with the threshold ``tau`` the root of
-    the convex, decreasing, piecewise-linear ``phi(tau) = sum_j max(v_j - tau, 0) - 1``.
-    One Newton step from *any* ``tau`` lands at or left of the root (the tangent of a convex
-    function lies below it), and Newton steps from the left increase monotonically and stop,
-    exactly, once the set ``{v_j > tau}`` no longer changes (Michelot's algorithm). So a
-    threshold from the previous call (``tau``) warm-starts it: near a solution a couple of
-    vectorised passes suffice, instead of a sort per row.
-
-    Parameters
-    ----------
-    v : ndarray, shape (N, n)
-        Rows to project; entries equal to ``-inf`` mark padding (never in the support).
-    tau : ndarray, shape (N,), optional
-        Starting thresholds for ``"newton"`` (any values; e.g. from the previous call).
-    method : {"newton", "sort"}
-        ``"sort"``: the sort-based algorithm of Duchi et al. (2008), ``O(n log n)`` per row
-        whatever the start; faster on long rows without a good ``tau``.
-
-    Returns
-    -------
-    x : ndarray, shape (N, n)
-        The projections (padding becomes 0).
-    tau : ndarray, shape (N,)
-        Their thresholds.
-    """
-    v = np.asarray(v, dtype=float)
-    if v.ndim != 2 or v.shape[1] < 1:
-        raise InputError(f"v has shape {v.shape}; expected (N, n) with n >= 1")
-    vmax = v.max(axis=1)
-    if not np.all(np.isfinite(vmax)) or np.isnan(v).any():
-        raise InputError("v has a row without a finite entry or a NaN; expected finite rows")
-    if method == "sort":
-        tau = _simplex_threshold_sort(v)
-        return np.maximum(v - tau[:, None], 0.0), tau
-    if method != "newton":
-        raise InputError(f"method={method!r}; expected 'newton' or 'sort'")
-    if tau is None:
-        tau = vmax - 1.0  # phi(vmax - 1) >= 0: a lower bound
-    else:
-        tau = np.asarray(tau, dtype=float).copy()
-        if tau.shape != vmax.shape:
-            raise InputError(f"tau has shape {tau.shape}; expected ({v.shape[0]},)")
-        tau = np.where(np.isfinite(tau) & (tau < vmax), tau, vmax - 1.0)
-    # each step before the last strictly shrinks the set {v > tau}: at most n + 1 steps
-    for step in range(v.shape[1] + 1):
-        active = v > tau[:, None]
-        count = active.sum(axis=1)  # >= 1 because tau < max(v) is kept
-        new = (np.where(active, v, 0.0).sum(axis=1) - 1.0) / count
-        if step > 0 and np.all(new <= tau):
-            break  # no row moved: every tau is the Newton fixed point, i.e. the root
-        tau = new if step == 0 else np.maximum(new, tau)
-    x = np.maximum(v - tau[:, None], 0.0)
-    return x, tau
-
-
-def _simplex_threshold_sort(v: np.ndarray) -> np.ndarray:
-    """Thresholds of the row-wise simplex projection by sorting (Duchi et al. 2008)."""
-    n = v.shape[1]
-    desc = -np.sort(-v, axis=1)
-    csum = np.cumsum(np.where(np.isfinite(desc), desc, 0.0), axis=1) - 1.0
-    # rho = the last index with desc_rho - csum_rho / (rho + 1) > 0 (always holds at 0)
-    positive = desc - csum / np.arange(1, n + 1) > 0
-    rho = n - 1 - np.argmax(positive[:, ::-1], axis=1)
-    return csum[np.arange(v.shape[0]), rho] / (rho + 1)
 
 
 def markov_projection(u) -> np.ndarray:
     """The matrix of the constraint set nearest to ``u`` (row-wise simplex projection)."""
     u = _as_square(u, "U")
     return project_rows_to_simplex(u)[0]
-
-
-# --- the reference: the problem as written, in cvxpy --------------------------------------
-
-
-def nsdmd_reference(g, a, solver: str = "CLARABEL", **solver_options) -> NSDMDResult:
-    """NSDMD written directly in cvxpy: the test oracle (generic; small ``P`` only).
-
-    ``minimise ||G K - A||_F^2  s.t.  K >= 0, K 1 = 1`` (the square has the same minimiser
-    and makes it a QP). ``G`` and ``A`` are first scaled by one common factor so that the
-    objective of the projected least-squares solution is 1: the minimiser does not change,
-    and the solver's absolute tolerances become relative ones (Gram matrices of RBFs have
-    entries of order 1e-4, so without it the default tolerances would be met by any K).
-    Tolerances default to 1e-10 (Clarabel's gap and feasibility settings).
-
-    Parameters
-    ----------
-    g, a : array_like, shape (P, P)
-    solver : str
-        A cvxpy solver name.
-    **solver_options
-        Passed to ``cvxpy.Problem.solve``.
-    """
-    import cvxpy as cp
-
-    t0 = time.perf_counter()
-    g, a = check_gram_pair(g, a)
-    p = g.shape[0]
-    k_ls = np.linalg.lstsq(g, a, rcond=None)[0]
-    f0 = nsdmd_objective(g, a, markov_projection(k_ls)) ** 2
-    scale = 1.0 / np.sqrt(max(f0, 1e-300 + 1e-24 * np.sum(a * a)))
-    if solver.upper() == "CLARABEL":
-        for key in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
-            solver_options.setdefault(key, 1e-10)
-    gs = sp.csr_matrix(g * scale)  # sparse G keeps the canonicalised problem small
-    k = cp.Variable((p, p), nonneg=True)
-    problem = cp.Problem(
-        cp.Minimize(cp.sum_squares(gs @ k - a * scale)), [cp.sum(k, axis=1) == 1.0]
-    )
-    try:
-        problem.solve(solver=solver, **solver_options)
-    except cp.error.SolverError as exc:
-        raise InputError(f"solver={solver!r} failed on the NSDMD QP: {exc}") from exc
-    status = str(problem.status)
-    kval = np.full((p, p), np.nan) if k.value is None else np.asarray(k.value)
-    markov, min_entry = _constraint_summary(kval)
-    stats = problem.solver_stats
-    return NSDMDResult(
-        K=kval,
-        objective=nsdmd_objective(g, a, kval),
-        status=status,
-        success=status == cp.OPTIMAL,
-        n_iter=int(stats.num_iters or 0) if stats is not None else 0,
-        seconds=time.perf_counter() - t0,
-        markov_residual=markov,
-        min_entry=min_entry,
-        solver=f"cvxpy-{solver.upper()}",
-        support=p * p,
-    )
 
 
 # --- the fast solver ------------------------------------------------------------------------
@@ -377,7 +252,7 @@ def nsdmd(
             problem, pattern, k0, rtol, atol, max_iter, max_rounds, check_every, progress
         )
     k, n_iter, gap, ok, support_size = state
-    markov, min_entry = _constraint_summary(k)
+    markov, min_entry = constraint_summary(k)
     return NSDMDResult(
         K=k,
         objective=nsdmd_objective(problem.g_sp, problem.a_sp, k),
