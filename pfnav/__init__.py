@@ -23,7 +23,8 @@ Subpackages, one per concept (data flows down the list)::
     workflow     config-driven scenarios and the Snakemake stages
     experiments  one module per experiment: composition, tables, figures
 
-``pfnav.cli`` is the ``pfnav`` command; ``pfnav.errors`` the exceptions.
+``pfnav.cli`` is the ``pfnav`` command (its options ``cli_options``, the plan command's run
+and outputs ``cli_plan``, the fit command ``cli_model``); ``pfnav.errors`` the exceptions.
 """
 
 import importlib

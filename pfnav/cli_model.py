@@ -16,13 +16,14 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from pfnav.cli_options import add_settings_options, settings_from_args
 from pfnav.errors import InputError
 
 #: the options of ``pfnav fit``: the fields of PlanSettings that define a model
 FIT_SETTINGS = ("n_rbf", "samples_per_rbf", "seed", "vehicle", "operators")
 
 
-def add_fit_parser(sub, add_settings_options) -> None:
+def add_fit_parser(sub) -> None:
     """The ``fit`` subcommand on the subparsers ``sub``."""
     from pfnav.planning import PlanSettings
 
@@ -54,7 +55,7 @@ def add_fit_parser(sub, add_settings_options) -> None:
     )
 
 
-def run_fit(args, log, settings_from_args) -> int:
+def run_fit(args, log) -> int:
     """``pfnav fit``: learn and write the model; 0 when written."""
     from pfnav.planning import Planner, PlanSettings
     from pfnav.profiling import StageProfile

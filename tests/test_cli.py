@@ -492,7 +492,7 @@ def test_obstacle_mask_from_npz_is_avoided_and_can_block(tmp_path, capsys):
 
 
 def test_display_grid_pools_for_the_plot_only():
-    from pfnav.cli import display_grid
+    from pfnav.cli_plan import display_grid
 
     v = np.arange(35.0).reshape(7, 5)
     np.testing.assert_array_equal(display_grid(v, 10, np.mean), v)

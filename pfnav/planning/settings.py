@@ -2,7 +2,8 @@
 command line exposes it, a ``pfnav plan`` option.
 
 Each field carries its help text (and ``--flag``) in ``dataclasses.field(metadata=...)``:
-:mod:`pfnav.cli` builds its options from them, so a default and its help are written once.
+:mod:`pfnav.cli_options` builds the command line's options from them, so a default and its
+help are written once.
 Defaults that differ by vehicle (the operator backend, the budget's factor) are ``None``
 here and the vehicle's (:mod:`pfnav.planning.vehicles`) otherwise.
 """
