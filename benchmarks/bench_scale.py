@@ -40,7 +40,8 @@ import os
 
 import yaml
 
-from pfnav.experiments.scale import STAGES, loglog_slope, run_case
+from pfnav.experiments.scale import STAGES, run_case
+from pfnav.experiments.scale_tables import loglog_slope
 from pfnav.workflow.scenario import merge
 
 CONFIG = "config/config.yaml"

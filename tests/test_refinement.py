@@ -10,7 +10,7 @@ from pfnav.baselines.path_metrics import line_integral
 from pfnav.control.feedback import DensityFeedback
 from pfnav.control.simulate import simulate
 from pfnav.errors import InputError
-from pfnav.experiments import scale
+from pfnav.experiments import scale, scale_refinement
 from pfnav.learning.basis import GaussianRBFGrid
 from pfnav.learning.markov import UpwindMarkovEstimator
 from pfnav.planning.refinement import (
@@ -212,8 +212,8 @@ def test_refined_case_record_and_table(tmp_path):
     experiments = {"astar": load_config(experiment="astar")}
     uniform = scale.case_path(tmp_path, "astar", "upwind", 13)
     scale.stage_case(TINY, experiments, "astar", "upwind", 13, uniform)
-    out = scale.refined_path(tmp_path, "astar", "upwind", 13, 21)
-    rec = scale.stage_refined_case(TINY, experiments, "astar", "upwind", 13, 21, out)
+    out = scale_refinement.refined_path(tmp_path, "astar", "upwind", 13, 21)
+    rec = scale_refinement.stage_refined_case(TINY, experiments, "astar", "upwind", 13, 21, out)
     assert rec["method"] == "refined" and rec["n_rbf"] == 21 * 21
     assert rec["n_active"] <= rec["n_corridor"] < rec["n_rbf"]
     every = [*rec["coarse_stages"].values(), *rec["stages"].values()]
@@ -221,13 +221,13 @@ def test_refined_case_record_and_table(tmp_path):
     assert {"corridor", "data", "operators", "min_gamma", "solve"} <= set(rec["stages"])
     assert rec["status"] == "optimal" and rec["reached"]
     assert rec["cost_ratio_fmm"] > 0.97 and rec["simulated"] >= rec["lower_bound"]
-    table = scale.stage_table_refinement([uniform], [out], tmp_path / "t.csv")
+    table = scale_refinement.stage_table_refinement([uniform], [out], tmp_path / "t.csv")
     read = pd.read_csv(tmp_path / "t.csv")
-    assert list(read.columns) == list(scale.REFINEMENT_COLUMNS)
+    assert list(read.columns) == list(scale_refinement.REFINEMENT_COLUMNS)
     assert sorted(read["method"]) == ["refined", "uniform"] and len(table) == 2
-    scale.save_fig_refinement(tmp_path / "t.csv", tmp_path / "f.png")
+    scale_refinement.save_fig_refinement(tmp_path / "t.csv", tmp_path / "f.png")
     assert (tmp_path / "f.png").stat().st_size > 10_000
     with pytest.raises(InputError, match="refinement 21 -> 13"):
-        scale.run_refined_case(TINY, experiments, "astar", "upwind", 21, 13)
+        scale_refinement.run_refined_case(TINY, experiments, "astar", "upwind", 21, 13)
     with pytest.raises(InputError, match="no refined cases"):
-        scale.stage_table_refinement([uniform], [], tmp_path / "u.csv")
+        scale_refinement.stage_table_refinement([uniform], [], tmp_path / "u.csv")

@@ -5,7 +5,7 @@ import pandas as pd
 import pytest
 
 from pfnav.errors import InputError
-from pfnav.experiments import scale
+from pfnav.experiments import scale, scale_tables
 from pfnav.workflow.scenario import load_config
 
 TINY = {
@@ -97,13 +97,16 @@ def test_case_record_adds_up(case_files):
 @pytest.mark.slow
 def test_table_and_figures(case_files, tmp_path):
     out = tmp_path / "table_scale.csv"
-    table = scale.stage_table(case_files[::-1], out)
+    table = scale_tables.stage_table(case_files[::-1], out)
     read = pd.read_csv(out)
     assert list(read.columns) == list(scale.COLUMNS)
     assert read["n_rbf"].tolist() == [169, 289]  # sorted by P
     assert read["seconds_min_gamma"].isna().all()  # no gamma rule: no smallest-gamma LP
     np.testing.assert_allclose(read["seconds_total"], table["seconds_total"], rtol=1e-5)
-    for save, name in ((scale.save_fig_scale, "s.png"), (scale.save_fig_convergence, "c.png")):
+    for save, name in (
+        (scale_tables.save_fig_scale, "s.png"),
+        (scale_tables.save_fig_convergence, "c.png"),
+    ):
         save(out, tmp_path / name)
         assert (tmp_path / name).stat().st_size > 10_000
 
@@ -152,8 +155,8 @@ def test_gamma_relative_to_fast_marching_is_active(experiments):
 
 def test_loglog_slope_of_a_power_law():
     p = np.array([625, 2500, 10_000, 40_000])
-    assert scale.loglog_slope(p, 3.0 * p**1.5) == pytest.approx(1.5)
-    assert np.isnan(scale.loglog_slope(p[:1], p[:1]))
+    assert scale_tables.loglog_slope(p, 3.0 * p**1.5) == pytest.approx(1.5)
+    assert np.isnan(scale_tables.loglog_slope(p[:1], p[:1]))
 
 
 def test_bad_cases_raise(experiments):
@@ -174,7 +177,7 @@ def test_bad_cases_raise(experiments):
     with pytest.raises(InputError, match="'jacksboro' is not in scale.maps"):
         scale.run_case(only_astar, experiments, "jacksboro", "upwind", 13)
     with pytest.raises(InputError, match="no scale cases"):
-        scale.stage_table([], "unused.csv")
+        scale_tables.stage_table([], "unused.csv")
 
 
 def test_scale_schema_names_bad_program_values():

@@ -30,17 +30,11 @@ both scored on the same fine grid by :func:`pfnav.baselines.path_metrics.score_p
 relaxation ratio (predicted over the soundness lower bound, :mod:`pfnav.program.soundness`) and
 the diagnostic of the excess (:func:`resolution_diagnostic`).
 
-Refinement (:func:`run_refined_case`, :mod:`pfnav.planning.refinement`): solve on ``coarse^2``
-centres, then on ``fine^2`` centres restricted to the corridor the coarse solution uses;
-``figures/table_refinement.csv`` and ``figures/fig_refinement.png`` set it against the
-uniform grids at equal CPU seconds.
+Refinement (:mod:`pfnav.experiments.scale_refinement`): solve on ``coarse^2`` centres, then
+on ``fine^2`` centres restricted to the corridor the coarse solution uses.
 
-Artefacts: ``results/scale/{map}_{backend}_{side}.json`` per case
-(:func:`stage_case`), ``results/scale/refined/{map}_{backend}_{coarse}_{fine}.json``
-(:func:`stage_refined_case`), ``figures/table_scale.csv`` (:func:`stage_table`),
-``figures/fig_scale.png`` (time and memory against P, log-log, fitted slopes),
-``figures/fig_convergence.png`` (per map: ∫ b ds over fast marching, the relaxation
-ratio, simulated over predicted and the diagnostic, against P).
+Artefacts: ``results/scale/{map}_{backend}_{side}.json`` per case (:func:`stage_case`); the
+table and figures of the cases are :mod:`pfnav.experiments.scale_tables`.
 """
 
 from __future__ import annotations
@@ -49,32 +43,22 @@ from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import numpy as np
-import pandas as pd
 from scipy.ndimage import uniform_filter
 
 from pfnav.baselines.fast_marching import fast_marching
 from pfnav.baselines.path_metrics import score_path
 from pfnav.control.feedback import FeedbackData
 from pfnav.errors import InfeasibleProblemError, InputError
-from pfnav.io import atomic_path, read_json, write_json_atomic
+from pfnav.io import write_json_atomic
 from pfnav.learning.backends import estimator_from_config
 from pfnav.maps.grids import terrain_of
-from pfnav.planning.refinement import (
-    CorridorWall,
-    RefinementSettings,
-    corridor_mask,
-    corridor_samples,
-)
 from pfnav.profiling import StageProfile
 from pfnav.program.budget import Budget, solve_budgeted
 from pfnav.program.problem import sample_initial
 from pfnav.program.soundness import check_scenario, geodesic_distance
 from pfnav.workflow.names import scale_case_name as case_name
-from pfnav.workflow.names import scale_refined_name as refined_name
 from pfnav.workflow.pipeline import log, run_closed_loop, solve_config
-from pfnav.workflow.plotting import save_figure
 from pfnav.workflow.scenario import Scenario, merge
 from pfnav.world.dynamics import generate_snapshots
 from pfnav.world.terrain import GridTraversability, sample_on_grid
@@ -585,318 +569,5 @@ def stage_case(
     return record
 
 
-def case_row(record: dict) -> dict:
-    """One row of the table from a case record."""
-    row = {k: record[k] for k in ("map", "backend", "side", "n_rbf", "n_samples")}
-    nan = float("nan")
-    for s in STAGES:  # min_gamma only with scale.program.gamma_over_min
-        row[f"seconds_{s}"] = record["stages"].get(s, {}).get("seconds", nan)
-        row[f"peak_mb_{s}"] = record["stages"].get(s, {}).get("peak_mb", nan)
-    row["seconds_total"] = record["seconds_total"]
-    row["cpu_seconds_total"] = record["cpu_seconds_total"]
-    row["peak_rss_mb"] = record["peak_rss_mb"]
-    timings = record["timings"]
-    row["solver_seconds"] = timings.get("solution_solve", nan)
-    row["solver_gap"] = timings.get("certificate_gap", nan)
-    reference_stage = record["stages"].get("reference_solve", {})
-    row["reference_seconds"] = reference_stage.get("seconds", nan)
-    row["reference_cpu_seconds"] = reference_stage.get("cpu_seconds", nan)
-    ref = timings.get("reference_objective", nan)
-    row["objective"] = record.get("objective", nan)
-    row["objective_vs_reference"] = row["objective"] / ref - 1 if np.isfinite(ref) else nan
-    for k in COLUMNS[COLUMNS.index("speed_bound") :]:
-        row[k] = record[k]
-    return {c: row[c] for c in COLUMNS}
-
-
-def stage_table(case_jsons, out_csv) -> pd.DataFrame:
-    """``figures/table_scale.csv`` from the case records, sorted by map, backend, P."""
-    if not case_jsons:
-        raise InputError("no scale cases; expected at least one case record")
-    table = pd.DataFrame([case_row(read_json(p)) for p in case_jsons])
-    table = table.sort_values(["map", "backend", "n_rbf"]).reset_index(drop=True)
-    with atomic_path(out_csv) as tmp:
-        table.to_csv(tmp, index=False, float_format="%.6g")
-    return table
-
-
-def loglog_slope(p, y) -> float:
-    """Least-squares slope of ``log y`` against ``log p`` (nan with fewer than 2 points)."""
-    p, y = np.asarray(p, dtype=float), np.asarray(y, dtype=float)
-    keep = (p > 0) & (y > 0) & np.isfinite(y)
-    if keep.sum() < 2:
-        return float("nan")
-    return float(np.polyfit(np.log(p[keep]), np.log(y[keep]), 1)[0])
-
-
-def fig_scale(table: pd.DataFrame):
-    """Seconds per stage and peak memory against P, log-log, with fitted slopes."""
-    fig, (ax_t, ax_m) = plt.subplots(1, 2, figsize=(11, 4.2))
-    for (map_name, backend), g in table.groupby(["map", "backend"]):
-        p = g["n_rbf"].to_numpy()
-        for s, marker in zip(("total", *STAGES), "o^sDv<x", strict=True):
-            y = g[f"seconds_{s}"].to_numpy()
-            ax_t.loglog(
-                p,
-                y,
-                marker=marker,
-                lw=2 if s == "total" else 1,
-                label=f"{map_name}/{backend} {s} (slope {loglog_slope(p, y):.2f})",
-            )
-        y = g["peak_rss_mb"].to_numpy()
-        ax_m.loglog(p, y, "o-", label=f"{map_name}/{backend} (slope {loglog_slope(p, y):.2f})")
-    ax_t.set(xlabel="centres P", ylabel="seconds (wall clock)", title="time per stage")
-    ax_m.set(xlabel="centres P", ylabel="peak RSS (MB)", title="peak memory")
-    for ax in (ax_t, ax_m):
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7)
-    fig.tight_layout()
-    return fig
-
-
-def fig_convergence(table: pd.DataFrame):
-    """Per map: ∫ b ds of the closed loop over fast marching, the relaxation ratio
-    (predicted over the soundness lower bound) and simulated over predicted, against P."""
-    maps = sorted(table["map"].unique())
-    fig, axes = plt.subplots(1, len(maps), figsize=(5.5 * len(maps), 4.2), squeeze=False)
-    for ax, map_name in zip(axes[0], maps, strict=True):
-        for backend, g in table[table["map"] == map_name].groupby("backend"):
-            p = g["n_rbf"].to_numpy()
-            ax.semilogx(p, g["cost_ratio_fmm"], "o-", label=f"{backend}: ∫b ds / FMM (from start)")
-            ax.semilogx(p, g["relaxation_ratio"], "s-", label=f"{backend}: predicted / lower bound")
-            ax.semilogx(p, g["simulated"] / g["predicted"], "^--", label=f"{backend}: sim / pred")
-            # why: the chain's own optimum over the optimum, and the part of it that is
-            # the resolution of b (the optimum on b averaged over the chain's cells)
-            ax.semilogx(p, g["program_ratio"], "d:", label=f"{backend}: min gamma / E_h0[T]")
-            ax.semilogx(
-                p, g["b_resolution_ratio"], "x:", label="E_h0[T] on cell-averaged b / E_h0[T]"
-            )
-        ax.axhline(1.0, color="k", lw=0.8)
-        ax.set(xlabel="centres P", ylabel="ratio", title=f"{map_name}: convergence with P")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    return fig
-
-
-def save_fig_scale(table_csv, out) -> None:
-    save_figure(fig_scale(pd.read_csv(table_csv)), out)  # save_figure closes it
-
-
-def save_fig_convergence(table_csv, out) -> None:
-    save_figure(fig_convergence(pd.read_csv(table_csv)), out)  # save_figure closes it
-
-
 def case_path(results_dir, map_name: str, backend: str, side: int) -> Path:
     return Path(results_dir) / f"{case_name(map_name, backend, side)}.json"
-
-
-# -- resolution where it matters: coarse solve, then a fine grid in its corridor -------------
-#: Columns of figures/table_refinement.csv.
-REFINEMENT_COLUMNS = (
-    "map",
-    "method",
-    "coarse_side",
-    "side",
-    "n_rbf",
-    "n_active",
-    "corridor_fraction",
-    "cpu_seconds_total",
-    "seconds_total",
-    "peak_rss_mb",
-    "predicted",
-    "simulated",
-    "relaxation_ratio",
-    "int_b_ds",
-    "fmm_int_b_ds",
-    "cost_ratio_fmm",
-    "h0_cost_ratio_fmm",
-    "program_ratio",
-    "b_resolution_ratio",
-    "chain_ratio",
-)
-
-
-def refined_path(results_dir, map_name: str, backend: str, coarse: int, fine: int) -> Path:
-    return Path(results_dir) / "refined" / f"{refined_name(map_name, backend, coarse, fine)}.json"
-
-
-def run_refined_case(
-    scale_cfg: dict, experiments: dict, map_name: str, backend: str, coarse: int, fine: int
-) -> dict:
-    """Solve on ``coarse^2`` centres, then on ``fine^2`` centres restricted to the corridor
-    the coarse solution uses (:mod:`pfnav.planning.refinement`); returns the record of the fine
-    solve, its seconds counting both solves (``coarse_stages`` and ``stages``).
-
-    The fine program's data are the corridor's snapshots (:func:`corridor_samples`), its
-    walls an obstacle of the program (:class:`CorridorWall`, no inflow allowed); the
-    closed loop, the soundness bound and fast marching see the map's own obstacles only.
-    """
-    coarse = check_case(scale_cfg, map_name, backend, coarse)
-    fine = check_case(scale_cfg, map_name, backend, fine)
-    if fine <= coarse:
-        raise InputError(f"refinement {coarse} -> {fine}; expected a finer side than {coarse}")
-    settings = RefinementSettings.from_config(scale_cfg["refinement"])
-    name = refined_name(map_name, backend, coarse, fine)
-    rule = gamma_rule(scale_cfg)
-    if rule[0] == "gamma_over_fmm":
-        raise InputError(
-            "scale.program.gamma_over_fmm with refinement; expected gamma_over_min or gamma"
-        )
-    program = scale_cfg["program"]
-    if program.get("obstacle_layers") or program.get("collision_budget"):
-        raise InputError(
-            "refinement needs obstacle_layers = 0 and collision_budget = 0 (no mass may enter "
-            "the corridor's walls); expected neither set in scale.program"
-        )
-
-    coarse_profile = StageProfile(log=lambda line: log(EXPERIMENT, f"{name} coarse: {line}"))
-    cfg_c, sc_c, start = build_case(scale_cfg, experiments, map_name, coarse, f"{name}/coarse")
-    model_c = fit_chain(cfg_c, sc_c, coarse_profile)
-    sol_c, _, _, _ = solve_program(cfg_c, sc_c, model_c, coarse_profile, rule)
-    del model_c
-
-    profile = StageProfile(log=lambda line: log(EXPERIMENT, f"{name} fine: {line}"))
-    cfg, sc, _ = build_case(scale_cfg, experiments, map_name, fine, name)
-    with profile.stage("corridor"):
-        mask = corridor_mask(
-            sc_c.basis,
-            sol_c.v,
-            sc.basis,
-            sc.traversability,
-            settings=settings,
-            keep=(*sc.initial, sc.target),
-        )
-        wall = CorridorWall(sc.basis, mask)
-    with profile.stage("data"):
-        data = generate_snapshots(
-            sc.dynamics,
-            sc.domain,
-            int(cfg["data"]["n_samples"]),
-            float(cfg["data"]["dt"]),
-            seed=int(cfg["seed"]),
-            sampling=cfg["data"].get("sampling", "sobol"),
-        )
-        data = corridor_samples(data, sc.basis, mask, sprinkle_per_cell=settings.sprinkle_per_cell)
-    model = fit_chain(cfg, sc, profile, data=data)
-    walled = replace(sc, obstacles=(*sc.obstacles, wall))
-    solution, timings, min_gamma, problem = solve_program(cfg, walled, model, profile, rule)
-    gamma = problem.gamma
-    from_start, from_h0 = closed_loops(cfg, sc, solution, problem, start, profile)
-    fmm = fmm_baseline(scale_cfg, sc, start, map_name)
-    b_grid = fmm.pop("scoring_map")
-    quality = quality_record(
-        scale_cfg, sc, solution, from_start, from_h0, fmm["fmm_int_b_ds"], b_grid
-    )
-    quality.update(resolution_diagnostic(scale_cfg, sc, map_name, min_gamma, quality["v_max"]))
-    stages, coarse_stages = profile.summary(), coarse_profile.summary()
-    every = [*coarse_stages.values(), *stages.values()]
-    return {
-        "map": map_name,
-        "backend": backend,
-        "method": "refined",
-        "coarse_side": coarse,
-        "side": fine,
-        "n_rbf": int(sc.basis.size),
-        "n_active": timings["n_active"],
-        "n_corridor": wall.n_inside,
-        "corridor_fraction": wall.n_inside / sc.basis.size,
-        "n_samples": int(data.x.shape[0]),
-        "stages": stages,
-        "coarse_stages": coarse_stages,
-        "seconds_total": float(sum(r["seconds"] for r in every)),
-        "cpu_seconds_total": float(sum(r["cpu_seconds"] for r in every)),
-        "peak_rss_mb": float(max(r["peak_rss_mb"] for r in every)),
-        "timings": timings,
-        "status": solution.status,
-        "solver": solution.solver,
-        "objective": float(solution.objective),
-        **quality,
-        **fmm,
-        "coarse_predicted": float(sol_c.traversability),
-        "start": start.tolist(),
-        "gamma": gamma,
-        "gamma_rule": rule[0],
-        "min_gamma": min_gamma,
-        "speed_bound": cfg["program"].get("speed_bound"),
-        "solver_options": cfg["program"].get("solver_options"),
-        "settings": {k: getattr(settings, k) for k in settings.__dataclass_fields__},
-    }
-
-
-def stage_refined_case(
-    scale_cfg: dict, experiments: dict, map_name: str, backend: str, coarse, fine, out_json
-) -> dict:
-    """Run one refined case and write its record (atomically)."""
-    record = run_refined_case(scale_cfg, experiments, map_name, backend, coarse, fine)
-    write_json_atomic(out_json, record)
-    log(
-        EXPERIMENT,
-        f"{refined_name(map_name, backend, coarse, fine)}: {record['cpu_seconds_total']:.1f} "
-        f"CPU s, {record['n_active']} of {record['n_rbf']} centres, int b ds "
-        f"{record['cost_ratio_fmm']:.3f} x fast marching, relaxation ratio "
-        f"{record['relaxation_ratio']:.3f}",
-    )
-    return record
-
-
-def refinement_row(record: dict) -> dict:
-    """A row of the refinement table from a uniform or a refined case record."""
-    row = {k: record.get(k) for k in REFINEMENT_COLUMNS}
-    row["method"] = record.get("method", "uniform")
-    if row["method"] == "uniform":
-        row["coarse_side"] = None
-        row["corridor_fraction"] = 1.0
-    return row
-
-
-def stage_table_refinement(case_jsons, refined_jsons, out_csv) -> pd.DataFrame:
-    """``figures/table_refinement.csv``: uniform grids and refined corridors, one row each,
-    sorted by map, method and CPU seconds."""
-    if not refined_jsons:
-        raise InputError("no refined cases; expected at least one refined case record")
-    records = [read_json(p) for p in (*case_jsons, *refined_jsons)]
-    table = pd.DataFrame([refinement_row(r) for r in records], columns=list(REFINEMENT_COLUMNS))
-    table = table.sort_values(["map", "method", "cpu_seconds_total"]).reset_index(drop=True)
-    with atomic_path(out_csv) as tmp:
-        table.to_csv(tmp, index=False, float_format="%.6g")
-    return table
-
-
-def fig_refinement(table: pd.DataFrame):
-    """Per map: ∫ b ds over fast marching against CPU seconds, uniform grids and refined
-    corridors (labelled coarse -> fine side)."""
-    maps = sorted(table["map"].unique())
-    fig, axes = plt.subplots(1, len(maps), figsize=(5.5 * len(maps), 4.2), squeeze=False)
-    for ax, map_name in zip(axes[0], maps, strict=True):
-        t = table[table["map"] == map_name]
-        for method, marker in (("uniform", "o-"), ("refined", "s")):
-            g = t[t["method"] == method].sort_values("cpu_seconds_total")
-            ax.semilogx(g["cpu_seconds_total"], g["cost_ratio_fmm"], marker, label=method)
-            for _, r in g.iterrows():
-                label = (
-                    f"{int(r['side'])}"
-                    if method == "uniform"
-                    else f"{int(r['coarse_side'])}->{int(r['side'])}"
-                )
-                ax.annotate(
-                    label,
-                    (r["cpu_seconds_total"], r["cost_ratio_fmm"]),
-                    fontsize=7,
-                    xytext=(3, 3),
-                    textcoords="offset points",
-                )
-        ax.axhline(1.0, color="k", lw=0.8)
-        ax.set(
-            xlabel="CPU seconds (data to closed loop)",
-            ylabel="∫ b ds / fast marching",
-            title=f"{map_name}: refinement vs uniform grids",
-        )
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    return fig
-
-
-def save_fig_refinement(table_csv, out) -> None:
-    save_figure(fig_refinement(pd.read_csv(table_csv)), out)  # save_figure closes it

@@ -246,17 +246,17 @@ STAGES: dict[str, Stage] = {
         f"{_EXP}scale:stage_case",
         "scale:literal experiments:literal map backend side:int out",
     ),
-    "table_scale": Stage(f"{_EXP}scale:stage_table", "cases:paths out"),
-    "fig_scale": Stage(f"{_EXP}scale:save_fig_scale", "table out"),
-    "fig_convergence": Stage(f"{_EXP}scale:save_fig_convergence", "table out"),
+    "table_scale": Stage(f"{_EXP}scale_tables:stage_table", "cases:paths out"),
+    "fig_scale": Stage(f"{_EXP}scale_tables:save_fig_scale", "table out"),
+    "fig_convergence": Stage(f"{_EXP}scale_tables:save_fig_convergence", "table out"),
     "scale_refined_case": Stage(
-        f"{_EXP}scale:stage_refined_case",
+        f"{_EXP}scale_refinement:stage_refined_case",
         "scale:literal experiments:literal map backend coarse:int fine:int out",
     ),
     "table_refinement": Stage(
-        f"{_EXP}scale:stage_table_refinement", "uniform:paths refined:paths out"
+        f"{_EXP}scale_refinement:stage_table_refinement", "uniform:paths refined:paths out"
     ),
-    "fig_refinement": Stage(f"{_EXP}scale:save_fig_refinement", "table out"),
+    "fig_refinement": Stage(f"{_EXP}scale_refinement:save_fig_refinement", "table out"),
     "drive_log": Stage(f"{_EXP}dubins_logged:stage_drive_log", "cfg:literal out experiment"),
     "logged_operators": Stage(
         f"{_EXP}dubins_logged:stage_logged_operators",

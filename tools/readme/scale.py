@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pfnav.experiments.scale import loglog_slope  # the slope fig_scale draws
+from pfnav.experiments.scale_tables import loglog_slope  # the slope fig_scale draws
 from pfnav.workflow.tables import markdown_table
 
 from . import core
