@@ -8,8 +8,9 @@
 # approximation A-NSDMD (least squares, then row normalisation) at 500, 1000 and 1500 RBFs in MATLAB.
 # Here: the same comparison with an exact NSDMD (`pfnav.nsdmd.nsdmd`, certified optimal) and its cvxpy
 # reference, the quality of the operators (EDMD, A-NSDMD, NSDMD), and what each operator does to
-# Example 1. Everything is computed by `pfnav.experiments.nsdmd_timing` from the `nsdmd_timing`
-# section of `config/config.yaml`; this notebook only loads and shows.
+# Example 1. Everything is computed by `pfnav.experiments.nsdmd_timing`, `.nsdmd_example1` and
+# `.nsdmd_table` from the `nsdmd_timing` section of `config/config.yaml`; this notebook only
+# loads and shows.
 #
 # Inputs: the workflow's artefacts only (Snakemake computes them; the notebook rule passes
 # `PFNAV_CONFIG`, the config the workflow ran with, and `PFNAV_RESULTS`, its results folder). A
@@ -18,6 +19,7 @@
 # %%
 import pandas as pd
 
+import pfnav.experiments.nsdmd_table as table1
 import pfnav.experiments.nsdmd_timing as nt
 from pfnav.io import read_json
 from pfnav.workflow.notebook import experiment_config, require, results_root
@@ -37,8 +39,8 @@ records = {k: read_json(p) for k, p in files.items()}
 # time is missing (the child process is stopped at the configured limit).
 
 # %%
-table = nt.table_frame(records["table_runs"])
-table[nt.TABLE_COLUMNS]
+table = table1.table_frame(records["table_runs"])
+table[table1.TABLE_COLUMNS]
 
 # %%
 pd.Series(records["table_runs"]["machine"], name="machine").to_frame()
@@ -69,10 +71,10 @@ quality.set_index("n_rbf").T
 #
 # 'as configured' runs the `single_integrator` experiment with only the operator method changed;
 # 'consistent h0' fits the coefficients of h0 nonnegative and zero on the obstacle's centres
-# (see the docstring of `stage_example1`).
+# (see the docstring of `pfnav.experiments.nsdmd_example1.stage_example1`).
 
 # %%
-nt.example1_frame(records["example1"])
+table1.example1_frame(records["example1"])
 
 # %% [markdown]
 # ## Guarantees that hold for any configuration (checked by nbval)

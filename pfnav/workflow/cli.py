@@ -140,7 +140,7 @@ def run_notebook(name, sections, notebook, config):
 
 def run_nsdmd_example1(cfg, example, runs, out):
     """Table I's Example 1 runs, in the folder ``runs`` (a directory output)."""
-    from pfnav.experiments.nsdmd_timing import stage_example1
+    from pfnav.experiments.nsdmd_example1 import stage_example1
 
     os.makedirs(runs, exist_ok=True)
     stage_example1(cfg, example, runs, out)
@@ -148,7 +148,7 @@ def run_nsdmd_example1(cfg, example, runs, out):
 
 def write_table1(table, example, csv, md, example_csv):
     """Table I without the scaling sweep (its notes: stage ``table1_nsdmd_scaling``)."""
-    from pfnav.experiments.nsdmd_timing import stage_table
+    from pfnav.experiments.nsdmd_table import stage_table
 
     stage_table(table, None, example, csv, md, example_csv)
 
@@ -218,8 +218,8 @@ STAGES: dict[str, Stage] = {
     "nsdmd_scaling": Stage(f"{_EXP}nsdmd_timing:stage_scaling", "cfg:literal out"),
     "nsdmd_example1": Stage(f"{_ME}:run_nsdmd_example1", "cfg:literal example:literal runs out"),
     "table1_nsdmd_timing": Stage(f"{_ME}:write_table1", "table example csv md example_csv"),
-    "table1_nsdmd_scaling": Stage(f"{_EXP}nsdmd_timing:stage_scaling_notes", "table scaling md"),
-    "fig_operator_scaling": Stage(f"{_EXP}nsdmd_timing:save_fig_scaling", "scaling table out"),
+    "table1_nsdmd_scaling": Stage(f"{_EXP}nsdmd_table:stage_scaling_notes", "table scaling md"),
+    "fig_operator_scaling": Stage(f"{_EXP}nsdmd_table:save_fig_scaling", "scaling table out"),
     # terrains
     "terrain_plans": Stage(f"{_EXP}terrains:run_scenario", "cfg:literal terrain npz json"),
     "fig_terrain": Stage(f"{_EXP}terrains:save_terrain_figure", "cfg:literal terrain npz json out"),
