@@ -295,22 +295,15 @@ def fig_operator_scaling(scaling: dict, table: dict | None = None):
         ax.loglog(x, y, "o-", color=COLOURS[key], label=label)
     if table is not None:
         n = [r["n_rbf"] for r in table["rows"]]
-        ax.loglog(
-            n,
-            [r["paper_ansdmd_matlab_seconds"] for r in table["rows"]],
-            "s--",
-            mfc="none",
-            color=COLOURS["ansdmd"],
-            label="A-NSDMD, paper (MATLAB)",
-        )
-        ax.loglog(
-            n,
-            [r["paper_nsdmd_matlab_seconds"] for r in table["rows"]],
-            "s--",
-            mfc="none",
-            color=COLOURS["nsdmd"],
-            label="NSDMD, paper (MATLAB)",
-        )
+        for key, name in (("ansdmd", "A-NSDMD"), ("nsdmd", "NSDMD")):
+            ax.loglog(
+                n,
+                [r[f"paper_{key}_matlab_seconds"] for r in table["rows"]],
+                "s--",
+                mfc="none",
+                color=COLOURS[key],
+                label=f"{name}, paper (MATLAB)",
+            )
     ax.set_xlabel("number of RBFs P")
     ax.set_ylabel("seconds (3 P-F matrices, basis evaluation included)")
     ax.set_title(

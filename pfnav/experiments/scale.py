@@ -371,19 +371,25 @@ def build_case(scale_cfg: dict, sources: dict, map_name: str, side: int, name: s
     return cfg, Scenario.from_config(cfg, name), start
 
 
+def case_snapshots(cfg: dict, sc: Scenario):
+    """``cfg["data"]["n_samples"]`` snapshots of the case's vehicle over its domain
+    (:func:`pfnav.world.dynamics.generate_snapshots`, seeded by ``cfg["seed"]``)."""
+    return generate_snapshots(
+        sc.dynamics,
+        sc.domain,
+        int(cfg["data"]["n_samples"]),
+        float(cfg["data"]["dt"]),
+        seed=int(cfg["seed"]),
+        sampling=cfg["data"].get("sampling", "sobol"),
+    )
+
+
 def fit_chain(cfg: dict, sc: Scenario, profile: StageProfile, data=None):
     """Stages ``data`` (``cfg["data"]["n_samples"]`` snapshots over the domain, unless
     ``data`` is given) and ``operators`` (the upwind chain); returns the model."""
     if data is None:
         with profile.stage("data"):
-            data = generate_snapshots(
-                sc.dynamics,
-                sc.domain,
-                int(cfg["data"]["n_samples"]),
-                float(cfg["data"]["dt"]),
-                seed=int(cfg["seed"]),
-                sampling=cfg["data"].get("sampling", "sobol"),
-            )
+            data = case_snapshots(cfg, sc)
     with profile.stage("operators"):
         return estimator_from_config(cfg["operators"], sc.basis).fit(data).fetch_model()
 

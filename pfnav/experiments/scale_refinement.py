@@ -20,6 +20,7 @@ from pfnav.errors import InputError
 from pfnav.experiments.scale import (
     EXPERIMENT,
     build_case,
+    case_snapshots,
     check_case,
     closed_loops,
     fit_chain,
@@ -40,7 +41,6 @@ from pfnav.profiling import StageProfile
 from pfnav.workflow.names import scale_refined_name as refined_name
 from pfnav.workflow.pipeline import log
 from pfnav.workflow.plotting import save_figure
-from pfnav.world.dynamics import generate_snapshots
 
 #: Columns of figures/table_refinement.csv.
 REFINEMENT_COLUMNS = (
@@ -119,14 +119,7 @@ def run_refined_case(
         )
         wall = CorridorWall(sc.basis, mask)
     with profile.stage("data"):
-        data = generate_snapshots(
-            sc.dynamics,
-            sc.domain,
-            int(cfg["data"]["n_samples"]),
-            float(cfg["data"]["dt"]),
-            seed=int(cfg["seed"]),
-            sampling=cfg["data"].get("sampling", "sobol"),
-        )
+        data = case_snapshots(cfg, sc)
         data = corridor_samples(data, sc.basis, mask, sprinkle_per_cell=settings.sprinkle_per_cell)
     model = fit_chain(cfg, sc, profile, data=data)
     walled = replace(sc, obstacles=(*sc.obstacles, wall))
