@@ -35,8 +35,7 @@ def small_config() -> dict:
 def build_notebook_artefacts(workdir: Path) -> dict:
     """Every artefact the notebooks read, for the small config, under ``workdir/results``
     (the stage functions of the workflow's rules, in their dependency order)."""
-    from pfnav.experiments import astar, dubins, terrains
-    from pfnav.experiments import nsdmd_timing as nt
+    from pfnav.experiments import astar, dubins, nsdmd_table, terrains
     from pfnav.workflow.pipeline import run_experiment
 
     cfg = small_config()
@@ -52,7 +51,7 @@ def build_notebook_artefacts(workdir: Path) -> dict:
     seconds["astar"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     example = cfg[cfg["nsdmd_timing"]["example1"]["experiment"]]
-    nt.run_all(cfg["nsdmd_timing"], example, results / "nsdmd_timing")
+    nsdmd_table.run_all(cfg["nsdmd_timing"], example, results / "nsdmd_timing")
     seconds["nsdmd_timing"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     cwd = os.getcwd()

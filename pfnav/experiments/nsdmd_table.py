@@ -1,7 +1,8 @@
 """Table I's files from the timing, scaling and Example 1 records
 (:mod:`pfnav.experiments.nsdmd_timing`, :mod:`pfnav.experiments.nsdmd_example1`):
 ``figures/table1_nsdmd_timing.{csv,md}``, ``figures/table1_nsdmd_example1.csv``, the scaling
-notes ``figures/table1_nsdmd_scaling.md`` and ``figures/fig_operator_scaling.png``."""
+notes ``figures/table1_nsdmd_scaling.md`` and ``figures/fig_operator_scaling.png``; and
+:func:`run_all`, the records themselves where missing."""
 
 from __future__ import annotations
 
@@ -11,7 +12,17 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from pfnav.experiments.nsdmd_timing import COLOURS, LABELS, METHODS, slopes
+from pfnav.experiments.nsdmd_example1 import stage_example1
+from pfnav.experiments.nsdmd_timing import (
+    COLOURS,
+    EXPERIMENT,
+    LABELS,
+    METHODS,
+    files,
+    slopes,
+    stage_scaling,
+    stage_table_runs,
+)
 from pfnav.io import atomic_path, read_json
 from pfnav.workflow.plotting import save_figure
 from pfnav.workflow.tables import table_lines
@@ -318,3 +329,19 @@ def fig_operator_scaling(scaling: dict, table: dict | None = None):
 def save_fig_scaling(scaling_json, table_json, out) -> None:
     table = read_json(table_json) if table_json else None
     save_figure(fig_operator_scaling(read_json(scaling_json), table), out)
+
+
+# -- every record of the table (the notebooks' artefacts) -------------------------------------
+
+
+def run_all(cfg: dict, example_cfg: dict, results_dir, name: str = EXPERIMENT) -> dict:
+    """The three records Table I is made from, running every stage whose record is missing
+    (reuses workflow artefacts); returns ``{"table_runs", "scaling", "example1"}`` records."""
+    f = files(results_dir)
+    if not f["table_runs"].exists():
+        stage_table_runs(cfg, f["table_runs"], name)
+    if not f["scaling"].exists():
+        stage_scaling(cfg, f["scaling"], name)
+    if not f["example1"].exists():
+        stage_example1(cfg, example_cfg, results_dir, f["example1"], name)
+    return {k: read_json(v) for k, v in f.items()}
