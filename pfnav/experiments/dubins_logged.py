@@ -12,7 +12,8 @@ stage reads the chain like any upwind model).
 
 Centres with too little data (:func:`pfnav.learning.data.coverage`) are unknown. Until the
 program takes a mask (``build_markov_problem`` belongs to the backend), they are kept out
-inside the chain (:func:`keep_out`): an unknown centre has no moves of its own, and a move
+inside the chain (:func:`pfnav.learning.markov.keep_out`,
+:func:`pfnav.learning.logged_chain.upwind_from_transitions`): an unknown centre has no moves of its own, and a move
 *into* it leaves the chain like a move across a face of X, so the program counts it as
 lost mass (``leak_budget``, charged ``loss_penalty``). Their number and the first few are
 logged and saved in ``coverage.json``. (First tried: no moves at unknown centres but
@@ -34,23 +35,17 @@ from collections.abc import Mapping
 
 import numpy as np
 import pandas as pd
-import scipy.sparse as sp
 
 from pfnav.errors import InputError
 from pfnav.io import atomic_path, read_json, save_npz_atomic, write_json_atomic
-from pfnav.learning.basis import GaussianRBFGrid
 from pfnav.learning.data import (
-    Coverage,
     DriveLog,
-    Transitions,
-    coverage,
-    diffusion_from_transitions,
     load_drive_log,
-    local_affine_velocities,
 )
-from pfnav.learning.diffusion import diffusion_generator
-from pfnav.learning.markov import METHOD, STENCILS, MarkovGenerators, face_outflow, upwind_generator
+from pfnav.learning.logged_chain import upwind_from_transitions
+from pfnav.learning.markov import MarkovGenerators
 from pfnav.workflow.scenario import basis_from_config, domain_from_config, experiment_noise
+from pfnav.workflow.tables import markdown_table
 from pfnav.world.dynamics import Drives, make_dynamics, random_policy_drives
 
 #: column names of the Dubins car's drive log
@@ -111,77 +106,6 @@ def stage_drive_log(cfg: dict, out, name: str = "dubins_logged") -> Drives:
         f"episodes ({seconds:.2f} s)",
     )
     return drives
-
-
-def keep_out(generator: sp.spmatrix, unknown: np.ndarray) -> sp.csr_matrix:
-    """``generator`` with the moves out of and into the ``unknown`` centres removed.
-
-    Columns of unknown centres become 0 (no moves); off-diagonal entries in their rows
-    become 0, so a covered centre's move into an unknown one now only leaves the chain:
-    its column sums to minus that rate (:func:`pfnav.learning.markov.face_outflow` counts it).
-    """
-    gen = generator.tocoo()
-    unknown = np.asarray(unknown, dtype=bool)
-    drop = unknown[gen.col] | (unknown[gen.row] & (gen.row != gen.col))
-    out = sp.csr_matrix((gen.data[~drop], (gen.row[~drop], gen.col[~drop])), shape=generator.shape)
-    out.eliminate_zeros()
-    return out
-
-
-def upwind_from_transitions(
-    basis: GaussianRBFGrid,
-    transitions: Transitions,
-    bandwidth: float,
-    stencil: str = "diagonal",
-    min_samples: float = 10.0,
-    diffusion: bool = False,
-) -> tuple[MarkovGenerators, Coverage]:
-    """The glue: transitions -> coverage -> local-regression velocities -> upwind chain.
-
-    Uncovered centres get velocity 0 in every flow and are kept out by :func:`keep_out`
-    (moves into them leave the chain; see the module docstring). With ``diffusion``, the
-    per-centre diffusion ``(P, n)`` learned from the residuals
-    (:func:`pfnav.learning.data.diffusion_from_transitions`) is added to the drift generator
-    (:func:`pfnav.learning.diffusion.diffusion_generator`); a covered centre whose window cannot
-    determine it is kept out as unknown too (counted in ``no_diffusion_centres``).
-    """
-    if stencil not in STENCILS:
-        raise InputError(f"stencil={stencil!r}; expected one of {STENCILS}")
-    t0 = time.perf_counter()
-    cov = coverage(basis, transitions, bandwidth, min_samples=min_samples)
-    vel = local_affine_velocities(basis, transitions, bandwidth, covered=cov.covered)
-    vel = np.where(cov.covered[None, :, None], vel, 0.0)
-    drift_vel = vel[0]
-    inputs = vel[1:] - drift_vel[None]
-    drift = upwind_generator(basis, drift_vel, stencil)
-    diag = {}
-    unknown = ~cov.covered
-    if diffusion:
-        dcoef = diffusion_from_transitions(basis, transitions, bandwidth, covered=cov.covered)
-        # a covered window that cannot determine the residuals' regression is unknown too
-        no_diffusion = cov.covered & ~np.all(np.isfinite(dcoef), axis=1)
-        unknown = unknown | no_diffusion
-        dcoef = np.where(unknown[:, None], 0.0, dcoef)
-        drift = (drift + diffusion_generator(basis, dcoef)).tocsr()
-        diag["median_diffusion"] = np.median(dcoef[~unknown], axis=0).tolist()
-        diag["no_diffusion_centres"] = int(no_diffusion.sum())
-    drift = keep_out(drift, unknown)
-    forward = tuple(keep_out(upwind_generator(basis, g, stencil), unknown) for g in inputs)
-    backward = tuple(keep_out(upwind_generator(basis, -g, stencil), unknown) for g in inputs)
-    gens = (drift, *forward, *backward)
-    offdiag = [g - sp.diags(g.diagonal()) for g in gens]
-    diag.update(
-        {
-            "max_speed": float(np.linalg.norm(vel, axis=2).max()),
-            "min_offdiagonal": float(min(o.min() for o in offdiag)),
-            "max_column_sum": float(max(np.asarray(g.sum(axis=0)).max() for g in gens)),
-            "outflow_columns": int(sum(np.count_nonzero(face_outflow(g)) for g in gens)),
-            "uncovered_centres": cov.n_uncovered,
-            "seconds": time.perf_counter() - t0,
-        }
-    )
-    dt = float(np.median(transitions.dt))
-    return MarkovGenerators(vel, drift, forward, backward, dt, METHOD, diag), cov
 
 
 def stage_logged_operators(
@@ -266,7 +190,7 @@ def summary_table(results_dirs: Mapping[str, object]) -> pd.DataFrame:
     return pd.DataFrame(rows).T
 
 
-def markdown_table(table: pd.DataFrame) -> str:
+def summary_markdown(table: pd.DataFrame) -> str:
     """A pipe table of ``table`` (index as the first column), numbers to 4 significant digits."""
 
     def cell(v):
@@ -274,11 +198,10 @@ def markdown_table(table: pd.DataFrame) -> str:
             return "-" if np.isnan(v) else f"{v:.4g}"
         return str(v).replace("|", "\\|")  # a literal bar, not a column break
 
-    head = ["", *(cell(c) for c in table.columns)]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for idx, row in table.iterrows():
-        lines.append("| " + " | ".join([str(idx), *map(cell, row.tolist())]) + " |")
-    return "\n".join(lines) + "\n"
+    return markdown_table(
+        ["", *(cell(c) for c in table.columns)],
+        ([idx, *map(cell, row.tolist())] for idx, row in table.iterrows()),
+    )
 
 
 def save_table(results_dirs: Mapping[str, object], out_csv, out_md) -> pd.DataFrame:
@@ -286,5 +209,5 @@ def save_table(results_dirs: Mapping[str, object], out_csv, out_md) -> pd.DataFr
     with atomic_path(out_csv, ".csv") as tmp:
         table.to_csv(tmp)
     with atomic_path(out_md, ".md") as tmp:
-        tmp.write_text(markdown_table(table))
+        tmp.write_text(summary_markdown(table))
     return table

@@ -7,15 +7,10 @@ import scipy.sparse as sp
 
 from pfnav.errors import InputError
 from pfnav.learning.basis import GaussianRBFGrid
-from pfnav.learning.nsdmd import (
-    NSDMDResult,
-    markov_projection,
-    nsdmd,
-    nsdmd_objective,
-    nsdmd_reference,
-    project_rows_to_simplex,
-)
+from pfnav.learning.nsdmd import NSDMDResult, markov_projection, nsdmd, nsdmd_objective
+from pfnav.learning.nsdmd_reference import nsdmd_reference
 from pfnav.learning.operators import TransferOperatorEstimator, edmd, gram_matrices, row_normalise
+from pfnav.learning.simplex import project_rows_to_simplex
 from pfnav.world.dynamics import DubinsCar, SingleIntegrator, generate_snapshots
 from pfnav.world.sets import Box
 
@@ -291,7 +286,7 @@ def test_bad_options_raise():
 
 def test_operator_quality_of_standing_still_and_of_edmd():
     """K = I predicts Psi(Y) by Psi(X): prediction error exactly 1; EDMD does better."""
-    from pfnav.experiments.nsdmd_timing import operator_quality
+    from pfnav.learning.quality import operator_quality
 
     basis = GaussianRBFGrid(SQUARE, (6, 6))
     data = generate_snapshots(SingleIntegrator(), SQUARE, 2000, 0.05, seed=1)
