@@ -315,3 +315,31 @@ def test_the_config_schema_checks_the_noise_keys(override, message):
         validate_config(merge(load_config(), override))
     spec = {"kind": "terrain", "s0": 0.05, "s1": [0.1, 0.1, 0.05], "window": 3}
     validate_config(merge(load_config(), {"dubins_logged": {"data": {"noise": spec}}}))
+
+
+def test_the_chain_carries_the_per_centre_diffusion_of_a_terrain_noise_log():
+    from pfnav.diffusion import diffusion_generator
+    from pfnav.experiments.diffusion_accuracy import case_config, drive_transitions
+    from pfnav.experiments.dubins_logged import (
+        drives_with_transitions,
+        keep_out,
+        upwind_from_transitions,
+    )
+    from pfnav.scenario import Scenario
+
+    cfg, sec = small_log_config(n=60_000)
+    exp = case_config(cfg, "small_log", sec["cases"]["terrain"]["noise"], 60_000, sec["seed"])
+    sc = Scenario.from_config(exp)
+    tr = drive_transitions(drives_with_transitions(exp), sc.domain)
+    plain, _ = upwind_from_transitions(sc.basis, tr, 0.5, "axis", 10.0)
+    noisy, cov = upwind_from_transitions(sc.basis, tr, 0.5, "axis", 10.0, diffusion=True)
+    d, known = learned_diffusion(sc.basis, tr, 0.5, 10.0)
+    assert np.array_equal(known, cov.covered) and noisy.diagnostics["no_diffusion_centres"] == 0
+    gen = diffusion_generator(sc.basis, np.where(known[:, None], d, 0.0))
+    assert abs(noisy.drift - plain.drift - keep_out(gen, ~known)).max() < 1e-12
+    # per centre, not one number: the rough flanks diffuse faster than the smooth tops
+    r = experiment_noise(exp, exp["data"]["noise"], sc.domain).roughness(sc.basis.centres)
+    inner = known & interior_centres(sc.basis, 1)
+    rough, smooth = inner & (r > 0.6), inner & (r < 0.1)
+    assert rough.sum() >= 10 and smooth.sum() >= 10
+    assert np.median(d[rough]) > 3 * np.median(d[smooth])
