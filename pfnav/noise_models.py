@@ -42,14 +42,15 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
-from scipy.interpolate import RegularGridInterpolator
 
-from pfnav.basis import GaussianRBFGrid
 from pfnav.errors import InputError
 from pfnav.sets import as_points
+
+if TYPE_CHECKING:  # scipy and the basis stay unloaded until used (the CLI imports simulate)
+    from pfnav.basis import GaussianRBFGrid
 
 #: noise-model kinds of the config's mapping form
 KINDS = ("constant", "terrain")
@@ -148,6 +149,8 @@ class RoughnessMap:
     """
 
     def __init__(self, values, extent, source: str = "traversability"):
+        from scipy.interpolate import RegularGridInterpolator
+
         from pfnav.terrain import grid_axes
 
         v = np.asarray(values, dtype=float)
