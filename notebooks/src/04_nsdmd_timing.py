@@ -6,7 +6,7 @@
 #
 # The paper times NSDMD (positivity and the Markov property imposed exactly, a convex QP) against its
 # approximation A-NSDMD (least squares, then row normalisation) at 500, 1000 and 1500 RBFs in MATLAB.
-# Here: the same comparison with an exact NSDMD (`pfnav.nsdmd.nsdmd`, certified optimal) and its cvxpy
+# Here: the same comparison with an exact NSDMD (`pfnav.learning.nsdmd.nsdmd`, certified optimal) and its cvxpy
 # reference, the quality of the operators (EDMD, A-NSDMD, NSDMD), and what each operator does to
 # Example 1. Everything is computed by `pfnav.experiments.nsdmd_timing`, `.nsdmd_example1` and
 # `.nsdmd_table` from the `nsdmd_timing` section of `config/config.yaml`; this notebook only

@@ -2,7 +2,7 @@
 
 :class:`PurePursuit` is a feedback ``u = k(x)`` with the call interface of
 :class:`pfnav.control.feedback.DensityFeedback` (states ``(N, n)`` in, controls ``(N, m)`` out), so
-:func:`pfnav.simulate.simulate` runs it unchanged. It is stateless: at every call the
+:func:`pfnav.control.simulate.simulate` runs it unchanged. It is stateless: at every call the
 follower finds the nearest point of the nearest path (paths resampled every ``resolution``
 metres) and aims at the point ``lookahead`` metres further along that path (the path's
 end once within ``lookahead`` of it).

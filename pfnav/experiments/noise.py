@@ -5,7 +5,7 @@ For every example (Example 1, the single integrator; Example 2, the Dubins car) 
 process-noise level ``s`` (``noise.levels``, state units per sqrt(second), the same ``s``
 on every state coordinate, the Dubins heading included), four plans drive the same starts
 (the example's ``simulation.seed``) under the same noise draws (``noise.noise_seed``;
-:func:`pfnav.simulate.simulate` draws for every trajectory at every step, so trajectory
+:func:`pfnav.control.simulate.simulate` draws for every trajectory at every step, so trajectory
 ``i`` sees the same noise under every law):
 
 * ``noise_free``: the example's noise-free solution (``results/<example>/solution.npz``)

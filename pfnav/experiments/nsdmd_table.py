@@ -198,8 +198,8 @@ def markdown(record: dict, scaling: dict | None, example: dict) -> str:
         "runs alternating), on the same snapshot data, to build the P-F matrices of all three flows (u = 0, e1, e2) of the single "
         "integrator on [-3, 3]^2, including basis evaluation, Gram matrices and the "
         "generators (`TransferOperatorEstimator.fit`). NSDMD fast = A-NSDMD's pipeline (its "
-        "matrix is the warm start) plus `pfnav.nsdmd.nsdmd`; 'solver alone' is "
-        "`pfnav.nsdmd.nsdmd` in the last run (not a median). The cvxpy reference ran once, in a child process.",
+        "matrix is the warm start) plus `pfnav.learning.nsdmd.nsdmd`; 'solver alone' is "
+        "`pfnav.learning.nsdmd.nsdmd` in the last run (not a median). The cvxpy reference ran once, in a child process.",
         f"- Machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, numpy "
         f"{m['numpy']} ({m['blas']}, BLAS threads {m['blas_threads']}). One-minute load "
         f"average {record['load_before']:.2f} before and {record['load_after']:.2f} after "

@@ -211,7 +211,7 @@ class TransferOperatorEstimator:
     basis : GaussianRBFGrid
     method : {"ansdmd", "edmd", "nsdmd"}
         ``"ansdmd"`` row-normalises the EDMD Koopman matrix (the paper's A-NSDMD);
-        ``"nsdmd"`` solves the exact NSDMD problem (:func:`pfnav.nsdmd.nsdmd`, started from
+        ``"nsdmd"`` solves the exact NSDMD problem (:func:`pfnav.learning.nsdmd.nsdmd`, started from
         A-NSDMD's matrix; the fitted ``nsdmd_results_`` hold one result per matrix);
         ``"edmd"`` keeps it as it is.
     regularization : float

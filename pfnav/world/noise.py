@@ -42,15 +42,12 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol, runtime_checkable
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from pfnav.errors import InputError
 from pfnav.world.sets import as_points
-
-if TYPE_CHECKING:  # pfnav.learning.basis loads scipy, which the workflow's entry point must not
-    pass
 
 #: noise-model kinds of the config's mapping form
 KINDS = ("constant", "terrain")
@@ -149,6 +146,8 @@ class RoughnessMap:
     """
 
     def __init__(self, values, extent, source: str = "traversability"):
+        from scipy.interpolate import RegularGridInterpolator
+
         from pfnav.world.terrain import grid_axes
 
         v = np.asarray(values, dtype=float)
@@ -165,7 +164,6 @@ class RoughnessMap:
         self.source = source
         # scipy on first use: the workflow's entry point imports this module (via
         # pfnav.control.simulate) and must not load the solver stack
-        from scipy.interpolate import RegularGridInterpolator
 
         self._interp = RegularGridInterpolator(self.axes, v, method="linear")
 
