@@ -159,6 +159,18 @@ def run_suite_cli_scenario(cfg, out, vehicle, seed, extra_args):
     run_scenario(cfg, out, vehicle=vehicle, seed=seed, extra_args=extra_args, log=print)
 
 
+def run_replanning_world(settings, suite, out, vehicle, seed):
+    from pfnav.experiments.replanning import run_world
+
+    run_world(settings, suite, out, vehicle=vehicle, seed=seed, log=print)
+
+
+def save_fig_replanning(point, car, out):
+    from pfnav.experiments.replanning import save_figure
+
+    save_figure({"point": point, "car": car}, out)
+
+
 def run_ompl_paths(spec, npz, csv):
     """One planner job; its own process (OMPL's seed is process-wide and its Python
     callbacks hold the GIL), through the module's command line as before."""
@@ -235,6 +247,12 @@ STAGES: dict[str, Stage] = {
     ),
     "table_suite_cli": Stage(f"{_EXP}suite_cli:write_table", "summaries:literal out"),
     "table_suite_cli_statistics": Stage(f"{_EXP}suite_cli:write_statistics", "table out"),
+    # driving into an unknown map
+    "replanning_world": Stage(
+        f"{_ME}:run_replanning_world", "settings:literal suite:literal out vehicle seed:int"
+    ),
+    "table_replanning": Stage(f"{_EXP}replanning:write_tables", "summaries:paths drives csv md"),
+    "fig_replanning": Stage(f"{_ME}:save_fig_replanning", "point car out"),
     # backends, scale, logged drives, noise
     "backend_run": Stage(
         f"{_EXP}backends:run_backend", "experiment:literal entry:literal results_dir name"

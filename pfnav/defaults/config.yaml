@@ -519,6 +519,36 @@ suite_cli:                    # `pfnav plan` with its defaults on every suite sc
   vehicles: [single_integrator, dubins]
   extra_args: []              # appended to every command line; empty: the CLI's defaults (tests: a small --rbf)
 
+replanning:                   # driving into an unknown map (issue 24): pfnav.planning.drive, pfnav.experiments.replanning
+  # On the suite's worlds (suite.world, the same seeds' maps, starts, goals and obstacles)
+  # the vehicle knows b and the obstacle cells only within the sensor radius of where it has
+  # been, a prior b elsewhere, and plans again every `period` seconds of driving from what
+  # it has seen. Baselines on the same worlds and sensor: fast marching from scratch every
+  # period, and the full-knowledge pfnav plan. Its own targets (`snakemake --cores 2
+  # replanning`, `replanning_quick`), not in `all`. Nothing is tuned per world.
+  seed_sets:                  # name -> vehicle -> [first seed, count] (suite worlds)
+    replanning: {single_integrator: [0, 20], dubins: [0, 20]}
+    replanning_quick: {single_integrator: [0, 2], dubins: [0, 2]}
+  sensor:
+    radius: 2.0               # m: b and obstacles known on cells within 2 m of the track
+    prior: pessimistic        # b of the unseen cells: prior_values[prior]
+    # the suite's maps are normalised to [0, 1]: pessimistic = the worst b, optimistic the
+    # best (with 0 the unseen is free: measured on seed 1 the point drove 21 m for a 6 m
+    # trip, 2.1 x the full-knowledge cost, exploring; the pessimistic prior 1.19 x)
+    prior_values: {optimistic: 0.0, pessimistic: 1.0}
+  period: 1.0                 # T: seconds of driving between two sensings (and plans)
+  horizon: 1.0                # seconds of each plan's simulated closed loop (>= period)
+  t_max: 60.0                 # seconds of driving before a drive is given up
+  vehicles:                   # each vehicle's plan settings (pfnav.planning.PlanSettings keys)
+    single_integrator:        # the point: the planning core's defaults on the suite's 25 x 25
+      # basis (50 x 50, the --rbf auto choice, takes 0.5-1 s an update: measured on seed 0)
+      {vehicle: point, n_rbf: 25, speed: 1.0, baseline: none}
+    dubins:                   # the suite's car basis, 15 x 15 x 8 (auto's 25 x 25 x 8: 6.5 s an
+      # update by Clarabel); its sink within the goal disc less 0.5 spacings, as the suite's
+      {vehicle: dubins, n_rbf: 15, sink_margin_spacings: 0.5, speed: 1.0, baseline: none}
+  fast_marching: {max_side: 1000}   # pooled_fast_marching's grid limit (the suite's maps: 60 x 60)
+  figure: {seed: 0}           # the seed whose point and car drives the figure draws
+
 scale:                        # issue 10: seconds, memory and path quality against the basis size
   maps:                       # map name (pfnav.experiments.scale.MAPS) -> where its scene comes from
     astar:                    # the A* comparison's map b2 from start A

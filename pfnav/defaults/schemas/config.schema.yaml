@@ -19,6 +19,7 @@ properties:
   backend_comparison: {$ref: backend_comparison.schema.yaml}
   suite: {$ref: suite.schema.yaml}
   suite_cli: {$ref: suite_cli.schema.yaml}
+  replanning: {$ref: replanning.schema.yaml}
   scale: {$ref: scale.schema.yaml}
   noise: {$ref: noise.schema.yaml}
   dubins_planners: {$ref: dubins_planners.schema.yaml}

@@ -1,0 +1,65 @@
+# config key `replanning`: driving into an unknown map (pfnav.experiments.replanning)
+$schema: https://json-schema.org/draft/2020-12/schema
+description: 'config key `replanning`: the suite''s worlds driven with a sensor radius, a
+  prior b and a plan every period, against fast marching and the full-knowledge plan.'
+type: object
+additionalProperties: false
+required: [seed_sets, sensor, period, horizon, t_max, vehicles, fast_marching, figure]
+properties:
+  seed_sets:
+    description: seed set name -> suite vehicle -> [first seed, count]
+    type: object
+    minProperties: 1
+    additionalProperties:
+      type: object
+      minProperties: 1
+      propertyNames: {$ref: "suite.schema.yaml#/$defs/vehicle_name"}
+      additionalProperties:
+        type: array
+        prefixItems:
+          - {type: integer, minimum: 0}
+          - {type: integer, minimum: 1}
+        minItems: 2
+        maxItems: 2
+  sensor:
+    type: object
+    additionalProperties: false
+    required: [radius, prior, prior_values]
+    properties:
+      radius: {description: "sensor radius, m", type: number, minimum: 0}
+      prior: {description: "which prior value the unseen cells take", enum: [optimistic, pessimistic]}
+      prior_values:
+        type: object
+        additionalProperties: false
+        required: [optimistic, pessimistic]
+        properties:
+          optimistic: {type: number, minimum: 0}
+          pessimistic: {type: number, minimum: 0}
+  period: {description: "T: seconds of driving between sensings", type: number, exclusiveMinimum: 0}
+  horizon:
+    description: "seconds of each plan's simulated closed loop (>= period); null: to the goal"
+    type: [number, "null"]
+    exclusiveMinimum: 0
+  t_max: {description: "seconds of driving before a drive is given up", type: number, exclusiveMinimum: 0}
+  vehicles:
+    description: suite vehicle -> PlanSettings keys of its plans
+    type: object
+    minProperties: 1
+    propertyNames: {$ref: "suite.schema.yaml#/$defs/vehicle_name"}
+    additionalProperties:
+      type: object
+      required: [vehicle]
+      properties:
+        vehicle: {enum: [point, dubins]}
+  fast_marching:
+    type: object
+    additionalProperties: false
+    required: [max_side]
+    properties:
+      max_side: {type: integer, minimum: 2}
+  figure:
+    type: object
+    additionalProperties: false
+    required: [seed]
+    properties:
+      seed: {type: integer, minimum: 0}
