@@ -546,7 +546,11 @@ replanning:                   # driving into an unknown map (issue 24): pfnav.pl
     dubins:                   # the suite's car basis, 15 x 15 x 8 (auto's 25 x 25 x 8: 6.5 s an
       # update by Clarabel); its sink within the goal disc less 0.5 spacings, as the suite's
       {vehicle: dubins, n_rbf: 15, sink_margin_spacings: 0.5, speed: 1.0, baseline: none}
-  fast_marching: {max_side: 1000}   # pooled_fast_marching's grid limit (the suite's maps: 60 x 60)
+  fast_marching:              # the baseline: pooled_fast_marching from scratch every period
+    max_side: 1000            # its grid limit (the suite's maps: 60 x 60 cells)
+    clearance_cells: 1.0      # known obstacle cells grown by 1 cell diagonal (0.24 m) before
+                              # each search: without it the optimal path cuts between the
+                              # cells' centres into the disc (tests/test_replanning.py)
   figure: {seed: 0}           # the seed whose point and car drives the figure draws
 
 scale:                        # issue 10: seconds, memory and path quality against the basis size

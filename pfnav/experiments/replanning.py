@@ -149,9 +149,13 @@ def run_world(
         planner, w["values"], w["extent"], w["start"], w["goal"], horizon=settings["horizon"],
         log=lambda m: say(f"replanning/{vehicle}/{seed}: {m}"), **common,
     )  # fmt: skip
+    cell = np.hypot(
+        *(np.subtract(w["extent"][1::2], w["extent"][::2]) / (np.array(w["values"].shape) - 1))
+    )
     fm = drive_fast_marching(
         w["values"], w["extent"], w["start"], w["goal"], speed=plan_settings.speed,
-        max_side=int(settings["fast_marching"]["max_side"]), **common,
+        max_side=int(settings["fast_marching"]["max_side"]),
+        clearance=float(settings["fast_marching"]["clearance_cells"]) * cell, **common,
     )  # fmt: skip
     full, full_plan = _full_knowledge(plan_settings, w, mask, b)
     rows = []

@@ -35,6 +35,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.ndimage import binary_dilation
 
 from pfnav.errors import InfeasibleProblemError, InputError
 from pfnav.path_metrics import line_integral, path_length
@@ -350,7 +351,7 @@ def _loop(truth, sensor, start, goal, goal_radius, period, t_max, first, update,
         new = seen & ~before
         b_old = sensor.belief(truth.values, before)
         changed = new & ((truth.values != b_old) | truth.mask)
-        horizon_out |= t_now + period - t_plan > pred.t[-1] + 1e-12
+        horizon_out |= pred.end == "open" and t_now + period - t_plan > pred.t[-1] + 1e-12
         if not changed.any() and not horizon_out:
             continue
         pred, message = make(
@@ -364,7 +365,8 @@ def _loop(truth, sensor, start, goal, goal_radius, period, t_max, first, update,
     x = np.array(xs)
     return DriveResult(
         method=method, t=t, track=x[:, :2], headings=x[:, 2] if x.shape[1] > 2 else None,
-        outcome=outcome, message=message, time=float(t[-1]), length=path_length(x[:, :2]),
+        outcome=outcome, message=message, time=float(t[-1]),
+        length=path_length(x[:, :2]) if len(x) > 1 else 0.0,
         traversability=truth.cost(x[:, :2]), plans=tuple(plans),
         n_periods=int(math.ceil(t[-1] / period - 1e-9)), period=period, seen=seen,
     )  # fmt: skip
@@ -503,20 +505,35 @@ def drive_fast_marching(
     obstacles: Sequence = (),
     obstacle_mask=None,
     max_side: int = 1000,
+    clearance: float = 0.0,
     log: Callable[[str], None] | None = None,
 ) -> DriveResult:
     """The baseline drive: fast marching from scratch on the map as seen, every period.
 
     Parameters as :func:`drive`; ``speed``: the point's speed along the path (map units per
-    second); ``max_side``: :func:`pfnav.planners.pooled_fast_marching`'s grid limit.
+    second); ``max_side``: :func:`pfnav.planners.pooled_fast_marching`'s grid limit;
+    ``clearance``: the known obstacle cells are grown by this distance (map units) before
+    each search (an optimal path hugs the blocked cells, whose centres lie inside the
+    obstacle: without a clearance it cuts into the obstacle between them).
     Returns a :class:`DriveResult` (``method="fast_marching"``, no headings).
     """
     truth = _Truth(values, extent, obstacles, obstacle_mask)
     speed = _positive("speed", speed)
+    clearance = _positive("clearance", clearance, allow_zero=True)
     goal = np.asarray(goal, dtype=float)
+    a1, a2 = truth.axes
+    h1, h2 = a1[1] - a1[0], a2[1] - a2[0]
+    n1, n2 = int(clearance // h1), int(clearance // h2)
+    d1, d2 = np.meshgrid(h1 * np.arange(-n1, n1 + 1), h2 * np.arange(-n2, n2 + 1), indexing="ij")
+    grow = d1**2 + d2**2 <= clearance**2
 
     def search(b, mask, at):
         t0 = time.perf_counter()
+        if grow.size > 1 and mask.any():
+            # the grown cells, but not those within the clearance of where the vehicle stands
+            # (a cell seen now may grow over it): it leaves them on the shortest way out
+            near = Sensor(clearance, "optimistic", 0.0).see(truth.axes, np.asarray(at)[None, :2])
+            mask = mask | (binary_dilation(mask, structure=grow) & ~near)
         found = pooled_fast_marching(
             b, truth.extent, at[:2], goal, goal_radius, blocked=mask, max_side=int(max_side)
         )

@@ -54,9 +54,10 @@ properties:
   fast_marching:
     type: object
     additionalProperties: false
-    required: [max_side]
+    required: [max_side, clearance_cells]
     properties:
       max_side: {type: integer, minimum: 2}
+      clearance_cells: {description: "known obstacle cells grown by this many cell diagonals", type: number, minimum: 0}
   figure:
     type: object
     additionalProperties: false
