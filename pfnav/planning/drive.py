@@ -334,6 +334,9 @@ def _loop(truth, sensor, start, goal, goal_radius, period, t_max, first, update,
         if len(seg_t) and truth.collides(seg_x):
             outcome, message = "collided", "the track entered a true obstacle"
             break
+        if np.hypot(*(state[:2] - goal)) <= goal_radius:  # the cut's end in the goal disc
+            outcome = "reached"
+            break
         horizon_out = ended and pred.end == "open"  # the simulated horizon, not the drive, ended
         if ended and not horizon_out:
             outcome = {"reached": "reached", "collided": "collided", "left": "left_map"}[pred.end]

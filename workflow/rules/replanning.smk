@@ -2,7 +2,8 @@
 # sensor radius and a plan every T seconds, against fast marching from scratch and the
 # full-knowledge plan (pfnav.planning.drive, pfnav.experiments.replanning).
 #
-#   snakemake --cores 2 replanning        figures/table_replanning{,_drives}.csv, .md, fig (20 worlds a vehicle)
+#   snakemake --cores 2 replanning        figures/table_replanning{,_drives}.csv, .md, the figure and
+#                                         notebook 07 (20 worlds a vehicle)
 #   snakemake --cores 2 replanning_quick  the same on 2 worlds a vehicle
 #
 # Neither is in `all`. One job per world, results/replanning/{vehicle}/{seed}/summary.json
@@ -82,11 +83,32 @@ rule fig_replanning:
         workflow_cli("fig_replanning", point="input.point", car="input.car", out="output[0]")
 
 
+rule notebook_replanning:
+    input:
+        "figures/table_replanning.csv",
+        "figures/table_replanning_drives.csv",
+        "figures/fig_replanning.png",
+        "notebooks/07_replanning.ipynb",
+    output:
+        notebook="results/notebooks/07_replanning.ipynb",
+        config="results/notebooks/07_replanning.config.yaml",
+    params:
+        sections=literal({"replanning": REPLANNING}),
+    log:
+        logfile("notebook_replanning"),
+    resources:
+        **res("light"),
+    shell:
+        notebook_cli("07_replanning")
+
+
 rule replanning:
     input:
-        expand("figures/table_replanning{x}.{e}", x=["", "_drives"], e=["csv"]),
+        "figures/table_replanning.csv",
+        "figures/table_replanning_drives.csv",
         "figures/table_replanning.md",
         "figures/fig_replanning.png",
+        "results/notebooks/07_replanning.ipynb",
     resources:
         **res("light"),
 
