@@ -122,6 +122,8 @@ EVERY_TARGET = (
     "suite_heldout",
     "suite_cli",
     "dubins_planners",
+    "replanning",
+    "replanning_quick",
     "figures/fig_scale_large.png",
     "figures/fig_convergence_large.png",
     "figures/fig_refinement_large.png",

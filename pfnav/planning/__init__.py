@@ -16,6 +16,8 @@ Catalog::
     progress     progress lines
     model_file   PlanModel: a learned model in one file (Planner.save_model / load_model)
     update       replan: a plan after a change of the map, start or goal, warm-started
+    drive        Sensor, drive, drive_fast_marching: driving into a map known only within a
+                 sensor radius, a plan every T seconds (import pfnav.planning.drive)
 
 The point robot's default is the project's best path: the upwind Markov chain, solved by
 policy iteration with a budget of 1.01 x the smallest feasible gamma and the speed bound

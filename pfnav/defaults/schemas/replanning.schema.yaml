@@ -47,10 +47,52 @@ properties:
     minProperties: 1
     propertyNames: {$ref: "suite.schema.yaml#/$defs/vehicle_name"}
     additionalProperties:
+      description: "keys of pfnav.planning.PlanSettings (checked again by PlanSettings.check)"
       type: object
+      additionalProperties: false
       required: [vehicle]
       properties:
+        n_rbf: {type: [integer, string]}
+        budget: {type: number}
+        sigma_factor: {type: number}
+        cutoff: {type: number}
+        samples_per_rbf: {type: integer}
+        seed: {type: integer}
+        dt: {type: number}
+        regularization: {type: number}
+        drop_tolerance: {type: number}
+        gamma: {type: [number, string]}
+        gamma_factor: {type: [number, string, "null"]}
+        speed: {type: number}
+        goal_radius: {type: [number, string, "null"]}
+        start_radius: {type: [number, string, "null"]}
+        sink_margin_spacings: {type: number}
+        obstacle_margin_spacings: {type: number}
+        boundary_layers: {type: integer}
+        quadrature_per_spacing: {type: [number, string, "null"]}
+        q_weight: {type: number}
+        control_weight: {type: number}
+        t_max_factor: {type: number}
+        frame_size: {type: number}
         vehicle: {enum: [point, dubins]}
+        operators: {type: [number, string, "null"]}
+        solve_via: {type: string}
+        feedback: {type: string}
+        isotropic_speed: {type: boolean}
+        yaw_rate: {type: number}
+        turning_radius: {type: [number, string, "null"]}
+        reverse: {type: boolean}
+        n_headings: {type: integer}
+        chain_bandwidth: {type: number}
+        chain_stencil: {type: string}
+        obstacle_layers: {type: integer}
+        loss_budget: {type: number}
+        loss_penalty: {type: number}
+        solver: {type: string}
+        map_quadrature: {type: string}
+        baseline: {type: string}
+        baseline_cells: {type: integer}
+        baseline_process_cells: {type: integer}
   fast_marching:
     type: object
     additionalProperties: false
