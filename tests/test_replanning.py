@@ -268,3 +268,19 @@ def test_a_track_cutting_into_a_true_obstacle_is_a_collision():
     )  # fmt: skip
     assert d.outcome == "collided" and "true obstacle" in d.message
     assert np.linalg.norm(d.track[-1] - wall.centre) < wall.radius
+
+
+def test_a_car_that_backs_up_is_updated_warm_and_keeps_its_heading():
+    planner = Planner(vehicle="dubins", reverse=True, n_rbf=12, sink_margin_spacings=0.5,
+                      baseline="none")  # fmt: skip
+    d = drive(
+        planner, flat_map(), EXTENT, START, GOAL, goal_radius=1.0,
+        sensor=Sensor(2.0, "pessimistic", 1.0), period=1.0, t_max=40.0, horizon=1.0,
+        obstacles=[WALL], start_heading=0.0,
+    )  # fmt: skip
+    assert d.outcome == "reached", d.message
+    assert d.headings is not None and d.headings.shape == d.t.shape
+    assert d.headings[0] == 0.0
+    assert all(p.kind == "update" for p in d.plans[1:]) and len(d.plans) >= 2
+    assert all(p.start.shape == (3,) for p in d.plans)
+    assert not np.any(WALL.contains(d.track))
