@@ -284,3 +284,20 @@ def test_a_car_that_backs_up_is_updated_warm_and_keeps_its_heading():
     assert all(p.kind == "update" for p in d.plans[1:]) and len(d.plans) >= 2
     assert all(p.start.shape == (3,) for p in d.plans)
     assert not np.any(WALL.contains(d.track))
+    # every update starts from the car's heading: the track's heading has no jumps
+    from pfnav.planning.vehicles import wrap_angle
+
+    assert np.abs(wrap_angle(np.diff(d.headings))).max() < 0.1
+
+
+def test_a_car_with_a_free_start_heading_takes_its_first_plans_best():
+    planner = Planner(vehicle="dubins", reverse=True, n_rbf=12, sink_margin_spacings=0.5,
+                      baseline="none")  # fmt: skip
+    d = drive(
+        planner, flat_map(), EXTENT, START, GOAL, goal_radius=1.0,
+        sensor=Sensor(20.0, "pessimistic", 1.0), period=1.0, t_max=40.0, horizon=1.0,
+    )  # fmt: skip
+    full = Planner(planner.settings).plan(flat_map(), EXTENT, START, GOAL, goal_radius=1.0)
+    assert d.outcome == "reached"
+    assert d.headings[0] == pytest.approx(full.headings[0])
+    assert len(d.plans) == 1  # the map was known: the first plan drove to the goal

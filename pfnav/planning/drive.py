@@ -456,9 +456,14 @@ def drive(
     if start_heading is not None:
         start = np.append(start, math.radians(float(start_heading)))
 
+    # a car with a free start heading: its first plan picks the heading whose closed loop
+    # reaches fastest (one run per heading centre), which a run cut at the horizon cannot
+    # tell: that plan's closed loops run to the goal
+    opener = planner if start_heading is None and s.vehicle == "dubins" else base
+
     def first(b, mask):
         t0 = time.perf_counter()
-        plan = base.plan(
+        plan = opener.plan(
             b, e, start[:2], goal, goal_radius=goal_radius, obstacle_mask=mask,
             start_heading=start_heading,
         )  # fmt: skip
@@ -474,7 +479,7 @@ def drive(
         t0 = time.perf_counter()
         heading = None if len(state) < 3 else math.degrees(float(state[2]))
         if last.state is not None:  # policy iteration: warm-started
-            change = {"start": tuple(float(v) for v in state[:2])}
+            change = {"start": tuple(float(v) for v in state[:2]), "start_heading": heading}
             if changed is not None:
                 i0, i1, j0, j1 = _window(changed)
                 change.update(

@@ -361,7 +361,7 @@ class Planner:
     def replan(self, plan: TerrainPlan, **change) -> TerrainPlan:
         """``plan`` after a change of the map, start or goal, warm-started
         (:func:`pfnav.planning.update.replan`: ``window``, ``values``, ``obstacle_mask``,
-        ``start``, ``goal``, ``log``, ``profile``)."""
+        ``start``, ``goal``, ``start_heading``, ``log``, ``profile``)."""
         return replan(self, plan, **change)
 
     def plan(

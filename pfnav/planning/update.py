@@ -148,13 +148,15 @@ def _tile(name, tile, shape, dtype=None):
 
 
 def changed_task(
-    task: PlanTask, window=None, values=None, obstacle_mask=None, start=None, goal=None
-):
+    task: PlanTask, window=None, values=None, obstacle_mask=None, start=None, goal=None,
+    start_heading=None,
+):  # fmt: skip
     """The task after the change and a list of what changed (text).
 
     ``values`` / ``obstacle_mask``: the new b / mask on the cells of ``window`` (shape
-    ``(i1 - i0, j1 - j0)``); ``start`` / ``goal``: new points. Raises :class:`InputError`
-    for a bad window or tile, and when nothing is given to change.
+    ``(i1 - i0, j1 - j0)``); ``start`` / ``goal``: new points; ``start_heading``: the car's
+    new start heading (degrees; with ``start`` only). Raises :class:`InputError` for a bad
+    window or tile, and when nothing is given to change.
     """
     new_values, mask, changed = task.values, task.obstacle_mask, []
     if (values is not None or obstacle_mask is not None) and window is None:
@@ -179,6 +181,11 @@ def changed_task(
             mask[i0:i1, j0:j1] = tile
             added, removed = int((tile & ~before).sum()), int((before & ~tile).sum())
             changed.append(f"obstacle mask on {cells} (+{added} / -{removed} cells)")
+    if start_heading is not None and start is None:
+        raise InputError(
+            f"start heading {start_heading!r} without a start; expected start=(x, y) with it"
+        )
+    heading = task.start_heading if start_heading is None else start_heading
     new_start = task.start if start is None else start
     new_goal = task.goal if goal is None else goal
     for name, point in (("start", start), ("goal", goal)):
@@ -191,13 +198,13 @@ def changed_task(
         )
     out = PlanTask.make(
         new_values, task.extent, new_start, new_goal, task.obstacles, mask, task.mask_label,
-        task.start_heading, task.goal_heading,
+        heading, task.goal_heading,
     )  # fmt: skip
     return out, changed
 
 
 def replan(planner, plan, *, window=None, values=None, obstacle_mask=None, start=None,
-           goal=None, log=None, profile: StageProfile | None = None):  # fmt: skip
+           goal=None, start_heading=None, log=None, profile: StageProfile | None = None):  # fmt: skip
     """The plan after a change (:func:`changed_task`), warm-started from ``plan``.
 
     Returns a new :class:`pfnav.planning.TerrainPlan` (certified as a plan from nothing: the
@@ -213,7 +220,9 @@ def replan(planner, plan, *, window=None, values=None, obstacle_mask=None, start
         )
     t0 = time.perf_counter()
     say, profile = log or (lambda msg: None), profile or StageProfile()
-    task, changed = changed_task(state.task, window, values, obstacle_mask, start, goal)
+    task, changed = changed_task(
+        state.task, window, values, obstacle_mask, start, goal, start_heading
+    )
     say(f"update: {'; '.join(changed)}")
     pinned = type(planner)(  # a Planner like the caller's, pinned to the plan's resolution
         dataclasses.replace(
