@@ -330,7 +330,7 @@ def save_figure(drives_npz: dict, out_png) -> None:
             ax.plot(p[:, 0], p[:, 1], color=cmap(k / max(n - 1, 1)), lw=0.8, alpha=0.8)
         ps = d[f"{key}_plan_starts"]
         ax.plot(ps[:, 0], ps[:, 1], "o", color="tab:orange", ms=3, label=f"plans ({n})")
-        ax.plot(*d["pfnav_track"].T, color="tab:orange", lw=2.2, label="pfnav drive")
+        ax.plot(*d[f"{key}_track"].T, color="tab:orange", lw=2.2, label="pfnav drive")
         ax.plot(
             *d["fast_marching_track"].T,
             color="tab:blue",

@@ -16,6 +16,7 @@ include("table1_scaling", "table1_nsdmd_scaling.md")
 include("astar", "table2_astar_comparison.md")
 include("terrains", "table_terrains.md")
 include("dubins_logged", "table_dubins_logged.md")
+include("replanning", "table_replanning.md")
 
 
 # -- Example 1 ---------------------------------------------------------------------------------
