@@ -69,8 +69,7 @@ class Sensor:
     Parameters
     ----------
     radius : float >= 0
-        Sensor radius, map units (0: only the cell under the vehicle... none at all, the
-        prior everywhere but the cells whose centre is at the vehicle's position).
+        Sensor radius, map units (0: only cells whose centre the vehicle passes exactly).
     prior : {"optimistic", "pessimistic"}
         Which of ``prior_values`` unseen cells take.
     prior_value : float >= 0
