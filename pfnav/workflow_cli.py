@@ -165,10 +165,16 @@ def run_replanning_world(settings, suite, out, vehicle, seed):
     run_world(settings, suite, out, vehicle=vehicle, seed=seed, log=print)
 
 
-def save_fig_replanning(point, car, out):
+def save_fig_replanning(settings, suite, point, car, out):
+    """The figure of one point world and one car world (``replanning.figure.seeds``)."""
     from pfnav.experiments.replanning import save_figure
 
-    save_figure({"point": point, "car": car}, out)
+    seeds = settings["figure"]["seeds"]
+    drives = {
+        "point": ("single_integrator", seeds["single_integrator"], point),
+        "car": ("dubins", seeds["dubins"], car),
+    }
+    save_figure(settings, suite, drives, out)
 
 
 def run_ompl_paths(spec, npz, csv):
@@ -252,7 +258,9 @@ STAGES: dict[str, Stage] = {
         f"{_ME}:run_replanning_world", "settings:literal suite:literal out vehicle seed:int"
     ),
     "table_replanning": Stage(f"{_EXP}replanning:write_tables", "summaries:paths drives csv md"),
-    "fig_replanning": Stage(f"{_ME}:save_fig_replanning", "point car out"),
+    "fig_replanning": Stage(
+        f"{_ME}:save_fig_replanning", "settings:literal suite:literal point car out"
+    ),
     # backends, scale, logged drives, noise
     "backend_run": Stage(
         f"{_EXP}backends:run_backend", "experiment:literal entry:literal results_dir name"

@@ -207,10 +207,15 @@ def small_settings() -> tuple[dict, dict]:
 
 
 def test_world_tables_and_figure(tmp_path):
-    from pfnav.experiments.replanning import METHODS, run_world, save_figure, write_tables
+    from pfnav.experiments.replanning import (
+        METHODS,
+        figure_drive,
+        run_world,
+        save_figure,
+        write_tables,
+    )
 
     rp, suite = small_settings()
-    rp["figure"]["seed"] = 0
     paths = []
     for seed in (0, 1):
         out = tmp_path / f"w{seed}" / "summary.json"
@@ -220,9 +225,14 @@ def test_world_tables_and_figure(tmp_path):
         assert full["n_plans"] == 1 and full["ratio_full"] == pytest.approx(1.0)
         paths.append(out)
     with np.load(tmp_path / "w0" / "drives.npz") as f:
-        assert "figure_plan_0" in f.files and "pfnav_track" in f.files
-    with np.load(tmp_path / "w1" / "drives.npz") as f:
-        assert "figure_plan_0" not in f.files
+        assert {"pfnav_track", "pfnav_plan_0", "fast_marching_track", "values"} <= set(f.files)
+        track = f["pfnav_track"]
+    # the figure's drive: the same updates, each plan simulated to the goal
+    shown = figure_drive(rp, suite, "single_integrator", 0)
+    assert np.allclose(shown["track"][[0, -1]], track[[0, -1]], atol=0.05)
+    assert (
+        np.linalg.norm(shown["plans"][0][-1] - track[-1]) < 1.5
+    )  # the first plan ends at the goal
     stats = write_tables(paths, tmp_path / "d.csv", tmp_path / "s.csv", tmp_path / "s.md")
     drives = pd.read_csv(tmp_path / "d.csv")
     assert len(drives) == 6 and set(drives["method"]) == set(METHODS)
@@ -230,8 +240,11 @@ def test_world_tables_and_figure(tmp_path):
     row = stats.set_index("method").loc["pfnav"]
     assert row["update_seconds_median"] > 0
     assert "| single_integrator | pfnav | 2 |" in (tmp_path / "s.md").read_text()
-    save_figure({"point": tmp_path / "w0" / "drives.npz", "car": tmp_path / "w1" / "drives.npz"},
-                tmp_path / "fig.png")  # fmt: skip
+    panels = {
+        "point": ("single_integrator", 0, tmp_path / "w0" / "drives.npz"),
+        "another": ("single_integrator", 1, tmp_path / "w1" / "drives.npz"),
+    }
+    save_figure(rp, suite, panels, tmp_path / "fig.png")
     assert (tmp_path / "fig.png").stat().st_size > 10_000
 
 

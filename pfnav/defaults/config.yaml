@@ -555,7 +555,10 @@ replanning:                   # driving into an unknown map (issue 24): pfnav.pl
     clearance_cells: 1.0      # known obstacle cells grown by 1 cell diagonal (0.24 m) before
                               # each search: without it the optimal path cuts between the
                               # cells' centres into the disc (tests/test_replanning.py)
-  figure: {seed: 0}           # the seed whose point and car drives the figure draws
+  figure:                     # the worlds whose drives the figure draws (each drive again,
+    # its plans simulated to the goal): two where replanning changed the route (the point's
+    # 1.19 x and the car's 2.85 x the full-knowledge cost; most drives follow that plan)
+    seeds: {single_integrator: 1, dubins: 18}
 
 scale:                        # issue 10: seconds, memory and path quality against the basis size
   maps:                       # map name (pfnav.experiments.scale.MAPS) -> where its scene comes from

@@ -182,13 +182,6 @@ def run_world(
         "optimum": optimum.path,
         "full_knowledge": full_plan.path if full_plan is not None else np.zeros((0, 2)),
     }  # fmt: skip
-    if int(seed) == int(settings["figure"]["seed"]):  # the figure's plans: to the goal
-        shown = drive(Planner(plan_settings), w["values"], w["extent"], w["start"], w["goal"],
-                      horizon=None, **common)  # fmt: skip
-        arrays["figure_track"] = shown.track
-        for k, p in enumerate(shown.plans):
-            arrays[f"figure_plan_{k}"] = p.path
-        arrays["figure_plan_starts"] = np.array([p.start[:2] for p in shown.plans]).reshape(-1, 2)
     for name, d in (("pfnav", pf), ("fast_marching", fm)):
         arrays[f"{name}_track"] = d.track
         arrays[f"{name}_seen"] = d.seen
@@ -299,20 +292,38 @@ def markdown(stats: pd.DataFrame) -> str:
     return "\n".join(lines) + "\n"
 
 
-def save_figure(drives_npz: dict, out_png) -> None:
-    """One panel per drive (``{"point": npz path, "car": npz path}``; worlds of
-    ``replanning.figure.seed`` carry their plans simulated to the goal): the true map, the
-    obstacles, the cells seen, the successive plans (thin), the track (thick), the
-    full-knowledge plan and the fast-marching optimum."""
+def figure_drive(settings: dict, suite: dict, vehicle: str, seed: int) -> dict:
+    """The pfnav drive of ``(vehicle, seed)`` again, each plan's closed loop simulated to the
+    goal (``horizon=None``), for the figure: ``{"track": (K, 2), "plans": [(K_i, 2), ...],
+    "starts": (n, 2)}``. Its track is the measured drive's wherever every period saw new
+    cells (the same updates); where one saw none it follows the plan before instead of a
+    plan from the new start on the same map."""
+    w = world(vehicle, seed, suite)
+    d = drive(
+        Planner(PlanSettings.from_config(settings["vehicles"][vehicle])), w["values"],
+        w["extent"], w["start"], w["goal"], goal_radius=w["goal_radius"],
+        sensor=sensor_of(settings), period=float(settings["period"]),
+        t_max=float(settings["t_max"]), obstacles=w["obstacles"], horizon=None,
+    )  # fmt: skip
+    starts = np.array([p.start[:2] for p in d.plans]).reshape(-1, 2)
+    return {"track": d.track, "plans": [p.path for p in d.plans], "starts": starts}
+
+
+def save_figure(settings: dict, suite: dict, drives_npz: dict, out_png) -> None:
+    """One panel per world (``{label: (vehicle, seed, drives.npz of run_world)}``): the
+    true map, the obstacles, the cells seen, the successive plans (thin, each simulated to
+    the goal by :func:`figure_drive`), the track (thick), the fast-marching drive and the
+    full-knowledge plan."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, len(drives_npz), figsize=(6 * len(drives_npz), 5.6), squeeze=False)
-    for ax, (label, path) in zip(axes[0], drives_npz.items(), strict=True):
+    for ax, (label, (vehicle, seed, path)) in zip(axes[0], drives_npz.items(), strict=True):
         with np.load(path) as f:
             d = {k: f[k] for k in f.files}
+        shown = figure_drive(settings, suite, vehicle, int(seed))
         e = d["extent"]
         ax.imshow(d["values"].T, origin="lower", extent=tuple(e), cmap="Greys", vmin=0, vmax=1)
         ax.contour(
@@ -321,16 +332,13 @@ def save_figure(drives_npz: dict, out_png) -> None:
         )  # fmt: skip
         for x, y, r in d["obstacles"]:
             ax.add_patch(plt.Circle((x, y), r, color="tab:red", alpha=0.6))
-        # the successive plans simulated to the goal (the figure's drive), else their horizons
-        key = "figure" if "figure_plan_starts" in d else "pfnav"
-        n = len(d[f"{key}_plan_starts"])
+        n = len(shown["plans"])
         cmap = plt.get_cmap("viridis")
-        for k in range(n):
-            p = d[f"{key}_plan_{k}"]
+        for k, p in enumerate(shown["plans"]):
             ax.plot(p[:, 0], p[:, 1], color=cmap(k / max(n - 1, 1)), lw=0.8, alpha=0.8)
-        ps = d[f"{key}_plan_starts"]
+        ps = shown["starts"]
         ax.plot(ps[:, 0], ps[:, 1], "o", color="tab:orange", ms=3, label=f"plans ({n})")
-        ax.plot(*d[f"{key}_track"].T, color="tab:orange", lw=2.2, label="pfnav drive")
+        ax.plot(*d["pfnav_track"].T, color="tab:orange", lw=2.2, label="pfnav drive")
         ax.plot(
             *d["fast_marching_track"].T,
             color="tab:blue",
@@ -347,7 +355,9 @@ def save_figure(drives_npz: dict, out_png) -> None:
         ax.set_xlim(e[0], e[1])
         ax.set_ylim(e[2], e[3])
         ax.set_aspect("equal")
-        ax.set_title(f"{label}: track and successive plans (cyan: seen)", fontsize=9)
+        ax.set_title(
+            f"{label} ({vehicle}, seed {seed}): track and successive plans (cyan: seen)", fontsize=9
+        )
         ax.legend(fontsize=7, loc="best")
     fig.tight_layout()
     with atomic_path(out_png, ".png") as tmp:

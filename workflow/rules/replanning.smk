@@ -29,7 +29,8 @@ rule replanning_world:
         vehicle="|".join(REPLANNING["vehicles"]),
         seed=r"\d+",
     params:
-        settings=literal(REPLANNING),
+        # the figure's seeds are the figure's (rule fig_replanning): not a world's setting
+        settings=literal({k: v for k, v in REPLANNING.items() if k != "figure"}),
         suite=literal(SUITE),
     log:
         logfile("replanning_world", "vehicle", "seed"),
@@ -71,16 +72,26 @@ rule table_replanning:
 
 rule fig_replanning:
     input:
-        point=f"results/replanning/single_integrator/{REPLANNING['figure']['seed']}/drives.npz",
-        car=f"results/replanning/dubins/{REPLANNING['figure']['seed']}/drives.npz",
+        point=f"results/replanning/single_integrator/{REPLANNING['figure']['seeds']['single_integrator']}/drives.npz",
+        car=f"results/replanning/dubins/{REPLANNING['figure']['seeds']['dubins']}/drives.npz",
     output:
         "figures/fig_replanning.png",
+    params:
+        settings=literal(REPLANNING),
+        suite=literal(SUITE),
     log:
         logfile("fig_replanning"),
     resources:
         **res("light"),
     shell:
-        workflow_cli("fig_replanning", point="input.point", car="input.car", out="output[0]")
+        workflow_cli(
+            "fig_replanning",
+            settings="params.settings",
+            suite="params.suite",
+            point="input.point",
+            car="input.car",
+            out="output[0]",
+        )
 
 
 rule notebook_replanning:

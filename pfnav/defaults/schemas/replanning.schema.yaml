@@ -103,6 +103,13 @@ properties:
   figure:
     type: object
     additionalProperties: false
-    required: [seed]
+    required: [seeds]
     properties:
-      seed: {type: integer, minimum: 0}
+      seeds:
+        description: "suite vehicle -> the seed of the world the figure draws"
+        type: object
+        additionalProperties: false
+        required: [single_integrator, dubins]
+        properties:
+          single_integrator: {type: integer, minimum: 0}
+          dubins: {type: integer, minimum: 0}
