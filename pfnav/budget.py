@@ -71,6 +71,10 @@ class BudgetedSolution:
     #: the smallest-gamma MDP's policy ``(n_blocks, P)`` where the solve kept it (a warm
     #: start of a later one, :mod:`pfnav.planning.update`); None otherwise
     min_policy: np.ndarray | None = dataclasses.field(default=None, repr=False)
+    #: the loss budgets solved with where they were set relative to the least loss
+    #: (:func:`pfnav.planning.methods.relative_loss_budgets`): ``least_collision``,
+    #: ``least_leak``, ``collision_budget``, ``leak_budget`` (fractions of the mass)
+    losses: dict | None = None
 
 
 def solve_budgeted(
@@ -81,24 +85,29 @@ def solve_budgeted(
     profile=None,
     with_minimum: bool = False,
     units: tuple[float, str] = (1.0, ""),
+    min_gamma: float | None = None,
 ) -> BudgetedSolution:
     """Solve ``problem`` (its own ``gamma`` ignored) under ``budget``.
 
     ``with_minimum``: compute the smallest feasible gamma even where the budget does not
     need it (to report it, and to refuse a given gamma below it before the solve).
     ``units``: ``(factor, name)`` that turn program gammas into the caller's units in
-    messages (a plan's frame -> b x seconds).
+    messages (a plan's frame -> b x seconds). ``min_gamma``: the smallest feasible gamma
+    where the caller computed it already (it is not computed again).
     Stages ``min_gamma`` (where computed) and ``solve`` of ``profile`` (a
     :class:`pfnav.profiling.StageProfile`, or None). Raises
     :class:`pfnav.errors.InfeasibleProblemError` (status ``"infeasible"``) when no gamma is
     feasible, and :class:`InputError` for a given gamma below the smallest feasible one
     (where that was computed).
     """
-    g_min = None
+    g_min = min_gamma
     gamma = budget.gamma
     if budget.needs_minimum or with_minimum:
-        with optional_stage(profile, "min_gamma"):
-            g_min = minimum_gamma(dataclasses.replace(problem, gamma=None), solver, solver_options)
+        if g_min is None:
+            with optional_stage(profile, "min_gamma"):
+                g_min = minimum_gamma(
+                    dataclasses.replace(problem, gamma=None), solver, solver_options
+                )
         if g_min is None:
             raise infeasible_at_any_gamma()
         if budget.needs_minimum:

@@ -615,9 +615,12 @@ def minimum_gamma_pi(
     The smallest ``d2 v`` moves by at most that cost times ``E[T]`` (1e-9 relative); the
     result's ``dual_bound`` is the regularised MDP's ``m^T V`` less its time cost.
 
-    Lost mass costs nothing here (the charge is the cost's, not the LP's), so under a
-    positive loss budget the optimum usually loses as much as the budget allows: the budget
-    binds and :class:`InputError` says so (:func:`pfnav.mdp_car.budget_excess`).
+    Under a positive loss budget lost mass is charged far above every cost to go
+    (:func:`pfnav.mdp_car.least_loss_charges`): the result is the smallest ``d2 v`` of the
+    policies that lose the least mass (the LP's, which spends the budget on lowering ``d2
+    v``, is below it), its ``dual_bound`` that of the charged MDP less the charge at the
+    point. Where even the least mass lost exceeds a budget :class:`InputError` says so
+    (:func:`pfnav.mdp_car.budget_excess`).
     """
     opts = check_options(options)
     t0 = time.perf_counter()
@@ -632,7 +635,13 @@ def minimum_gamma_pi(
         if start is None
         else start_policy(mdp, start, initial_policy(mdp)).rates
     )
-    pv, residual, its, ok = policy_iteration(mdp, mdp.d2 + eps, zero, first, opts)
+    running = mdp.d2 + eps
+    if mdp.losses is not None and np.any(np.asarray(mdp.budgets) > 0):
+        top = float(np.max(np.abs(evaluate(mdp, first, running, zero).value), initial=0.0))
+        charge = mdp_car.LEAST_LOSS_CHARGE * max(top, 1e-300)
+        drift_charge, loss_rate = mdp_car.least_loss_charges(mdp, charge)
+        mdp, running = replace(mdp, loss_rate=loss_rate), running + drift_charge
+    pv, residual, its, ok = policy_iteration(mdp, running, zero, first, opts)
     point = ProgramPoint.of(pv)
     excess = mdp_car.budget_excess(mdp, point.v, point.fluxes)
     if excess is not None:
@@ -640,7 +649,9 @@ def minimum_gamma_pi(
     timings = {"reach": t1 - t0, "solve": time.perf_counter() - t1}
     status = "optimal" if ok else "user_limit"
     traversability = float(mdp.d2 @ pv.v)
-    dual = float(mdp.m @ pv.value) - eps * float(pv.v.sum())
+    # the regularised (and charged) MDP's m^T V less the time cost and the charge at the point
+    charged = float((running - mdp.d2 - eps) @ pv.v) + mdp.linear_running(point.fluxes).sum()
+    dual = float(mdp.m @ pv.value) - eps * float(pv.v.sum()) - charged
     return _result(mdp, status, point, traversability, dual, 0.0, residual, its, timings, pv)
 
 

@@ -271,6 +271,32 @@ def loss_terms(problem, keep: np.ndarray):
     return charged[0], charged[1:], losses
 
 
+#: the smallest gamma's charge per unit of lost mass, relative to the largest cost to go
+#: (``d2``) of the start policy (:func:`least_loss_charges`)
+LEAST_LOSS_CHARGE = 100.0
+
+
+def least_loss_charges(mdp, scale: float):
+    """The smallest gamma's charge on lost mass under positive loss budgets: ``scale`` per
+    unit of mass lost (``(n,)`` per unit of ``v``, ``(n_blocks, n)`` per unit of each flux),
+    0 under zero budgets (those moves are removed).
+
+    The linear MDP of the smallest gamma charges nothing for lost mass otherwise, and its
+    optimum loses all the budget allows (mass that leaves accumulates no more ``d2``): the
+    budget binds and the point is no MDP's. With a charge ``kappa`` far above every cost to
+    go (:data:`LEAST_LOSS_CHARGE` x the start policy's largest), losing mass pays only where
+    no move avoids it, so the optimum is the smallest ``d2 v`` of the policies that lose the
+    least mass (those centres' share: a forward-only car next to a face heading out). That
+    is the smallest gamma the planner's budget is a factor of; the LP's, which spends the
+    loss budget on lowering ``d2 v``, is below it.
+    """
+    if mdp.losses is None:
+        return np.zeros(mdp.n), None
+    on = (np.asarray(mdp.budgets) > 0).astype(float)
+    charged = float(scale) * np.einsum("i,ibk->bk", on, mdp.losses)
+    return charged[0], charged[1:]
+
+
 def budget_excess(mdp, v: np.ndarray, fluxes: np.ndarray) -> str | None:
     """The first loss budget the point ``(v, fluxes)`` exceeds, as a message (None: both
     hold)."""

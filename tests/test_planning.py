@@ -130,11 +130,18 @@ def test_dubins_with_a_turning_radius_reaches_within_its_curvature(hill_csv, tmp
     assert data[0, 3] == pytest.approx(-90.0)  # the start heading
     assert np.all(data[:, 4] >= 0) and np.abs(data[:, 4]).max() <= 1 + 1e-9  # forward, speed 1
     assert np.abs(data[:, 5]).max() <= 2 + 1e-9  # yaw rate
-    # the path follows its headings: dx/dt = u1 (cos th, sin th)
+    # the path follows its headings: dx = s (cos th, sin th) dt with 0 <= s <= 1 (RK4
+    # evaluates the law at its stages, and the value feedback may pick another candidate
+    # there than the recorded one: the speed within a step is a mixture of candidates)
     dt = np.diff(data[:, 0])
     th = np.radians(data[:-1, 3])
-    step = np.column_stack([np.cos(th), np.sin(th)]) * (data[:-1, 4] * dt)[:, None]
-    np.testing.assert_allclose(np.diff(data[:, 1:3], axis=0), step, atol=2 * dt.max() ** 2 * 2)
+    ahead = np.column_stack([np.cos(th), np.sin(th)])
+    dx = np.diff(data[:, 1:3], axis=0)
+    along = np.einsum("kd,kd->k", dx, ahead)
+    across = dx[:, 0] * ahead[:, 1] - dx[:, 1] * ahead[:, 0]
+    atol = 2 * dt.max() ** 2 * 2
+    assert np.all(np.abs(across) <= atol) and np.all(along >= -atol)
+    assert np.all(along <= dt * (1 + 1e-9) + atol)
     kappa = np.abs(data[:, 5]) / np.maximum(data[:, 4], 1e-300)
     assert kappa[data[:, 5] != 0].max() <= 2.0
 
@@ -234,8 +241,13 @@ def test_operator_backend_choice():
     car_settings = PlanSettings(vehicle="dubins")
     car = DubinsVehicle(car_settings, frame)
     car_method = PlanMethod(car.default_operators, car_settings, car)
-    # the forward-only car has loss budgets and the curvature cone: Clarabel
-    assert car_method.method == "upwind" and car_method.via == "conic"
+    # the forward-only car's program is an MDP too (its lost mass charged, the smallest
+    # gamma that of the least-loss policies): policy iteration, and 1.01 x the smallest gamma
+    assert car_method.method == "upwind" and car_method.via == "policy_iteration"
+    assert car.default_gamma_factor == 1.01
+    assert (
+        PlanMethod("upwind", PlanSettings(vehicle="dubins", solve_via="conic"), car).via == "conic"
+    )
     with pytest.raises(InputError, match="--operators edmd for --vehicle dubins"):
         PlanMethod("edmd", PlanSettings(vehicle="dubins", operators="edmd"), car)
     with pytest.raises(InputError, match="--operators 'dmd'"):

@@ -2,8 +2,8 @@
 :mod:`pfnav.backends` and a solve path of :mod:`pfnav.program`, chosen from the settings.
 
 Solve path (``settings.solve_via``, :func:`solve_path`): ``"auto"`` takes policy iteration
-(:mod:`pfnav.mdp`) wherever the plan is a Markov decision problem (the chain, but not the
-forward-only car, whose smallest gamma has binding loss budgets) and Clarabel otherwise;
+(:mod:`pfnav.mdp`) wherever the plan is a Markov decision problem (the chain, the
+forward-only car's with its charged lost mass too) and Clarabel otherwise;
 ``solve_via: policy_iteration`` solves the same; the summary names the
 one used. The budget is :class:`pfnav.budget.Budget`: ``--gamma auto`` is the vehicle's
 factor over the smallest feasible gamma.
@@ -16,9 +16,18 @@ import dataclasses
 import numpy as np
 
 from pfnav import backends
-from pfnav.budget import Budget, solve_budgeted
+from pfnav.budget import Budget, infeasible_at_any_gamma, solve_budgeted
 from pfnav.errors import InputError
-from pfnav.program import NavigationProblem, build_problem, initial_coefficients
+from pfnav.mdp import minimum_gamma_pi
+from pfnav.profiling import optional_stage
+from pfnav.program import (
+    POLICY_ITERATION,
+    NavigationProblem,
+    build_problem,
+    initial_coefficients,
+    policy_iteration_solution,
+    smallest_gamma_value,
+)
 
 #: estimator option of pfnav.backends -> the PlanSettings field that holds it
 ESTIMATOR_SETTINGS = {
@@ -31,27 +40,17 @@ LABELS = {"ansdmd": "A-NSDMD", "edmd": "EDMD", "nsdmd": "NSDMD", "upwind": "upwi
 #: Clarabel's feasibility tolerance on the chain's program (its default 1e-8 stalls there)
 CHAIN_CONIC_OPTIONS = {"tol_feas": 1e-7}
 
-#: why the planner does not solve the forward-only car by policy iteration: the program is
-#: an MDP (pfnav.mdp_car: the curvature cone, the charged lost mass) but the plan's smallest
-#: gamma is an LP that charges nothing for lost mass, so its loss budgets bind
-FORWARD_ONLY_REASON = (
-    "the forward-only car: its smallest gamma is an LP whose loss budgets bind, which "
-    "policy iteration does not state"
-)
 
-
-def solve_path(settings, galerkin: bool, forward_only: bool) -> str:
+def solve_path(settings, galerkin: bool) -> str:
     """``settings.solve_via``, or for ``"auto"`` policy iteration where the program is an MDP
-    (a chain model; not the forward-only car, :data:`FORWARD_ONLY_REASON`) and ``"conic"``
-    otherwise."""
+    (a chain model, the forward-only car's too) and ``"conic"`` otherwise."""
     via = settings.solve_via
     if via == "auto":
-        return "conic" if galerkin or forward_only else "policy_iteration"
-    if via == "policy_iteration" and (galerkin or forward_only):
+        return "conic" if galerkin else "policy_iteration"
+    if via == "policy_iteration" and galerkin:
         raise InputError(
             "--solve-via policy_iteration for a program that is not a Markov decision problem "
-            f"({'a Galerkin model' if galerkin else FORWARD_ONLY_REASON}); "
-            "expected --solve-via auto or conic"
+            "(a Galerkin model); expected --solve-via auto or conic"
         )
     return via
 
@@ -82,7 +81,7 @@ class PlanMethod:
         self.method, self.s, self.vehicle = method, settings, vehicle
         self.galerkin = method != "upwind"
         self.forward_only = vehicle.curvature() is not None
-        self.via = solve_path(settings, self.galerkin, self.forward_only)
+        self.via = solve_path(settings, self.galerkin)
         #: a grid too fine for the budget can be solved in a corridor (the point on the MDP
         #: path: the corridor's walls need a zero collision budget and no obstacle rows)
         self.refinable = vehicle.name == "point" and self.via == "policy_iteration"
@@ -144,7 +143,11 @@ class PlanMethod:
         """
         factor = self.s.gamma_factor or self.vehicle.default_gamma_factor
         budget = Budget(over_min=factor) if gamma_frame is None else Budget(gamma=gamma_frame)
-        return solve_budgeted(
+        g_min, losses = None, None
+        if self.forward_only and self.via == "policy_iteration":
+            with optional_stage(profile, "min_gamma"):
+                problem, g_min, losses = relative_loss_budgets(problem, self.s.loss_budget)
+        solved = solve_budgeted(
             problem,
             budget,
             self.s.solver,
@@ -152,7 +155,43 @@ class PlanMethod:
             profile,
             with_minimum=True,
             units=(time_factor, ", b x seconds"),
+            min_gamma=g_min,
         )
+        return dataclasses.replace(solved, losses=losses)
+
+
+def relative_loss_budgets(problem: NavigationProblem, loss_budget: float):
+    """The forward-only car's loss budgets, ``loss_budget`` above the least mass the chain
+    loses, and the smallest gamma (policy iteration).
+
+    The chain's jumps spread mass in heading and position however the car steers, and a
+    forward-only car cannot take the spread back: next to an obstacle or a face some of it
+    is lost (the obstacle-ahead family of tests/test_mdp_car.py: 6-26 % at 2-4 turning
+    radii and 25 x 25 x 8 centres, where every deterministic car reaches). A fixed budget
+    then refuses goals the car reaches; so the budget is relative, as the gamma budget is:
+    the smallest-gamma MDP charges lost mass far above every cost to go
+    (:func:`pfnav.mdp_car.least_loss_charges`), its point loses the least mass the chain
+    can (``least_collision``, ``least_leak``), and the program may lose ``loss_budget``
+    more of each. Returns ``(problem with those budgets, smallest gamma, losses)``; raises
+    :class:`pfnav.errors.InfeasibleProblemError` (status ``"infeasible"``) where no policy
+    reaches the sink.
+    """
+    probe = dataclasses.replace(problem, gamma=None, collision_budget=1.0, leak_budget=1.0)
+    least = minimum_gamma_pi(probe)
+    g_min = smallest_gamma_value(least.status, least.objective, POLICY_ITERATION)
+    if g_min is None:
+        raise infeasible_at_any_gamma()
+    point = policy_iteration_solution(probe, least)
+    losses = {
+        "least_collision": float(point.collision_mass),
+        "least_leak": float(point.leak_mass),
+        "collision_budget": min(1.0, float(point.collision_mass) + float(loss_budget)),
+        "leak_budget": min(1.0, float(point.leak_mass) + float(loss_budget)),
+    }
+    out = dataclasses.replace(
+        problem, collision_budget=losses["collision_budget"], leak_budget=losses["leak_budget"]
+    )
+    return out, g_min, losses
 
 
 def local_nonnegative_fit(problem: NavigationProblem, basis, kw: dict, quad: int) -> np.ndarray:

@@ -517,7 +517,9 @@ class Planner:
             gamma=None if solved.gamma is None else solved.gamma * tf,
             min_gamma=None if solved.min_gamma is None else solved.min_gamma * tf, run=run,
         )  # fmt: skip
-        return dataclasses.replace(plan, stages=stages, resolution=scene.resolution, feedback=fb)
+        return dataclasses.replace(
+            plan, stages=stages, resolution=scene.resolution, feedback=fb, losses=solved.losses
+        )
 
     @staticmethod
     def _with_baseline(plan: TerrainPlan, base_path, task, say, closed_loop_text) -> TerrainPlan:

@@ -30,10 +30,22 @@ def basis_shape(extent, n_rbf: int) -> tuple[int, int]:
 #: ``--rbf auto`` never goes below this many centres along the longer side unless the map has
 #: fewer cells or the budget allows fewer (the default before ``auto``)
 BASE_N_RBF = 25
-#: the base per solve path: policy iteration's solve is cheap enough for 50 (2 500 centres,
-#: about 1 s a plan; measured on random hill maps: 50 gave 1.00-1.09 x fast marching where
-#: 25 gave up to 1.47 x)
-BASE_N_RBF_BY_VIA = {"conic": BASE_N_RBF, "policy_iteration": 50}
+#: the base per (vehicle, solve path): policy iteration's solve is cheap enough for 50 for
+#: the point (2 500 centres, about 1 s a plan; measured on random hill maps: 50 gave
+#: 1.00-1.09 x fast marching where 25 gave up to 1.47 x) and 35 for the car (9 800
+#: centres with 8 headings, about 5 CPU s; on the car suite's worst dev seeds 3 / 16 and
+#: held-out 1003: 1.20 / 1.21 / 1.36 x fast marching at 25, 1.04 / 1.17 / 1.36 at 35,
+#: 1.04 / 1.17 / 1.30 at 50 for 3-4 x the seconds)
+BASE_N_RBF_BY_VIA = {
+    ("point", "conic"): BASE_N_RBF,
+    ("dubins", "conic"): BASE_N_RBF,
+    ("point", "policy_iteration"): 50,
+    ("dubins", "policy_iteration"): 35,
+}
+#: a turning radius R needs a spacing of at most R / TURN_SPACINGS: the inflated obstacle
+#: and the start disc (a spacing each) leave a car heading at an obstacle room to turn
+#: (the obstacle-ahead family of tests/test_mdp_car.py reaches at R = 1.7 spacings)
+TURN_SPACINGS = 1.5
 #: a passage needs ``margin + PASSAGE_SPACINGS`` spacings of clearance: the inflated obstacles
 #: leave ``2 * PASSAGE_SPACINGS`` spacings across it, two or three centres
 PASSAGE_SPACINGS = 1.0
@@ -58,6 +70,10 @@ COST_MODELS = {
     ("point", "upwind", "conic"): (0.2157, 0.409),
     ("point", "upwind", "policy_iteration"): (1.35e-6, 1.53),
     ("dubins", "upwind", "conic"): (0.1602, 0.564),
+    # the car by policy iteration: pfnav plan on the car suite's seeds 3, 16, 1003 on
+    # 2026-12-21 (P = 5 000 / 9 800 / 20 000: 3.2 / 5.0-5.5 / 16-27 CPU s), through the
+    # first and the largest of the last
+    ("dubins", "upwind", "policy_iteration"): (4.19e-5, 1.32),
 }
 
 
@@ -125,6 +141,10 @@ def task_bounds(settings, extent, start, goal, blocked, mask_cell_diagonal: floa
         )
         hard = max(hard, n_goal)
         why.append(f"goal radius {float(s.goal_radius):g} needs >= {n_goal}")
+    if s.vehicle == "dubins" and s.turning_radius is not None:
+        n_turn = n_rbf_for_spacing(extent, float(s.turning_radius) / TURN_SPACINGS)
+        hard = max(hard, n_turn)
+        why.append(f"turning radius {float(s.turning_radius):g} needs >= {n_turn}")
     r = bottleneck_clearance(
         blocked, extent, start, goal, 0.0 if s.goal_radius is None else float(s.goal_radius)
     )
@@ -150,12 +170,13 @@ def choose_resolution(
 ) -> ResolutionChoice:
     """``--rbf auto``: centres along the longer side from the task and the budget.
 
-    Lower bounds: :data:`BASE_N_RBF_BY_VIA` of the solve path (or the map's cells along its longer side, if fewer:
+    Lower bounds: :data:`BASE_N_RBF_BY_VIA` of the vehicle and solve path (or the map's cells along its longer side, if fewer:
     a basis finer than the map adds no information); a given goal radius R needs a sink,
     spacing <= R / (sink margin + :data:`SINK_SPACINGS`); obstacles need the widest
     passage from start to goal (:func:`pfnav.planners.bottleneck_clearance`, clearance r)
     to keep centres across it after the inflation, spacing <= r / (obstacle margin +
-    :data:`PASSAGE_SPACINGS`). Upper bound: the largest resolution whose
+    :data:`PASSAGE_SPACINGS`); a car's turning radius R, spacing <= R /
+    :data:`TURN_SPACINGS`. Upper bound: the largest resolution whose
     :func:`predicted_seconds` fit in ``settings.budget``. The goal and passage bounds are
     hard (without them the program has no sink or no way through): where the budget is
     below them, ``refine=True`` takes the hard bound with ``corridor=True`` (the plan
@@ -170,7 +191,7 @@ def choose_resolution(
 
     reasons = []
     n_cells = max(map_shape)
-    wanted = BASE_N_RBF_BY_VIA.get(via, BASE_N_RBF)
+    wanted = BASE_N_RBF_BY_VIA.get((s.vehicle, via), BASE_N_RBF)
     base = min(wanted, max(4, n_cells))
     reasons.append(
         f"base {base}" + (f" (the map has {n_cells} cells a side)" if base < wanted else "")

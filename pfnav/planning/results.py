@@ -126,6 +126,9 @@ class TerrainPlan:
     #: the updates this plan came from, oldest first (:func:`pfnav.planning.update.replan`):
     #: what changed, seconds, warm-start iterations
     updates: tuple = ()
+    #: the forward-only car's loss budgets, relative to the least loss
+    #: (:func:`pfnav.planning.methods.relative_loss_budgets`); None elsewhere
+    losses: dict | None = None
 
     @property
     def success(self) -> bool:
@@ -166,6 +169,7 @@ class TerrainPlan:
             "solver_status": self.solver_status,
             "solver": self.solution.solver,
             "obstacle_mass": self.solution.obstacle_mass,
+            "losses": self.losses,
             "max_abs_u": float(np.nanmax(np.abs(self.controls))) if self.controls.size else 0.0,
             "feedback": self.feedback_form,
             "vehicle": self.vehicle,

@@ -139,7 +139,7 @@ class PlanSettings:
         "--gamma-factor",
         metavar="F",
         type=float,
-        default_text="1.01 for point (the suite's and the scale sweep's), 1.2 for dubins",
+        default_text="1.01 (the point's: the suite's and the scale sweep's; the car's: the car suite's)",
     )
     speed: float = setting(
         1.0,

@@ -124,7 +124,10 @@ class DubinsVehicle(PointVehicle):
 
     name = "dubins"
     default_operators = "upwind"
-    default_gamma_factor = 1.2
+    #: --gamma auto: 1.01 x the smallest feasible gamma, as the point's (the car's program
+    #: by policy iteration; measured on the suite's car scenarios at 25 x 25 x 8: median
+    #: 1.07 x fast marching on the dev seeds with 1.01, 1.11 with Clarabel and 1.2)
+    default_gamma_factor = 1.01
 
     def speed_bound(self) -> float | None:
         return None  # u1 is the speed already
