@@ -637,7 +637,10 @@ def minimum_gamma_pi(
     )
     running = mdp.d2 + eps
     if mdp.losses is not None and np.any(np.asarray(mdp.budgets) > 0):
-        top = float(np.max(np.abs(evaluate(mdp, first, running, zero).value), initial=0.0))
+        # the scale of the charge from the proper start policy, not a warm start's, so
+        # that the result does not depend on where the iteration starts
+        proper = initial_policy(mdp)
+        top = float(np.max(np.abs(evaluate(mdp, proper, running, zero).value), initial=0.0))
         charge = mdp_car.LEAST_LOSS_CHARGE * max(top, 1e-300)
         drift_charge, loss_rate = mdp_car.least_loss_charges(mdp, charge)
         mdp, running = replace(mdp, loss_rate=loss_rate), running + drift_charge

@@ -67,3 +67,18 @@ def test_the_value_feedback_candidates_meet_the_curvature_bound():
         assert len(cands) > 0 and np.all(cands[:, 0] > 0)
         assert np.all(curvature * np.abs(cands[:, 1]) <= cands[:, 0] * (1 + 1e-12))
         assert np.all(np.abs(cands) <= bound * (1 + 1e-12))
+
+
+def test_an_update_of_a_car_plan_equals_a_plan_from_nothing(planner):
+    """A new start warm-starts the car's policy iteration; its loss budgets (relative to
+    the least loss) and smallest gamma are the ones a plan from nothing computes."""
+    values = np.full((24, 24), 0.3)
+    values[10:14, 5:9] = 0.8
+    task = dict(goal_radius=0.8, obstacles=[Disc((3.0, 3.0), 0.4)], start_heading=0.0)
+    first = planner.plan(values, EXTENT, (1.5, 3.0), (4.5, 3.0), **task)
+    updated = planner.replan(first, start=(1.5, 2.5))
+    fresh = planner.plan(values, EXTENT, (1.5, 2.5), (4.5, 3.0), **task)
+    assert updated.reached and fresh.reached
+    assert updated.record()["losses"] == fresh.record()["losses"]
+    assert updated.min_gamma == pytest.approx(fresh.min_gamma, rel=1e-9)
+    assert updated.solution.objective == pytest.approx(fresh.solution.objective, rel=1e-6)

@@ -40,7 +40,7 @@ from pfnav.budget import BudgetedSolution, infeasible_at_any_gamma
 from pfnav.errors import InputError
 from pfnav.mdp import minimum_gamma_pi, solve_policy_iteration
 from pfnav.mdp_warm import WarmStart
-from pfnav.planning.methods import PlanMethod
+from pfnav.planning.methods import PlanMethod, relative_loss_budgets
 from pfnav.planning.task import PlanTask
 from pfnav.profiling import StageProfile
 from pfnav.program import (
@@ -94,7 +94,10 @@ class WarmMethod(PlanMethod):
         """:meth:`PlanMethod.solve`, warm-started; returns a :class:`BudgetedSolution` with
         the smallest-gamma policy kept."""
         factor = self.s.gamma_factor or self.vehicle.default_gamma_factor
+        losses = None
         with profile.stage("min_gamma"):
+            if self.forward_only:  # the loss budgets relative to the least loss, as a plan's
+                problem, _, losses = relative_loss_budgets(problem, self.s.loss_budget)
             least = minimum_gamma_pi(
                 dataclasses.replace(problem, gamma=None), None, self._on(self.min_policy, problem)
             )
@@ -116,7 +119,7 @@ class WarmMethod(PlanMethod):
             res = solve_policy_iteration(budgeted, gamma * (1 - GAMMA_SLACK), None, warm)
             sol = policy_iteration_solution(budgeted, res)
         self.iterations = {"min_gamma": least.iterations, "solve": res.iterations}
-        return BudgetedSolution(sol, gamma, g_min, _full(least.rates, problem))
+        return BudgetedSolution(sol, gamma, g_min, _full(least.rates, problem), losses)
 
 
 def _window(window, shape) -> tuple[int, int, int, int]:
