@@ -71,9 +71,9 @@ class BudgetedSolution:
     #: the smallest-gamma MDP's policy ``(n_blocks, P)`` where the solve kept it (a warm
     #: start of a later one, :mod:`pfnav.planning.update`); None otherwise
     min_policy: np.ndarray | None = dataclasses.field(default=None, repr=False)
-    #: the loss budgets solved with where they were set relative to the least loss
-    #: (:func:`pfnav.planning.methods.relative_loss_budgets`): ``least_collision``,
-    #: ``least_leak``, ``collision_budget``, ``leak_budget`` (fractions of the mass)
+    #: the loss budgets solved with where they were set relative to the smallest-gamma point's
+    #: (:func:`pfnav.planning.methods.relative_loss_budgets`): ``collision_at_min_gamma``,
+    #: ``leak_at_min_gamma``, ``collision_budget``, ``leak_budget`` (fractions of the mass)
     losses: dict | None = None
 
 

@@ -77,6 +77,9 @@ OPTIONS = {
     "bellman_rtol": 1e-10,  # stop when the HJB residual x expected time <= this x objective
     "gap_rtol": 1e-8,  # the multiplier search stops when objective - dual bound <= this x objective
     "max_multiplier_steps": 200,
+    # the smallest gamma's charge per unit of lost mass under positive loss budgets, in
+    # units of the proper start policy's largest cost to go (pfnav.mdp_car.loss_charges)
+    "loss_charge": mdp_car.LOSS_CHARGE,
 }
 #: a coefficient below this (relative to the row's largest) counts as zero
 ZERO = 1e-12
@@ -615,11 +618,11 @@ def minimum_gamma_pi(
     The smallest ``d2 v`` moves by at most that cost times ``E[T]`` (1e-9 relative); the
     result's ``dual_bound`` is the regularised MDP's ``m^T V`` less its time cost.
 
-    Under a positive loss budget lost mass is charged far above every cost to go
-    (:func:`pfnav.mdp_car.least_loss_charges`): the result is the smallest ``d2 v`` of the
-    policies that lose the least mass (the LP's, which spends the budget on lowering ``d2
-    v``, is below it), its ``dual_bound`` that of the charged MDP less the charge at the
-    point. Where even the least mass lost exceeds a budget :class:`InputError` says so
+    Under a positive loss budget lost mass is charged at the order of the costs to go
+    (:func:`pfnav.mdp_car.loss_charges`): the result is the ``d2 v`` of the charged MDP's
+    optimum (the LP's, which spends the budget on lowering ``d2 v``, is below it), its
+    ``dual_bound`` that of the charged MDP less the charge at the point. Where that point
+    loses more than a budget :class:`InputError` says so
     (:func:`pfnav.mdp_car.budget_excess`).
     """
     opts = check_options(options)
@@ -641,8 +644,8 @@ def minimum_gamma_pi(
         # that the result does not depend on where the iteration starts
         proper = initial_policy(mdp)
         top = float(np.max(np.abs(evaluate(mdp, proper, running, zero).value), initial=0.0))
-        charge = mdp_car.LEAST_LOSS_CHARGE * max(top, 1e-300)
-        drift_charge, loss_rate = mdp_car.least_loss_charges(mdp, charge)
+        charge = opts["loss_charge"] * max(top, 1e-300)
+        drift_charge, loss_rate = mdp_car.loss_charges(mdp, charge)
         mdp, running = replace(mdp, loss_rate=loss_rate), running + drift_charge
     pv, residual, its, ok = policy_iteration(mdp, running, zero, first, opts)
     point = ProgramPoint.of(pv)

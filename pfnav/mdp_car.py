@@ -272,23 +272,30 @@ def loss_terms(problem, keep: np.ndarray):
 
 
 #: the smallest gamma's charge per unit of lost mass, relative to the largest cost to go
-#: (``d2``) of the start policy (:func:`least_loss_charges`)
-LEAST_LOSS_CHARGE = 100.0
+#: (``d2``) of the proper start policy (:func:`loss_charges`; policy iteration's option
+#: ``loss_charge``). At 100 losing mass pays only where little else does, so the point
+#: loses little and a budgeted solve with fixed loss budgets stays within them (Example
+#: 2's curvature run at 1.01 x: with 1 its optimum lost 6.5 % against a 5 % budget). The
+#: planner, whose budgets are relative to the point's loss, charges
+#: :data:`pfnav.planning.methods.PLAN_LOSS_CHARGE` instead
+LOSS_CHARGE = 100.0
 
 
-def least_loss_charges(mdp, scale: float):
+def loss_charges(mdp, scale: float):
     """The smallest gamma's charge on lost mass under positive loss budgets: ``scale`` per
     unit of mass lost (``(n,)`` per unit of ``v``, ``(n_blocks, n)`` per unit of each flux),
     0 under zero budgets (those moves are removed).
 
     The linear MDP of the smallest gamma charges nothing for lost mass otherwise, and its
     optimum loses all the budget allows (mass that leaves accumulates no more ``d2``): the
-    budget binds and the point is no MDP's. With a charge ``kappa`` far above every cost to
-    go (:data:`LEAST_LOSS_CHARGE` x the start policy's largest), losing mass pays only where
-    no move avoids it, so the optimum is the smallest ``d2 v`` of the policies that lose the
-    least mass (those centres' share: a forward-only car next to a face heading out). That
-    is the smallest gamma the planner's budget is a factor of; the LP's, which spends the
-    loss budget on lowering ``d2 v``, is below it.
+    budget binds and the point is no MDP's. With a charge ``kappa`` of the order of the
+    costs to go (``loss_charge`` x the proper start policy's largest), losing mass pays
+    only where it saves more ``d2`` than that: the point loses a little mass (a
+    forward-only car next to a face heading out, the chain's spread next to an obstacle)
+    and its ``d2 v`` is above the LP's, which spends the whole budget on lowering it. That
+    is the smallest gamma the planner's budget is a factor of, and the planner's loss
+    budgets are set above the mass it loses
+    (:func:`pfnav.planning.methods.relative_loss_budgets`).
     """
     if mdp.losses is None:
         return np.zeros(mdp.n), None

@@ -5,7 +5,7 @@ the car reaches, nor fail on solver accuracy.
 The family: an obstacle disc 2, 3 and 4 turning radii ahead of the start (clearance from
 the start to its edge), the start heading at every one of 8 directions, the goal beyond
 the obstacle on the same line. Each is planned with the car's defaults (the chain's
-program by policy iteration, the loss budgets relative to the least loss, the value
+program by policy iteration, the loss budgets relative to the smallest-gamma point's loss, the value
 feedback) on a small map at a small resolution, one learned model for all of them; every
 closed loop must reach without touching the obstacle, at a curvature within the bound at
 every step. The nearest obstacle (2 radii) runs by default, 3 and 4 radii are ``slow``
@@ -57,7 +57,7 @@ def test_an_obstacle_ahead_at_every_start_heading_is_avoided(planner, radii):
         assert rec["curvature_bound"] == pytest.approx(1 / R)
         assert rec["max_curvature"] <= rec["curvature_bound"] * (1 + 1e-9), where
         losses = rec["losses"]
-        assert losses["collision_budget"] == pytest.approx(losses["least_collision"] + 0.05)
+        assert losses["collision_budget"] == pytest.approx(losses["collision_at_min_gamma"] + 0.05)
 
 
 def test_the_value_feedback_candidates_meet_the_curvature_bound():
@@ -71,7 +71,7 @@ def test_the_value_feedback_candidates_meet_the_curvature_bound():
 
 def test_an_update_of_a_car_plan_equals_a_plan_from_nothing(planner):
     """A new start warm-starts the car's policy iteration; its loss budgets (relative to
-    the least loss) and smallest gamma are the ones a plan from nothing computes."""
+    the smallest-gamma point's loss) and smallest gamma are the ones a plan from nothing computes."""
     values = np.full((24, 24), 0.3)
     values[10:14, 5:9] = 0.8
     task = dict(goal_radius=0.8, obstacles=[Disc((3.0, 3.0), 0.4)], start_heading=0.0)

@@ -180,38 +180,40 @@ def test_smallest_gamma_is_the_lp_optimum(chain, variant):
 def test_a_loss_budget_that_binds_is_refused(chain):
     """Without a charge the forward-only car's optimum loses all the budget allows (the
     conic path's point sits on the budget): policy iteration, which drops the budget rows,
-    finds it exceeded and refuses; so does the smallest gamma where even the least mass
-    lost exceeds the budget."""
+    finds it exceeded and refuses; so does the smallest gamma where its charged point
+    loses more than the budget."""
     free = problem(chain, curvature=0.3, **{**LOSSES, "loss_penalty": 0.0})
     ref = solve(free, via="conic", solver_options=CLARABEL)
     assert ref.leak_mass == pytest.approx(0.05, rel=1e-4)
     with pytest.raises(InputError, match="leak_budget=0.05 binds"):
         solve(free, via="policy_iteration")
-    tight = {**LOSSES, "leak_budget": 0.01}  # the least the car loses here is 1.7 %
+    tight = {**LOSSES, "leak_budget": 0.01}  # the smallest-gamma point loses 1.7 % here
     with pytest.raises(InputError, match="the smallest gamma: .*leak_budget=0.01 binds"):
         minimum_gamma(problem(chain, curvature=0.3, **tight), via="policy_iteration")
 
 
 @pytest.mark.parametrize("variant", ["forward_only", "turning_radius"])
-def test_the_forward_only_smallest_gamma_loses_the_least_mass(chain, variant):
-    """Under positive loss budgets the smallest gamma is that of the policies losing the
-    least mass (lost mass charged far above every cost to go): above the LP's, which spends
-    the budget on lowering d2 v, within the budgets, and a factor of it solves without the
-    budget binding (the planner's gamma_over_min)."""
+def test_the_forward_only_smallest_gamma_charges_lost_mass(chain, variant):
+    """Under positive loss budgets the smallest gamma is the charged MDP's (lost mass
+    charged at the order of the costs to go): above the LP's, which spends the budget on
+    lowering d2 v, within the budgets, and a factor of it solves without the budget
+    binding (the planner's gamma_over_min)."""
     pr = problem(chain, **VARIANTS[variant])
     res = minimum_gamma_pi(pr)
     assert res.status == "optimal"
     lp = lp_minimum_gamma(pr)
     assert lp < res.objective < 1.35 * lp
     assert res.dual_bound == pytest.approx(res.objective, rel=1e-8)
-    least = solve(dataclasses.replace(pr, gamma=res.objective * (1 + 1e-6)), via="policy_iteration")
+    at_min = solve(
+        dataclasses.replace(pr, gamma=res.objective * (1 + 1e-6)), via="policy_iteration"
+    )
     for factor in (1.01, 1.2):
         pi = solve(dataclasses.replace(pr, gamma=factor * res.objective), via="policy_iteration")
         assert pi.status == "optimal"
         assert_feasible(pi, pr if pr.gamma is None else dataclasses.replace(pr, gamma=None))
         assert pi.traversability <= factor * res.objective * (1 + 1e-9)
         assert pi.leak_mass + pi.collision_mass <= 0.05
-    assert least.leak_mass + least.collision_mass <= 0.02
+    assert at_min.leak_mass + at_min.collision_mass <= 0.05
 
 
 def test_what_the_car_path_refuses(chain):

@@ -160,31 +160,40 @@ class PlanMethod:
         return dataclasses.replace(solved, losses=losses)
 
 
+#: the smallest gamma's charge on lost mass for a plan (policy iteration's ``loss_charge``,
+#: :func:`pfnav.mdp_car.loss_charges`). Measured on the README's car on hill_and_pit: at
+#: 100 (the library's default) its smallest gamma was 3.94 against the LP's 0.99 and the
+#: plan 8.6 x fast marching (the policies that lose the least mass take costly detours);
+#: at 1: 1.04 and 1.37 x. On the car suite's seeds 3 / 16 / 17 / 1003: 1.04 / 1.13 / 1.43 /
+#: 1.36 x fast marching at 1, 1.04 / 1.17 / 1.44 / 1.36 at 100
+PLAN_LOSS_CHARGE = 1.0
+
+
 def relative_loss_budgets(problem: NavigationProblem, loss_budget: float):
-    """The forward-only car's loss budgets, ``loss_budget`` above the least mass the chain
-    loses, and the smallest gamma (policy iteration).
+    """The forward-only car's loss budgets, ``loss_budget`` above the mass the smallest-gamma
+    point loses, and the smallest gamma (policy iteration).
 
     The chain's jumps spread mass in heading and position however the car steers, and a
     forward-only car cannot take the spread back: next to an obstacle or a face some of it
-    is lost (the obstacle-ahead family of tests/test_mdp_car.py: 6-26 % at 2-4 turning
-    radii and 25 x 25 x 8 centres, where every deterministic car reaches). A fixed budget
-    then refuses goals the car reaches; so the budget is relative, as the gamma budget is:
-    the smallest-gamma MDP charges lost mass far above every cost to go
-    (:func:`pfnav.mdp_car.least_loss_charges`), its point loses the least mass the chain
-    can (``least_collision``, ``least_leak``), and the program may lose ``loss_budget``
-    more of each. Returns ``(problem with those budgets, smallest gamma, losses)``; raises
+    is lost (the obstacle-ahead family of tests/test_car_obstacle_ahead.py: 6-26 % at 2-4
+    turning radii and 25 x 25 x 8 centres, where every deterministic car reaches). A fixed
+    budget then refuses goals the car reaches; so the budget is relative, as the gamma
+    budget is: the smallest-gamma MDP charges lost mass at the order of the costs to go
+    (:func:`pfnav.mdp_car.loss_charges`), its point loses ``collision_at_min_gamma`` /
+    ``leak_at_min_gamma``, and the program may lose ``loss_budget`` more of each. Returns
+    ``(problem with those budgets, smallest gamma, losses)``; raises
     :class:`pfnav.errors.InfeasibleProblemError` (status ``"infeasible"``) where no policy
     reaches the sink.
     """
     probe = dataclasses.replace(problem, gamma=None, collision_budget=1.0, leak_budget=1.0)
-    least = minimum_gamma_pi(probe)
+    least = minimum_gamma_pi(probe, {"loss_charge": PLAN_LOSS_CHARGE})
     g_min = smallest_gamma_value(least.status, least.objective, POLICY_ITERATION)
     if g_min is None:
         raise infeasible_at_any_gamma()
     point = policy_iteration_solution(probe, least)
     losses = {
-        "least_collision": float(point.collision_mass),
-        "least_leak": float(point.leak_mass),
+        "collision_at_min_gamma": float(point.collision_mass),
+        "leak_at_min_gamma": float(point.leak_mass),
         "collision_budget": min(1.0, float(point.collision_mass) + float(loss_budget)),
         "leak_budget": min(1.0, float(point.leak_mass) + float(loss_budget)),
     }

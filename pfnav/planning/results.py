@@ -126,7 +126,7 @@ class TerrainPlan:
     #: the updates this plan came from, oldest first (:func:`pfnav.planning.update.replan`):
     #: what changed, seconds, warm-start iterations
     updates: tuple = ()
-    #: the forward-only car's loss budgets, relative to the least loss
+    #: the forward-only car's loss budgets, relative to the smallest-gamma point's loss
     #: (:func:`pfnav.planning.methods.relative_loss_budgets`); None elsewhere
     losses: dict | None = None
 

@@ -40,7 +40,7 @@ from pfnav.budget import BudgetedSolution, infeasible_at_any_gamma
 from pfnav.errors import InputError
 from pfnav.mdp import minimum_gamma_pi, solve_policy_iteration
 from pfnav.mdp_warm import WarmStart
-from pfnav.planning.methods import PlanMethod, relative_loss_budgets
+from pfnav.planning.methods import PLAN_LOSS_CHARGE, PlanMethod, relative_loss_budgets
 from pfnav.planning.task import PlanTask
 from pfnav.profiling import StageProfile
 from pfnav.program import (
@@ -96,10 +96,12 @@ class WarmMethod(PlanMethod):
         factor = self.s.gamma_factor or self.vehicle.default_gamma_factor
         losses = None
         with profile.stage("min_gamma"):
-            if self.forward_only:  # the loss budgets relative to the least loss, as a plan's
+            if self.forward_only:  # the loss budgets as a plan sets them
                 problem, _, losses = relative_loss_budgets(problem, self.s.loss_budget)
             least = minimum_gamma_pi(
-                dataclasses.replace(problem, gamma=None), None, self._on(self.min_policy, problem)
+                dataclasses.replace(problem, gamma=None),
+                {"loss_charge": PLAN_LOSS_CHARGE} if self.forward_only else None,
+                self._on(self.min_policy, problem),
             )
         g_min = smallest_gamma_value(least.status, least.objective, POLICY_ITERATION)
         if g_min is None:
