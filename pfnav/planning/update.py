@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pfnav.errors import InputError
-from pfnav.planning.methods import PlanMethod
+from pfnav.planning.methods import PLAN_LOSS_CHARGE, PlanMethod, relative_loss_budgets
 from pfnav.planning.task import PlanTask
 from pfnav.profiling import StageProfile
 from pfnav.program.budget import BudgetedSolution, infeasible_at_any_gamma
@@ -90,9 +90,14 @@ class WarmMethod(PlanMethod):
         """:meth:`PlanMethod.solve`, warm-started; returns a :class:`BudgetedSolution` with
         the smallest-gamma policy kept."""
         factor = self.s.gamma_factor or self.vehicle.default_gamma_factor
+        losses = None
         with profile.stage("min_gamma"):
+            if self.forward_only:  # the loss budgets as a plan sets them
+                problem, _, losses = relative_loss_budgets(problem, self.s.loss_budget)
             least = minimum_gamma_pi(
-                dataclasses.replace(problem, gamma=None), None, self._on(self.min_policy, problem)
+                dataclasses.replace(problem, gamma=None),
+                {"loss_charge": PLAN_LOSS_CHARGE} if self.forward_only else None,
+                self._on(self.min_policy, problem),
             )
         g_min = smallest_gamma_value(least.status, least.objective, POLICY_ITERATION)
         if g_min is None:
@@ -112,7 +117,7 @@ class WarmMethod(PlanMethod):
             res = solve_policy_iteration(budgeted, gamma * (1 - GAMMA_SLACK), None, warm)
             sol = policy_iteration_solution(budgeted, res)
         self.iterations = {"min_gamma": least.iterations, "solve": res.iterations}
-        return BudgetedSolution(sol, gamma, g_min, _full(least.rates, problem))
+        return BudgetedSolution(sol, gamma, g_min, _full(least.rates, problem), losses)
 
 
 def _window(window, shape) -> tuple[int, int, int, int]:

@@ -77,6 +77,9 @@ OPTIONS = {
     "bellman_rtol": 1e-10,  # stop when the HJB residual x expected time <= this x objective
     "gap_rtol": 1e-8,  # the multiplier search stops when objective - dual bound <= this x objective
     "max_multiplier_steps": 200,
+    # the smallest gamma's charge per unit of lost mass under positive loss budgets, in
+    # units of the proper start policy's largest cost to go (pfnav.program.mdp_car.loss_charges)
+    "loss_charge": mdp_car.LOSS_CHARGE,
 }
 #: a coefficient below this (relative to the row's largest) counts as zero
 ZERO = 1e-12
@@ -618,13 +621,17 @@ def minimum_gamma_pi(
     The smallest ``d2 v`` moves by at most that cost times ``E[T]`` (1e-9 relative); the
     result's ``dual_bound`` is the regularised MDP's ``m^T V`` less its time cost.
 
-    Lost mass costs nothing here (the charge is the cost's, not the LP's), so under a
-    positive loss budget the optimum usually loses as much as the budget allows: the budget
-    binds and :class:`InputError` says so (:func:`pfnav.program.mdp_car.budget_excess`).
+    Under a positive loss budget lost mass is charged at the order of the costs to go
+    (:func:`pfnav.program.mdp_car.loss_charges`): the result is the ``d2 v`` of the charged
+    MDP's optimum (the LP's, which spends the budget on lowering ``d2 v``, is below it), its
+    ``dual_bound`` that of the charged MDP less the charge at the point. Where that point
+    loses more than a budget :class:`InputError` says so
+    (:func:`pfnav.program.mdp_car.budget_excess`).
 
-    ``charge`` (optional, :mod:`pfnav.program.mdp_noise`): ``(per unit of v (n,), per unit of each
-    flux (n_blocks, n))`` on the MDP's centres, a charge on the collided mass added to the
-    running cost (the collision budget's multiplier); that budget is then not checked here.
+    ``charge`` (optional, :mod:`pfnav.program.mdp_noise`): ``(per unit of v (n,), per unit of
+    each flux (n_blocks, n))`` on the MDP's centres, a charge on the collided mass added to
+    the running cost (the collision budget's multiplier); that budget is then not checked
+    here, and the loss charge above is not applied (the multiplier's search owns the row).
     """
     opts = check_options(options)
     t0 = time.perf_counter()
@@ -643,7 +650,17 @@ def minimum_gamma_pi(
         if start is None
         else start_policy(mdp, start, initial_policy(mdp)).rates
     )
-    pv, residual, its, ok = policy_iteration(mdp, mdp.d2 + eps + extra, zero, first, opts)
+    running = mdp.d2 + eps + extra
+    loss_charge = None
+    if charge is None and mdp.losses is not None and np.any(np.asarray(mdp.budgets) > 0):
+        # the scale of the charge from the proper start policy, not a warm start's, so
+        # that the result does not depend on where the iteration starts
+        proper = initial_policy(mdp)
+        top = float(np.max(np.abs(evaluate(mdp, proper, running, zero).value), initial=0.0))
+        scale = opts["loss_charge"] * max(top, 1e-300)
+        loss_charge, loss_rate = mdp_car.loss_charges(mdp, scale)
+        mdp, running = replace(mdp, loss_rate=loss_rate), running + loss_charge
+    pv, residual, its, ok = policy_iteration(mdp, running, zero, first, opts)
     point = ProgramPoint.of(pv)
     excess = mdp_car.budget_excess(mdp, point.v, point.fluxes)
     if excess is not None:
@@ -651,7 +668,10 @@ def minimum_gamma_pi(
     timings = {"reach": t1 - t0, "solve": time.perf_counter() - t1}
     status = "optimal" if ok else "user_limit"
     traversability = float(mdp.d2 @ pv.v)
+    # the regularised MDP's m^T V less the time cost (and the loss charge at the point)
     dual = float(mdp.m @ pv.value) - eps * float(pv.v.sum())
+    if loss_charge is not None:
+        dual -= float(loss_charge @ pv.v) + float(mdp.linear_running(point.fluxes).sum())
     return _result(mdp, status, point, traversability, dual, 0.0, residual, its, timings, pv)
 
 
