@@ -10,6 +10,7 @@ Catalog::
     methods      PlanMethod: the operator backend and the solve path (policy iteration
                  where the program is an MDP, Clarabel otherwise)
     resolution   choose_resolution (--rbf auto), the cost models
+    refinement   path_corridor, corridor_snapshots: a fine grid in a coarse path's corridor
     baselines    fast marching / grid optimum / none (BASELINES), BaselineSearch
     results      TerrainPlan (the frozen plan), PlanningFrame, PlanContext
     progress     progress lines

@@ -38,11 +38,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from pfnav.program.chain_mdp import ChainMDP, chain_mdp
 from pfnav.program.mdp import (
-    ChainMDP,
     PolicyIterationResult,
     ProgramPoint,
-    chain_mdp,
     check_options,
     minimum_gamma_pi,
     solve_policy_iteration,

@@ -12,7 +12,7 @@ A policy is a valid start only where it is *proper* (every centre reaches the si
 so ``G(a)`` is invertible). The earlier policy loses that where the program changed (a move
 into a new obstacle is no longer allowed, a centre of the old sink had no action):
 :func:`start_policy` keeps it on the centres from which it still reaches the sink and gives
-the others the proper moves of :func:`pfnav.program.mdp.initial_policy`, and reports how many.
+the others the proper moves of :func:`pfnav.program.chain_mdp.initial_policy`, and reports how many.
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ class WarmStart:
     ----------
     rates : ndarray (n_blocks, n_active) or None
         Its policy's rates on the active centres of the program being solved (0 where it
-        had none); None: start from :func:`pfnav.program.mdp.initial_policy` (the multiplier only).
+        had none); None: start from :func:`pfnav.program.chain_mdp.initial_policy` (the multiplier only).
     multiplier : float
         Its gamma row's multiplier (>= 0; 0: the row did not bind).
     """
@@ -54,7 +54,7 @@ class WarmStart:
 @dataclass(frozen=True)
 class StartPolicy:
     """A proper first policy on an MDP: ``rates`` ``(n_blocks, n)`` and ``reset``, the number
-    of centres whose earlier action was replaced by :func:`pfnav.program.mdp.initial_policy`'s."""
+    of centres whose earlier action was replaced by :func:`pfnav.program.chain_mdp.initial_policy`'s."""
 
     rates: np.ndarray
     reset: int
@@ -73,7 +73,7 @@ def proper_centres(mdp, rates: np.ndarray) -> np.ndarray:
 def start_policy(mdp, rates, initial: np.ndarray) -> StartPolicy:
     """The earlier policy ``rates`` ``(n_blocks, n_active)`` as a proper first policy of
     ``mdp`` (module docstring); ``initial`` is the proper policy to patch with and to use
-    for None (:func:`pfnav.program.mdp.initial_policy`, passed in by the solver). Raises
+    for None (:func:`pfnav.program.chain_mdp.initial_policy`, passed in by the solver). Raises
     :class:`InputError` for rates of the wrong shape or outside the controls' bounds."""
     if rates is None:
         return StartPolicy(initial, mdp.n)

@@ -5,6 +5,7 @@ module            holds
 ================  =================================================================
 ``sets``          :class:`Box` (the state domain) and :class:`Disc` (goal, obstacles)
 ``checks``        a task's points: finite, inside the extent, outside the obstacles
+``noise``         process noise ``s(x)``: constant, or rising with the terrain's roughness
 ``terrain``       traversability maps ``b(x) >= 0``: Gaussian hills, gridded maps, walls;
                   the cell centres of a grid and the nearest one to a point
 ``dynamics``      control-affine vehicles (single integrator, Dubins car, linear) and

@@ -6,7 +6,8 @@ import pytest
 
 from pfnav.errors import InputError
 from pfnav.planning import Planner
-from pfnav.program.mdp import chain_mdp, initial_policy, solve_policy_iteration
+from pfnav.program.chain_mdp import chain_mdp, initial_policy
+from pfnav.program.mdp import solve_policy_iteration
 from pfnav.program.mdp_warm import WarmStart, proper_centres, start_policy
 
 EXTENT = (0.0, 8.0, 0.0, 8.0)

@@ -9,7 +9,8 @@ import pytest
 from pfnav.errors import InputError
 from pfnav.learning.backends import make_estimator
 from pfnav.learning.basis import GaussianRBFGrid
-from pfnav.program.mdp import chain_mdp, check_options, minimum_gamma_pi, onto_speed_ball
+from pfnav.program.chain_mdp import chain_mdp, onto_speed_ball
+from pfnav.program.mdp import check_options, minimum_gamma_pi
 from pfnav.program.problem import build_problem, initial_density
 from pfnav.program.solve import minimum_gamma, solve
 from pfnav.world.dynamics import SingleIntegrator, generate_snapshots

@@ -12,8 +12,9 @@ from scipy.optimize import linprog
 from pfnav.errors import InputError
 from pfnav.learning.backends import make_estimator
 from pfnav.learning.basis import GaussianRBFGrid
+from pfnav.program.chain_mdp import chain_mdp
 from pfnav.program.conic import conic_program
-from pfnav.program.mdp import chain_mdp, evaluate, minimum_gamma_pi, solve_policy_iteration
+from pfnav.program.mdp import evaluate, minimum_gamma_pi, solve_policy_iteration
 from pfnav.program.mdp_car import curved_polygon, curved_speeds, polygon_minimum
 from pfnav.program.problem import GAMMA_SLACK, NoApproachRows, build_problem, initial_density
 from pfnav.program.solve import minimum_gamma, solve
