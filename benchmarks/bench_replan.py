@@ -28,22 +28,7 @@ model costs that on top.
 Timings on a shared machine are inflated: the load average is printed with the table.
 Writes nothing.
 
-Measured 2026-12-21 (defaults, ``taskset -c 1`` on the 2-core machine beside other jobs,
-load average 4.7 before and 2.9 after; fit 0.48 s, first plan 3.16 s), seconds median/max:
-
-============  ==  =============  =============  =============  =============  =========  =====
-case          n   update         certified      cold           certified      solve LUs  min-g
-============  ==  =============  =============  =============  =============  =========  =====
-new goal      5   2.287/2.935    1.738/2.144    2.234/3.002    1.676/2.213    55/55      18
-new start     5   2.422/2.533    1.691/1.749    2.706/3.014    2.044/2.064    63/63      9
-10 x 10 tile  20  1.869/2.675    0.786/1.541    3.041/3.499    1.976/2.447    19/58      10
-============  ==  =============  =============  =============  =============  =========  =====
-
-The objectives agree to 6.6e-9 (relative) at most; every closed loop reached. Under this
-load the issue's targets (1 s for a new goal or start, 0.3 s median for a tile) are not met
-in wall seconds: the tile's certified solve is 2.5x faster than the cold one (19 against 58
-sparse LUs in the budgeted solve, 10 against about 18-23 for the smallest gamma), and the
-closed loop (0.3-0.5 s CPU at 100 x 100) comes on top of every plan.
+Measured: docs/benchmarks.md (section "Updates of a fitted model").
 """
 
 from __future__ import annotations

@@ -137,15 +137,23 @@ class PolicyValue:
     running: np.ndarray
 
 
+#: SuperLU's column ordering of ``G(a)``: the grid's own order (``G(a)`` is banded, a
+#: stencil on the grid). Measured on the last policy of a plan (idle, ms per LU, COLAMD ->
+#: NATURAL): point 50^2 1.6 -> 0.4, 100^2 8.7 -> 2.6, 200^2 45 -> 28, 300^2 121 -> 99; car
+#: 35 x 35 x 8 49 -> 27; the factors hold 1.0-2.6x COLAMD's non-zeros (3.4e6 at 300^2).
+#: Ordering the centres by value instead (``G(a)`` nearly triangular) was 17x slower at 10^4
+#: centres: SuperLU's pivoting fills it.
+LU_ORDERING = "NATURAL"
+
+
 def evaluate(
     mdp: ChainMDP, rates: np.ndarray, running_base: np.ndarray, quadratic: np.ndarray
 ) -> PolicyValue:
-    """Value and cell times of the policy ``rates``: one sparse LU of ``G(a)`` (COLAMD
-    ordering; ordering the centres by value instead, so that ``G(a)`` is nearly triangular,
-    was measured 17x slower at 10^4 centres: SuperLU's pivoting fills it)."""
+    """Value and cell times of the policy ``rates``: one sparse LU of ``G(a)`` in the
+    centres' own (grid) order, :data:`LU_ORDERING`."""
     running = running_base + (quadratic * mdp.speeds(rates) ** 2).sum(axis=0)
     running = running + mdp.linear_running(rates)
-    lu = spla.splu(mdp.generator(rates), permc_spec="COLAMD")
+    lu = spla.splu(mdp.generator(rates), permc_spec=LU_ORDERING)
     value = lu.solve(-running, trans="T")
     v = lu.solve(-mdp.m)
     return PolicyValue(rates, value, v, running)
