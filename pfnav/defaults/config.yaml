@@ -544,17 +544,17 @@ replanning:                   # driving into an unknown map (issue 24): pfnav.pl
       # basis (50 x 50, the --rbf auto choice, takes 0.5-1 s an update: measured on seed 0)
       {vehicle: point, n_rbf: 25, speed: 1.0, baseline: none}
     dubins:                   # the suite's car: it may back up (suite.vehicles.dubins: |u1| <= 3,
-      # no curvature bound, as Example 2's), so its program is an MDP, solved by policy
-      # iteration and updated warm (the forward-only car's needs Clarabel: 1.1-1.8 s an update
-      # at 15 x 15 x 8, 6.5 s at auto's 25 x 25 x 8, measured on seeds 0-1); the suite's basis
-      # 15 x 15 x 8 and its sink (the goal disc less 0.5 spacings)
+      # no curvature bound, as Example 2's), its program an MDP, solved by policy iteration
+      # and updated warm (the forward-only car is on policy iteration too since issue 21, not
+      # yet measured driving); the suite's basis 15 x 15 x 8 and its sink (the goal disc
+      # less 0.5 spacings)
       {vehicle: dubins, reverse: true, n_rbf: 15, sink_margin_spacings: 0.5, speed: 1.0,
        baseline: none}
   fast_marching:              # the baseline: pooled_fast_marching from scratch every period
     max_side: 1000            # its grid limit (the suite's maps: 60 x 60 cells)
     clearance_cells: 1.0      # known obstacle cells grown by 1 cell diagonal (0.24 m) before
                               # each search: without it the optimal path cuts between the
-                              # cells' centres into the disc (tests/test_replanning.py)
+                              # cells' centres into the disc (tests/planning/test_replanning.py)
   figure:                     # the worlds whose drives the figure draws (each drive again,
     # its plans simulated to the goal): two where replanning changed the route (the point's
     # 1.19 x and the car's 2.85 x the full-knowledge cost; most drives follow that plan)

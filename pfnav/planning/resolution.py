@@ -45,7 +45,7 @@ BASE_N_RBF_BY_VIA = {
 }
 #: a turning radius R needs a spacing of at most R / TURN_SPACINGS: the inflated obstacle
 #: and the start disc (a spacing each) leave a car heading at an obstacle room to turn
-#: (the obstacle-ahead family of tests/test_mdp_car.py reaches at R = 1.7 spacings)
+#: (the obstacle-ahead family of tests/program/test_mdp_car.py reaches at R = 1.7 spacings)
 TURN_SPACINGS = 1.5
 #: a passage needs ``margin + PASSAGE_SPACINGS`` spacings of clearance: the inflated obstacles
 #: leave ``2 * PASSAGE_SPACINGS`` spacings across it, two or three centres

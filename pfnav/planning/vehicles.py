@@ -124,10 +124,16 @@ class DubinsVehicle(PointVehicle):
 
     name = "dubins"
     default_operators = "upwind"
-    #: --gamma auto: 1.01 x the smallest feasible gamma, as the point's (the car's program
-    #: by policy iteration; measured on the suite's car scenarios at 25 x 25 x 8: median
-    #: 1.07 x fast marching on the dev seeds with 1.01, 1.11 with Clarabel and 1.2)
-    default_gamma_factor = 1.01
+
+    @property
+    def default_gamma_factor(self) -> float:
+        """--gamma auto's factor over the smallest feasible gamma. The forward-only car:
+        1.01, as the point's (measured on the suite's car scenarios at 25 x 25 x 8: median
+        1.07 x fast marching on the dev seeds with 1.01, 1.11 with Clarabel and 1.2). A car
+        that backs up: 1.2 (with 1.01 and the value feedback the pipeline suite's reversing
+        car reached 892 of 1000 dev starts against 925, and the replanning drive of suite
+        world 12 at 15 x 15 x 8 stalled for 60 s where 1.2 reaches)."""
+        return 1.2 if self.s.reverse and self.s.turning_radius is None else 1.01
 
     def speed_bound(self) -> float | None:
         return None  # u1 is the speed already

@@ -5,7 +5,7 @@ generators and one vectorised second-order cone for the cost and solves it with 
 cvxpy knows (``via="cvxpy"`` of :func:`pfnav.program.solve.solve`); it is the oracle of the
 direct conic path. :func:`solve_reference` writes the same program term by term (dense, a
 Python loop of ``quad_over_lin``) and is the oracle of :func:`solve_cvxpy`
-(tests/test_conic.py, tests/test_program.py).
+(tests/program/test_conic.py, tests/program/test_program.py).
 """
 
 from __future__ import annotations
