@@ -233,6 +233,24 @@ def _version() -> str:
         return "0+unknown"
 
 
+def _suppress_defaults(parser: argparse.ArgumentParser) -> None:
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                _suppress_defaults(sub)
+        elif action.dest != "help":
+            action.default = argparse.SUPPRESS
+
+
+def given_options(argv) -> frozenset[str]:
+    """The option names (``dest``) given on the command line ``argv``, whatever their value:
+    ``--seed 0`` is given even though 0 is the default (a model's values may replace only
+    the options not given)."""
+    parser = build_parser()
+    _suppress_defaults(parser)
+    return frozenset(vars(parser.parse_args(argv)))
+
+
 # -- entry point ----------------------------------------------------------------------------------
 def main(argv=None) -> int:
     """Run the command line with ``argv`` (default ``sys.argv[1:]``); return the exit status."""
@@ -241,6 +259,7 @@ def main(argv=None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help, --version, argument errors
         return int(exc.code or 0)
+    args.given = given_options(sys.argv[1:] if argv is None else argv)
     if args.command is None:
         parser.print_help()
         return 0

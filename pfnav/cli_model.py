@@ -78,17 +78,15 @@ def run_fit(args, log) -> int:
 
 
 def with_model_settings(settings, args, model):
-    """``settings`` with the model's values for the model-defining options left at their
-    defaults; a given one that disagrees is checked by :meth:`PlanModel.check_settings`."""
+    """``settings`` with the model's values for the model-defining options not given on the
+    command line (``args.given``, :func:`pfnav.cli.given_options`); a given one that
+    disagrees, its default value included, is refused by :meth:`PlanModel.check_settings`."""
     import dataclasses
 
-    from pfnav.planning import PlanSettings
-
-    defaults = {f.name: f.default for f in dataclasses.fields(PlanSettings)}
     adopt = {
         name: model.settings[name]
         for name in ("vehicle", "samples_per_rbf", "seed")
-        if getattr(args, name) == defaults[name]
+        if name not in args.given
     }
     return dataclasses.replace(settings, **adopt)
 

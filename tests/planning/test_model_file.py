@@ -114,3 +114,24 @@ def test_pfnav_fit_and_plan_with_the_model(tmp_path, capsys):
     assert (
         main(["fit", "--extent", "0", "8", "0", "8", "--rbf", "auto", "--model", str(model)]) == 2
     )
+
+
+def test_an_option_given_with_its_default_value_is_not_replaced_by_the_model(tmp_path, capsys):
+    """``--seed 0`` (the default) against a model fitted with seed 3 is a disagreement, not
+    an option to take from the model (the model's values had replaced every option equal
+    to its default, given or not)."""
+    model = tmp_path / "m.npz"
+    fit = ["fit", "--extent", "0", "8", "0", "8", "--rbf", "16", "--seed", "3"]
+    assert main([*fit, "--model", str(model)]) == 0
+    np.save(tmp_path / "b.npy", _hills())
+    common = ["plan", "--terrain", str(tmp_path / "b.npy"), "--extent", "0", "8", "0", "8",
+              "--orientation", "ij", "--start", "1", "1", "--goal", "7", "7",
+              "--goal-radius", "1.2", "--baseline", "none", "--model", str(model)]  # fmt: skip
+    capsys.readouterr()
+    assert main([*common, "--seed", "0", "--out", str(tmp_path / "a")]) == 2
+    assert "seed is 0 but the model" in capsys.readouterr().err
+    assert not (tmp_path / "a").exists()
+    # not given: the model's seed 3 (a seed of 0 would be refused as above)
+    assert main([*common, "--out", str(tmp_path / "b")]) == 0
+    summary = json.loads((tmp_path / "b" / "summary.json").read_text())
+    assert summary["model"]["file"] == str(model)
