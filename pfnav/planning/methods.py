@@ -197,7 +197,7 @@ class PlanMethod:
         # the noise-aware program states its own budgets (P(hit) <= eps, exits counted)
         if self.forward_only and self.via == "policy_iteration" and not self.noisy:
             with optional_stage(profile, "min_gamma"):
-                problem, g_min, losses = relative_loss_budgets(problem, self.s.loss_budget)
+                problem, g_min, losses, _ = relative_loss_budgets(problem, self.s.loss_budget)
         solved = solve_budgeted(
             problem,
             budget,
@@ -220,7 +220,7 @@ class PlanMethod:
 PLAN_LOSS_CHARGE = 1.0
 
 
-def relative_loss_budgets(problem: NavigationProblem, loss_budget: float):
+def relative_loss_budgets(problem: NavigationProblem, loss_budget: float, start=None):
     """The forward-only car's loss budgets, ``loss_budget`` above the mass the smallest-gamma
     point loses, and the smallest gamma (policy iteration).
 
@@ -231,13 +231,15 @@ def relative_loss_budgets(problem: NavigationProblem, loss_budget: float):
     budget then refuses goals the car reaches; so the budget is relative, as the gamma
     budget is: the smallest-gamma MDP charges lost mass at the order of the costs to go
     (:func:`pfnav.program.mdp_car.loss_charges`), its point loses ``collision_at_min_gamma`` /
-    ``leak_at_min_gamma``, and the program may lose ``loss_budget`` more of each. Returns
-    ``(problem with those budgets, smallest gamma, losses)``; raises
+    ``leak_at_min_gamma``, and the program may lose ``loss_budget`` more of each. ``start``:
+    rates ``(n_blocks, n_active)`` to start the smallest-gamma iteration from (an update's
+    earlier policy; the optimum does not depend on it). Returns ``(problem with those
+    budgets, smallest gamma, losses, the smallest-gamma result)``; raises
     :class:`pfnav.errors.InfeasibleProblemError` (status ``"infeasible"``) where no policy
     reaches the sink.
     """
     probe = dataclasses.replace(problem, gamma=None, collision_budget=1.0, leak_budget=1.0)
-    least = minimum_gamma_pi(probe, {"loss_charge": PLAN_LOSS_CHARGE})
+    least = minimum_gamma_pi(probe, {"loss_charge": PLAN_LOSS_CHARGE}, start)
     g_min = smallest_gamma_value(least.status, least.objective, POLICY_ITERATION)
     if g_min is None:
         raise infeasible_at_any_gamma()
@@ -251,7 +253,7 @@ def relative_loss_budgets(problem: NavigationProblem, loss_budget: float):
     out = dataclasses.replace(
         problem, collision_budget=losses["collision_budget"], leak_budget=losses["leak_budget"]
     )
-    return out, g_min, losses
+    return out, g_min, losses, least
 
 
 def local_nonnegative_fit(problem: NavigationProblem, basis, kw: dict, quad: int) -> np.ndarray:

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pfnav.errors import InputError
-from pfnav.planning.methods import PLAN_LOSS_CHARGE, PlanMethod, relative_loss_budgets
+from pfnav.planning.methods import PlanMethod, relative_loss_budgets
 from pfnav.planning.task import PlanTask
 from pfnav.profiling import StageProfile
 from pfnav.program.budget import BudgetedSolution, infeasible_at_any_gamma
@@ -77,6 +77,12 @@ class WarmMethod(PlanMethod):
                 f"an update of a plan solved by {self.via}; expected a plan solved by policy "
                 "iteration (the point robot's default)"
             )
+        if self.noisy:
+            raise InputError(
+                "an update of a noise-aware plan (--noise / --collision-probability); expected "
+                "a plan without them (its collision budget's multiplier search has no warm "
+                "start: plan again from the model instead)"
+            )
         self.policy, self.multiplier, self.min_policy = policy, float(multiplier), min_policy
         #: the budgeted solve is warm-started (None policy: it starts cold, as a plan's)
         self.warm = policy is not None
@@ -90,18 +96,17 @@ class WarmMethod(PlanMethod):
         """:meth:`PlanMethod.solve`, warm-started; returns a :class:`BudgetedSolution` with
         the smallest-gamma policy kept."""
         factor = self.s.gamma_factor or self.vehicle.default_gamma_factor
-        losses = None
+        losses, start = None, self._on(self.min_policy, problem)
         with profile.stage("min_gamma"):
-            if self.forward_only:  # the loss budgets as a plan sets them
-                problem, _, losses = relative_loss_budgets(problem, self.s.loss_budget)
-            least = minimum_gamma_pi(
-                dataclasses.replace(problem, gamma=None),
-                {"loss_charge": PLAN_LOSS_CHARGE} if self.forward_only else None,
-                self._on(self.min_policy, problem),
-            )
-        g_min = smallest_gamma_value(least.status, least.objective, POLICY_ITERATION)
-        if g_min is None:
-            raise infeasible_at_any_gamma()
+            if self.forward_only:  # the loss budgets and the smallest gamma as a plan's
+                problem, g_min, losses, least = relative_loss_budgets(
+                    problem, self.s.loss_budget, start
+                )
+            else:
+                least = minimum_gamma_pi(dataclasses.replace(problem, gamma=None), None, start)
+                g_min = smallest_gamma_value(least.status, least.objective, POLICY_ITERATION)
+                if g_min is None:
+                    raise infeasible_at_any_gamma()
         gamma = factor * g_min if gamma_frame is None else float(gamma_frame)
         if gamma_frame is not None and gamma < g_min * (1 + 1e-6):
             raise InputError(

@@ -139,6 +139,16 @@ def test_updates_refuse_bad_changes_and_plans_without_state(planned):
         planner.replan(conic, goal=(6.0, 6.0))
 
 
+def test_an_update_of_a_noise_aware_plan_is_refused(planned):
+    """The warm solve has no collision-budget search (pfnav.program.mdp_noise): a noise-aware
+    plan is not updated as if it were noise-free."""
+    _, b, _ = planned
+    noisy = Planner(n_rbf=12, baseline="none", noise=0.05, collision_probability=0.05, gamma=20)
+    plan = noisy.plan(b, EXTENT, START, GOAL, goal_radius=1.2)
+    with pytest.raises(InputError, match="noise-aware plan"):
+        noisy.replan(plan, goal=(6.0, 6.0))
+
+
 def test_a_warm_start_finds_the_cold_optimum_and_checks_its_policy():
     from pfnav.program.mdp import minimum_gamma_pi
     from tests.navigation_scene import scene_problem
