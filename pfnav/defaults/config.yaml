@@ -756,6 +756,27 @@ dubins_planners:              # issue 12: Example 2's car against OMPL (target `
   figure:
     starts: [0, 1, 2, 3, 4]   # indices of the starts whose paths are drawn
     budget: 5                 # the OMPL budget drawn
+  binding:                    # pfnav with the planning objective that binds (issue 21;
+    # pfnav.experiments.dubins_binding): each run's own config (map, sets, starts, margin,
+    # curvature) with these program and simulation keys merged in, then runs.<run>'s: the
+    # chain's program by policy iteration at gamma = 1.01 x its smallest feasible gamma
+    # and the value feedback, the forward-only car's default of pfnav plan
+    program:
+      gamma: null
+      gamma_over_min: 1.01
+      compare_unconstrained: false
+      solver_options: {via: policy_iteration}
+    simulation: {feedback: value}
+    runs: {}                  # run -> {program: {...}, simulation: {...}}
+    samples_per_rbf: 39       # snapshots per centre (Example 2: 100000 / 2592)
+    table_shape: [36, 36, 16] # the pfnav_binding rows of figures/table_dubins_planners.csv
+    convergence_shapes:       # figures/fig_dubins_convergence.png (x, y, heading centres)
+      - [18, 18, 8]
+      - [24, 24, 8]
+      - [36, 36, 8]
+      - [24, 24, 16]
+      - [36, 36, 16]
+    target: 1.15              # issue 21's ratio to BIT* 5 s, dashed in the figure
 
 diffusion_accuracy:           # issue 22: the diffusion learned from noisy drive logs against s(x)^2 / 2
   # benchmarks/bench_diffusion.py (not in the workflow's default run); recorded in

@@ -274,38 +274,49 @@ def pfnav_seconds(results_dir) -> dict:
     return s
 
 
-def planner_table(config: Mapping, job_csvs: Mapping, results_dirs: Mapping) -> pd.DataFrame:
-    """One row per (run, planner, budget) job and one ``pfnav`` row per run.
+def pfnav_row(run: str, planner: str, run_cfg: dict, results_dir, bound, step: float) -> dict:
+    """The table row of a pfnav run (its closed loops in ``results_dir``) named ``planner``.
 
-    ``job_csvs`` maps ``(run, planner, budget)`` to a job's CSV; ``results_dirs`` maps a
-    run to its pfnav results directory. Seconds: OMPL rows in CPU seconds of the planner
-    (``seconds_one_start`` = median per start); the pfnav row in the pipeline's stage
-    seconds (``summary.json``): the solve is done once for all starts, so
-    ``seconds_one_start`` = data + operators + solve + one start's share of the simulation.
+    Seconds in the pipeline's stage seconds (``summary.json``): the solve is done once for
+    all starts, so ``seconds_one_start`` = data + operators + solve + one start's share of
+    the simulation.
+    """
+    per = pfnav_per_start(run_cfg, results_dir, step)
+    s = pfnav_seconds(results_dir)
+    n = len(per)
+    fixed = s["total"] - s["simulate"]
+    seconds = {
+        "seconds_per_start": s["total"] / n,
+        "seconds_total": s["total"],
+        "seconds_one_start": fixed + s["simulate"] / n,
+    }
+    return _row(run, planner, math.nan, per, bound, seconds)
+
+
+def planner_table(
+    config: Mapping, job_csvs: Mapping, results_dirs: Mapping, binding_dirs: Mapping | None = None
+) -> pd.DataFrame:
+    """One row per (run, planner, budget) job, one ``pfnav`` row per run (the paper's
+    setting) and, where ``binding_dirs`` has the run, one ``pfnav_binding`` row (the
+    planning objective that binds, :mod:`pfnav.experiments.dubins_binding`).
+
+    ``job_csvs`` maps ``(run, planner, budget)`` to a job's CSV; ``results_dirs`` and
+    ``binding_dirs`` map a run to its pfnav results directory. Seconds: OMPL rows in CPU
+    seconds of the planner (``seconds_one_start`` = median per start); pfnav rows as
+    :func:`pfnav_row` says.
     """
     dp = config["dubins_planners"]
+    step = float(dp["metric_step"])
+    binding_dirs = {} if binding_dirs is None else binding_dirs
     rows = []
     for run in RUNS:
         C = config[run]["program"].get("curvature")
         bound = 1.0 / float(C) if C is not None else math.nan
         if run in results_dirs:
-            per = pfnav_per_start(config[run], results_dirs[run], float(dp["metric_step"]))
-            s = pfnav_seconds(results_dirs[run])
-            n = len(per)
-            fixed = s["total"] - s["simulate"]
+            rows.append(pfnav_row(run, "pfnav", config[run], results_dirs[run], bound, step))
+        if run in binding_dirs:
             rows.append(
-                _row(
-                    run,
-                    "pfnav",
-                    math.nan,
-                    per,
-                    bound,
-                    {
-                        "seconds_per_start": s["total"] / n,
-                        "seconds_total": s["total"],
-                        "seconds_one_start": fixed + s["simulate"] / n,
-                    },
-                )
+                pfnav_row(run, "pfnav_binding", config[run], binding_dirs[run], bound, step)
             )
         for (r, planner, budget), csv in job_csvs.items():
             if r != run:
@@ -329,20 +340,34 @@ def planner_table(config: Mapping, job_csvs: Mapping, results_dirs: Mapping) -> 
     return pd.DataFrame(rows, columns=list(TABLE_COLUMNS))
 
 
-def save_table(config, job_csvs, results_dirs, out) -> pd.DataFrame:
-    table = planner_table(config, job_csvs, results_dirs)
+def save_table(config, job_csvs, results_dirs, out, binding_dirs=None) -> pd.DataFrame:
+    table = planner_table(config, job_csvs, results_dirs, binding_dirs)
     with atomic_path(out, ".csv") as tmp:
         table.to_csv(tmp, index=False, float_format="%.6g")
     return table
 
 
 # -- figure ----------------------------------------------------------------------------------
-PLANNER_COLOURS = {"pfnav": "tab:purple", "bitstar": "tab:blue", "rrtconnect": "tab:green"}
+PLANNER_COLOURS = {
+    "pfnav": "tab:purple",
+    "pfnav_binding": "tab:red",
+    "bitstar": "tab:blue",
+    "rrtconnect": "tab:green",
+}
+PFNAV_LABELS = {"pfnav": "pfnav, paper setting", "pfnav_binding": "pfnav, binding budget"}
 
 
-def fig_dubins_planners(config: Mapping, job_npzs: Mapping, table: pd.DataFrame, results_dirs):
-    """Top: paths from a few starts (pfnav, and each planner at the figure's budget) per
-    run. Bottom: median ∫ b ds against seconds for one start, per run."""
+def fig_dubins_planners(
+    config: Mapping,
+    job_npzs: Mapping,
+    table: pd.DataFrame,
+    results_dirs,
+    binding_dirs: Mapping | None = None,
+):
+    """Top: paths from a few starts (pfnav's closed loops, paper setting and binding budget,
+    and each planner at the figure's budget) per run. Bottom: median ∫ b ds against seconds
+    for one start, per run."""
+    pfnav_dirs = {"pfnav": results_dirs, "pfnav_binding": binding_dirs or {}}
     dp = config["dubins_planners"]
     fig_cfg = dp["figure"]
     show = list(fig_cfg["starts"])
@@ -353,12 +378,14 @@ def fig_dubins_planners(config: Mapping, job_npzs: Mapping, table: pd.DataFrame,
         ax = axes[0, col]
         draw_terrain(ax, sc.traversability, sc.extent, label="$b_3(x)$")
         draw_sets(ax, sc, initial_label="$X_{03}$")
-        if run in results_dirs:
-            with np.load(Path(results_dirs[run]) / "trajectories.npz") as f:
+        for which, dirs in pfnav_dirs.items():
+            if run not in dirs:
+                continue
+            with np.load(Path(dirs[run]) / "trajectories.npz") as f:
                 states = f["states"][show]
             for k, traj in enumerate(states):
-                ax.plot(traj[:, 0], traj[:, 1], color=PLANNER_COLOURS["pfnav"], lw=1.2,
-                        label="pfnav feedback" if k == 0 else None)  # fmt: skip
+                ax.plot(traj[:, 0], traj[:, 1], color=PLANNER_COLOURS[which], lw=1.2,
+                        label=PFNAV_LABELS[which] if k == 0 else None)  # fmt: skip
         for (r, planner, b), npz in job_npzs.items():
             if r != run or float(b) != budget:
                 continue
@@ -376,14 +403,14 @@ def fig_dubins_planners(config: Mapping, job_npzs: Mapping, table: pd.DataFrame,
         rows = table[table["run"] == run]
         for planner, grp in rows.groupby("planner", sort=False):
             colour = PLANNER_COLOURS.get(planner, "k")
-            if planner == "pfnav":
+            if planner in PFNAV_LABELS:
                 r0 = grp.iloc[0]
                 for x, marker, what in (
                     (r0["seconds_one_start"], "s", "one start (with the solve)"),
                     (r0["seconds_per_start"], "D", "per start, all starts"),
                 ):
                     ax.plot(x, r0["median_int_b_ds"], marker, color=colour, ms=8,
-                            label=f"pfnav, {what}")  # fmt: skip
+                            label=f"{PFNAV_LABELS[planner]}, {what}")  # fmt: skip
                 continue
             grp = grp.sort_values("budget")
             ax.plot(grp["seconds_one_start"], grp["median_int_b_ds"], "o-", color=colour,
@@ -398,9 +425,9 @@ def fig_dubins_planners(config: Mapping, job_npzs: Mapping, table: pd.DataFrame,
     return fig
 
 
-def save_fig(config, job_npzs, table_csv, results_dirs, out) -> None:
+def save_fig(config, job_npzs, table_csv, results_dirs, out, binding_dirs=None) -> None:
     table = pd.read_csv(table_csv)
-    save_figure(fig_dubins_planners(config, job_npzs, table, results_dirs), out)
+    save_figure(fig_dubins_planners(config, job_npzs, table, results_dirs, binding_dirs), out)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -302,7 +302,8 @@ def minimum_gamma_pi(
     ``charge`` (optional, :mod:`pfnav.program.mdp_noise`): ``(per unit of v (n,), per unit of
     each flux (n_blocks, n))`` on the MDP's centres, a charge on the collided mass added to
     the running cost (the collision budget's multiplier); that budget is then not checked
-    here, and the loss charge above is not applied (the multiplier's search owns the row).
+    here (the multiplier's search owns the row), and the loss charge above applies to the
+    leak budget alone.
     """
     opts = check_options(options)
     t0 = time.perf_counter()
@@ -322,15 +323,17 @@ def minimum_gamma_pi(
         else start_policy(mdp, start, initial_policy(mdp)).rates
     )
     running = mdp.d2 + eps + extra
-    loss_charge = None
-    if charge is None and mdp.losses is not None and np.any(np.asarray(mdp.budgets) > 0):
+    loss_charge = loss_rate = None
+    if mdp.losses is not None and np.any(np.asarray(mdp.budgets) > 0):
         # the scale of the charge from the proper start policy, not a warm start's, so
-        # that the result does not depend on where the iteration starts
+        # that the result does not depend on where the iteration starts; under a collision
+        # charge only the leak budget is charged here (its budget is still positive)
         proper = initial_policy(mdp)
         top = float(np.max(np.abs(evaluate(mdp, proper, running, zero).value), initial=0.0))
         scale = opts["loss_charge"] * max(top, 1e-300)
         loss_charge, loss_rate = mdp_car.loss_charges(mdp, scale)
-        mdp, running = replace(mdp, loss_rate=loss_rate), running + loss_charge
+        total_rate = loss_rate if mdp.loss_rate is None else mdp.loss_rate + loss_rate
+        mdp, running = replace(mdp, loss_rate=total_rate), running + loss_charge
     pv, residual, its, ok = policy_iteration(mdp, running, zero, first, opts)
     point = ProgramPoint.of(pv)
     excess = mdp_car.budget_excess(mdp, point.v, point.fluxes)
@@ -342,7 +345,7 @@ def minimum_gamma_pi(
     # the regularised MDP's m^T V less the time cost (and the loss charge at the point)
     dual = float(mdp.m @ pv.value) - eps * float(pv.v.sum())
     if loss_charge is not None:
-        dual -= float(loss_charge @ pv.v) + float(mdp.linear_running(point.fluxes).sum())
+        dual -= float(loss_charge @ pv.v) + float(np.einsum("bk,bk->", loss_rate, point.fluxes))
     return _result(mdp, status, point, traversability, dual, 0.0, residual, its, timings, pv)
 
 

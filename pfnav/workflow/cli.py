@@ -298,11 +298,20 @@ STAGES: dict[str, Stage] = {
     # the Dubins car against OMPL
     "ompl_paths": Stage(f"{_ME}:run_ompl_paths", "spec:literal npz csv"),
     "table_dubins_planners": Stage(
-        f"{_EXP}dubins_planners:save_table", "cfg:literal jobs:literal results_dirs:literal out"
+        f"{_EXP}dubins_planners:save_table",
+        "cfg:literal jobs:literal results_dirs:literal out * binding_dirs:literal",
     ),
     "fig_dubins_planners": Stage(
         f"{_EXP}dubins_planners:save_fig",
-        "cfg:literal jobs:literal table results_dirs:literal out",
+        "cfg:literal jobs:literal table results_dirs:literal out * binding_dirs:literal",
+    ),
+    "dubins_binding_case": Stage(f"{_EXP}dubins_binding:run_case", "sections:literal case_dir"),
+    "table_dubins_convergence": Stage(
+        f"{_EXP}dubins_binding:save_convergence_table", "cases:literal planners out"
+    ),
+    "fig_dubins_convergence": Stage(
+        f"{_EXP}dubins_binding:save_fig_convergence",
+        "table planners target:literal paper_centres:literal out",
     ),
 }
 

@@ -24,7 +24,7 @@ from referencing import Registry, Resource
 
 from pfnav.defaults import package_file
 from pfnav.errors import InputError
-from pfnav.workflow.names import stage_config
+from pfnav.workflow.names import DUBINS_RUNS, dubins_binding_config, stage_config
 
 #: the schema files, shipped with the package (the checkout's ``workflow/schemas``)
 SCHEMA_DIR = package_file("schemas")
@@ -334,6 +334,31 @@ def dubins_planners_figure_budget(cfg: dict):
             "dubins_planners.figure.budget",
             f"got {sec['figure']['budget']!r}; expected one of dubins_planners.budgets "
             f"{sec['budgets']}",
+        )
+
+
+@cross_check
+def dubins_binding_table_shape(cfg: dict):
+    """The binding rows' basis shape is one of the convergence figure's (no extra run)."""
+    sec = cfg.get("dubins_planners", {}).get("binding")
+    if sec is None:
+        return
+    experiment = validator(SCHEMA_DIR / "experiment.schema.yaml")
+    for run in sec["runs"]:
+        if run not in cfg:
+            yield f"dubins_planners.binding.runs.{run}", f"got {run!r}; no such experiment"
+    for run in DUBINS_RUNS:
+        if run not in cfg:
+            continue
+        merged = dubins_binding_config(cfg, run, sec["table_shape"])
+        for err in experiment.iter_errors(merged):
+            yield "dubins_planners.binding", f"merged into {run}'s config: {describe(err)}"
+    shapes = [list(s) for s in sec["convergence_shapes"]]
+    if list(sec["table_shape"]) not in shapes:
+        yield (
+            "dubins_planners.binding.table_shape",
+            f"got {sec['table_shape']!r}; expected one of "
+            f"dubins_planners.binding.convergence_shapes {shapes}",
         )
 
 

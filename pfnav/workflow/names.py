@@ -10,6 +10,8 @@ is written once.
 
 from __future__ import annotations
 
+import copy
+import math
 from collections.abc import Mapping
 from itertools import accumulate
 
@@ -56,6 +58,41 @@ def scale_refined_name(map_name: str, backend: str, coarse: int, fine: int) -> s
 def dubins_planner_job_name(run: str, planner: str, budget: float) -> str:
     """Artefact path stem of one OMPL planner job on one Dubins run."""
     return f"results/dubins_planners/{run}/{planner}_{budget:g}s"
+
+
+def dubins_binding_case_dir(shape) -> str:
+    """Folder of one binding-budget case of Example 2 (:mod:`pfnav.experiments.dubins_binding`)
+    at basis ``shape`` (x, y, heading centres)."""
+    return "results/dubins_binding/" + "x".join(str(int(n)) for n in shape)
+
+
+def dubins_binding_config(config: Mapping, run: str, shape) -> dict:
+    """``config[run]`` with the binding setting of ``config["dubins_planners"]["binding"]``
+    (its ``program`` and ``simulation`` keys merged in, then ``runs.<run>``'s), the basis
+    ``shape`` (x, y, heading centres) and ``samples_per_rbf`` snapshots per centre."""
+    if run not in DUBINS_RUNS:
+        raise InputError(f"run {run!r}; expected one of {list(DUBINS_RUNS)}")
+    binding = config["dubins_planners"]["binding"]
+    cfg = copy.deepcopy(dict(config[run]))
+    for part in (binding, binding.get("runs", {}).get(run, {})):
+        for section in ("program", "simulation"):
+            cfg[section] = {**cfg[section], **copy.deepcopy(part.get(section, {}))}
+    shape = [int(n) for n in shape]
+    cfg["basis"] = {**cfg["basis"], "shape": shape}
+    n = math.prod(shape)
+    cfg["data"] = {**cfg["data"], "n_samples": int(round(float(binding["samples_per_rbf"]) * n))}
+    return cfg
+
+
+#: the files of a binding case: its scores, and what each run keeps of its pipeline artefacts
+DUBINS_BINDING_KEPT = ("summary.json", "solution.json", "metrics.csv", "trajectories.npz")
+
+
+def dubins_binding_outputs(case_dir: str) -> list[str]:
+    """Every file a binding case writes into ``case_dir``."""
+    return [f"{case_dir}/case.json"] + [
+        f"{case_dir}/{run}/{name}" for run in DUBINS_RUNS for name in DUBINS_BINDING_KEPT
+    ]
 
 
 def dubins_planner_jobs(config: Mapping) -> list[tuple[str, str, float]]:

@@ -211,19 +211,21 @@ def test_experiment_end_to_end_on_example_2(tmp_path):
             solution["unconstrained"] = {"timings": {"assemble": 0.5, "cvxpy_total": 1.5}}
         write_json_atomic(d / "solution.json", solution)
         pfnav_dirs[run] = d
-    table = dp.save_table(cfg, csvs, pfnav_dirs, tmp_path / "table.csv")
+    # the binding rows read their own folders the same way (here: the same fake runs)
+    table = dp.save_table(cfg, csvs, pfnav_dirs, tmp_path / "table.csv", pfnav_dirs)
     assert list(table.columns) == list(dp.TABLE_COLUMNS)
-    assert len(table) == 4 and (table["n_starts"] == 2).all()
+    assert len(table) == 6 and (table["n_starts"] == 2).all()
     for run in dp.RUNS:
         rows = table[table["run"] == run].set_index("planner")
         for col in ("n_reached", "median_int_b_ds", "p90_int_b_ds", "median_length"):
-            assert rows.loc["pfnav", col] == pytest.approx(rows.loc["rrtconnect", col], rel=1e-12)
+            for pf in ("pfnav", "pfnav_binding"):
+                assert rows.loc[pf, col] == pytest.approx(rows.loc["rrtconnect", col], rel=1e-12)
         second_solve = 2.0 if run == "dubins" else 0.0
         assert rows.loc["pfnav", "seconds_total"] == pytest.approx(10.0 - second_solve)
         assert rows.loc["pfnav", "seconds_one_start"] == pytest.approx(6.0 - second_solve + 2.0)
     dp.save_fig(cfg | {"dubins_planners": {**cfg["dubins_planners"], "figure": {
         "starts": [0, 1], "budget": 0.5}}}, npzs, tmp_path / "table.csv", pfnav_dirs,
-        tmp_path / "fig.png")  # fmt: skip
+        tmp_path / "fig.png", pfnav_dirs)  # fmt: skip
     assert (tmp_path / "fig.png").stat().st_size > 10_000
 
 

@@ -287,3 +287,23 @@ def test_row_polygon_minimiser_against_a_brute_force_search():
         g = rng.normal(scale=2.0, size=2)
         x = polygon_minimum(H[None], g[None], A[None], b[None])[0]
         _check(x, H, g, A, b, [0, 0], [lim, lim])
+
+
+@pytest.mark.parametrize("variant", ["forward_only", "turning_radius"])
+def test_the_smallest_gamma_under_the_collision_search_still_charges_the_leak(chain, variant):
+    """minimum_gamma(via="policy_iteration") with a positive collision budget searches the
+    collision row's multiplier (pfnav.program.mdp_noise); the leak budget is not that
+    search's, so the smallest gamma still charges leaked mass. Without that charge the
+    point loses most of the mass through the faces (the forward-only car of Example 2 lost
+    90 % at 18 x 18 x 8) and the leak budget is refused as binding."""
+    from pfnav.program.mdp_noise import minimum_gamma_collision
+
+    pr = problem(chain, **VARIANTS[variant])
+    res = minimum_gamma_collision(pr)  # raises where a loss budget binds
+    assert res.status == "optimal"
+    assert minimum_gamma(pr, via="policy_iteration") == res.objective
+    lp = lp_minimum_gamma(pr)
+    assert lp < res.objective < 1.35 * lp
+    assert res.dual_bound <= res.objective * (1 + 1e-9)
+    pi = solve(dataclasses.replace(pr, gamma=1.01 * res.objective), via="policy_iteration")
+    assert pi.status == "optimal" and pi.traversability <= 1.01 * res.objective * (1 + 1e-9)

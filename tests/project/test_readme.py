@@ -112,6 +112,27 @@ def test_committed_planner_table_counts_every_start_and_keeps_the_curvature_boun
     assert (limited["max_curvature"] <= limited["curvature_bound"] * (1 + 1e-3)).all()
 
 
+def test_committed_binding_rows_reach_avoid_and_keep_the_curvature_bound():
+    """Issue 21's targets on the committed artefacts that the binding rows meet: >= 199 of
+    200 starts reached, none collided, every sampled path within the curvature bound; the
+    convergence table has every configured shape, each case all 200 starts."""
+    from pfnav.experiments.dubins_binding import shape_name
+    from pfnav.workflow.names import DUBINS_RUNS
+    from pfnav.workflow.scenario import load_config
+
+    t = pd.read_csv(render_readme.FIGURES / "table_dubins_planners.csv")
+    rows = t[t["planner"] == "pfnav_binding"]
+    assert set(rows["run"]) == set(DUBINS_RUNS)
+    assert (rows["n_reached"] >= 199).all() and (rows["n_collided"] == 0).all()
+    bounded = rows[rows["curvature_bound"].notna()]
+    assert len(bounded) == 1
+    assert (bounded["max_curvature"] <= bounded["curvature_bound"] * (1 + 1e-3)).all()
+    conv = pd.read_csv(render_readme.FIGURES / "table_dubins_convergence.csv")
+    shapes = load_config()["dubins_planners"]["binding"]["convergence_shapes"]
+    assert set(conv["basis_shape"]) == {shape_name(s) for s in shapes}
+    assert (conv["n_starts"] == 200).all() and (conv["n_collided"] == 0).all()
+
+
 def test_committed_scale_tables_solve_the_program_to_its_optimum():
     """The sweep's claims on the committed artefacts: every case was solved (optimal), the
     policy-iteration solution's duality gap is below 1e-7 of its objective, and where

@@ -355,7 +355,9 @@ def dubins_planners(figures: Path) -> str:
     t = read_csv(figures, "table_dubins_planners.csv")
     rows = []
     for r in t.itertuples():
-        budget = "one solve, all starts" if r.planner == "pfnav" else f"{r.budget:g} CPU s"
+        budget = (
+            "one solve, all starts" if r.planner.startswith("pfnav") else f"{r.budget:g} CPU s"
+        )
         rows.append(
             [
                 f"`{r.run}`",
@@ -394,20 +396,70 @@ def dubins_planners(figures: Path) -> str:
 
 
 def dubins_planners_summary(t: pd.DataFrame) -> str:
-    """One sentence per run: the cheapest OMPL row and the first-path planner against pfnav."""
+    """One sentence per run: the cheapest OMPL row and the first-path planner against
+    pfnav's paper setting, and the binding-budget row against the cheapest OMPL row."""
     lines = []
     for run, rows in t.groupby("run", sort=False):
         pf = rows[rows["planner"] == "pfnav"].iloc[0]
-        ompl = rows[rows["planner"] != "pfnav"]
+        ompl = rows[~rows["planner"].str.startswith("pfnav")]
         best = ompl.loc[ompl["median_int_b_ds"].idxmin()]
         worst = ompl.loc[ompl["median_int_b_ds"].idxmax()]
-        lines.append(
+        line = (
             f"`{run}`: the cheapest OMPL row (`{best.planner}`, {best.budget:g} CPU s) has "
             f"median ∫ b ds {best.median_int_b_ds:.3f}, {pf.median_int_b_ds / best.median_int_b_ds:.1f} "
-            f"times cheaper than pfnav's {pf.median_int_b_ds:.3f}; the costliest "
+            f"times cheaper than pfnav's paper setting ({pf.median_int_b_ds:.3f}); the costliest "
             f"(`{worst.planner}`, {worst.budget:g} CPU s) {worst.median_int_b_ds:.3f}, "
             f"{worst.median_int_b_ds / pf.median_int_b_ds:.1f} times pfnav's, found in "
-            f"{1000 * worst.seconds_one_start:.1f} ms per start; pfnav's seconds per start "
-            f"over all {pf.n_starts:.0f} starts: {pf.seconds_per_start:.2f}."
+            f"{1000 * worst.seconds_one_start:.1f} ms per start"
         )
+        binding = rows[rows["planner"] == "pfnav_binding"]
+        if not binding.empty:
+            b = binding.iloc[0]
+            line += (
+                f"; pfnav with the binding budget: {b.median_int_b_ds:.3f}, "
+                f"{b.median_int_b_ds / best.median_int_b_ds:.2f} x the cheapest OMPL row, "
+                f"{b.seconds_total:.0f} s for all {b.n_starts:.0f} starts "
+                f"({b.seconds_per_start:.2f} s per start)"
+            )
+        lines.append(line + ".")
     return bullets(lines)
+
+
+@table("dubins_convergence")
+def dubins_convergence(figures: Path) -> str:
+    t = read_csv(figures, "table_dubins_convergence.csv")
+    rows = [
+        [
+            f"`{r.run}`",
+            r.basis_shape.replace("x", " x "),
+            f"{r.n_centres:.0f}",
+            f"{r.n_reached:.0f} / {r.n_collided:.0f} of {r.n_starts:.0f}",
+            fmt(r.median_int_b_ds),
+            fmt(r.over_bitstar, ".2f"),
+            fmt(r.min_gamma, ".4f"),
+            fmt(r.solve_seconds, ".3g"),
+            fmt(r.simulate_seconds, ".3g"),
+            fmt(r.total_seconds, ".3g"),
+            fmt(r.peak_rss_mb, ".0f"),
+        ]
+        for r in t.itertuples()
+    ]
+    header = [
+        "run",
+        "centres (x, y, heading)",
+        "centres",
+        "reached / collided",
+        "median ∫ b ds",
+        "/ BIT* 5 s",
+        "smallest gamma",
+        "solve s",
+        "closed loop s",
+        "run s",
+        "peak MB",
+    ]
+    head = (
+        "Measured (`snakemake --cores 2 dubins_planners`, `figures/table_dubins_convergence.csv`; "
+        "one solve for all 200 starts per row; seconds are stage seconds of the run, data and "
+        "operators included in `run s`):\n\n"
+    )
+    return head + markdown_table(header, rows)

@@ -53,6 +53,7 @@ def results(figures: Path) -> str:
         return f"{r.collided:.0f} / {r.n:.0f} (reached {r.reached:.0f})"
 
     op_d = op[op.run == "dubins"].set_index(["planner", "budget"]).median_int_b_ds
+    op_c = op[op.run == "dubins_curvature"].set_index(["planner", "budget"]).median_int_b_ds
     rows = [
         _row(
             "example1",
@@ -135,8 +136,11 @@ def results(figures: Path) -> str:
             "ompl",
             "the Dubins car against OMPL",
             "-",
-            f"median ∫ b ds: BIT* (5 CPU s) {op_d['bitstar', 5]:.3f}, RRT-Connect "
-            f"{op_d['rrtconnect', 5]:.3f}, pfnav {op_d['pfnav'].iloc[0]:.3f}",
+            f"`dubins` median ∫ b ds: BIT* (5 CPU s) {op_d['bitstar', 5]:.3f}, RRT-Connect "
+            f"{op_d['rrtconnect', 5]:.3f}, pfnav {op_d['pfnav'].iloc[0]:.3f} (paper setting), "
+            f"{op_d['pfnav_binding'].iloc[0]:.3f} (binding budget); `dubins_curvature`: "
+            f"BIT* {op_c['bitstar', 5]:.3f}, pfnav {op_c['pfnav'].iloc[0]:.3f} / "
+            f"{op_c['pfnav_binding'].iloc[0]:.3f}",
         ),
     ]
     return markdown_table(["experiment", "paper", "pfnav", "page"], rows)

@@ -4,7 +4,7 @@ description: 'config key `dubins_planners`: OMPL planners against pfnav on the D
   (pfnav.experiments.dubins_planners, pfnav.baselines.ompl_planners).'
 type: object
 additionalProperties: false
-required: [runs, planners, budgets, seed, n_starts, metric_step, ompl, figure]
+required: [runs, planners, budgets, seed, n_starts, metric_step, ompl, figure, binding]
 properties:
   runs:
     description: Dubins experiment (pfnav.workflow.names.DUBINS_RUNS) -> OMPL's car
@@ -57,3 +57,34 @@ properties:
         items: {$ref: "defs.schema.yaml#/$defs/nonnegative_integer"}
         minItems: 1
       budget: {$ref: "defs.schema.yaml#/$defs/positive"}
+  binding:
+    description: pfnav with the planning objective that binds (pfnav.experiments.dubins_binding)
+    type: object
+    additionalProperties: false
+    required: [program, simulation, runs, samples_per_rbf, table_shape, convergence_shapes, target]
+    properties:
+      program: {type: object}
+      simulation: {type: object}
+      runs:
+        type: object
+        propertyNames: {enum: [dubins, dubins_curvature]}
+        additionalProperties:
+          type: object
+          additionalProperties: false
+          properties:
+            program: {type: object}
+            simulation: {type: object}
+      samples_per_rbf: {$ref: "defs.schema.yaml#/$defs/positive"}
+      table_shape: {$ref: "#/$defs/basis_shape"}
+      convergence_shapes:
+        type: array
+        items: {$ref: "#/$defs/basis_shape"}
+        minItems: 1
+      target: {$ref: "defs.schema.yaml#/$defs/positive"}
+$defs:
+  basis_shape:
+    description: RBF centres per axis (x, y, heading)
+    type: array
+    items: {type: integer, minimum: 2}
+    minItems: 3
+    maxItems: 3
