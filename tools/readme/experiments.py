@@ -355,9 +355,7 @@ def dubins_planners(figures: Path) -> str:
     t = read_csv(figures, "table_dubins_planners.csv")
     rows = []
     for r in t.itertuples():
-        budget = (
-            "one solve, all starts" if r.planner.startswith("pfnav") else f"{r.budget:g} CPU s"
-        )
+        budget = "one solve, all starts" if r.planner.startswith("pfnav") else f"{r.budget:g} CPU s"
         rows.append(
             [
                 f"`{r.run}`",
