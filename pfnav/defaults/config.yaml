@@ -767,7 +767,10 @@ dubins_planners:              # issue 12: Example 2's car against OMPL (target `
       compare_unconstrained: false
       solver_options: {via: policy_iteration}
     simulation: {feedback: value}
-    runs: {}                  # run -> {program: {...}, simulation: {...}}
+    runs:                     # run -> {program: {...}, simulation: {...}}, merged last
+      # the forward-only car's loss budgets as pfnav plan sets them: 5 % of the mass above
+      # what the smallest-gamma point loses (a fixed 5 % binds at 36 x 36 x 16: 5.4 % lost)
+      dubins_curvature: {program: {loss_budget_over_min: 0.05}}
     samples_per_rbf: 39       # snapshots per centre (Example 2: 100000 / 2592)
     table_shape: [36, 36, 16] # the pfnav_binding rows of figures/table_dubins_planners.csv
     convergence_shapes:       # figures/fig_dubins_convergence.png (x, y, heading centres)

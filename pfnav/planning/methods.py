@@ -17,16 +17,8 @@ import numpy as np
 
 from pfnav.errors import InputError
 from pfnav.learning import backends
-from pfnav.profiling import optional_stage
-from pfnav.program.budget import Budget, infeasible_at_any_gamma, solve_budgeted
-from pfnav.program.mdp import minimum_gamma_pi
-from pfnav.program.problem import (
-    NavigationProblem,
-    build_problem,
-    initial_coefficients,
-    smallest_gamma_value,
-)
-from pfnav.program.solve import POLICY_ITERATION, policy_iteration_solution
+from pfnav.program.budget import Budget, solve_budgeted
+from pfnav.program.problem import NavigationProblem, build_problem, initial_coefficients
 
 #: estimator option of pfnav.learning.backends -> the PlanSettings field that holds it
 ESTIMATOR_SETTINGS = {
@@ -192,13 +184,14 @@ class PlanMethod:
         feasible (:func:`pfnav.program.budget.infeasible_at_any_gamma`).
         """
         factor = self.s.gamma_factor or self.vehicle.default_gamma_factor
-        budget = Budget(over_min=factor) if gamma_frame is None else Budget(gamma=gamma_frame)
-        g_min, losses = None, None
         # the noise-aware program states its own budgets (P(hit) <= eps, exits counted)
-        if self.forward_only and self.via == "policy_iteration" and not self.noisy:
-            with optional_stage(profile, "min_gamma"):
-                problem, g_min, losses, _ = relative_loss_budgets(problem, self.s.loss_budget)
-        solved = solve_budgeted(
+        relative = self.forward_only and self.via == "policy_iteration" and not self.noisy
+        loss = self.s.loss_budget if relative else None
+        if gamma_frame is None:
+            budget = Budget(over_min=factor, loss_over_min=loss)
+        else:
+            budget = Budget(gamma=gamma_frame, loss_over_min=loss)
+        return solve_budgeted(
             problem,
             budget,
             self.s.solver,
@@ -206,54 +199,7 @@ class PlanMethod:
             profile,
             with_minimum=True,
             units=(time_factor, ", b x seconds"),
-            min_gamma=g_min,
         )
-        return dataclasses.replace(solved, losses=losses)
-
-
-#: the smallest gamma's charge on lost mass for a plan (policy iteration's ``loss_charge``,
-#: :func:`pfnav.program.mdp_car.loss_charges`). Measured on the README's car on hill_and_pit: at
-#: 100 (the library's default) its smallest gamma was 3.94 against the LP's 0.99 and the
-#: plan 8.6 x fast marching (the policies that lose the least mass take costly detours);
-#: at 1: 1.04 and 1.37 x. On the car suite's seeds 3 / 16 / 17 / 1003: 1.04 / 1.13 / 1.43 /
-#: 1.36 x fast marching at 1, 1.04 / 1.17 / 1.44 / 1.36 at 100
-PLAN_LOSS_CHARGE = 1.0
-
-
-def relative_loss_budgets(problem: NavigationProblem, loss_budget: float, start=None):
-    """The forward-only car's loss budgets, ``loss_budget`` above the mass the smallest-gamma
-    point loses, and the smallest gamma (policy iteration).
-
-    The chain's jumps spread mass in heading and position however the car steers, and a
-    forward-only car cannot take the spread back: next to an obstacle or a face some of it
-    is lost (the obstacle-ahead family of tests/planning/test_car_obstacle_ahead.py: 6-26 % at 2-4
-    turning radii and 25 x 25 x 8 centres, where every deterministic car reaches). A fixed
-    budget then refuses goals the car reaches; so the budget is relative, as the gamma
-    budget is: the smallest-gamma MDP charges lost mass at the order of the costs to go
-    (:func:`pfnav.program.mdp_car.loss_charges`), its point loses ``collision_at_min_gamma`` /
-    ``leak_at_min_gamma``, and the program may lose ``loss_budget`` more of each. ``start``:
-    rates ``(n_blocks, n_active)`` to start the smallest-gamma iteration from (an update's
-    earlier policy; the optimum does not depend on it). Returns ``(problem with those
-    budgets, smallest gamma, losses, the smallest-gamma result)``; raises
-    :class:`pfnav.errors.InfeasibleProblemError` (status ``"infeasible"``) where no policy
-    reaches the sink.
-    """
-    probe = dataclasses.replace(problem, gamma=None, collision_budget=1.0, leak_budget=1.0)
-    least = minimum_gamma_pi(probe, {"loss_charge": PLAN_LOSS_CHARGE}, start)
-    g_min = smallest_gamma_value(least.status, least.objective, POLICY_ITERATION)
-    if g_min is None:
-        raise infeasible_at_any_gamma()
-    point = policy_iteration_solution(probe, least)
-    losses = {
-        "collision_at_min_gamma": float(point.collision_mass),
-        "leak_at_min_gamma": float(point.leak_mass),
-        "collision_budget": min(1.0, float(point.collision_mass) + float(loss_budget)),
-        "leak_budget": min(1.0, float(point.leak_mass) + float(loss_budget)),
-    }
-    out = dataclasses.replace(
-        problem, collision_budget=losses["collision_budget"], leak_budget=losses["leak_budget"]
-    )
-    return out, g_min, losses, least
 
 
 def local_nonnegative_fit(problem: NavigationProblem, basis, kw: dict, quad: int) -> np.ndarray:

@@ -127,7 +127,7 @@ class TerrainPlan:
     #: what changed, seconds, warm-start iterations
     updates: tuple = ()
     #: the forward-only car's loss budgets, relative to the smallest-gamma point's loss
-    #: (:func:`pfnav.planning.methods.relative_loss_budgets`); None elsewhere
+    #: (:func:`pfnav.program.budget.relative_loss_budgets`); None elsewhere
     losses: dict | None = None
 
     @property

@@ -37,10 +37,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from pfnav.errors import InputError
-from pfnav.planning.methods import PlanMethod, relative_loss_budgets
+from pfnav.planning.methods import PlanMethod
 from pfnav.planning.task import PlanTask
 from pfnav.profiling import StageProfile
-from pfnav.program.budget import BudgetedSolution, infeasible_at_any_gamma
+from pfnav.program.budget import BudgetedSolution, infeasible_at_any_gamma, relative_loss_budgets
 from pfnav.program.mdp import minimum_gamma_pi, solve_policy_iteration
 from pfnav.program.mdp_warm import WarmStart
 from pfnav.program.problem import GAMMA_SLACK, smallest_gamma_value

@@ -19,17 +19,27 @@ import numpy as np
 
 from pfnav.errors import InfeasibleProblemError, InputError
 from pfnav.profiling import optional_stage
-from pfnav.program.problem import NavigationProblem, NavigationSolution
-from pfnav.program.solve import minimum_gamma, solve
+from pfnav.program.mdp import minimum_gamma_pi
+from pfnav.program.problem import NavigationProblem, NavigationSolution, smallest_gamma_value
+from pfnav.program.solve import (
+    POLICY_ITERATION,
+    minimum_gamma,
+    policy_iteration_solution,
+    solve,
+)
 
 
 @dataclass(frozen=True)
 class Budget:
     """``gamma`` (b x time units of the program, None: no row) or ``over_min`` (a factor
-    >= 1 over the smallest feasible gamma); at most one of them."""
+    >= 1 over the smallest feasible gamma); at most one of them. ``loss_over_min``: the
+    loss budgets set this fraction of the mass above what the smallest-gamma point loses
+    (:func:`relative_loss_budgets`; the forward-only car on policy iteration), None: the
+    problem's own budgets."""
 
     gamma: float | None = None
     over_min: float | None = None
+    loss_over_min: float | None = None
 
     def __post_init__(self):
         if self.gamma is not None and self.over_min is not None:
@@ -40,11 +50,19 @@ class Budget:
             raise InputError(f"gamma {self.gamma!r}; expected a positive number or none")
         if self.over_min is not None and not (np.isfinite(self.over_min) and self.over_min >= 1):
             raise InputError(f"gamma_over_min {self.over_min!r}; expected a number >= 1")
+        lo = self.loss_over_min
+        if lo is not None and not (np.isfinite(lo) and 0 <= lo <= 1):
+            raise InputError(
+                f"loss_budget_over_min {lo!r}; expected a fraction of the mass in [0, 1] or none"
+            )
 
     @classmethod
     def from_program(cls, program: dict) -> Budget:
-        """The budget of a config ``program`` section (keys ``gamma``, ``gamma_over_min``)."""
-        return cls(program.get("gamma"), program.get("gamma_over_min"))
+        """The budget of a config ``program`` section (keys ``gamma``, ``gamma_over_min``,
+        ``loss_budget_over_min``)."""
+        return cls(
+            program.get("gamma"), program.get("gamma_over_min"), program.get("loss_budget_over_min")
+        )
 
     @property
     def needs_minimum(self) -> bool:
@@ -73,7 +91,7 @@ class BudgetedSolution:
     #: start of a later one, :mod:`pfnav.planning.update`); None otherwise
     min_policy: np.ndarray | None = dataclasses.field(default=None, repr=False)
     #: the loss budgets solved with where they were set relative to the smallest-gamma point's
-    #: (:func:`pfnav.planning.methods.relative_loss_budgets`): ``collision_at_min_gamma``,
+    #: (:func:`relative_loss_budgets`): ``collision_at_min_gamma``,
     #: ``leak_at_min_gamma``, ``collision_budget``, ``leak_budget`` (fractions of the mass)
     losses: dict | None = None
 
@@ -94,7 +112,8 @@ def solve_budgeted(
     need it (to report it, and to refuse a given gamma below it before the solve).
     ``units``: ``(factor, name)`` that turn program gammas into the caller's units in
     messages (a plan's frame -> b x seconds). ``min_gamma``: the smallest feasible gamma
-    where the caller computed it already (it is not computed again).
+    where the caller computed it already (it is not computed again; under
+    ``budget.loss_over_min`` it is :func:`relative_loss_budgets`' own, always computed).
     Stages ``min_gamma`` (where computed) and ``solve`` of ``profile`` (a
     :class:`pfnav.profiling.StageProfile`, or None). Raises
     :class:`pfnav.errors.InfeasibleProblemError` (status ``"infeasible"``) when no gamma is
@@ -103,6 +122,17 @@ def solve_budgeted(
     """
     g_min = min_gamma
     gamma = budget.gamma
+    losses = None
+    if budget.loss_over_min is not None:
+        via = (solver_options or {}).get("via")
+        if via != "policy_iteration":
+            raise InputError(
+                f"loss_budget_over_min={budget.loss_over_min!r} with via={via!r}; expected "
+                "solver_options {'via': 'policy_iteration'} (the relative loss budgets are the "
+                "smallest-gamma MDP's)"
+            )
+        with optional_stage(profile, "min_gamma"):
+            problem, g_min, losses, _ = relative_loss_budgets(problem, budget.loss_over_min)
     if budget.needs_minimum or with_minimum:
         if g_min is None:
             with optional_stage(profile, "min_gamma"):
@@ -124,4 +154,49 @@ def solve_budgeted(
         sol = solve(
             dataclasses.replace(problem, gamma=gamma), solver, solver_options=solver_options
         )
-    return BudgetedSolution(sol, gamma, g_min)
+    return BudgetedSolution(sol, gamma, g_min, losses=losses)
+
+
+#: the smallest gamma's charge on lost mass for a plan (policy iteration's ``loss_charge``,
+#: :func:`pfnav.program.mdp_car.loss_charges`). Measured on the README's car on hill_and_pit: at
+#: 100 (the library's default) its smallest gamma was 3.94 against the LP's 0.99 and the
+#: plan 8.6 x fast marching (the policies that lose the least mass take costly detours);
+#: at 1: 1.04 and 1.37 x. On the car suite's seeds 3 / 16 / 17 / 1003: 1.04 / 1.13 / 1.43 /
+#: 1.36 x fast marching at 1, 1.04 / 1.17 / 1.44 / 1.36 at 100
+PLAN_LOSS_CHARGE = 1.0
+
+
+def relative_loss_budgets(problem: NavigationProblem, loss_budget: float, start=None):
+    """The forward-only car's loss budgets, ``loss_budget`` above the mass the smallest-gamma
+    point loses, and the smallest gamma (policy iteration).
+
+    The chain's jumps spread mass in heading and position however the car steers, and a
+    forward-only car cannot take the spread back: next to an obstacle or a face some of it
+    is lost (the obstacle-ahead family of tests/planning/test_car_obstacle_ahead.py: 6-26 % at 2-4
+    turning radii and 25 x 25 x 8 centres, where every deterministic car reaches). A fixed
+    budget then refuses goals the car reaches; so the budget is relative, as the gamma
+    budget is: the smallest-gamma MDP charges lost mass at the order of the costs to go
+    (:func:`pfnav.program.mdp_car.loss_charges`), its point loses ``collision_at_min_gamma`` /
+    ``leak_at_min_gamma``, and the program may lose ``loss_budget`` more of each. ``start``:
+    rates ``(n_blocks, n_active)`` to start the smallest-gamma iteration from (an update's
+    earlier policy; the optimum does not depend on it). Returns ``(problem with those
+    budgets, smallest gamma, losses, the smallest-gamma result)``; raises
+    :class:`pfnav.errors.InfeasibleProblemError` (status ``"infeasible"``) where no policy
+    reaches the sink.
+    """
+    probe = dataclasses.replace(problem, gamma=None, collision_budget=1.0, leak_budget=1.0)
+    least = minimum_gamma_pi(probe, {"loss_charge": PLAN_LOSS_CHARGE}, start)
+    g_min = smallest_gamma_value(least.status, least.objective, POLICY_ITERATION)
+    if g_min is None:
+        raise infeasible_at_any_gamma()
+    point = policy_iteration_solution(probe, least)
+    losses = {
+        "collision_at_min_gamma": float(point.collision_mass),
+        "leak_at_min_gamma": float(point.leak_mass),
+        "collision_budget": min(1.0, float(point.collision_mass) + float(loss_budget)),
+        "leak_budget": min(1.0, float(point.leak_mass) + float(loss_budget)),
+    }
+    out = dataclasses.replace(
+        problem, collision_budget=losses["collision_budget"], leak_budget=losses["leak_budget"]
+    )
+    return out, g_min, losses, least

@@ -277,7 +277,7 @@ def loss_terms(problem, keep: np.ndarray):
 #: loses little and a budgeted solve with fixed loss budgets stays within them (Example
 #: 2's curvature run at 1.01 x: with 1 its optimum lost 6.5 % against a 5 % budget). The
 #: planner, whose budgets are relative to the point's loss, charges
-#: :data:`pfnav.planning.methods.PLAN_LOSS_CHARGE` instead
+#: :data:`pfnav.program.budget.PLAN_LOSS_CHARGE` instead
 LOSS_CHARGE = 100.0
 
 
@@ -295,7 +295,7 @@ def loss_charges(mdp, scale: float):
     and its ``d2 v`` is above the LP's, which spends the whole budget on lowering it. That
     is the smallest gamma the planner's budget is a factor of, and the planner's loss
     budgets are set above the mass it loses
-    (:func:`pfnav.planning.methods.relative_loss_budgets`).
+    (:func:`pfnav.program.budget.relative_loss_budgets`).
     """
     if mdp.losses is None:
         return np.zeros(mdp.n), None

@@ -123,7 +123,13 @@ PROGRAM_DEFAULTS = {
     and name not in ("initial", "target", "obstacles", "traversability")
 }
 #: program keys that configure the solve, not the problem
-SOLVE_KEYS = ("solver", "solver_options", "compare_unconstrained", "gamma_over_min")
+SOLVE_KEYS = (
+    "solver",
+    "solver_options",
+    "compare_unconstrained",
+    "gamma_over_min",
+    "loss_budget_over_min",
+)
 
 
 def program_kwargs(cfg: dict, sc: Scenario, gamma="config") -> dict:
@@ -202,6 +208,8 @@ def stage_solution(cfg: dict, operators, out_npz, out_json, name: str = "experim
         arrays = FeedbackData.of(sol, problem).arrays()
         record = {"solution": solution_record(sol), "method": model.method}
         record.update(gamma=solved.gamma, min_gamma=solved.min_gamma)
+        if solved.losses is not None:  # the relative loss budgets (loss_budget_over_min)
+            record["losses"] = solved.losses
         if p.get("compare_unconstrained", False):  # the same program without the gamma row
             free, problem = solve_config(cfg, sc, model, Budget(), problem=problem)
             arrays.update(FeedbackData.of(free.solution, problem).arrays("_unconstrained"))

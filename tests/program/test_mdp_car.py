@@ -67,6 +67,9 @@ def lp_minimum_gamma(pr) -> float:
         b_eq=prog.b[:nz],
         bounds=(None, None),
         method="highs",
+        # HiGHS's default feasibility tolerances (1e-7) let its vertex violate rows by up to
+        # 1e-7 and undercut the optimum by ~6e-7 relative on some machines' arithmetic
+        options={"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10},
     )
     assert res.status == 0
     return float(res.fun)

@@ -105,6 +105,9 @@ properties:
       gamma_over_min:
         description: "gamma = this x the program's smallest feasible gamma (pfnav.program.budget; not with gamma); null: off"
         oneOf: [{type: "null"}, {type: number, minimum: 1}]
+      loss_budget_over_min:
+        description: "collision and leak budgets this fraction of the mass above the smallest-gamma point's losses (pfnav.program.budget.relative_loss_budgets: the forward-only car on policy iteration, as pfnav plan's); null: the budgets as given"
+        oneOf: [{type: "null"}, {type: number, minimum: 0, maximum: 1}]
       control_bound:
         oneOf:
           - {type: "null"}
