@@ -302,8 +302,8 @@ def minimum_gamma_pi(
     ``charge`` (optional, :mod:`pfnav.program.mdp_noise`): ``(per unit of v (n,), per unit of
     each flux (n_blocks, n))`` on the MDP's centres, a charge on the collided mass added to
     the running cost (the collision budget's multiplier); that budget is then not checked
-    here (the multiplier's search owns the row), and the loss charge above applies to the
-    leak budget alone.
+    here (the multiplier's search owns the row), and the loss charge above applies to a
+    leak budget below 1 alone.
     """
     opts = check_options(options)
     t0 = time.perf_counter()
@@ -311,7 +311,10 @@ def minimum_gamma_pi(
     extra = 0.0
     if charge is not None:
         extra = charge[0]
-        mdp = replace(mdp, loss_rate=charge[1], budgets=(0.0, mdp.budgets[1]))
+        # the search owns the collision row; a leak budget below 1 can bind, so that one is
+        # charged below (a budget of 1, the noise-aware program's exits, never binds)
+        leak = mdp.budgets[1] if mdp.budgets[1] < 1 else 0.0
+        mdp = replace(mdp, loss_rate=charge[1], budgets=(0.0, leak))
     t1 = time.perf_counter()
     if mdp.unreachable_mass > 0 or not np.any(mdp.m > 0):
         return _infeasible(0, {"reach": t1 - t0, "solve": 0.0})
