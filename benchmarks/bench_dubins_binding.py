@@ -3,12 +3,15 @@ gamma = factor x the smallest feasible gamma, the value feedback; scored by the 
 comparison's metric.
 
 Usage: ``python benchmarks/bench_dubins_binding.py [--factor 1.01] [--runs dubins
-dubins_curvature] [--shape 18 18 8] [--samples-per-rbf 39] [--json out.json]``
+dubins_curvature] [--shape 18 18 8] [--samples-per-rbf 39] [--traversability-per distance]
+[--time-weight 0.05] [--program obstacle_layers=0 ...] [--json out.json]``
 
 Each run is the config's ``dubins`` / ``dubins_curvature`` (its map, sets, 200 seeded
 starts, obstacle margin, curvature) with ``program.gamma: null``, ``gamma_over_min:
 factor``, ``solver_options: {via: policy_iteration}`` and ``simulation.feedback: value``,
-through the generic pipeline (``pfnav.workflow.pipeline.run_experiment``) in a fresh temporary
+(``--traversability-per distance``: the gamma row per distance,
+:mod:`pfnav.program.gamma_row`; ``--program KEY=VALUE``: any other program key, the value
+read as YAML) through the generic pipeline (``pfnav.workflow.pipeline.run_experiment``) in a fresh temporary
 folder (``dubins_curvature`` reuses the ``dubins`` run's snapshots and operators, as the
 workflow does). Every closed loop is scored by
 :func:`pfnav.experiments.dubins_planners.pfnav_per_start` (``∫ b ds`` on the exact map,
@@ -29,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import yaml
 
 from pfnav.experiments.dubins_planners import pfnav_per_start
 from pfnav.workflow.pipeline import run_experiment
@@ -44,11 +48,25 @@ def bitstar(run: str) -> float:
     return float(row["median_int_b_ds"].iloc[0])
 
 
-def run_config(cfg: dict, run: str, factor: float, shape, samples_per_rbf) -> dict:
+def run_config(
+    cfg: dict,
+    run: str,
+    factor: float,
+    shape,
+    samples_per_rbf,
+    per="time",
+    time_weight=None,
+    program=None,
+) -> dict:
     c = copy.deepcopy(cfg[run])
     c["program"].update(
         gamma=None, gamma_over_min=factor, solver_options={"via": "policy_iteration"}
     )
+    if per != "time":
+        c["program"]["traversability_per"] = per
+        if time_weight is not None:
+            c["program"]["time_weight"] = time_weight
+    c["program"].update(program or {})
     c["simulation"]["feedback"] = "value"
     if shape is not None:
         c["basis"]["shape"] = list(shape)
@@ -64,13 +82,31 @@ def main(argv=None) -> list[dict]:
     ap.add_argument("--runs", nargs="+", default=["dubins", "dubins_curvature"])
     ap.add_argument("--shape", nargs=3, type=int, default=None)
     ap.add_argument("--samples-per-rbf", type=float, default=None)
+    ap.add_argument("--traversability-per", choices=("time", "distance"), default="time")
+    ap.add_argument("--time-weight", type=float, default=None)
+    ap.add_argument("--program", nargs="*", default=[], metavar="KEY=VALUE")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
+    program = {}
+    for item in args.program:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise SystemExit(f"--program {item!r}; expected KEY=VALUE")
+        program[key] = yaml.safe_load(value)
     cfg = load_config()
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for run in args.runs:
-            c = run_config(cfg, run, args.factor, args.shape, args.samples_per_rbf)
+            c = run_config(
+                cfg,
+                run,
+                args.factor,
+                args.shape,
+                args.samples_per_rbf,
+                args.traversability_per,
+                args.time_weight,
+                program,
+            )
             out = Path(tmp) / run
             scene = None if c.get("scene_from") is None else Path(tmp) / c["scene_from"]
             t0, c0 = time.perf_counter(), time.process_time()
@@ -84,6 +120,9 @@ def main(argv=None) -> list[dict]:
             row = {
                 "run": run,
                 "factor": args.factor,
+                "traversability_per": args.traversability_per,
+                "time_weight": c["program"].get("time_weight"),
+                "program": program,
                 "basis_shape": c["basis"]["shape"],
                 "n_starts": len(per),
                 "reached": int(per["reached"].sum()),
@@ -96,6 +135,9 @@ def main(argv=None) -> list[dict]:
                 else 1.0 / float(c["program"]["curvature"]),
                 "gamma": sol["gamma"],
                 "min_gamma": sol["min_gamma"],
+                "predicted": summary["traversability_predicted"],
+                "simulated": summary["traversability_simulated"],
+                "median_length": float(np.median(per["length"])),
                 "solve_seconds": sol["seconds"],
                 "simulate_seconds": summary["seconds"].get("simulate"),
                 "run_wall_seconds": wall,

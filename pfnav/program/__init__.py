@@ -11,6 +11,7 @@ module              holds
 ``discretisation``  what the unknowns are and how the program's vectors are weighted
 ``conic``           the program in Clarabel's conic form, assembled in scipy.sparse
 ``budget``          the traversability budget (none, gamma, factor over the smallest)
+``gamma_row``       what the gamma row charges: b per unit time, or per distance
 ``chain_mdp``       the chain's program as an MDP: actions, rates, best action per centre
 ``mdp``             policy iteration and the search for the gamma row's multiplier
 ``mdp_car``         the Dubins car's MDP: curvature cone, no-approach rows, lost mass

@@ -12,7 +12,7 @@ dropped (:func:`pfnav.program.mdp_graph.reachable_centres`), with every move int
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
@@ -67,6 +67,10 @@ class ChainMDP:
         ``collision_budget``, ``leak_budget``.
     polygons : tuple of :class:`pfnav.program.mdp_car.RowPolygon`
         The no-approach rows that can bind, as half-planes of the centres' action sets.
+    gamma_flux : ndarray (n_blocks, n) or None
+        The gamma row's charge per unit of each block's flux (per unit rate and time:
+        ``traversability_per='distance'``'s ``b / v_ref`` on the speed's blocks,
+        :mod:`pfnav.program.gamma_row`); None: the row is ``d2 v`` alone.
     """
 
     keep: np.ndarray
@@ -88,6 +92,7 @@ class ChainMDP:
     losses: np.ndarray | None = None
     budgets: tuple = (0.0, 0.0)
     polygons: tuple = ()
+    gamma_flux: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -103,6 +108,27 @@ class ChainMDP:
         if self.loss_rate is None:
             return np.zeros(self.n)
         return np.einsum("bk,bk->k", self.loss_rate, rates)
+
+    def gamma_of(self, v: np.ndarray, fluxes: np.ndarray) -> float:
+        """The gamma row's left-hand side ``d2 v + sum_b gamma_flux_b w_b`` at cell times
+        ``v`` ``(n,)`` and fluxes ``(n_blocks, n)``."""
+        out = float(self.d2 @ v)
+        if self.gamma_flux is not None:
+            out += float(np.einsum("bk,bk->", self.gamma_flux, fluxes))
+        return out
+
+    def priced(self, multiplier: float) -> ChainMDP:
+        """This MDP with ``multiplier`` x the gamma row's flux charge added to the charge
+        per unit rate (:meth:`linear_running`, :func:`best_rates`); itself when the row has
+        none. The running cost per unit of ``v`` (``multiplier d2``) is the caller's."""
+        if self.gamma_flux is None or multiplier == 0:
+            return self
+        extra = float(multiplier) * self.gamma_flux
+        out = replace(self, loss_rate=extra if self.loss_rate is None else self.loss_rate + extra)
+        for key in ("_entries", "magnitudes"):  # the generator's structure is the same
+            if key in self.__dict__:
+                out.__dict__[key] = self.__dict__[key]
+        return out
 
     @property
     def n_controls(self) -> int:
@@ -212,6 +238,7 @@ def chain_mdp(problem) -> ChainMDP:
         losses=losses,
         budgets=(float(problem.collision_budget), float(problem.leak_budget)),
         polygons=tuple(p for p in (poly.restrict(idx, na) for poly in polygons) if p),
+        gamma_flux=None if problem.d2_flux is None else problem.d2_flux[:, idx],
     )
 
 

@@ -107,6 +107,10 @@ KNOWN_FIELDS = frozenset(
         "loss_penalty",
         "discretisation",
         "timings",
+        "traversability_per",
+        "d2_flux",  # the gamma row per distance (pfnav.program.gamma_row)
+        "reference_speed",
+        "time_weight",
     }
 )
 
@@ -282,7 +286,9 @@ def conic_program(problem, gamma_bound: float | None, objective: str = "cost") -
             else:
                 add(row(on_v[None, :], [c[None, :] for c in on_w]), budget * mass)
     if cost and gamma_bound is not None:
-        add(row(problem.d2[act][None, :], [None] * nb), gamma_bound)
+        flux = problem.d2_flux
+        on_w = [None] * nb if flux is None else [flux[i][None, :] for i in range(nb)]
+        add(row(problem.d2[act][None, :], on_w), gamma_bound)
 
     parts = [eq, *ineq]
     rhs = [b_eq, *h]
@@ -317,8 +323,11 @@ def conic_program(problem, gamma_bound: float | None, objective: str = "cost") -
             q[:na] += charge * (problem.collision[0] + problem.drift_outflow)
             for i, bl in enumerate(blocks):
                 q[(i + 1) * na : (i + 2) * na] += charge * (problem.collision[i + 1] + bl.outflow)
-    else:
+    else:  # the gamma row's left-hand side (pfnav.program.gamma_row)
         q[:na] = problem.d2[act]
+        if problem.d2_flux is not None:
+            for i in range(nb):
+                q[(i + 1) * na : (i + 2) * na] = problem.d2_flux[i]
     if problem.speed_bound is not None:  # |(s_1, ..., s_m)|_2 <= L v
         speeds = [row(None, per_control(j, net=False)) for j in range(mctrl)]
         add_cones([row(problem.speed_bound * eye, [None] * nb), *speeds])

@@ -116,8 +116,18 @@ def constraints(
     return cons
 
 
-def _gamma_constraint(problem: NavigationProblem, v):
-    return problem.d2[problem.active_mask] @ v <= problem.gamma * (1 - GAMMA_SLACK)
+def gamma_lhs(problem: NavigationProblem, x: ProgramVariables):
+    """The gamma row's left-hand side: ``d2 v`` and, per distance, the flux charges
+    (:mod:`pfnav.program.gamma_row`)."""
+    out = problem.d2[problem.active_mask] @ x.v
+    if problem.d2_flux is not None:
+        for row, w in zip(problem.d2_flux, x.fluxes, strict=True):
+            out = out + row @ w
+    return out
+
+
+def _gamma_constraint(problem: NavigationProblem, x: ProgramVariables):
+    return gamma_lhs(problem, x) <= problem.gamma * (1 - GAMMA_SLACK)
 
 
 def _loss_charge(problem: NavigationProblem, x: ProgramVariables):
@@ -164,7 +174,7 @@ def solve_cvxpy(problem, solver, verbose, options, gamma_bound) -> NavigationSol
     t = cp.Variable(na, name="t")
     cons = constraints(problem, x, dense=False)
     if problem.gamma is not None:
-        cons.append(_gamma_constraint(problem, x.v))
+        cons.append(_gamma_constraint(problem, x))
     scaled = cp.vstack(
         [2.0 * np.sqrt(problem.control_weight[j]) * x.speed(problem, j) for j in range(mctrl)]
     )
@@ -183,7 +193,7 @@ def solve_cvxpy(problem, solver, verbose, options, gamma_bound) -> NavigationSol
 
 def minimum_gamma_cvxpy(problem, solver, options):
     x = ProgramVariables.create(problem)
-    prob = cp.Problem(cp.Minimize(problem.d2[problem.active_mask] @ x.v), constraints(problem, x))
+    prob = cp.Problem(cp.Minimize(gamma_lhs(problem, x)), constraints(problem, x))
     run_solver(prob, solver, False, options)
     return smallest_gamma_value(prob.status, prob.value, solver)
 
@@ -203,7 +213,11 @@ def solve_reference(
             cons.append(magnitude <= problem.speed_bound * x.v[k])
     if problem.gamma is not None:
         d2 = problem.d2[act]
-        cons.append(sum(d2[k] * x.v[k] for k in range(na)) <= problem.gamma * (1 - GAMMA_SLACK))
+        lhs = sum(d2[k] * x.v[k] for k in range(na))
+        if problem.d2_flux is not None:  # per distance: b / v_ref on the speed's fluxes
+            for row, w in zip(problem.d2_flux, x.fluxes, strict=True):
+                lhs = lhs + sum(row[k] * w[k] for k in range(na) if row[k] != 0)
+        cons.append(lhs <= problem.gamma * (1 - GAMMA_SLACK))
     c, qm = problem.c[act], problem.q_moment[act]
     cost = problem.q_weight * sum(qm[k] * x.v[k] for k in range(na)) + _loss_charge(problem, x)
     for k in range(na):

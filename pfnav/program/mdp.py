@@ -37,6 +37,12 @@ a_1+``); its improvement step and its lost mass (a positive loss budget: the mov
 lose mass stay, charged ``loss_penalty`` per unit; the budget rows are checked, not
 stated) are :mod:`pfnav.program.mdp_car`'s.
 
+The gamma row per distance (``traversability_per='distance'``,
+:mod:`pfnav.program.gamma_row`) adds ``sum_b gamma_flux_b w_b`` to ``d2 v``: at a
+multiplier ``lambda`` a running cost ``lambda gamma_flux_b`` per unit rate of the speed's
+blocks (:meth:`pfnav.program.chain_mdp.ChainMDP.priced`), the smallest gamma's running cost
+at ``lambda = 1``.
+
 What is not an MDP is refused with :class:`pfnav.errors.InputError` (use the conic path): a
 Galerkin model (no cell accounting), a loss budget that binds (its row couples the
 centres), the curvature cone with a speed bound, and no-approach rows that can bind. A no-approach row is dropped only when it is
@@ -315,7 +321,9 @@ def minimum_gamma_pi(
     if mdp.unreachable_mass > 0 or not np.any(mdp.m > 0):
         return _infeasible(0, {"reach": t1 - t0, "solve": 0.0})
     zero = np.zeros_like(mdp.quadratic)
-    eps = TIME_REGULARISATION * max(float(mdp.d2.max()), float(mdp.base.max()), 1e-300)
+    eps = TIME_REGULARISATION * max(
+        float(mdp.d2.max()), float(mdp.base.max()), _rate_charge_scale(mdp), 1e-300
+    )
     first = (
         initial_policy(mdp)
         if start is None
@@ -327,23 +335,34 @@ def minimum_gamma_pi(
         # the scale of the charge from the proper start policy, not a warm start's, so
         # that the result does not depend on where the iteration starts
         proper = initial_policy(mdp)
-        top = float(np.max(np.abs(evaluate(mdp, proper, running, zero).value), initial=0.0))
-        scale = opts["loss_charge"] * max(top, 1e-300)
+        top = evaluate(mdp.priced(1.0), proper, running, zero).value
+        scale = opts["loss_charge"] * max(float(np.max(np.abs(top), initial=0.0)), 1e-300)
         loss_charge, loss_rate = mdp_car.loss_charges(mdp, scale)
         mdp, running = replace(mdp, loss_rate=loss_rate), running + loss_charge
-    pv, residual, its, ok = policy_iteration(mdp, running, zero, first, opts)
+    # the gamma row's charge per unit rate (traversability per distance) is the running cost
+    pv, residual, its, ok = policy_iteration(mdp.priced(1.0), running, zero, first, opts)
     point = ProgramPoint.of(pv)
     excess = mdp_car.budget_excess(mdp, point.v, point.fluxes)
     if excess is not None:
         raise InputError(f"the smallest gamma: {excess}")
     timings = {"reach": t1 - t0, "solve": time.perf_counter() - t1}
     status = "optimal" if ok else "user_limit"
-    traversability = float(mdp.d2 @ pv.v)
+    traversability = mdp.gamma_of(point.v, point.fluxes)
     # the regularised MDP's m^T V less the time cost (and the loss charge at the point)
     dual = float(mdp.m @ pv.value) - eps * float(pv.v.sum())
     if loss_charge is not None:
         dual -= float(loss_charge @ pv.v) + float(mdp.linear_running(point.fluxes).sum())
     return _result(mdp, status, point, traversability, dual, 0.0, residual, its, timings, pv)
+
+
+def _rate_charge_scale(mdp: ChainMDP) -> float:
+    """The largest running cost per unit time of the gamma row's charge per unit rate
+    (at the control bound; 0 without one)."""
+    if mdp.gamma_flux is None:
+        return 0.0
+    bound = mdp.control_bound[mdp.block_control]
+    bound = np.where(np.isfinite(bound), bound, 1.0)
+    return float(np.max(mdp.gamma_flux * bound[:, None], initial=0.0))
 
 
 def solve_policy_iteration(
@@ -383,7 +402,7 @@ def solve_policy_iteration(
         nonlocal total_its
         rates = initial_policy(mdp) if start is None else start.rates
         pv, res, its, ok = policy_iteration(
-            mdp, mdp.base + multiplier * mdp.d2, mdp.quadratic, rates, opts
+            mdp.priced(multiplier), mdp.base + multiplier * mdp.d2, mdp.quadratic, rates, opts
         )
         total_its += its
         return pv, res, ok
@@ -399,6 +418,10 @@ def solve_policy_iteration(
             mdp, status, point, cost, dual, multiplier, residual, total_its, timings, policy
         )
 
+    def row(pv):
+        """The gamma row's left-hand side at the policy ``pv``'s occupation."""
+        return mdp.gamma_of(pv.v, pv.rates * pv.v[None, :])
+
     def lagrangian(multiplier, value):
         return float(mdp.m @ value) - multiplier * gamma_bound
 
@@ -411,7 +434,7 @@ def solve_policy_iteration(
         steps += 1
         if ok:
             best_dual = max(best_dual, lagrangian(multiplier, pv.value))
-        return pv, res, ok, float(mdp.d2 @ pv.v)
+        return pv, res, ok, row(pv)
 
     def give_up(lam, pv_hi, res_hi):
         """lambda grew by 10^60: gamma is below what any policy reaches (or a stall)."""
@@ -446,7 +469,7 @@ def solve_policy_iteration(
         pv, residual, ok = at(
             0.0, None if warm is None else start_policy(mdp, warm.rates, initial_policy(mdp))
         )
-        phi = float(mdp.d2 @ pv.v)
+        phi = row(pv)
         dual0 = float(mdp.m @ pv.value)
         if gamma_bound is None or phi <= gamma_bound or not ok:
             return done(

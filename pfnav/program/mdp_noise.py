@@ -135,7 +135,7 @@ def minimum_gamma_collision(problem, options: dict | None = None) -> PolicyItera
         return minimum_gamma_pi(problem, options, charge=charge)
 
     def traversability(point: ProgramPoint) -> float:
-        return float(base.d2 @ point.v)
+        return base.gamma_of(point.v, point.fluxes)
 
     return search_multiplier(base, problem.collision_budget, solve_charged, traversability, options)
 

@@ -11,7 +11,8 @@ cell averages for the chain's cell times)::
 
     min   q_weight * q v + sum_k c_k (sum_j R_j s_jk^2) / v_k + loss_penalty * lost / mass
     s.t.  -(M0 v + sum_b M_b w_b) = m           (Liouville rows)
-          d2 v <= gamma                         (expected accumulated traversability)
+          d2 v <= gamma                         (expected accumulated traversability;
+                                                 per distance: pfnav.program.gamma_row)
           s_j <= L_j v                          (so |u_j(x)| <= L_j everywhere)
           |(s_1, ..., s_m)|_2 <= L v            (optional speed bound: |u(x)|_2 <= L)
           u_1 v >= 0,  C s_2 <= u_1 v           (optional curvature, forward motion)
@@ -47,6 +48,13 @@ from pfnav.learning.basis import GaussianRBFGrid
 from pfnav.learning.diffusion import program_diffusion, with_diffusion
 from pfnav.learning.flow_terms import FluxBlock, OperatorModel
 from pfnav.program.discretisation import discretisation, initial_coefficients
+from pfnav.program.gamma_row import (
+    TIME_WEIGHT,
+    check_traversability_per,
+    gamma_row,
+    row_settings,
+    row_value,
+)
 from pfnav.world.sets import Box, Disc
 
 SUCCESS = ("optimal",)
@@ -105,8 +113,15 @@ class NavigationProblem:
     m : ndarray (n_rows,)
         Source: coefficients of h0 (Galerkin) or its cell masses (chain).
     d1, d2, q_moment, c : ndarray (n_free,)
-        Weights of ``1_Xu``, ``b``, the distance-to-sink ``q`` and ``1`` (time).
+        Weights of ``1_Xu``, ``b`` (the gamma row's charge per unit of ``v``:
+        ``time_weight`` x it with ``traversability_per='distance'``), the distance-to-sink
+        ``q`` and ``1`` (time).
     no_approach : tuple of NoApproachRows
+    traversability_per : str    ``time`` or ``distance`` (:mod:`pfnav.program.gamma_row`)
+    d2_flux : ndarray (n_blocks, n_active) or None
+        The gamma row's charge per unit of each block's flux (``b / v_ref`` on the speed's
+        blocks per distance); None (time).
+    reference_speed, time_weight : float or None     ``v_ref`` and the time charge (distance)
     """
 
     n_basis: int
@@ -136,6 +151,10 @@ class NavigationProblem:
     loss_penalty: float = 0.0
     discretisation: str = "coefficients"
     timings: dict = field(default_factory=dict)
+    traversability_per: str = "time"
+    d2_flux: np.ndarray | None = None
+    reference_speed: float | None = None
+    time_weight: float | None = None
 
     @property
     def active(self) -> np.ndarray:
@@ -167,7 +186,9 @@ class NavigationSolution:
                               ``active``)
     w : ndarray (m, P)        net flux ``u_j v`` per control
     status, success, solver, objective
-    traversability : float    ``d2 v`` = predicted E[int b dt] for unit-mass h0
+    traversability : float    the gamma row's left-hand side ``d2 v`` = predicted E[int b
+                              dt] for unit-mass h0 (``traversability_per='distance'``:
+                              E[int b ds] / v_ref + time_weight E[int b dt])
     obstacle_mass : float     ``d1 v`` (mass of rho in the obstacles; ideally 0)
     expected_time : float     ``c v`` = predicted mean time to reach N_eps(XT)
     liouville_residual : float  ``max |-(M0 v + sum M_b w_b) - m|``
@@ -206,6 +227,8 @@ class NavigationSolution:
     #: the policy's rates ``(n_blocks, P)`` on the full basis (0 off ``active``) where the
     #: solver gives one (policy iteration): a warm start of a later solve (:mod:`pfnav.program.mdp_warm`)
     policy: np.ndarray | None = field(default=None, repr=False)
+    #: what ``traversability`` is (:func:`pfnav.program.gamma_row.row_settings`)
+    gamma_row: dict = field(default_factory=lambda: {"traversability_per": "time"})
 
     def check(self, gamma: float | None = None, min_gamma: float | None = None) -> None:
         """Raise :class:`InfeasibleProblemError` unless the solve succeeded."""
@@ -309,6 +332,9 @@ def build_problem(
     loss_penalty: float = 0.0,
     noise=None,
     diffusion=None,
+    traversability_per: str = "time",
+    reference_speed: float | None = None,
+    time_weight: float = TIME_WEIGHT,
 ) -> NavigationProblem:
     """Assemble the program's data for any backend's ``model``.
 
@@ -331,6 +357,8 @@ def build_problem(
     one (chain only, :func:`pfnav.learning.diffusion.with_diffusion`): the diffusion generator is
     added to the drift, so the mass the chain carries into the blocked centres is the
     predicted collision probability and the mass across the faces the exit probability.
+    ``traversability_per``, ``reference_speed``, ``time_weight``: what the gamma row charges,
+    ``"time"`` (the paper's) or ``"distance"`` (:func:`pfnav.program.gamma_row.gamma_row`).
     """
     t0 = time.perf_counter()
     if model.n_basis != basis.size:
@@ -345,6 +373,7 @@ def build_problem(
         {"boundary_layers": boundary_layers, "obstacle_layers": obstacle_layers},
         speed_bound,
     )
+    check_traversability_per(traversability_per, reference_speed, time_weight)
     bound = _vector(control_bound, m_ctrl, "control_bound")
     weight = _vector(control_weight, m_ctrl, "control_weight", np.ones(m_ctrl))
     if curvature is not None and m_ctrl != 2:
@@ -409,6 +438,8 @@ def build_problem(
         collision = np.array(
             [np.asarray(g[blocked_idx][:, act_idx].sum(axis=0)).ravel() for g in gens]
         ).reshape(len(gens), act_idx.size)
+    per = (traversability_per, reference_speed, time_weight)
+    d2_row, d2_flux, v_ref = gamma_row(per, d2, act, blocks, model.velocities, bound)
     rows_na = no_approach_rows(
         basis, terms, act_idx, obstacles, obstacle_margin, boundary_layers, obstacle_layers
     )
@@ -423,7 +454,7 @@ def build_problem(
         collision=collision,
         m=np.asarray(m_free)[rows],
         d1=d1,
-        d2=d2,
+        d2=d2_row,
         q_moment=q_moment,
         c=c,
         gamma=None if gamma is None else float(gamma),
@@ -439,6 +470,10 @@ def build_problem(
         loss_penalty=float(loss_penalty),
         discretisation=disc.name,
         timings={"assemble": time.perf_counter() - t0},
+        traversability_per=traversability_per,
+        d2_flux=d2_flux,
+        reference_speed=v_ref,
+        time_weight=None if v_ref is None else float(time_weight),
     )
 
 
@@ -547,13 +582,14 @@ def solution_from_values(
         success=bool(ok),
         solver=solver,
         objective=objective,
-        traversability=float(problem.d2 @ vf),
+        traversability=row_value(problem, vf, vals) if values is not None else 0.0,
         obstacle_mass=float(problem.d1 @ vf),
         expected_time=float(problem.c @ vf),
         liouville_residual=resid,
         timings={**problem.timings, **timings},
         collision_mass=coll,
         leak_mass=leak,
+        gamma_row=row_settings(problem),
     )
 
 

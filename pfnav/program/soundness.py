@@ -359,6 +359,7 @@ def check_scenario(
     grid_error_spacings: float = 1.5,
     h0_samples: int = 4000,
     seed: int = 0,
+    reference_speed: float | None = None,
 ) -> dict:
     """The soundness fields of one solve of a :class:`pfnav.workflow.scenario.Scenario`, for summaries.
 
@@ -377,6 +378,11 @@ def check_scenario(
         As in :func:`geodesic_distance`.
     h0_samples, seed : int
         ``E_h0[T]`` is the mean over this many seeded samples of ``h0``.
+    reference_speed : float or None
+        The gamma row per distance's ``v_ref`` (:mod:`pfnav.program.gamma_row`): ``predicted``
+        is then ``E[∫ b ds] / v_ref + time_weight E[∫ b dt]``, bounded below by its first
+        term, ``E[geodesic] / v_ref``, which is the bound used. None: the time row, bound
+        ``E[geodesic] / v_max``.
 
     Returns
     -------
@@ -401,7 +407,7 @@ def check_scenario(
         grid_error_spacings=grid_error_spacings,
     )
     x0 = sample_initial(scenario.initial, scenario.domain, int(h0_samples), int(seed))
-    bound = lower_bound(field, x0, v_max)
+    bound = lower_bound(field, x0, v_max if reference_speed is None else float(reference_speed))
     if predicted is None:
         report = {"lower_bound": bound, "relaxation_ratio": math.nan, "sound": False}
     else:

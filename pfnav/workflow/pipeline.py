@@ -29,6 +29,7 @@ from pfnav.learning.backends import estimator_from_config, load_model
 from pfnav.learning.flow_terms import OperatorModel
 from pfnav.profiling import optional_stage, stage
 from pfnav.program.budget import Budget, solve_budgeted
+from pfnav.program.gamma_row import simulated_row
 from pfnav.program.problem import build_problem, initial_density, sample_initial
 from pfnav.program.soundness import check_scenario
 from pfnav.workflow.scenario import (
@@ -159,6 +160,9 @@ def solution_record(sol) -> dict:
         "solver": sol.solver,
         "objective": sol.objective,
         "traversability": sol.traversability,
+        # what traversability (and the closed loop's traversability_simulated) is:
+        # E[int b dt], or per distance E[int b ds] / v_ref + time_weight E[int b dt]
+        "gamma_row": sol.gamma_row,
         "obstacle_mass": sol.obstacle_mass,
         "expected_time": sol.expected_time,
         "liouville_residual": sol.liouville_residual,
@@ -220,6 +224,10 @@ def stage_solution(cfg: dict, operators, out_npz, out_json, name: str = "experim
 
 
 # -- stage 4: closed loop --------------------------------------------------------------------
+#: the gamma row's quantity in the log, per ``program.traversability_per``
+ROW_LABEL = {"time": "int b dt", "distance": "int b ds / v_ref + time_weight int b dt"}
+
+
 def initial_states(cfg: dict, sc: Scenario) -> np.ndarray:
     s = cfg["simulation"]
     return sample_initial(sc.initial, sc.domain, int(s["n_trajectories"]), int(s["seed"]))
@@ -320,8 +328,8 @@ def stage_simulation(
     log(
         name,
         f"closed loop: {summary['n_reached']}/{summary['n_trajectories']} reached, "
-        f"{summary['n_collided']} collided, int b dt {summary['traversability_simulated']:.4f} "
-        f"simulated vs {summary['traversability_predicted']:.4f} predicted ({res.seconds:.2f} s)",
+        f"{summary['n_collided']} collided, {ROW_LABEL[summary['traversability_per']]} "
+        f"{summary['traversability_simulated']:.4f} simulated vs {summary['traversability_predicted']:.4f} predicted ({res.seconds:.2f} s)",
     )
     return summary
 
@@ -331,6 +339,15 @@ def _summary(
 ) -> dict:
     p = cfg["program"]
     out = {**res.summary()}
+    row = sol_rec.get("gamma_row", {"traversability_per": "time"})
+    out["traversability_per"] = row["traversability_per"]
+    if row["traversability_per"] != "time":  # the gamma row's quantity, as predicted
+        m = res.metrics
+        per_start = simulated_row(row, m["int_b_dt"].to_numpy(), m["int_b_ds"].to_numpy())
+        out["traversability_simulated"] = float(per_start.mean())
+        out["traversability_simulated_sem"] = (
+            float(per_start.std(ddof=1) / np.sqrt(per_start.size)) if per_start.size > 1 else 0.0
+        )
     out["traversability_predicted"] = sol_rec["traversability"]
     pred, sim = out["traversability_predicted"], out["traversability_simulated"]
     out["traversability_relative_error"] = abs(sim - pred) / pred if pred > 0 else float("nan")
@@ -341,7 +358,8 @@ def _summary(
     # optimum (pfnav.program.soundness); the bound needs a control bound
     if p.get("control_bound") is not None:
         starts = res.states[:, 0]
-        out.update(check_scenario(sc, pred, res.metrics, starts))
+        speed = row.get("reference_speed")
+        out.update(check_scenario(sc, pred, res.metrics, starts, reference_speed=speed))
     if short:
         return out
     bound = p.get("control_bound")
@@ -356,7 +374,8 @@ def _summary(
         if sim > gamma:
             log(
                 name,
-                f"warning: the closed loop accumulated int b dt = {sim:.4g} > gamma = {gamma:g} "
+                f"warning: the closed loop accumulated {ROW_LABEL[row['traversability_per']]} = "
+                f"{sim:.4g} > gamma = {gamma:g} "
                 f"(+{100 * (sim / gamma - 1):.1f} %; the program predicted {pred:.4g})",
             )
     out["obstacle_mass"] = sol_rec["obstacle_mass"]

@@ -10,6 +10,7 @@ from pfnav.io import read_json
 from pfnav.workflow.names import STAGE_KEYS, STAGES, stage_config
 from pfnav.workflow.pipeline import (
     artefacts,
+    load_results,
     run_experiment,
     stage_operators,
     stage_simulation,
@@ -275,3 +276,40 @@ def test_backend_run_never_reuses_an_earlier_runs_artefacts(tmp_path, fast_cfg):
     assert all(a[k].stat().st_mtime_ns != t for k, t in stale.items())
     with np.load(a["solution"]) as f:
         assert not np.allclose(f["v"], v_first)
+
+
+def test_a_distance_row_run_reports_the_same_quantity_predicted_and_simulated(tmp_path):
+    """Example 2's reversing car with the gamma row per distance (program.traversability_per,
+    pfnav.program.gamma_row), by policy iteration and the value feedback on a coarse chain:
+    solution.json says which row ``traversability`` is, and the closed loop's
+    ``traversability_simulated`` is that row's quantity, ∫ b ds / v_ref + time_weight ∫ b dt
+    per trajectory, below the prediction as the time row's is."""
+    small = {
+        "data": {"n_samples": 20000},
+        "basis": {"shape": [12, 12, 8]},
+        "program": {
+            "gamma": None,
+            "gamma_over_min": 1.2,
+            "compare_unconstrained": False,
+            "traversability_per": "distance",
+            "time_weight": 0.05,
+        },
+        "simulation": {"n_trajectories": 20, "feedback": "value"},
+    }
+    cfg = load_config(experiment="dubins", overrides=small)
+    cfg["program"]["solver_options"] = {"via": "policy_iteration"}  # not Clarabel's tol_feas
+    summary = run_experiment(cfg, tmp_path, "dubins")
+    record = read_json(tmp_path / "solution.json")
+    row = {"traversability_per": "distance", "reference_speed": 3.0, "time_weight": 0.05}
+    assert record["solution"]["gamma_row"] == row
+    assert summary["traversability_per"] == "distance"
+    m = load_results(tmp_path)["metrics"]
+    by_hand = (m["int_b_ds"] / 3.0 + 0.05 * m["int_b_dt"]).mean()
+    assert summary["traversability_simulated"] == pytest.approx(by_hand, rel=1e-12)
+    assert summary["n_reached"] == 20
+    # on this coarse chain the prediction is above the closed loop for either row (0.543
+    # predicted / 0.374 simulated with the time row, 0.486 / 0.330 per distance: the value
+    # feedback's paths do not spread as the chain's mass does)
+    pred, sim = summary["traversability_predicted"], summary["traversability_simulated"]
+    assert 0.6 * pred < sim <= pred
+    assert summary["sound"]

@@ -105,6 +105,15 @@ properties:
       gamma_over_min:
         description: "gamma = this x the program's smallest feasible gamma (pfnav.program.budget; not with gamma); null: off"
         oneOf: [{type: "null"}, {type: number, minimum: 1}]
+      traversability_per:     # upwind car only (pfnav.program.gamma_row)
+        description: "what the gamma row charges: time (E[int b dt], the paper's) or distance (E[int b ds] / reference_speed + time_weight E[int b dt])"
+        enum: [time, distance]
+      reference_speed:
+        description: "v_ref of traversability_per distance (m/s); null: the speed's control_bound"
+        oneOf: [{type: "null"}, {$ref: "defs.schema.yaml#/$defs/positive"}]
+      time_weight:
+        description: "charge per unit time beside the charge per distance (traversability_per distance; keeps turning on the spot from being free)"
+        $ref: "defs.schema.yaml#/$defs/nonnegative"
       control_bound:
         oneOf:
           - {type: "null"}
