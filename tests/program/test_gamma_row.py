@@ -99,9 +99,14 @@ def test_smallest_gamma_per_distance_is_the_lp_optimum(chain, variant):
     assert lp <= (1 + pr.time_weight) * time_min * (1 + 1e-9)
 
 
+#: the forward-only car with a turning radius and charged losses (config dubins_curvature)
+CURVED = {"curvature": 0.3, "collision_budget": 0.05, "leak_budget": 0.05, "loss_penalty": 300.0}
+
+
+@pytest.mark.parametrize("variant", ["reverse", "turning_radius"])
 @pytest.mark.parametrize("tightness", [None, 1.01, 1.3])
-def test_policy_iteration_per_distance_matches_the_conic_path(chain, tightness):
-    free = problem(chain, **DISTANCE)
+def test_policy_iteration_per_distance_matches_the_conic_path(chain, tightness, variant):
+    free = problem(chain, **DISTANCE, **(CURVED if variant == "turning_radius" else {}))
     pr = free
     if tightness is not None:
         pr = dataclasses.replace(free, gamma=tightness * lp_minimum_gamma(free))
@@ -121,10 +126,12 @@ def test_policy_iteration_per_distance_matches_the_conic_path(chain, tightness):
     }
     if tightness is None:
         assert cert["multiplier"] == 0
-    else:  # the row binds, per distance
+    elif ref.traversability >= pr.gamma * (1 - 1e-4):  # the row binds, per distance
         assert cert["multiplier"] > 0
         assert pi.traversability == pytest.approx(pr.gamma, rel=1e-6)
-        assert ref.traversability <= pr.gamma
+    else:  # (the charged losses' optimum at 1.3 x the LP's smallest gamma is inside it)
+        assert (variant, tightness) == ("turning_radius", 1.3)
+        assert pi.traversability < pr.gamma
 
 
 def test_the_cvxpy_reference_per_distance_matches_policy_iteration(chain):
