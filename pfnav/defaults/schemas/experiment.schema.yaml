@@ -108,6 +108,15 @@ properties:
       loss_budget_over_min:
         description: "collision and leak budgets this fraction of the mass above the smallest-gamma point's losses (pfnav.program.budget.relative_loss_budgets: the forward-only car on policy iteration, as pfnav plan's); null: the budgets as given"
         oneOf: [{type: "null"}, {type: number, minimum: 0, maximum: 1}]
+      traversability_per:     # upwind car only (pfnav.program.gamma_row)
+        description: "what the gamma row charges: time (E[int b dt], the paper's) or distance (E[int b ds] / reference_speed + time_weight E[int b dt])"
+        enum: [time, distance]
+      reference_speed:
+        description: "v_ref of traversability_per distance (m/s); null: the speed's control_bound"
+        oneOf: [{type: "null"}, {$ref: "defs.schema.yaml#/$defs/positive"}]
+      time_weight:
+        description: "charge per unit time beside the charge per distance (traversability_per distance; keeps turning on the spot from being free)"
+        $ref: "defs.schema.yaml#/$defs/nonnegative"
       control_bound:
         oneOf:
           - {type: "null"}
