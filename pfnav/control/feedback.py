@@ -326,7 +326,9 @@ class ValueFeedback:
         dips where walls close in on a passage, and a one-step law chatters), each candidate
         is held for ``k tau``, ``k = 1..horizon``, and scored by its best ``k`` while the
         way stays out of the walls, so a dip narrower than the horizon does not hold the
-        vehicle; in the open the one-step choice stands.
+        vehicle. The same where no candidate descends (every one-step total is at least
+        ``V(x)``: a spurious minimum of the interpolant between centres); elsewhere the
+        one-step choice stands.
     """
 
     form = "value"
@@ -397,19 +399,24 @@ class ValueFeedback:
         best = self.values(ahead).reshape(n, c) + self.lookahead * effort
         choice = np.argmin(best, axis=1)
         # next to a wall the interpolated V dips where walls close in on a passage (a
-        # one-step law chatters there): hold the candidates longer while the way is clear
+        # one-step law chatters there), and where no candidate descends the one-step law
+        # holds the vehicle at a spurious minimum of the interpolant (a car's V between
+        # centres along a diagonal move rises before it falls: measured on the pipeline
+        # suite's reversing car, 27 of 1000 dev starts stalled, turning in place): hold the
+        # candidates longer while the way is clear
         wall_share = self.walls(ahead)
         near_wall = (wall_share.reshape(n, c) > 0).any(axis=1)
-        if self.horizon > 1 and near_wall.any():
-            rows = np.repeat(near_wall, c)
-            best_w, xs_w, us_w = best[near_wall], xs[rows], us[rows]
+        hold = near_wall | (best.min(axis=1) >= self.values(x))
+        if self.horizon > 1 and hold.any():
+            rows = np.repeat(hold, c)
+            best_w, xs_w, us_w = best[hold], xs[rows], us[rows]
             clear = wall_share[rows] < 0.5
             for k in range(2, self.horizon + 1):
                 far = self.dynamics.step(xs_w, us_w, k * self.lookahead)
-                value = self.values(far).reshape(-1, c) + k * self.lookahead * effort[near_wall]
+                value = self.values(far).reshape(-1, c) + k * self.lookahead * effort[hold]
                 best_w = np.where(clear.reshape(-1, c), np.minimum(best_w, value), best_w)
                 clear &= self.walls(far) < 0.5
-            choice[near_wall] = np.argmin(best_w, axis=1)
+            choice[hold] = np.argmin(best_w, axis=1)
         return self.candidates[choice]
 
 

@@ -498,15 +498,25 @@ suite:                        # seeded random scenarios (issue 9): pfnav.workflo
       program: {boundary_layers: 2, obstacle_layers: 1, collision_budget: 0.0,
                 leak_budget: 0.0, loss_penalty: 0.0}
       vehicles:
-        single_integrator:    # the planning core's default (pfnav plan, pfnav.Planner):
-          # the chain's program as an MDP, solved by policy iteration with a budget of 1.01 x
-          # its smallest feasible gamma and |u|_2 <= 1; the value feedback (a look-ahead on
-          # the value function, which does not stall where two routes tie). One no-approach
-          # layer at the faces and none at obstacles: the removed fluxes imply those rows
-          # (a zero collision budget already removes every move into an obstacle)
-          program: {gamma: null, gamma_over_min: 1.01, speed_bound: 1.0, boundary_layers: 1,
-                    obstacle_layers: 0, solver_options: {via: policy_iteration}}
-          simulation: {feedback: value}
+        single_integrator:    # the planning core's default (pfnav plan, pfnav.Planner;
+          # pfnav.planning.methods.pipeline_defaults): the chain's program as an MDP, solved
+          # by policy iteration with a budget of 1.01 x its smallest feasible gamma; the value
+          # feedback (a look-ahead on the value function, which does not stall where two
+          # routes tie). One no-approach layer at the faces and none at obstacles: the removed
+          # fluxes imply those rows (a zero collision budget already removes every move into
+          # an obstacle). |u|_2 <= 1: the core's isotropic speed in the suite's units
+          planning_core: true
+          program: {speed_bound: 1.0}
+        dubins:               # the planning core's reversing car (pfnav plan --vehicle dubins
+          # --reverse; pfnav.planning.methods.pipeline_defaults): policy iteration with a budget
+          # of 1.2 x its smallest feasible gamma, one face layer and no obstacle layers, the
+          # value feedback. Measured (50 starts per world): dev 0-19 1000/1000 reached, 0
+          # collided, median 1.132 x fast marching; held-out 1000-1009 500/500, 0, 1.146.
+          # Before, Clarabel with the ratio feedback: dev 925/1000 (seed 18 infeasible, 12
+          # 29/50), 1.381; held-out 500/500, 3 collided, 1.205. Without the value feedback's
+          # longer holds where no candidate descends: dev 973/1000 (seeds 5, 12, 18 stalled,
+          # turning in place); at 1.5 x: 974/1000
+          planning_core: true
     ansdmd:                   # the paper's operator, Example 1's settings
       operators: {method: ansdmd, regularization: 0.0, drop_tolerance: 1.0e-3}
       program: {boundary_layers: 2, initial_fit: nonnegative, unit_cost_weights: false}

@@ -17,6 +17,8 @@ import numpy as np
 
 from pfnav.errors import InputError
 from pfnav.learning import backends
+from pfnav.planning.settings import PlanSettings
+from pfnav.planning.vehicles import VEHICLES
 from pfnav.profiling import optional_stage
 from pfnav.program.budget import Budget, infeasible_at_any_gamma, solve_budgeted
 from pfnav.program.mdp import minimum_gamma_pi
@@ -281,3 +283,60 @@ def local_nonnegative_fit(problem: NavigationProblem, basis, kw: dict, quad: int
     m = np.zeros(problem.free.size)
     m[near] = initial_coefficients(psi, h_local, volume, "nonnegative")
     return m
+
+
+#: the generic pipeline's vehicle kinds (:mod:`pfnav.workflow.random_scenarios`) -> the
+#: planning core's
+PIPELINE_VEHICLES = {"single_integrator": "point", "dubins": "dubins"}
+
+
+def pipeline_defaults(kind: str, curvature=None) -> dict:
+    """The planning core's solve of a vehicle (``pfnav plan`` with its defaults: the upwind
+    chain, ``--gamma auto``, no noise) as the generic pipeline's config keys, so that a
+    pipeline experiment (the random-scenario suite) runs what ``pfnav plan`` runs.
+
+    Parameters
+    ----------
+    kind : {"single_integrator", "dubins"}
+        The pipeline's ``dynamics.kind``.
+    curvature : None
+        The pipeline's ``program.curvature``; the Dubins car without one backs up (``pfnav
+        plan --vehicle dubins --reverse``). A curvature cone needs the core's planning frame
+        (its turning radius is in map units), which a pipeline config does not have.
+
+    Returns
+    -------
+    dict
+        ``{"program": {gamma, gamma_over_min, solver_options, boundary_layers,
+        obstacle_layers, collision_budget, leak_budget, loss_penalty}, "simulation":
+        {"feedback"}}``: the vehicle's budget factor (:mod:`pfnav.planning.vehicles`), the
+        solve path and layers of :class:`PlanMethod`, and the feedback ``auto`` resolves to.
+    """
+    if kind not in PIPELINE_VEHICLES:
+        raise InputError(f"vehicle kind {kind!r}; expected one of {sorted(PIPELINE_VEHICLES)}")
+    if curvature is not None:
+        raise InputError(
+            f"curvature {curvature!r} for the planning core's defaults; expected none (the "
+            "forward-only car's turning radius is in the core's map units)"
+        )
+    name = PIPELINE_VEHICLES[kind]
+    settings = PlanSettings(vehicle=name, reverse=name == "dubins")
+    vehicle = VEHICLES[name](settings, None)  # the frame is needed only by a curvature cone
+    method = PlanMethod("upwind", settings, vehicle)
+    keys = method.program_keys()
+    program = {"gamma": None, "gamma_over_min": float(vehicle.default_gamma_factor)}
+    program["solver_options"] = method.solver_options()
+    program.update(
+        {
+            k: keys[k]
+            for k in (
+                "boundary_layers",
+                "obstacle_layers",
+                "collision_budget",
+                "leak_budget",
+                "loss_penalty",
+            )
+        }
+    )
+    feedback = "value" if method.via == "policy_iteration" else "ratio"
+    return {"program": program, "simulation": {"feedback": feedback}}

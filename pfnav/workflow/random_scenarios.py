@@ -27,6 +27,7 @@ from scipy.ndimage import label
 
 from pfnav.errors import InputError
 from pfnav.learning.basis import spacing_of
+from pfnav.planning.methods import pipeline_defaults
 from pfnav.world.terrain import GaussianHills, GridTraversability, grid_axes
 
 #: vehicles the generator knows, in the order that enters the seed (their seed streams)
@@ -170,7 +171,9 @@ def random_scenario(vehicle: str, seed: int, settings: dict, backend: str | None
         ``config.yaml``'s ``suite`` section.
     backend : str, optional
         A key of ``settings["backends"]`` (default ``settings["default_backend"]``): its
-        ``operators`` section and its ``program`` keys are merged in, then its
+        ``operators`` section and its ``program`` keys are merged in, then, with its
+        ``vehicles.<vehicle>.planning_core: true``, the planning core's keys for the
+        vehicle (:func:`pfnav.planning.methods.pipeline_defaults`), then its
         ``vehicles.<vehicle>`` ``program`` and ``simulation`` keys.
 
     Returns
@@ -201,9 +204,17 @@ def random_scenario(vehicle: str, seed: int, settings: dict, backend: str | None
     # the backend's keys, then its keys for this vehicle (e.g. the chain's program as an MDP
     # for the single integrator, with the value feedback)
     per_vehicle = be.get("vehicles", {}).get(vehicle, {})
+    # planning_core: the planning core's program keys and feedback for this vehicle
+    # (pfnav.planning.methods.pipeline_defaults), so that one default lands once
+    core = (
+        pipeline_defaults(vehicle, vs["program"].get("curvature"))
+        if per_vehicle.get("planning_core", False)
+        else {"program": {}, "simulation": {}}
+    )
     program = {
         **copy.deepcopy(vs["program"]),
         **copy.deepcopy(be.get("program", {})),
+        **core["program"],
         **copy.deepcopy(per_vehicle.get("program", {})),
     }
     program.update(
@@ -224,6 +235,7 @@ def random_scenario(vehicle: str, seed: int, settings: dict, backend: str | None
         "program": program,
         "simulation": {
             **copy.deepcopy(vs["simulation"]),
+            **core["simulation"],
             **copy.deepcopy(per_vehicle.get("simulation", {})),
             "seed": sim_seed,
         },

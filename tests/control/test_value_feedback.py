@@ -103,6 +103,26 @@ def test_the_look_ahead_leaves_a_ridge_where_the_ratio_law_cancels():
     assert np.abs(path[:, 1]).max() > 1.0  # it went round
 
 
+def test_where_no_candidate_descends_the_law_holds_longer_and_crosses_a_ridge():
+    """A ridge of raised values one column of centres wide: in front of it (a centre of
+    the interpolant's spurious minimum, as a car's V between centres along a diagonal
+    move) no one-step candidate descends, so the one-step law backs off or slides
+    sideways; held for up to three look-aheads the law crosses the ridge at full speed."""
+    basis = GaussianRBFGrid(DOMAIN, (21, 21))
+    goal = np.array([2.5, 0.0])
+    c = basis.centres
+    value = _distance_value(basis, goal) + 3.0 * np.isclose(c[:, 0], basis.axes[0][12])
+    start = np.array([[basis.axes[0][11], 0.0]])
+    cands = candidate_controls([1, 1], 1.0)
+    one_step = ValueFeedback(basis, value, SingleIntegrator(), cands, horizon=1)
+    held = ValueFeedback(basis, value, SingleIntegrator(), cands)
+    assert one_step(start)[0, 0] < 1e-9  # the least ascent does not cross the ridge
+    np.testing.assert_allclose(held(start)[0], [1.0, 0.0], atol=1e-12)
+    # where a one-step candidate descends (in the open, off the ridge) both laws agree
+    x = np.array([[-1.5, 0.4], [1.5, -0.3]])
+    np.testing.assert_array_equal(one_step(x), held(x))
+
+
 def test_a_car_turns_towards_the_goal():
     box = Box([-3, -3, -np.pi], [3, 3, np.pi], (2,))
     basis = GaussianRBFGrid(box, (21, 21, 16))

@@ -177,3 +177,30 @@ def test_a_smallest_gamma_not_solved_is_not_reported_unreachable(monkeypatch):
     b, extent = _hills(20)
     with pytest.raises(InfeasibleProblemError, match="smallest-gamma problem was not solved"):
         pfnav.plan(b, extent=extent, start=(1, 1), goal=(7, 7), goal_radius=0.8, n_rbf=20)
+
+
+def test_pipeline_defaults_are_the_core_s_solve_of_each_vehicle():
+    """pipeline_defaults restates nothing: its keys are the core's vehicle factor and
+    PlanMethod's solve path, layers and budgets (the car without a curvature backs up)."""
+    from pfnav.planning.methods import PlanMethod, pipeline_defaults
+    from pfnav.planning.vehicles import DubinsVehicle, PointVehicle
+
+    for kind, vehicle in (
+        ("dubins", DubinsVehicle(PlanSettings(vehicle="dubins", reverse=True), None)),
+        ("single_integrator", PointVehicle(PlanSettings(), None)),
+    ):
+        d = pipeline_defaults(kind)
+        method = PlanMethod("upwind", vehicle.s, vehicle)
+        assert d["program"]["gamma"] is None
+        assert d["program"]["gamma_over_min"] == vehicle.default_gamma_factor
+        assert (
+            d["program"]["solver_options"] == {"via": "policy_iteration"} == method.solver_options()
+        )
+        keys = method.program_keys()
+        assert all(d["program"][k] == keys[k] for k in ("boundary_layers", "obstacle_layers"))
+        assert d["simulation"] == {"feedback": "value"}
+    assert pipeline_defaults("dubins")["program"]["gamma_over_min"] == 1.2  # a car that backs up
+    with pytest.raises(InputError, match="vehicle kind 'tank'"):
+        pipeline_defaults("tank")
+    with pytest.raises(InputError, match="curvature 0.5"):
+        pipeline_defaults("dubins", 0.5)

@@ -1,10 +1,13 @@
 """Tests of the seeded random-scenario generator (pfnav.workflow.random_scenarios)."""
 
+import copy
+
 import numpy as np
 import pytest
 
 from pfnav.errors import InputError
 from pfnav.learning.basis import spacing_of
+from pfnav.planning.methods import pipeline_defaults
 from pfnav.workflow.names import scenario_seeds
 from pfnav.workflow.random_scenarios import gridded_hills, random_scenario
 from pfnav.workflow.scenario import Scenario, load_config
@@ -86,10 +89,13 @@ def test_backends_change_only_operators_and_their_program_keys(settings):
     an = random_scenario("single_integrator", 4, settings, "ansdmd")
     for key in ("seed", "dynamics", "domain", "basis", "data", "sets", "terrain"):
         assert up[key] == an[key]
-    # the simulation differs only by the backend's per-vehicle keys (the chain's value feedback)
+    # the simulation differs only by the backend's per-vehicle keys (the planning core's:
+    # the chain's value feedback)
     per_vehicle = settings["backends"]["upwind"]["vehicles"]["single_integrator"]
-    assert {k: v for k, v in up["simulation"].items() if k not in per_vehicle["simulation"]} == {
-        k: v for k, v in an["simulation"].items() if k not in per_vehicle["simulation"]
+    assert per_vehicle["planning_core"] is True
+    core = pipeline_defaults("single_integrator")
+    assert {k: v for k, v in up["simulation"].items() if k not in core["simulation"]} == {
+        k: v for k, v in an["simulation"].items() if k not in core["simulation"]
     }
     assert up["simulation"]["feedback"] == "value" and an["simulation"]["feedback"] == "ratio"
     assert up["operators"]["method"] == "upwind" and an["operators"]["method"] == "ansdmd"
@@ -98,9 +104,30 @@ def test_backends_change_only_operators_and_their_program_keys(settings):
         "obstacle_margin_spacings",
         "sink_margin_spacings",
         *per_vehicle["program"],
+        *core["program"],
     }
     assert all(up["program"][k] == an["program"][k] for k in shared)
     assert up["program"]["solver_options"] == {"via": "policy_iteration"}
+
+
+def test_planning_core_gives_the_car_the_core_s_reversing_car(settings):
+    """suite.backends.upwind.vehicles.dubins.planning_core: the upwind scenario's program
+    and feedback are those of pfnav plan --vehicle dubins --reverse; without the key, and
+    with the paper's operator, the vehicle's own sections stand (Clarabel, ratio law)."""
+    up = random_scenario("dubins", 3, settings, "upwind")
+    core = pipeline_defaults("dubins")
+    assert {k: up["program"][k] for k in core["program"]} == core["program"]
+    assert up["simulation"]["feedback"] == "value"
+    own = settings["vehicles"]["dubins"]
+    an = random_scenario("dubins", 3, settings, "ansdmd")
+    off = copy.deepcopy(settings)
+    del off["backends"]["upwind"]["vehicles"]["dubins"]
+    plain = random_scenario("dubins", 3, off, "upwind")
+    for cfg in (an, plain):
+        assert cfg["program"]["solver_options"] == own["program"]["solver_options"]
+        assert cfg["simulation"]["feedback"] == own["simulation"]["feedback"] == "ratio"
+        assert "gamma_over_min" not in cfg["program"]
+    assert plain["sets"] == up["sets"] and plain["seed"] == up["seed"]
 
 
 def test_seed_sets_and_bad_input(settings):

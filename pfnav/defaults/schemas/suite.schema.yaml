@@ -193,6 +193,9 @@ properties:
             type: object
             additionalProperties: false
             properties:
+              planning_core:
+                description: "true: the planning core's program keys and feedback for this vehicle first (pfnav.planning.methods.pipeline_defaults), then program and simulation"
+                type: boolean
               program: {$ref: "experiment.schema.yaml#/properties/program"}
               simulation:
                 type: object
