@@ -7,7 +7,7 @@ operators for maps of that extent (any map of the same aspect ratio fits: the mo
 in the planning frame) and writes them with their basis and settings to ``FILE`` (``.npz``,
 atomically). ``pfnav plan --model FILE ...`` then skips the snapshots and operators stages;
 the options that define a model (``--vehicle``, ``--samples-per-rbf``, ``--seed``,
-``--operators``, ``--rbf``) are the model's unless given, and one given that disagrees with
+``--operators``, ``--rbf``, ``--headings``) are the model's unless given, and one given that disagrees with
 the model is refused (exit status 2), as is a map whose basis is not the model's.
 """
 
@@ -20,7 +20,7 @@ from pfnav.cli_options import add_settings_options, settings_from_args
 from pfnav.errors import InputError
 
 #: the options of ``pfnav fit``: the fields of PlanSettings that define a model
-FIT_SETTINGS = ("n_rbf", "samples_per_rbf", "seed", "vehicle", "operators")
+FIT_SETTINGS = ("n_rbf", "samples_per_rbf", "seed", "vehicle", "operators", "n_headings")
 
 
 def add_fit_parser(sub) -> None:
@@ -85,7 +85,7 @@ def with_model_settings(settings, args, model):
 
     adopt = {
         name: model.settings[name]
-        for name in ("vehicle", "samples_per_rbf", "seed")
+        for name in ("vehicle", "samples_per_rbf", "seed", "n_headings")
         if name not in args.given
     }
     return dataclasses.replace(settings, **adopt)

@@ -56,6 +56,7 @@ from pfnav.planning.settings import (
     parse_baseline_cells,
     parse_budget,
     parse_gamma,
+    parse_headings,
     parse_rbf,
     setting,
 )
@@ -76,6 +77,6 @@ __all__ = [
     "PlanSettings", "PlanTask", "Planner", "PlanningFrame", "PointVehicle", "ResolutionChoice",
     "TerrainPlan", "basis_shape", "choose_resolution", "describe_baseline", "local_nonnegative_fit",
     "log_stderr", "model_key", "n_rbf_for_spacing", "parse_baseline", "parse_baseline_cells",
-    "parse_budget", "parse_gamma", "parse_rbf", "plan", "plan_to_goal", "predicted_seconds",
+    "parse_budget", "parse_gamma", "parse_headings", "parse_rbf", "plan", "plan_to_goal", "predicted_seconds",
     "setting", "solve_path", "stage_text", "wrap_angle",
 ]  # fmt: skip

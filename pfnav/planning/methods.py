@@ -194,8 +194,14 @@ class PlanMethod:
         factor = self.s.gamma_factor or self.vehicle.default_gamma_factor
         budget = Budget(over_min=factor) if gamma_frame is None else Budget(gamma=gamma_frame)
         g_min, losses = None, None
-        # the noise-aware program states its own budgets (P(hit) <= eps, exits counted)
-        if self.forward_only and self.via == "policy_iteration" and not self.noisy:
+        # the noise-aware program states its own budgets (P(hit) <= eps, exits counted).
+        # The forward-only car's loss budgets are relative on both solve paths: on the conic
+        # path with fixed budgets the smallest-gamma LP spends both of them (losing mass at
+        # once is the cheapest E[int b dt]), so at 1.01 x that gamma the gamma row and both
+        # loss rows are all but tight, the feasible set has almost no interior and Clarabel
+        # stalls at a primal residual ~5e-7 ('optimal_inaccurate' on 4 of 5 hill maps, issue
+        # 21); with the relative budgets only the gamma row binds (57 iterations there)
+        if self.forward_only and not self.noisy:
             with optional_stage(profile, "min_gamma"):
                 problem, g_min, losses, _ = relative_loss_budgets(problem, self.s.loss_budget)
         solved = solve_budgeted(

@@ -56,6 +56,22 @@ def parse_rbf(text):
     return value
 
 
+def parse_headings(text):
+    """An integer >= 4 (the ``--headings`` option: the car's RBF centres on the heading
+    circle)."""
+    try:
+        value = int(str(text))
+    except (TypeError, ValueError):
+        raise InputError(
+            f"--headings {text!r}; expected an integer >= 4 (RBF centres on the heading circle)"
+        ) from None
+    if value < 4:
+        raise InputError(
+            f"--headings {text!r}; expected an integer >= 4 (RBF centres on the heading circle)"
+        )
+    return value
+
+
 def parse_budget(text):
     """A positive number of seconds (the ``--budget`` option)."""
     try:
@@ -267,7 +283,16 @@ class PlanSettings:
         action="store_true",
         group="vehicle",
     )
-    n_headings: int = setting(8, "dubins: RBF centres on the heading circle (45 degrees apart)")
+    n_headings: int = setting(
+        8,
+        "dubins: RBF centres on the heading circle, 360 / N degrees apart (the basis is "
+        "N_x1 x N_x2 x N; the program, the operators and --rbf auto's budget grow with it); "
+        "ignored by --vehicle point, as --yaw-rate and --turning-radius are",
+        "--headings",
+        metavar="N",
+        parse=parse_headings,
+        group="vehicle",
+    )
     chain_bandwidth: float = setting(0.5, "upwind chain: velocity kernel width / sigma")
     chain_stencil: str = setting("diagonal", "upwind chain: 8-neighbour moves in position")
     obstacle_layers: int = setting(
@@ -347,6 +372,7 @@ class PlanSettings:
         if self.n_rbf != "auto":
             parse_rbf(self.n_rbf)
         parse_budget(self.budget)
+        parse_headings(self.n_headings)
         if self.map_quadrature not in MAP_QUADRATURES:
             raise InputError(
                 f"map quadrature {self.map_quadrature!r}; expected one of {MAP_QUADRATURES}"

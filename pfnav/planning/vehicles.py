@@ -153,8 +153,6 @@ class DubinsVehicle(PointVehicle):
                 "--reverse with --turning-radius; expected one of them (the curvature limit "
                 "C |u2| <= u1 is for forward motion only)"
             )
-        if int(s.n_headings) < 4:
-            raise InputError(f"n_headings {s.n_headings!r}; expected an integer >= 4")
         for name, h in (("start", start_heading), ("goal", goal_heading)):
             if h is not None and not np.isfinite(h):
                 raise InputError(f"{name} heading {h!r}; expected a finite angle in degrees")

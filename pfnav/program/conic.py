@@ -360,6 +360,50 @@ def _neg(a):
     return None if a is None else -a
 
 
+#: an ``optimal_inaccurate`` point (Clarabel's ``AlmostSolved``: its reduced tolerances,
+#: 1e-4 / 5e-5, met but not ``tol_feas``) is accepted where pfnav's own residuals of it
+#: (:func:`kkt_residuals`) are all at most this: primal rows relative to ``max(1, |b|_inf)``,
+#: the dual rows to ``max(1, |q|_inf)``, the duality gap to ``max(1, |q^T x|)``. Measured
+#: on the forward-only car's hill maps (issue 21) where Clarabel stalls: primal 1e-7 to
+#: 5e-7 at 200 iterations, dual 1e-12, gap 1e-11
+ACCEPT_INACCURATE = 1e-6
+
+
+def kkt_residuals(program: ConicProgram, x, z) -> dict:
+    """pfnav's own check of a Clarabel point ``(x, z)`` of ``program`` (``min q^T x``,
+    ``A x + s = b``, ``s in K``; the dual ``A^T z + q = 0``, ``z in K*`` = ``K`` but the zero
+    cone), each relative as :data:`ACCEPT_INACCURATE` states.
+
+    Returns ``primal`` (the largest of: the equality rows' ``|A x - b|``, the non-negative
+    rows' ``max(0, (A x - b)_i)``, the cones' ``max(0, |r_1:| - r_0)`` of ``r = b - A x``:
+    the slack recomputed from ``x``, not Clarabel's ``s``), ``dual`` (``|A^T z + q|_inf``
+    and ``z``'s distance outside its cones), ``gap`` (``|q^T x + b^T z|``) and
+    ``objective`` / ``dual_objective`` (``q^T x``, ``-b^T z``: a lower bound on the optimum
+    up to the dual residual).
+    """
+    x, z = np.asarray(x, dtype=float), np.asarray(z, dtype=float)
+    r = program.b - program.A @ x  # the slack the point implies
+    nz, nn = program.n_zero, program.n_nonneg
+    primal = [np.abs(r[:nz]).max(initial=0.0), np.maximum(-r[nz : nz + nn], 0.0).max(initial=0.0)]
+    dual_cone = [np.maximum(-z[nz : nz + nn], 0.0).max(initial=0.0)]
+    k = nz + nn
+    for count, dim in program.socs:
+        rc = r[k : k + count * dim].reshape(count, dim)
+        zc = z[k : k + count * dim].reshape(count, dim)
+        primal.append(np.maximum(np.linalg.norm(rc[:, 1:], axis=1) - rc[:, 0], 0.0).max())
+        dual_cone.append(np.maximum(np.linalg.norm(zc[:, 1:], axis=1) - zc[:, 0], 0.0).max())
+        k += count * dim
+    pobj, dobj = float(program.q @ x), float(-program.b @ z)
+    q_scale = max(1.0, float(np.abs(program.q).max(initial=0.0)))
+    return {
+        "primal": float(max(primal)) / max(1.0, float(np.abs(program.b).max(initial=0.0))),
+        "dual": float(max(np.abs(program.A.T @ z + program.q).max(), max(dual_cone))) / q_scale,
+        "gap": abs(pobj - dobj) / max(1.0, abs(pobj)),
+        "objective": pobj,
+        "dual_objective": dobj,
+    }
+
+
 @dataclass(frozen=True)
 class ConicResult:
     """What one Clarabel solve returned, in cvxpy's terms.
@@ -369,6 +413,10 @@ class ConicResult:
     x : ndarray or None     primal point (None unless ``status`` has a solution)
     iterations : int
     timings : dict          seconds: ``conic_assemble``, ``setup``, ``solve`` (Clarabel's own)
+    residuals : dict or None
+        :func:`kkt_residuals` of the point where Clarabel returned one (``optimal`` or
+        ``optimal_inaccurate``), with ``accepted``: an ``optimal_inaccurate`` point whose
+        residuals are within :data:`ACCEPT_INACCURATE` (then :attr:`verified`)
     """
 
     status: str
@@ -376,6 +424,15 @@ class ConicResult:
     x: np.ndarray | None
     iterations: int
     timings: dict
+    residuals: dict | None = None
+
+    @property
+    def verified(self) -> bool:
+        """``optimal``, or ``optimal_inaccurate`` with pfnav's residuals within
+        :data:`ACCEPT_INACCURATE`."""
+        if self.status == "optimal":
+            return True
+        return self.status == "optimal_inaccurate" and bool((self.residuals or {}).get("accepted"))
 
 
 def solve_conic(program: ConicProgram, settings: dict | None = None) -> ConicResult:
@@ -418,10 +475,17 @@ def solve_conic(program: ConicProgram, settings: dict | None = None) -> ConicRes
     objective = (
         float(sol.obj_val) if has_x else float(OBJECTIVE_WITHOUT_SOLUTION.get(status, np.nan))
     )
+    residuals = None
+    if status in ("optimal", "optimal_inaccurate"):
+        residuals = kkt_residuals(program, sol.x, sol.z)
+        residuals["accepted"] = status == "optimal_inaccurate" and all(
+            residuals[k] <= ACCEPT_INACCURATE for k in ("primal", "dual", "gap")
+        )
     return ConicResult(
         status=status,
         objective=objective,
         x=np.asarray(sol.x, dtype=float) if has_x else None,
         iterations=int(sol.iterations),
         timings={"setup": t1 - t0, "solve": float(sol.solve_time), "clarabel_total": t2 - t0},
+        residuals=residuals,
     )

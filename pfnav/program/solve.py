@@ -17,7 +17,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from pfnav.errors import InputError
-from pfnav.program.conic import conic_program, solve_conic
+from pfnav.program.conic import ACCEPT_INACCURATE, conic_program, solve_conic
 from pfnav.program.cvxpy_form import minimum_gamma_cvxpy, solve_cvxpy
 from pfnav.program.mdp_noise import minimum_gamma_collision, solve_collision_budget
 from pfnav.program.problem import (
@@ -44,7 +44,13 @@ def _solve_conic(problem, solver, verbose, options, gamma_bound) -> NavigationSo
         "clarabel_setup": res.timings["setup"],
         "iterations": res.iterations,
     }
-    return solution_from_values(problem, res.status, res.objective, values, solver, timings)
+    sol = solution_from_values(problem, res.status, res.objective, values, solver, timings)
+    if res.residuals is None:
+        return sol
+    # the point's own residuals are reported; an 'optimal_inaccurate' point within
+    # ACCEPT_INACCURATE of them is a solution (its status stays 'optimal_inaccurate')
+    certificate = {"conic_residuals": {**res.residuals, "tolerance": ACCEPT_INACCURATE}}
+    return replace(sol, success=sol.success or res.verified, certificate=certificate)
 
 
 def _solve_policy_iteration(problem, solver, verbose, options, gamma_bound) -> NavigationSolution:
@@ -82,7 +88,9 @@ def policy_iteration_solution(problem, res) -> NavigationSolution:
 
 def _minimum_gamma_conic(problem, solver, options):
     res = solve_conic(conic_program(problem, None, objective="traversability"), options)
-    return smallest_gamma_value(res.status, res.objective, "CLARABEL")
+    # an 'optimal_inaccurate' LP point within ACCEPT_INACCURATE of its residuals is its value
+    status = "optimal" if res.verified else res.status
+    return smallest_gamma_value(status, res.objective, "CLARABEL")
 
 
 def _minimum_gamma_policy_iteration(problem, solver, options):
@@ -157,6 +165,11 @@ def solve(
     ``solver_options`` go to the solver (e.g. Clarabel's ``tol_feas``: on coarse chains the
     primal residual can stall just above Clarabel's default 1e-8, which is reported as
     ``optimal_inaccurate``; the residual reached is recorded as ``liouville_residual``).
+    On the conic path an ``optimal_inaccurate`` point is a solution (``success``, its
+    status kept) where pfnav's own residuals of it are within
+    :data:`pfnav.program.conic.ACCEPT_INACCURATE` (:func:`pfnav.program.conic.kkt_residuals`:
+    every row and cone recomputed from ``x``, the dual's rows, the duality gap); they are
+    the solution's ``certificate["conic_residuals"]``.
     """
     path, options = _split_via(solver, via, solver_options)
     gamma_bound = None if problem.gamma is None else problem.gamma * (1 - GAMMA_SLACK)

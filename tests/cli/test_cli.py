@@ -525,3 +525,31 @@ def test_a_noise_aware_plan_reports_its_predicted_collision_and_exit(terrain_csv
     ):
         code, _, err = _run(_plan(terrain_csv, bad, *extra), capsys)
         _assert_bad_input(code, err, bad, pattern)
+
+
+# -- the car's heading resolution (issue 21) --------------------------------------------------
+def test_headings_sets_the_cars_heading_centres(terrain_csv, tmp_path, capsys):
+    """``--headings 16``: the basis has 16 heading centres (summary.json's basis_shape and
+    the resolution line), and without a start heading the closed loop runs from each of them
+    (n_runs); the point ignores the option, as it does --turning-radius."""
+    car = ["--vehicle", "dubins", "--baseline", "none"]
+    out = tmp_path / "car16"
+    code, _, err = _run(_plan(terrain_csv, out, *car, "--headings", "16"), capsys)
+    assert code == 0, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["basis_shape"] == [10, 10, 16]
+    assert summary["n_runs"] == 16
+    assert "resolution: 10 x 10 x 16 RBFs" in err
+    default = tmp_path / "car8"
+    assert _run(_plan(terrain_csv, default, *car, "--start", "1", "5", "-90"), capsys)[0] == 0
+    assert json.loads((default / "summary.json").read_text())["basis_shape"] == [10, 10, 8]
+    point = tmp_path / "point"
+    code, _, err = _run(_plan(terrain_csv, point, "--headings", "16"), capsys)
+    assert code == 0, err
+    assert json.loads((point / "summary.json").read_text())["basis_shape"] == [10, 10]
+    bad = tmp_path / "bad"
+    for value in ("3", "8.5", "many"):
+        code, _, err = _run(_plan(terrain_csv, bad, *car, "--headings", value), capsys)
+        _assert_bad_input(
+            code, err, bad, f"--headings '{value}'; expected an integer >= 4 \\(RBF centres"
+        )

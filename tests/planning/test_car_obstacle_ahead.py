@@ -82,3 +82,42 @@ def test_an_update_of_a_car_plan_equals_a_plan_from_nothing(planner):
     assert updated.record()["losses"] == fresh.record()["losses"]
     assert updated.min_gamma == pytest.approx(fresh.min_gamma, rel=1e-9)
     assert updated.solution.objective == pytest.approx(fresh.solution.objective, rel=1e-6)
+
+
+def _hill_map(seed, n=60):
+    """A 10 x 10 m map of 5 random hills (b normalised to [0, 1] on ``n x n`` cells), the
+    start (1.5, 1.5), the goal (8.5, 8.5) and an obstacle disc of radius 0.7 near the line
+    between them (issue 21's hill maps)."""
+    rng = np.random.default_rng(seed)
+    a = np.linspace(0, 10, n)
+    x1, x2 = np.meshgrid(a, a, indexing="ij")
+    e = np.zeros_like(x1)
+    for _ in range(5):
+        c, h, w = rng.uniform(1, 9, 2), rng.uniform(0.3, 1), rng.uniform(0.8, 2.0)
+        e += h * np.exp(-((x1 - c[0]) ** 2 + (x2 - c[1]) ** 2) / (2 * w * w))
+    b = (e - e.min()) / (e.max() - e.min())
+    t, off = rng.uniform(0.35, 0.65), rng.uniform(-0.4, 0.4)
+    start, goal = np.array([1.5, 1.5]), np.array([8.5, 8.5])
+    centre = start + t * (goal - start) + off * np.array([-1.0, 1.0]) / np.sqrt(2)
+    return b, start, goal, Disc(centre, 0.7)
+
+
+def test_the_conic_path_solves_the_program_policy_iteration_solves():
+    """``--solve-via conic`` for the forward-only car (issue 21): on this map Clarabel
+    returned 'optimal_inaccurate' after 200 iterations (primal residual 5e-7) with the fixed
+    loss budgets the conic path had, which the smallest-gamma LP spent in full; with the
+    policy-iteration path's relative budgets it solves, to the same optimum."""
+    values, start, goal, obstacle = _hill_map(0)
+    kw = dict(vehicle="dubins", turning_radius=R, n_rbf=20, baseline="none")
+    task = dict(goal_radius=1.2, obstacles=[obstacle], start_heading=45.0)
+    conic = Planner(**kw, solve_via="conic").plan(values, (0, 10, 0, 10), start, goal, **task)
+    pi = Planner(**kw).plan(values, (0, 10, 0, 10), start, goal, **task)
+    rec = conic.record()
+    assert rec["solver"] == "CLARABEL" and rec["solver_status"] == "optimal"
+    assert pi.record()["solver"] == "POLICY_ITERATION"
+    assert rec["losses"] == pi.record()["losses"]  # the same budgets ...
+    assert conic.min_gamma == pi.min_gamma and conic.gamma == pi.gamma  # ... and gamma
+    assert conic.solution.objective == pytest.approx(pi.solution.objective, rel=1e-5)
+    residuals = rec["certificate"]["conic_residuals"]
+    assert max(residuals[k] for k in ("primal", "dual", "gap")) <= 1e-6
+    assert conic.reached and not conic.collided

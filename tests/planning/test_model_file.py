@@ -135,3 +135,24 @@ def test_an_option_given_with_its_default_value_is_not_replaced_by_the_model(tmp
     assert main([*common, "--out", str(tmp_path / "b")]) == 0
     summary = json.loads((tmp_path / "b" / "summary.json").read_text())
     assert summary["model"]["file"] == str(model)
+
+
+def test_a_cars_model_keeps_its_headings(tmp_path, capsys):
+    """``pfnav fit --headings 12`` writes a 16 x 16 x 12 car model; ``pfnav plan --model``
+    takes its headings when --headings is not given and refuses another number given."""
+    model = tmp_path / "car.npz"
+    fit = ["fit", "--extent", "0", "8", "0", "8", "--rbf", "8", "--vehicle", "dubins"]
+    assert main([*fit, "--headings", "12", "--model", str(model)]) == 0
+    assert "fit: 8 x 8 x 12 RBFs, upwind, dubins" in capsys.readouterr().err
+    assert PlanModel.load(model).settings["n_headings"] == 12
+    np.save(tmp_path / "b.npy", _hills())
+    common = ["plan", "--terrain", str(tmp_path / "b.npy"), "--extent", "0", "8", "0", "8",
+              "--orientation", "ij", "--start", "1", "1", "0", "--goal", "7", "7",
+              "--goal-radius", "2.5", "--baseline", "none", "--model", str(model)]  # fmt: skip
+    main([*common, "--out", str(tmp_path / "a")])  # reached or not: the model's basis
+    summary = json.loads((tmp_path / "a" / "summary.json").read_text())
+    assert summary["basis_shape"] == [8, 8, 12] and summary["model"]["basis_shape"] == [8, 8, 12]
+    capsys.readouterr()
+    assert main([*common, "--headings", "8", "--out", str(tmp_path / "b")]) == 2
+    assert "n_headings is 8 but the model" in capsys.readouterr().err
+    assert not (tmp_path / "b").exists()

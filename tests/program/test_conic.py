@@ -379,15 +379,16 @@ def test_solve_conic_maps_every_other_clarabel_status_like_cvxpy(monkeypatch):
 
     from pfnav.program.conic import solve_conic
 
-    def solver_ending_with(status):
+    def solver_ending_with(status, x=(1.0, 2.0), z=(0.0, 0.0, 0.0)):
         class Solver:
             def __init__(self, *args):
                 pass
 
             def solve(self):
                 return types.SimpleNamespace(
-                    status=status, obj_val=1.25, x=[1.0, 2.0], iterations=7, solve_time=0.5
-                )
+                    status=status, obj_val=1.25, x=list(x), z=list(z), iterations=7,
+                    solve_time=0.5,
+                )  # fmt: skip
 
         return Solver
 
@@ -409,6 +410,28 @@ def test_solve_conic_maps_every_other_clarabel_status_like_cvxpy(monkeypatch):
         assert res.iterations == 7 and res.timings["solve"] == 0.5
         if has_x:
             np.testing.assert_array_equal(res.x, [1.0, 2.0])
+        # x = (1, 2) breaks the equality row x1 + x2 = 2 by 1: never accepted
+        assert not res.verified
+        if status == "optimal_inaccurate":
+            assert res.residuals["primal"] == pytest.approx(0.5) and not res.residuals["accepted"]
+    # the LP's optimum (1.5, 0.5) with its dual (-2, 1, 0), reported 'AlmostSolved': pfnav's
+    # own residuals are 0, so the point is accepted (its status kept)
+    monkeypatch.setattr(
+        clarabel, "DefaultSolver", solver_ending_with("AlmostSolved", (1.5, 0.5), (-2.0, 1.0, 0.0))
+    )
+    res = solve_conic(lp)
+    assert res.status == "optimal_inaccurate" and res.verified
+    assert res.residuals["primal"] == res.residuals["dual"] == res.residuals["gap"] == 0.0
+    assert res.residuals["objective"] == res.residuals["dual_objective"] == 2.5
+    # x2 off by 1e-6: the equality row off by 5e-7 relative to |b|_inf = 2, the gap 8e-7
+    # relative to q^T x = 2.5: accepted; off by 3e-6 (1.5e-6, 2.4e-6): not
+    for dx, ok in ((1e-6, True), (3e-6, False)):
+        monkeypatch.setattr(
+            clarabel,
+            "DefaultSolver",
+            solver_ending_with("AlmostSolved", (1.5, 0.5 + dx), (-2.0, 1.0, 0.0)),
+        )
+        assert solve_conic(lp).verified == ok
 
 
 # --- pfnav.program.conic: a drift that moves mass (every scene above has f = 0)
