@@ -34,8 +34,8 @@ class Budget:
     """``gamma`` (b x time units of the program, None: no row) or ``over_min`` (a factor
     >= 1 over the smallest feasible gamma); at most one of them. ``loss_over_min``: the
     loss budgets set this fraction of the mass above what the smallest-gamma point loses
-    (:func:`relative_loss_budgets`; the forward-only car on policy iteration), None: the
-    problem's own budgets."""
+    (:func:`relative_loss_budgets`, by policy iteration whichever path solves the budgeted
+    program; the forward-only car), None: the problem's own budgets."""
 
     gamma: float | None = None
     over_min: float | None = None
@@ -124,13 +124,8 @@ def solve_budgeted(
     gamma = budget.gamma
     losses = None
     if budget.loss_over_min is not None:
-        via = (solver_options or {}).get("via")
-        if via != "policy_iteration":
-            raise InputError(
-                f"loss_budget_over_min={budget.loss_over_min!r} with via={via!r}; expected "
-                "solver_options {'via': 'policy_iteration'} (the relative loss budgets are the "
-                "smallest-gamma MDP's)"
-            )
+        # the budgets and the smallest gamma are the smallest-gamma MDP's (policy iteration)
+        # whichever path solves the budgeted program
         with optional_stage(profile, "min_gamma"):
             problem, g_min, losses, _ = relative_loss_budgets(problem, budget.loss_over_min)
     if budget.needs_minimum or with_minimum:
