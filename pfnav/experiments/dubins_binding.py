@@ -63,6 +63,7 @@ CONVERGENCE_COLUMNS = (
     "simulate_seconds",
     "total_seconds",
     "peak_rss_mb",
+    "refused",
 )
 
 
@@ -103,8 +104,11 @@ def run_case(sections: Mapping, case_dir, progress=print) -> dict:
     docstring. Returns the ``case.json`` record (per run: reached, collided, median ∫ b ds,
     smallest gamma, seconds and peak memory per stage).
 
-    The runs execute in a temporary folder; the kept artefacts are moved into
-    ``case_dir`` only when both runs succeeded (a failed case leaves nothing behind).
+    A run the program refuses by name (:class:`InputError`: policy iteration finds a loss
+    budget binding) is recorded as ``refused`` with the message and no artefacts; any
+    other error fails the case. The runs execute in a temporary folder; the kept artefacts
+    are moved into ``case_dir`` only when the case is done (a failed case leaves nothing
+    behind).
     """
     if sorted(artefacts(".")[k].name for k in KEPT) != sorted(DUBINS_BINDING_KEPT):
         raise InputError(
@@ -120,7 +124,12 @@ def run_case(sections: Mapping, case_dir, progress=print) -> dict:
             owner = cfg.get("scene_from")
             scene = None if owner is None else Path(tmp) / owner
             progress(f"[dubins_binding] {case_dir.name} {run}: basis {cfg['basis']['shape']}")
-            summary = run_experiment(cfg, out, run, scene_dir=scene)
+            try:
+                summary = run_experiment(cfg, out, run, scene_dir=scene)
+            except InputError as e:  # refused by name (a loss budget that binds): recorded
+                progress(f"[dubins_binding] {case_dir.name} {run}: refused: {e}")
+                record[run] = refused_record(cfg, str(e))
+                continue
             per = pfnav_per_start(cfg, out, float(sections["metric_step"]))
             ok = per["reached"].to_numpy(bool) & ~per["collided"].to_numpy(bool)
             cost = np.where(ok, per["int_b_ds"].to_numpy(float), np.inf)
@@ -151,6 +160,8 @@ def run_case(sections: Mapping, case_dir, progress=print) -> dict:
         staged = Path(tmp) / "staged"
         for run in RUNS:
             (staged / run).mkdir(parents=True)
+            if "refused" in record[run]:
+                continue
             for k in KEPT:
                 src = artefacts(Path(tmp) / run)[k]
                 shutil.move(src, staged / run / src.name)
@@ -159,6 +170,18 @@ def run_case(sections: Mapping, case_dir, progress=print) -> dict:
             shutil.rmtree(case_dir)
         os.replace(staged, case_dir)
     return record
+
+
+def refused_record(cfg: dict, message: str) -> dict:
+    """The ``case.json`` entry of a run the program refused: no start reached."""
+    return {
+        "basis_shape": [int(n) for n in cfg["basis"]["shape"]],
+        "n_starts": int(cfg["simulation"]["n_trajectories"]),
+        "n_reached": 0,
+        "n_collided": 0,
+        "median_int_b_ds": None,
+        "refused": message,
+    }
 
 
 # -- convergence -----------------------------------------------------------------------------
@@ -186,7 +209,8 @@ def convergence_table(cases: Mapping, planners_table: pd.DataFrame) -> pd.DataFr
             shape = r["basis_shape"]
             if shape_name(shape) != name:
                 raise InputError(f"{path}: basis shape {shape}; expected the case's {name}")
-            s = r["seconds"]
+            s = r.get("seconds") or {}
+            median = math.inf if r["median_int_b_ds"] is None else r["median_int_b_ds"]
             rows.append(
                 {
                     "run": run,
@@ -195,15 +219,16 @@ def convergence_table(cases: Mapping, planners_table: pd.DataFrame) -> pd.DataFr
                     "n_starts": r["n_starts"],
                     "n_reached": r["n_reached"],
                     "n_collided": r["n_collided"],
-                    "median_int_b_ds": r["median_int_b_ds"],
+                    "median_int_b_ds": median,
                     "bitstar_median_int_b_ds": ref[run][0],
-                    "over_bitstar": r["median_int_b_ds"] / ref[run][0],
-                    "min_gamma": r["min_gamma"],
-                    "gamma": r["gamma"],
-                    "solve_seconds": s["solve"],
-                    "simulate_seconds": s["simulate"],
-                    "total_seconds": s["total"],
-                    "peak_rss_mb": r["peak_rss_mb"],
+                    "over_bitstar": median / ref[run][0],
+                    "min_gamma": r.get("min_gamma"),
+                    "gamma": r.get("gamma"),
+                    "solve_seconds": s.get("solve", math.nan),
+                    "simulate_seconds": s.get("simulate", math.nan),
+                    "total_seconds": s.get("total", math.nan),
+                    "peak_rss_mb": r.get("peak_rss_mb", math.nan),
+                    "refused": r.get("refused", ""),
                 }
             )
     table = pd.DataFrame(rows, columns=list(CONVERGENCE_COLUMNS))
@@ -232,7 +257,7 @@ def fig_convergence(
         rows = table[table["run"] == run]
         heads = rows["basis_shape"].str.split("x").str[2].astype(int)
         for h in sorted(set(heads)):
-            grp = rows[heads == h].sort_values("n_centres")
+            grp = rows[(heads == h) & np.isfinite(rows["over_bitstar"])].sort_values("n_centres")
             ax.plot(
                 grp["n_centres"], grp["over_bitstar"], "o-", label=f"binding budget, {h} headings"
             )

@@ -315,6 +315,11 @@ def planner_table(
         if run in results_dirs:
             rows.append(pfnav_row(run, "pfnav", config[run], results_dirs[run], bound, step))
         if run in binding_dirs:
+            if not (Path(binding_dirs[run]) / "summary.json").exists():
+                raise InputError(
+                    f"{binding_dirs[run]}: no binding-budget run (refused by the program? its "
+                    "case.json says why); expected its summary.json"
+                )
             rows.append(
                 pfnav_row(run, "pfnav_binding", config[run], binding_dirs[run], bound, step)
             )

@@ -84,15 +84,9 @@ def dubins_binding_config(config: Mapping, run: str, shape) -> dict:
     return cfg
 
 
-#: the files of a binding case: its scores, and what each run keeps of its pipeline artefacts
+#: what each run of a binding case keeps of its pipeline artefacts (in ``<case>/<run>/``,
+#: beside the case's ``case.json``; none for a run the program refused)
 DUBINS_BINDING_KEPT = ("summary.json", "solution.json", "metrics.csv", "trajectories.npz")
-
-
-def dubins_binding_outputs(case_dir: str) -> list[str]:
-    """Every file a binding case writes into ``case_dir``."""
-    return [f"{case_dir}/case.json"] + [
-        f"{case_dir}/{run}/{name}" for run in DUBINS_RUNS for name in DUBINS_BINDING_KEPT
-    ]
 
 
 def dubins_planner_jobs(config: Mapping) -> list[tuple[str, str, float]]:

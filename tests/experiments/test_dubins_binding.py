@@ -1,6 +1,7 @@
 """Example 2 with the binding budget (pfnav.experiments.dubins_binding): the config a case
 runs, its scoring into the convergence table, and the committed artefacts' claims."""
 
+import json
 import math
 
 import numpy as np
@@ -121,3 +122,21 @@ def test_the_convergence_table_divides_by_bitstar_at_its_largest_budget(tmp_path
         db.convergence_table(wrong, _planners_table())
     with pytest.raises(InputError, match="no 'bitstar' row for run 'dubins'"):
         db.convergence_table(cases, _planners_table().query("run != 'dubins'"))
+
+
+def test_a_refused_run_counts_as_no_start_reached(tmp_path):
+    """A run the program refuses by name (a loss budget that binds) is a row of the
+    convergence table with nothing reached and an infinite cost, and its message."""
+    name, path = _case(tmp_path, [36, 36, 8], {"dubins": 0.55, "dubins_curvature": 0.8})
+    rec = json.loads(path.read_text())
+    cfg = {"basis": {"shape": [36, 36, 8]}, "simulation": {"n_trajectories": 200}}
+    rec["dubins_curvature"] = db.refused_record(cfg, "leak_budget=0.06 binds")
+    write_json_atomic(path, rec)
+    t = db.convergence_table({name: path}, _planners_table()).set_index("run")
+    assert t.loc["dubins_curvature", "n_reached"] == 0
+    assert t.loc["dubins_curvature", "over_bitstar"] == math.inf
+    assert t.loc["dubins_curvature", "refused"] == "leak_budget=0.06 binds"
+    assert t.loc["dubins", "over_bitstar"] == pytest.approx(1.1)
+    db.fig_convergence(
+        t.reset_index(), _planners_table(), 1.15, {"dubins": 1, "dubins_curvature": 1}
+    )

@@ -101,7 +101,8 @@ rule fig_dubins_planners:
 rule dubins_binding_case:
     # both runs at one basis shape with the binding budget; reads only their config
     output:
-        names.dubins_binding_outputs("results/dubins_binding/{dp_shape}"),
+        # each run's artefacts beside it (none for a run the program refused)
+        "results/dubins_binding/{dp_shape}/case.json",
     params:
         sections=lambda wc: literal(
             dubins_binding.case_sections(config, dubins_binding.parse_shape(wc.dp_shape))
