@@ -293,7 +293,9 @@ def solve_program(
     solution, problem = solved.solution, replace(free, gamma=solved.gamma)
     timings = {**{f"problem_{k}": float(v) for k, v in problem.timings.items()}}
     timings.update({f"solution_{k}": float(v) for k, v in solution.timings.items()})
-    timings.update({f"certificate_{k}": float(v) for k, v in solution.certificate.items()})
+    for k, v in solution.certificate.items():  # conic_residuals: a dict of residuals
+        items = v.items() if isinstance(v, dict) else [("", v)]
+        timings.update({f"certificate_{k}{'_' + j if j else ''}": float(x) for j, x in items})
     timings["n_active"] = int(problem.active_mask.sum())
     if reference is not None and sc.basis.size <= int(reference["max_side"]) ** 2:
         timings.update(reference_solve(reference, free, rule, value, profile))
