@@ -50,6 +50,8 @@ from pfnav.world.sets import Disc
 #: the keys of a run's config a planning job reads (narrow: not the basis, data or program
 #: beyond the obstacle margin and the curvature)
 RUN_KEYS = ("dynamics", "domain", "sets", "terrain", "simulation")
+#: the stage seconds of a solve on the conic path (pfnav.program.conic), in its timings
+CONIC_PARTS = ("assemble", "conic_assemble", "clarabel_setup", "solve")
 TABLE_COLUMNS = (
     "run",
     "planner",
@@ -264,12 +266,17 @@ def pfnav_seconds(results_dir) -> dict:
     record = read_json(d / "solution.json")
     if "unconstrained" in record:
         t = record["unconstrained"].get("timings", {})
-        if not {"assemble", "cvxpy_total"} <= set(t):
+        # the second solve's seconds: through cvxpy, or Clarabel's own conic path
+        parts = next(
+            (p for p in (("assemble", "cvxpy_total"), CONIC_PARTS) if set(p) <= set(t)), None
+        )
+        if parts is None:
             raise InputError(
                 f"{d / 'solution.json'}: the unconstrained solve's timings {sorted(t)}; expected "
-                "'assemble' and 'cvxpy_total' to take it out of the solve seconds"
+                f"{['assemble', 'cvxpy_total']} or {list(CONIC_PARTS)} to take it out of the "
+                "solve seconds"
             )
-        s["solve"] -= t["assemble"] + t["cvxpy_total"]
+        s["solve"] -= sum(float(t[k]) for k in parts)
         s["total"] = s["snapshots"] + s["operators"] + s["solve"] + s["simulate"]
     return s
 
