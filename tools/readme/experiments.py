@@ -431,7 +431,9 @@ def dubins_convergence(figures: Path) -> str:
             f"`{r.run}`",
             r.basis_shape.replace("x", " x "),
             f"{r.n_centres:.0f}",
-            f"{r.n_reached:.0f} / {r.n_collided:.0f} of {r.n_starts:.0f}",
+            "refused: a loss budget binds"
+            if isinstance(r.refused, str) and r.refused
+            else f"{r.n_reached:.0f} / {r.n_collided:.0f} of {r.n_starts:.0f}",
             fmt(r.median_int_b_ds),
             fmt(r.over_bitstar, ".2f"),
             fmt(r.min_gamma, ".4f"),
@@ -458,6 +460,7 @@ def dubins_convergence(figures: Path) -> str:
     head = (
         "Measured (`snakemake --cores 2 dubins_planners`, `figures/table_dubins_convergence.csv`; "
         "one solve for all 200 starts per row; seconds are stage seconds of the run, data and "
-        "operators included in `run s`):\n\n"
+        "operators included in `run s`; measured beside other jobs, but for the table's shape "
+        "(`dubins_planners.binding.table_shape`), measured idle):\n\n"
     )
     return head + markdown_table(header, rows)
