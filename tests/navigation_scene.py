@@ -13,9 +13,9 @@ import numpy as np
 
 from pfnav.learning.backends import make_estimator
 from pfnav.learning.basis import GaussianRBFGrid
-from pfnav.program.problem import build_problem, initial_density
+from pfnav.program.problem import build_problem
 from pfnav.world.dynamics import SingleIntegrator, generate_snapshots
-from pfnav.world.sets import Box, Disc
+from pfnav.world.sets import Box, Disc, initial_density
 from pfnav.world.terrain import GaussianHills, ZeroOnTarget
 
 DOMAIN = Box([-3, -3], [3, 3])

@@ -54,10 +54,10 @@ from pfnav.control.followers import PurePursuit
 from pfnav.control.simulate import simulate
 from pfnav.io import atomic_path, read_json, write_json_atomic
 from pfnav.learning.backends import estimator_from_config
-from pfnav.program.problem import sample_initial
 from pfnav.workflow.plotting import save_figure
 from pfnav.workflow.scenario import Scenario
 from pfnav.world.dynamics import SnapshotData
+from pfnav.world.sets import sample_initial
 from pfnav.world.terrain import grid_axes
 
 LAWS = ("noise_free", "noise_aware", "noise_aware_budget", "pure_pursuit")

@@ -55,12 +55,12 @@ from pfnav.learning.backends import estimator_from_config
 from pfnav.maps.grids import terrain_of
 from pfnav.profiling import StageProfile
 from pfnav.program.budget import Budget, solve_budgeted
-from pfnav.program.problem import sample_initial
 from pfnav.program.soundness import check_scenario, geodesic_distance
 from pfnav.workflow.names import scale_case_name as case_name
 from pfnav.workflow.pipeline import log, run_closed_loop, solve_config
 from pfnav.workflow.scenario import Scenario, merge
 from pfnav.world.dynamics import generate_snapshots
+from pfnav.world.sets import sample_initial
 from pfnav.world.terrain import GridTraversability, sample_on_grid
 
 EXPERIMENT = "scale"

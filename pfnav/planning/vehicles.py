@@ -17,9 +17,8 @@ import numpy as np
 
 from pfnav.control.feedback import candidate_controls
 from pfnav.errors import InputError
-from pfnav.program.problem import initial_density
 from pfnav.world.dynamics import DubinsCar, SingleIntegrator
-from pfnav.world.sets import Box, Disc
+from pfnav.world.sets import Box, Disc, initial_density
 
 if TYPE_CHECKING:
     from pfnav.planning.results import PlanningFrame

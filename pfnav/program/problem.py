@@ -55,7 +55,7 @@ from pfnav.program.gamma_row import (
     row_settings,
     row_value,
 )
-from pfnav.world.sets import Box, Disc
+from pfnav.world.sets import Disc
 
 SUCCESS = ("optimal",)
 #: relative slack that absorbs floating-point rounding in the feedback's ratio
@@ -70,8 +70,6 @@ __all__ = [
     "NavigationSolution",
     "build_problem",
     "initial_coefficients",
-    "initial_density",
-    "sample_initial",
     "solution_from_values",
 ]
 
@@ -243,39 +241,6 @@ class NavigationSolution:
                 msg += f"; the smallest feasible gamma is about {min_gamma:.4g}"
             msg += "; expected a larger gamma (or looser control bounds)"
         raise InfeasibleProblemError(msg, self.status)
-
-
-def initial_density(sets: Sequence[Disc]) -> Callable[[np.ndarray], np.ndarray]:
-    """Indicator of the union of ``sets`` (uniform over it; normalised on ``X1``)."""
-
-    def h0(x):
-        x = np.atleast_2d(x)
-        inside = np.zeros(x.shape[0], dtype=bool)
-        for s in sets:
-            inside |= s.contains(x)
-        return inside.astype(float)
-
-    return h0
-
-
-def sample_initial(sets: Sequence[Disc], domain: Box, n_samples: int, seed: int) -> np.ndarray:
-    """Samples of ``h0``: uniform on the union of ``sets`` within the domain, ``(N, n)``.
-
-    Coordinates the discs do not constrain (the Dubins heading) are uniform over the
-    domain. Rejection sampling over the union's bounding box keeps it exactly uniform
-    where discs overlap or stick out of the domain (the paper's X01 does).
-    """
-    rng = np.random.default_rng(seed)
-    lo, hi = domain.lower.copy(), domain.upper.copy()
-    for i in sets[0].dims:
-        lo[i] = max(lo[i], min(s.centre[s.dims.index(i)] - s.radius for s in sets))
-        hi[i] = min(hi[i], max(s.centre[s.dims.index(i)] + s.radius for s in sets))
-    h0 = initial_density(sets)
-    out = np.empty((0, domain.dim))
-    while out.shape[0] < n_samples:
-        cand = lo + rng.random((4 * n_samples, domain.dim)) * (hi - lo)
-        out = np.vstack([out, cand[h0(cand) > 0]])
-    return out[:n_samples]
 
 
 def _vector(value, m_ctrl: int, name: str, default=None):

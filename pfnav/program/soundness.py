@@ -49,7 +49,7 @@ from scipy.ndimage import distance_transform_edt, maximum_filter, minimum_filter
 
 from pfnav.baselines.fast_marching import travel_time
 from pfnav.errors import InputError
-from pfnav.world.sets import Disc
+from pfnav.world.sets import Disc, sample_initial
 from pfnav.world.terrain import check_traversability_values, grid_axes
 
 #: b is raised to at least this fraction of max(b) before the speed 1 / b is formed: 1e-6, far
@@ -391,9 +391,7 @@ def check_scenario(
         loop, ``cost_ratio_fmm`` (median over reached trajectories) and
         ``cost_ratio_fmm_max``.
     """
-    from pfnav.program.problem import (
-        sample_initial,
-    )  # the program's h0 sampler (cvxpy-heavy module)
+    # the program's h0 sampler (cvxpy-heavy module)
 
     cfg = scenario.config
     p = cfg["program"]

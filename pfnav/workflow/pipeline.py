@@ -30,7 +30,7 @@ from pfnav.learning.flow_terms import OperatorModel
 from pfnav.profiling import optional_stage, stage
 from pfnav.program.budget import Budget, solve_budgeted
 from pfnav.program.gamma_row import simulated_row
-from pfnav.program.problem import build_problem, initial_density, sample_initial
+from pfnav.program.problem import build_problem
 from pfnav.program.soundness import check_scenario
 from pfnav.workflow.scenario import (
     Scenario,
@@ -40,6 +40,7 @@ from pfnav.workflow.scenario import (
 )
 from pfnav.world.dynamics import SnapshotData, generate_snapshots, make_dynamics
 from pfnav.world.noise import noise_from_config
+from pfnav.world.sets import initial_density, sample_initial
 
 
 def log(experiment: str, message: str) -> None:

@@ -3,7 +3,8 @@
 ================  =================================================================
 module            holds
 ================  =================================================================
-``sets``          :class:`Box` (the state domain) and :class:`Disc` (goal, obstacles)
+``sets``          :class:`Box` (the state domain) and :class:`Disc` (goal, obstacles);
+                  :func:`initial_density`, :func:`sample_initial` (h0 on a union of discs)
 ``checks``        a task's points: finite, inside the extent, outside the obstacles
 ``noise``         process noise ``s(x)``: constant, or rising with the terrain's roughness
 ``terrain``       traversability maps ``b(x) >= 0``: Gaussian hills, gridded maps, walls;

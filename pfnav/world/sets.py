@@ -6,6 +6,7 @@ Array layout (the same everywhere in pfnav): a batch of points is an array of sh
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -152,3 +153,36 @@ class Disc:
     def from_config(cls, spec) -> Disc:
         """Build from ``{"centre": [...], "radius": r}`` (the config's form)."""
         return cls(spec["centre"], spec["radius"], tuple(spec.get("dims", (0, 1))))
+
+
+def initial_density(sets: Sequence[Disc]) -> Callable[[np.ndarray], np.ndarray]:
+    """Indicator of the union of ``sets`` (uniform over it; normalised on ``X1``)."""
+
+    def h0(x):
+        x = np.atleast_2d(x)
+        inside = np.zeros(x.shape[0], dtype=bool)
+        for s in sets:
+            inside |= s.contains(x)
+        return inside.astype(float)
+
+    return h0
+
+
+def sample_initial(sets: Sequence[Disc], domain: Box, n_samples: int, seed: int) -> np.ndarray:
+    """Samples of ``h0``: uniform on the union of ``sets`` within the domain, ``(N, n)``.
+
+    Coordinates the discs do not constrain (the Dubins heading) are uniform over the
+    domain. Rejection sampling over the union's bounding box keeps it exactly uniform
+    where discs overlap or stick out of the domain (the paper's X01 does).
+    """
+    rng = np.random.default_rng(seed)
+    lo, hi = domain.lower.copy(), domain.upper.copy()
+    for i in sets[0].dims:
+        lo[i] = max(lo[i], min(s.centre[s.dims.index(i)] - s.radius for s in sets))
+        hi[i] = min(hi[i], max(s.centre[s.dims.index(i)] + s.radius for s in sets))
+    h0 = initial_density(sets)
+    out = np.empty((0, domain.dim))
+    while out.shape[0] < n_samples:
+        cand = lo + rng.random((4 * n_samples, domain.dim)) * (hi - lo)
+        out = np.vstack([out, cand[h0(cand) > 0]])
+    return out[:n_samples]

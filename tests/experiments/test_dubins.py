@@ -16,12 +16,12 @@ from pfnav.learning.markov import UpwindMarkovEstimator, face_outflow, upwind_ge
 from pfnav.learning.operators import TransferOperatorEstimator
 from pfnav.learning.velocities import centre_velocities
 from pfnav.program.discretisation import Cells, cell_memberships
-from pfnav.program.problem import build_problem, initial_density
+from pfnav.program.problem import build_problem
 from pfnav.program.solve import solve
 from pfnav.workflow.pipeline import load_results, problem_for, run_experiment
 from pfnav.workflow.scenario import Scenario, load_config
 from pfnav.world.dynamics import DubinsCar, SingleIntegrator, generate_snapshots
-from pfnav.world.sets import Box, Disc
+from pfnav.world.sets import Box, Disc, initial_density
 
 PI = np.pi
 REPO = Path(__file__).resolve().parents[2]

@@ -24,9 +24,9 @@ from pfnav.maps.grids import (
     traversability_from_elevation,
     traversability_grid,
 )
-from pfnav.program.problem import build_problem, initial_density
+from pfnav.program.problem import build_problem
 from pfnav.workflow.scenario import make_traversability
-from pfnav.world.sets import Box, Disc
+from pfnav.world.sets import Box, Disc, initial_density
 from pfnav.world.terrain import GridTraversability
 
 DATA = Path(__file__).resolve().parents[2] / "data" / "terrains"

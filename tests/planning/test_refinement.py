@@ -19,11 +19,11 @@ from pfnav.planning.refinement import (
     corridor_mask,
     corridor_samples,
 )
-from pfnav.program.problem import build_problem, initial_density
+from pfnav.program.problem import build_problem
 from pfnav.program.solve import minimum_gamma, solve
 from pfnav.workflow.scenario import load_config
 from pfnav.world.dynamics import SingleIntegrator, generate_snapshots
-from pfnav.world.sets import Box, Disc
+from pfnav.world.sets import Box, Disc, initial_density
 from pfnav.world.terrain import nearest_cell
 
 DOMAIN = Box([0, 0], [10, 10])

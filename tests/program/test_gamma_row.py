@@ -17,10 +17,10 @@ from pfnav.program.conic import conic_program
 from pfnav.program.cvxpy_form import solve_reference
 from pfnav.program.gamma_row import TIME_WEIGHT, simulated_row
 from pfnav.program.mdp import minimum_gamma_pi
-from pfnav.program.problem import build_problem, initial_density
+from pfnav.program.problem import build_problem
 from pfnav.program.solve import minimum_gamma, solve
 from pfnav.world.dynamics import DubinsCar, SingleIntegrator, generate_snapshots
-from pfnav.world.sets import Box, Disc
+from pfnav.world.sets import Box, Disc, initial_density
 from pfnav.world.terrain import GaussianHills, ZeroOnTarget
 
 PI = np.pi

@@ -11,10 +11,10 @@ from pfnav.learning.backends import make_estimator
 from pfnav.learning.basis import GaussianRBFGrid
 from pfnav.program.chain_mdp import chain_mdp, onto_speed_ball
 from pfnav.program.mdp import check_options, minimum_gamma_pi
-from pfnav.program.problem import build_problem, initial_density
+from pfnav.program.problem import build_problem
 from pfnav.program.solve import minimum_gamma, solve
 from pfnav.world.dynamics import SingleIntegrator, generate_snapshots
-from pfnav.world.sets import Box, Disc
+from pfnav.world.sets import Box, Disc, initial_density
 from tests.navigation_scene import DOMAIN, TARGET, scene_arguments
 
 CLARABEL = {"tol_feas": 1e-9, "tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10}

@@ -16,10 +16,10 @@ from pfnav.program.chain_mdp import chain_mdp
 from pfnav.program.conic import conic_program
 from pfnav.program.mdp import evaluate, minimum_gamma_pi, solve_policy_iteration
 from pfnav.program.mdp_car import curved_polygon, curved_speeds, polygon_minimum
-from pfnav.program.problem import GAMMA_SLACK, NoApproachRows, build_problem, initial_density
+from pfnav.program.problem import GAMMA_SLACK, NoApproachRows, build_problem
 from pfnav.program.solve import minimum_gamma, solve
 from pfnav.world.dynamics import DubinsCar, generate_snapshots
-from pfnav.world.sets import Box, Disc
+from pfnav.world.sets import Box, Disc, initial_density
 from pfnav.world.terrain import GaussianHills, ZeroOnTarget
 
 PI = np.pi

@@ -13,10 +13,10 @@ from pfnav.errors import InputError
 from pfnav.learning.backends import make_estimator
 from pfnav.learning.basis import GaussianRBFGrid
 from pfnav.program.mdp import solve_policy_iteration
-from pfnav.program.problem import GAMMA_SLACK, build_problem, initial_density
+from pfnav.program.problem import GAMMA_SLACK, build_problem
 from pfnav.program.solve import solve
 from pfnav.world.dynamics import SingleIntegrator, generate_snapshots
-from pfnav.world.sets import Box, Disc
+from pfnav.world.sets import Box, Disc, initial_density
 from pfnav.world.terrain import GaussianHills, ZeroOnTarget
 
 DOMAIN = Box([-3, -3], [3, 3])

@@ -8,6 +8,7 @@ from pfnav.control.feedback import DensityFeedback
 from pfnav.errors import InfeasibleProblemError, InputError
 from pfnav.program.cvxpy_form import solve_reference
 from pfnav.program.solve import minimum_gamma, solve, solve_checked
+from pfnav.world.sets import initial_density
 from tests.navigation_scene import dense_grid, scene_problem
 
 
@@ -118,7 +119,7 @@ def test_unit_cost_weights_option_changes_only_the_weights():
 def _program_problem(method, **kw):
     from pfnav.learning.backends import make_estimator
     from pfnav.learning.basis import GaussianRBFGrid
-    from pfnav.program.problem import build_problem, initial_density
+    from pfnav.program.problem import build_problem
     from pfnav.world.dynamics import SingleIntegrator, generate_snapshots
     from pfnav.world.sets import Box, Disc
     from pfnav.world.terrain import GaussianHills

@@ -11,10 +11,10 @@ from pfnav.errors import InputError
 from pfnav.learning.backends import make_estimator
 from pfnav.learning.basis import GaussianRBFGrid
 from pfnav.program.cvxpy_form import solve_reference
-from pfnav.program.problem import build_problem, initial_density, sample_initial
+from pfnav.program.problem import build_problem
 from pfnav.program.solve import minimum_gamma, solve
 from pfnav.world.dynamics import SingleIntegrator, generate_snapshots
-from pfnav.world.sets import Box, Disc
+from pfnav.world.sets import Box, Disc, initial_density, sample_initial
 from tests.navigation_scene import dense_grid, scene_problem
 
 
