@@ -7,13 +7,11 @@ import dataclasses
 
 import numpy as np
 import pytest
-from scipy.optimize import linprog
 
 from pfnav.control.simulate import simulate
 from pfnav.errors import InputError
 from pfnav.learning.backends import make_estimator
 from pfnav.learning.basis import GaussianRBFGrid
-from pfnav.program.conic import conic_program
 from pfnav.program.cvxpy_form import solve_reference
 from pfnav.program.gamma_row import TIME_WEIGHT, simulated_row
 from pfnav.program.mdp import minimum_gamma_pi
@@ -21,51 +19,26 @@ from pfnav.program.problem import build_problem
 from pfnav.program.solve import minimum_gamma, solve
 from pfnav.world.dynamics import DubinsCar, SingleIntegrator, generate_snapshots
 from pfnav.world.sets import Box, Disc, initial_density
-from pfnav.world.terrain import GaussianHills, ZeroOnTarget
+from tests.program.car_scene import (
+    CLARABEL,
+    DOMAIN,
+    TARGET,
+    car_chain,
+    car_problem,
+    lp_minimum_gamma,
+)
 
 PI = np.pi
-DOMAIN = Box([-3, -3, -PI], [3, 3, PI], periodic=(2,))
-TARGET = Disc((-2.0, -2.0), 0.6)
-CLARABEL = {"tol_feas": 1e-9, "tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10}
 DISTANCE = {"traversability_per": "distance", "time_weight": 0.05}
 
 
 @pytest.fixture(scope="module")
 def chain():
-    data = generate_snapshots(DubinsCar(), DOMAIN, 6000, 0.01, seed=0)
-    basis = GaussianRBFGrid(DOMAIN, (7, 7, 8))  # 1 m apart, 8 headings
-    return basis, make_estimator("upwind", basis).fit(data).fetch_model()
-
-
-def hills():
-    b = GaussianHills(((1.0, -1.5), (-1.5, 1.0)), (1.0, 0.8), (0.8, 0.8), (-3, 3, -3, 3))
-    return ZeroOnTarget(b, TARGET, 0.3)
+    return car_chain()
 
 
 def problem(chain, **kw):
-    basis, model = chain
-    args = dict(
-        initial=initial_density([Disc((1.0, 1.0), 0.6)]),
-        target=TARGET,
-        obstacles=[Disc((-0.5, -0.5), 0.4)],
-        traversability=hills(),
-        gamma=None,
-        control_bound=[3.0, 3.0],
-        obstacle_margin=0.3,
-    )
-    args.update(kw)
-    return build_problem(basis, model, **args)
-
-
-def lp_minimum_gamma(pr) -> float:
-    """The smallest gamma by HiGHS's simplex (the program's LP without a cone)."""
-    prog = conic_program(pr, None, objective="traversability")
-    A, nz = prog.A.tocsr(), prog.n_zero
-    res = linprog(
-        prog.q, A_ub=A[nz:], b_ub=prog.b[nz:], A_eq=A[:nz], b_eq=prog.b[:nz], bounds=(None, None)
-    )
-    assert res.status == 0
-    return float(res.fun)
+    return car_problem(chain, **kw)
 
 
 def test_the_row_charges_b_over_the_reference_speed_on_the_speed_blocks(chain):

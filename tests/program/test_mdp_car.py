@@ -7,72 +7,31 @@ import dataclasses
 
 import numpy as np
 import pytest
-from scipy.optimize import linprog
 
 from pfnav.errors import InputError
-from pfnav.learning.backends import make_estimator
-from pfnav.learning.basis import GaussianRBFGrid
 from pfnav.program.chain_mdp import chain_mdp
-from pfnav.program.conic import conic_program
 from pfnav.program.mdp import evaluate, minimum_gamma_pi, solve_policy_iteration
 from pfnav.program.mdp_car import curved_polygon, curved_speeds, polygon_minimum
-from pfnav.program.problem import GAMMA_SLACK, NoApproachRows, build_problem
+from pfnav.program.problem import GAMMA_SLACK, NoApproachRows
 from pfnav.program.solve import minimum_gamma, solve
-from pfnav.world.dynamics import DubinsCar, generate_snapshots
-from pfnav.world.sets import Box, Disc, initial_density
-from pfnav.world.terrain import GaussianHills, ZeroOnTarget
+from tests.program.car_scene import (
+    CLARABEL,
+    car_chain,
+    car_problem,
+    lp_minimum_gamma,
+)
 
-PI = np.pi
-DOMAIN = Box([-3, -3, -PI], [3, 3, PI], periodic=(2,))
-TARGET = Disc((-2.0, -2.0), 0.6)
-CLARABEL = {"tol_feas": 1e-9, "tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10}
 #: the forward-only car's losses (config dubins_curvature): 5 % each, charged 300 per unit
 LOSSES = {"collision_budget": 0.05, "leak_budget": 0.05, "loss_penalty": 300.0}
 
 
 @pytest.fixture(scope="module")
 def chain():
-    data = generate_snapshots(DubinsCar(), DOMAIN, 6000, 0.01, seed=0)
-    basis = GaussianRBFGrid(DOMAIN, (7, 7, 8))  # 1 m apart, 8 headings
-    return basis, make_estimator("upwind", basis).fit(data).fetch_model()
+    return car_chain()
 
 
 def problem(chain, **kw):
-    basis, model = chain
-    hills = GaussianHills(((1.0, -1.5), (-1.5, 1.0)), (1.0, 0.8), (0.8, 0.8), (-3, 3, -3, 3))
-    args = dict(
-        initial=initial_density([Disc((1.0, 1.0), 0.6)]),
-        target=TARGET,
-        obstacles=[Disc((-0.5, -0.5), 0.4)],
-        traversability=ZeroOnTarget(hills, TARGET, 0.3),
-        gamma=None,
-        control_bound=[3.0, 3.0],
-        obstacle_margin=0.3,
-    )
-    args.update(kw)
-    return build_problem(basis, model, **args)
-
-
-def lp_minimum_gamma(pr) -> float:
-    """The smallest gamma by HiGHS's simplex (an exact vertex; the program's LP has no cone
-    without a speed bound): the oracle of both paths' smallest gamma."""
-    prog = conic_program(pr, None, objective="traversability")
-    assert not prog.socs
-    A, nz = prog.A.tocsr(), prog.n_zero
-    res = linprog(
-        prog.q,
-        A_ub=A[nz:],
-        b_ub=prog.b[nz:],
-        A_eq=A[:nz],
-        b_eq=prog.b[:nz],
-        bounds=(None, None),
-        method="highs",
-        # HiGHS's default feasibility tolerances (1e-7) let its vertex violate rows by up to
-        # 1e-7 and undercut the optimum by ~6e-7 relative on some machines' arithmetic
-        options={"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10},
-    )
-    assert res.status == 0
-    return float(res.fun)
+    return car_problem(chain, **kw)
 
 
 VARIANTS = {
