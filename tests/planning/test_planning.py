@@ -283,43 +283,20 @@ def test_auto_resolution_bounds():
     # the car counts its headings and has its own cost model
     from pfnav.planning import basis_shape, predicted_seconds
 
-    car = choose_resolution(
-        PlanSettings(vehicle="dubins", budget=30.0),
-        ext,
-        values.shape,
-        (1, 1),
-        (9, 9),
-        blocked,
-        "upwind",
-    )
+    def car_choice(budget, **settings):
+        s = PlanSettings(vehicle="dubins", budget=budget, **settings)
+        return choose_resolution(s, ext, values.shape, (1, 1), (9, 9), blocked, "upwind")
+
+    car = car_choice(30.0)
     assert car.n_basis == 8 * np.prod(basis_shape(ext, car.n_rbf))
     assert car.predicted_seconds == predicted_seconds("dubins", "upwind", car.n_basis) <= 30.0
     # --headings 16: twice the centres per position (the same 25 a side within 30 s, 9
     # instead of 13 within 10 s)
-    car16 = choose_resolution(
-        PlanSettings(vehicle="dubins", budget=30.0, n_headings=16),
-        ext,
-        values.shape,
-        (1, 1),
-        (9, 9),
-        blocked,
-        "upwind",
-    )
+    car16 = car_choice(30.0, n_headings=16)
     assert car16.n_basis == 16 * np.prod(basis_shape(ext, car16.n_rbf))
     assert car16.n_rbf == car.n_rbf and car16.n_basis == 2 * car.n_basis
     assert car16.predicted_seconds == predicted_seconds("dubins", "upwind", car16.n_basis) <= 30
-    tight = [
-        choose_resolution(
-            PlanSettings(vehicle="dubins", budget=10.0, n_headings=n),
-            ext,
-            values.shape,
-            (1, 1),
-            (9, 9),
-            blocked,
-            "upwind",
-        )
-        for n in (8, 16)
-    ]
+    tight = [car_choice(10.0, n_headings=n) for n in (8, 16)]
     assert tight[1].n_rbf < tight[0].n_rbf and tight[1].predicted_seconds <= 10.0
     # the goal's bound is hard: a budget below it is refused, naming both
     with pytest.raises(InputError, match="--budget 1 s allows at most .* goal radius 0.2 needs"):
