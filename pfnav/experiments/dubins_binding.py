@@ -44,9 +44,6 @@ from pfnav.workflow.names import DUBINS_RUNS as RUNS
 from pfnav.workflow.pipeline import artefacts, run_experiment
 from pfnav.workflow.plotting import save_figure
 
-#: what a case keeps of each run's pipeline artefacts (the snapshots and operators stay in
-#: a temporary folder: 50 MB at 36 x 36 x 16 centres, and no later stage reads them)
-KEPT = ("summary", "solution_json", "metrics", "trajectories")
 CONVERGENCE_COLUMNS = (
     "run",
     "basis_shape",
@@ -110,10 +107,6 @@ def run_case(sections: Mapping, case_dir, progress=print) -> dict:
     are moved into ``case_dir`` only when the case is done (a failed case leaves nothing
     behind).
     """
-    if sorted(artefacts(".")[k].name for k in KEPT) != sorted(DUBINS_BINDING_KEPT):
-        raise InputError(
-            f"the kept artefacts {KEPT} are not the case's files {DUBINS_BINDING_KEPT}"
-        )
     case_dir = Path(case_dir)
     case_dir.parent.mkdir(parents=True, exist_ok=True)
     record = {}
@@ -162,9 +155,8 @@ def run_case(sections: Mapping, case_dir, progress=print) -> dict:
             (staged / run).mkdir(parents=True)
             if "refused" in record[run]:
                 continue
-            for k in KEPT:
-                src = artefacts(Path(tmp) / run)[k]
-                shutil.move(src, staged / run / src.name)
+            for name in DUBINS_BINDING_KEPT:  # the snapshots and operators stay behind
+                shutil.move(Path(tmp) / run / name, staged / run / name)
         shutil.move(Path(tmp) / "case.json", staged / "case.json")
         if case_dir.exists():
             shutil.rmtree(case_dir)
