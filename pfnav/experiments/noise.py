@@ -18,7 +18,7 @@ on every state coordinate, the Dubins heading included), four plans drive the sa
   no collision budget (``collision_budget: 1``);
 * ``noise_aware_budget``: the same with the collision-probability budget
   ``P(hit) <= noise.collision_probability`` (a row; by policy iteration its multiplier,
-  :mod:`pfnav.program.mdp_noise`);
+  :mod:`pfnav.program.mdp_losses`);
 * ``pure_pursuit``: :class:`pfnav.control.followers.PurePursuit` along the fast-marching optimum
   of ``int b ds`` (:func:`pfnav.baselines.fast_marching.fast_marching`) from the centre of each initial
   disc to the target's boundary (then on to its centre), with the obstacles (inflated by

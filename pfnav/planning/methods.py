@@ -141,7 +141,7 @@ class PlanMethod:
         )
 
     def _noisy_keys(self) -> dict:
-        """The noise-aware program (:mod:`pfnav.program.mdp_noise`): the diffusion of ``--noise`` in
+        """The noise-aware program (:mod:`pfnav.program.mdp_losses`): the diffusion of ``--noise`` in
         the frame, ``P(hit) <= --collision-probability`` (none: 1), exits counted and
         charged with collisions, no no-approach rows (the noise pushes across them)."""
         s = self.s

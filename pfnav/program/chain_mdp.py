@@ -17,6 +17,7 @@ from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
 from pfnav.errors import InputError
 from pfnav.program import mdp_car
@@ -124,11 +125,7 @@ class ChainMDP:
         if self.gamma_flux is None or multiplier == 0:
             return self
         extra = float(multiplier) * self.gamma_flux
-        out = replace(self, loss_rate=extra if self.loss_rate is None else self.loss_rate + extra)
-        for key in ("_entries", "magnitudes"):  # the generator's structure is the same
-            if key in self.__dict__:
-                out.__dict__[key] = self.__dict__[key]
-        return out
+        return self.costed(loss_rate=extra if self.loss_rate is None else self.loss_rate + extra)
 
     @property
     def n_controls(self) -> int:
@@ -154,9 +151,57 @@ class ChainMDP:
         not at every policy-iteration step."""
         return abs(self.drift).T.tocsr(), [abs(b).T.tocsr() for b in self.blocks]
 
-    def generator(self, rates: np.ndarray) -> sp.csc_matrix:
-        """``G(a) = M0 + sum_b M_b diag(a_b)``, shape ``(n, n)``."""
+    @cached_property
+    def ordering(self) -> tuple[np.ndarray, np.ndarray]:
+        """A fill-reducing order of the centres for the LU of ``G(a)`` and its inverse
+        (``order[i]`` is the centre in place ``i``).
+
+        SuperLU's minimum degree on ``A^T + A`` of the generator with every allowed move
+        (rate 1, less the identity: strictly diagonally dominant), whose pattern holds that
+        of ``G(a)`` under every policy, so one order, computed once per MDP, serves the
+        whole iteration. ``-G(a)`` is column diagonally dominant (a column's off-diagonal
+        entries are the mass its centre sends on, its diagonal all it sends), so the LU in
+        this order needs no pivoting and keeps it. Measured on Example 2's curvature car at
+        36 x 36 x 16 centres (ms per LU, the grid's own order -> this one, idle): its first
+        policy 92 -> 36, a late one 615 -> 219 (fill 6.3e6 -> 2.2e6); the grid's order
+        runs the heading fastest, so a move in position spans 16 x 36 places and the band
+        fills. The order costs one LU of the union (0.8 s there).
+        """
+        union = self.generator(np.ones((len(self.blocks), self.n))) - sp.identity(
+            self.n, format="csc"
+        )
+        lu = spla.splu(
+            union.tocsc(),
+            permc_spec="MMD_AT_PLUS_A",
+            diag_pivot_thresh=0.0,
+            options={"SymmetricMode": True},
+        )
+        order = np.argsort(lu.perm_c)  # perm_c[k]: the place of centre k
+        inverse = np.empty_like(order)
+        inverse[order] = np.arange(order.size)
+        return order, inverse
+
+    def costed(self, **changes) -> ChainMDP:
+        """This MDP with other costs or budgets (``base``, ``loss_rate``, ``budgets``, ...;
+        not the moves: ``keep``, ``drift``, ``blocks``, ``allowed``), sharing the
+        generator's structure (its entries, magnitudes and LU order) instead of
+        rebuilding it."""
+        moved = sorted(set(changes) & {"keep", "drift", "blocks", "allowed"})
+        if moved:
+            raise InputError(f"costed() changes {moved}; expected costs or budgets only")
+        out = replace(self, **changes)
+        for key in ("_entries", "magnitudes", "ordering"):
+            if key in self.__dict__:
+                out.__dict__[key] = self.__dict__[key]
+        return out
+
+    def generator(self, rates: np.ndarray, ordered: bool = False) -> sp.csc_matrix:
+        """``G(a) = M0 + sum_b M_b diag(a_b)``, shape ``(n, n)``; ``ordered``: its rows and
+        columns in :attr:`ordering`'s order (``G[order][:, order]``)."""
         rows, cols, parts = self._entries
+        if ordered:
+            inverse = self.ordering[1]
+            rows, cols = inverse[rows], inverse[cols]
         scales = [None, *rates]
         vals = np.concatenate(
             [

@@ -34,8 +34,10 @@ KKT system of ~18 ``P`` unknowns.
 
 The Dubins car's curvature cone ``C |w2| <= w1`` is per centre too (``C (a_2+ + a_2-) <=
 a_1+``); its improvement step and its lost mass (a positive loss budget: the moves that
-lose mass stay, charged ``loss_penalty`` per unit; the budget rows are checked, not
-stated) are :mod:`pfnav.program.mdp_car`'s.
+lose mass stay, charged ``loss_penalty`` per unit) are :mod:`pfnav.program.mdp_car`'s. The
+loss budget rows couple the centres: :func:`solve_policy_iteration` checks its point
+against them, and :mod:`pfnav.program.mdp_losses` solves a row that binds by the search
+for its multiplier.
 
 The gamma row per distance (``traversability_per='distance'``,
 :mod:`pfnav.program.gamma_row`) adds ``sum_b gamma_flux_b w_b`` to ``d2 v``: at a
@@ -44,8 +46,8 @@ blocks (:meth:`pfnav.program.chain_mdp.ChainMDP.priced`), the smallest gamma's r
 at ``lambda = 1``.
 
 What is not an MDP is refused with :class:`pfnav.errors.InputError` (use the conic path): a
-Galerkin model (no cell accounting), a loss budget that binds (its row couples the
-centres), the curvature cone with a speed bound, and no-approach rows that can bind. A no-approach row is dropped only when it is
+Galerkin model (no cell accounting), the curvature cone with a speed bound, and
+no-approach rows that can bind. A no-approach row is dropped only when it is
 implied by the rest (its drift coefficient <= 0 and every flux it could bind has been
 removed by a zero budget or has a coefficient <= 0).
 
@@ -114,8 +116,9 @@ class PolicyIterationResult:
         follows); NaN on centres the MDP dropped (no move reaches the sink)
     rates : ndarray (n_blocks, n_active) or None
         That policy's rates ``a_bk`` (0 on dropped centres)
-    collision_multiplier : float
-        The collision budget's multiplier (:mod:`pfnav.program.mdp_noise`; 0 when it does not bind)
+    collision_multiplier, leak_multiplier : float
+        The collision / leak budget's multiplier (:mod:`pfnav.program.mdp_losses`; 0 when it
+        does not bind)
     """
 
     status: str
@@ -131,6 +134,7 @@ class PolicyIterationResult:
     value: np.ndarray | None = None
     rates: np.ndarray | None = None
     collision_multiplier: float = 0.0
+    leak_multiplier: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -143,12 +147,12 @@ class PolicyValue:
     running: np.ndarray
 
 
-#: SuperLU's column ordering of ``G(a)``: the grid's own order (``G(a)`` is banded, a
-#: stencil on the grid). Measured on the last policy of a plan (idle, ms per LU, COLAMD ->
-#: NATURAL): point 50^2 1.6 -> 0.4, 100^2 8.7 -> 2.6, 200^2 45 -> 28, 300^2 121 -> 99; car
-#: 35 x 35 x 8 49 -> 27; the factors hold 1.0-2.6x COLAMD's non-zeros (3.4e6 at 300^2).
-#: Ordering the centres by value instead (``G(a)`` nearly triangular) was 17x slower at 10^4
-#: centres: SuperLU's pivoting fills it.
+#: SuperLU's column ordering of ``G(a)``, whose rows and columns are already in
+#: :attr:`pfnav.program.chain_mdp.ChainMDP.ordering`'s (minimum degree) order.
+#: Measured on the last policy of a plan (idle, ms per LU, COLAMD -> NATURAL in the grid's
+#: order): point 50^2 1.6 -> 0.4, 100^2 8.7 -> 2.6, 200^2 45 -> 28, 300^2 121 -> 99; car
+#: 35 x 35 x 8 49 -> 27. Ordering the centres by value instead (``G(a)`` nearly
+#: triangular) was 17x slower at 10^4 centres: SuperLU's pivoting fills it.
 LU_ORDERING = "NATURAL"
 
 
@@ -156,12 +160,15 @@ def evaluate(
     mdp: ChainMDP, rates: np.ndarray, running_base: np.ndarray, quadratic: np.ndarray
 ) -> PolicyValue:
     """Value and cell times of the policy ``rates``: one sparse LU of ``G(a)`` in the
-    centres' own (grid) order, :data:`LU_ORDERING`."""
+    MDP's fill-reducing order (:attr:`pfnav.program.chain_mdp.ChainMDP.ordering`,
+    :data:`LU_ORDERING`)."""
     running = running_base + (quadratic * mdp.speeds(rates) ** 2).sum(axis=0)
     running = running + mdp.linear_running(rates)
-    lu = spla.splu(mdp.generator(rates), permc_spec=LU_ORDERING)
-    value = lu.solve(-running, trans="T")
-    v = lu.solve(-mdp.m)
+    order = mdp.ordering[0]
+    lu = spla.splu(mdp.generator(rates, ordered=True), permc_spec=LU_ORDERING)
+    value, v = np.empty(mdp.n), np.empty(mdp.n)
+    value[order] = lu.solve(-running[order], trans="T")
+    v[order] = lu.solve(-mdp.m[order])
     return PolicyValue(rates, value, v, running)
 
 
@@ -305,7 +312,7 @@ def minimum_gamma_pi(
     loses more than a budget :class:`InputError` says so
     (:func:`pfnav.program.mdp_car.budget_excess`).
 
-    ``charge`` (optional, :mod:`pfnav.program.mdp_noise`): ``(per unit of v (n,), per unit of
+    ``charge`` (optional, :mod:`pfnav.program.mdp_losses`): ``(per unit of v (n,), per unit of
     each flux (n_blocks, n))`` on the MDP's centres, a charge on the collided mass added to
     the running cost (the collision budget's multiplier); that budget is then not checked
     here (the multiplier's search owns the row), and the loss charge above applies to a
@@ -320,7 +327,7 @@ def minimum_gamma_pi(
         # the search owns the collision row; a leak budget below 1 can bind, so that one is
         # charged below (a budget of 1, the noise-aware program's exits, never binds)
         leak = mdp.budgets[1] if mdp.budgets[1] < 1 else 0.0
-        mdp = replace(mdp, loss_rate=charge[1], budgets=(0.0, leak))
+        mdp = mdp.costed(loss_rate=charge[1], budgets=(0.0, leak))
     t1 = time.perf_counter()
     if mdp.unreachable_mass > 0 or not np.any(mdp.m > 0):
         return _infeasible(0, {"reach": t1 - t0, "solve": 0.0})
@@ -344,7 +351,7 @@ def minimum_gamma_pi(
         scale = opts["loss_charge"] * max(float(np.max(np.abs(top), initial=0.0)), 1e-300)
         loss_charge, loss_rate = mdp_car.loss_charges(mdp, scale)
         total_rate = loss_rate if mdp.loss_rate is None else mdp.loss_rate + loss_rate
-        mdp, running = replace(mdp, loss_rate=total_rate), running + loss_charge
+        mdp, running = mdp.costed(loss_rate=total_rate), running + loss_charge
     # the gamma row's charge per unit rate (traversability per distance) is the running cost
     pv, residual, its, ok = policy_iteration(mdp.priced(1.0), running, zero, first, opts)
     point = ProgramPoint.of(pv)
@@ -392,7 +399,7 @@ def solve_policy_iteration(
     it the search is the one above, step for step.
 
     ``mdp`` (optional): the :class:`ChainMDP` of ``problem`` to solve instead of
-    :func:`chain_mdp`'s (:mod:`pfnav.program.mdp_noise` passes one with a collision charge).
+    :func:`chain_mdp`'s (:mod:`pfnav.program.mdp_losses` passes one with a collision charge).
     """
     opts = check_options(options)
     t0 = time.perf_counter()

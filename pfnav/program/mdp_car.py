@@ -40,10 +40,12 @@ curvature cone are refused.
 mass (into an obstacle, out through a face) are allowed and the lost mass leaves the chain
 like mass reaching the sink, charged ``loss_penalty / mass`` per unit: a running cost
 linear in the rates, which *is* an MDP. The budget rows themselves (``lost <= budget x
-mass``) couple the centres; the solver drops them and checks the point it returns against
-them (:func:`budget_excess`). Where they hold, the point is the optimum of the program with
-them (it is optimal for the relaxed program, whose optimum is a lower bound); where one is
-exceeded the budget binds and policy iteration refuses the program by name.
+mass``) couple the centres; one policy iteration drops them and checks the point it
+returns against them (:func:`budget_excess`). Where they hold, the point is the optimum
+of the program with them (it is optimal for the relaxed program, whose optimum is a lower
+bound); a row that binds is solved by the search for its multiplier
+(:mod:`pfnav.program.mdp_losses`). The smallest gamma charges lost mass instead
+(:func:`loss_charges`) and refuses by name a fixed budget its point exceeds.
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@
 (:func:`solve`): its conic form assembled in scipy.sparse and solved by Clarabel directly
 (``"conic"``, :mod:`pfnav.program.conic`), the cvxpy build with any solver (``"cvxpy"``,
 :mod:`pfnav.program.cvxpy_form`), or, on the chain, policy iteration (``"policy_iteration"``,
-:mod:`pfnav.program.mdp`, :mod:`pfnav.program.mdp_noise` for a collision budget). Each path
+:mod:`pfnav.program.mdp`, :mod:`pfnav.program.mdp_losses` for loss budgets). Each path
 also gives the program's smallest feasible gamma (:func:`minimum_gamma`).
 """
 
@@ -19,7 +19,7 @@ import numpy as np
 from pfnav.errors import InputError
 from pfnav.program.conic import ACCEPT_INACCURATE, conic_program, solve_conic
 from pfnav.program.cvxpy_form import minimum_gamma_cvxpy, solve_cvxpy
-from pfnav.program.mdp_noise import minimum_gamma_collision, solve_collision_budget
+from pfnav.program.mdp_losses import minimum_gamma_collision, solve_loss_budgets
 from pfnav.program.problem import (
     GAMMA_SLACK,
     NavigationProblem,
@@ -54,9 +54,9 @@ def _solve_conic(problem, solver, verbose, options, gamma_bound) -> NavigationSo
 
 
 def _solve_policy_iteration(problem, solver, verbose, options, gamma_bound) -> NavigationSolution:
-    """The chain's program as an MDP, solved by policy iteration (:mod:`pfnav.program.mdp`; a
-    positive collision budget by the search for its multiplier, :mod:`pfnav.program.mdp_noise`)."""
-    return policy_iteration_solution(problem, solve_collision_budget(problem, gamma_bound, options))
+    """The chain's program as an MDP, solved by policy iteration (:mod:`pfnav.program.mdp`; loss
+    budgets that can bind by the search for their multipliers, :mod:`pfnav.program.mdp_losses`)."""
+    return policy_iteration_solution(problem, solve_loss_budgets(problem, gamma_bound, options))
 
 
 def policy_iteration_solution(problem, res) -> NavigationSolution:
@@ -70,6 +70,7 @@ def policy_iteration_solution(problem, res) -> NavigationSolution:
         "gap": res.gap,
         "bellman_residual": res.bellman_residual,
         "collision_multiplier": res.collision_multiplier,
+        "leak_multiplier": res.leak_multiplier,
     }
     sol = solution_from_values(
         problem, res.status, res.objective, values, POLICY_ITERATION, timings
@@ -114,7 +115,7 @@ class SolvePath:
 
 
 #: how :func:`solve` solves the program: its conic form directly with Clarabel, through
-#: cvxpy (any solver), or, for the chain with zero loss budgets, as an MDP by policy iteration
+#: cvxpy (any solver), or, for the chain, as an MDP by policy iteration
 SOLVE_PATHS = {
     p.name: p
     for p in (

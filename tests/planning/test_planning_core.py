@@ -166,14 +166,14 @@ def test_a_smallest_gamma_not_solved_is_not_reported_unreachable(monkeypatch):
     with pytest.raises(InfeasibleProblemError, match="'user_limit'") as err:
         program.smallest_gamma_value("user_limit", 1.0, "POLICY_ITERATION")
     assert err.value.status == "user_limit"
-    import pfnav.program.mdp_noise as mdp_noise  # the policy-iteration path's smallest gamma
+    import pfnav.program.mdp_losses as mdp_losses  # the policy-iteration path's smallest gamma
 
-    real = mdp_noise.minimum_gamma_pi
+    real = mdp_losses.minimum_gamma_pi
 
     def limited(problem, options=None, start=None):
         return dataclasses.replace(real(problem, options), status="user_limit")
 
-    monkeypatch.setattr(mdp_noise, "minimum_gamma_pi", limited)
+    monkeypatch.setattr(mdp_losses, "minimum_gamma_pi", limited)
     b, extent = _hills(20)
     with pytest.raises(InfeasibleProblemError, match="smallest-gamma problem was not solved"):
         pfnav.plan(b, extent=extent, start=(1, 1), goal=(7, 7), goal_radius=0.8, n_rbf=20)

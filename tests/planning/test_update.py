@@ -140,7 +140,7 @@ def test_updates_refuse_bad_changes_and_plans_without_state(planned):
 
 
 def test_an_update_of_a_noise_aware_plan_is_refused(planned):
-    """The warm solve has no collision-budget search (pfnav.program.mdp_noise): a noise-aware
+    """The warm solve has no collision-budget search (pfnav.program.mdp_losses): a noise-aware
     plan is not updated as if it were noise-free."""
     _, b, _ = planned
     noisy = Planner(n_rbf=12, baseline="none", noise=0.05, collision_probability=0.05, gamma=20)

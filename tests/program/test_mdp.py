@@ -164,10 +164,7 @@ def test_speed_ball_minimiser_against_a_brute_force_search():
 
 
 def test_what_is_not_an_mdp_is_refused(chain, scene_data):
-    # without a charge on lost mass the optimum fills the budget: a binding leak row is
-    # refused (a binding collision row is solved by its multiplier, tests/program/test_mdp_noise.py)
-    with pytest.raises(InputError, match="leak_budget=0.05 binds"):
-        solve(problem(chain, leak_budget=0.05), via="policy_iteration")
+    # (a binding loss row is solved by its multiplier: tests/program/test_mdp_losses.py)
     # rows towards the obstacle bind both controls' fluxes; with a speed bound no row is
     # a half-plane of one control's action set
     for layers in ({"obstacle_layers": 2}, {"boundary_layers": 2, "speed_bound": 1.2}):

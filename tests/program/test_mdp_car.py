@@ -71,12 +71,7 @@ def test_policy_iteration_matches_the_conic_path_on_the_car(chain, variant, tigh
     if tightness is not None:
         pr = dataclasses.replace(free, gamma=tightness * lp_minimum_gamma(free))
     ref = solve(pr, via="conic", solver_options=CLARABEL)
-    if 0 < pr.leak_budget <= ref.leak_mass * (1 + 1e-4):
-        # the conic optimum sits on the leak budget; a binding collision budget is solved
-        # by its multiplier (pfnav.program.mdp_noise), a binding leak budget is refused
-        with pytest.raises(InputError, match="binds"):
-            solve(pr, via="policy_iteration")
-        return
+    # a binding loss budget is solved by its multiplier (pfnav.program.mdp_losses)
     pi = solve(pr, via="policy_iteration")
     assert pi.status == "optimal" and ref.status.startswith("optimal")
     assert_feasible(pi, pr)
@@ -132,16 +127,9 @@ def test_smallest_gamma_is_the_lp_optimum(chain, variant):
     assert abs(res.gap) <= 1e-9 * res.objective
 
 
-def test_a_loss_budget_that_binds_is_refused(chain):
-    """Without a charge the forward-only car's optimum loses all the budget allows (the
-    conic path's point sits on the budget): policy iteration, which drops the budget rows,
-    finds it exceeded and refuses; so does the smallest gamma where its charged point
-    loses more than the budget."""
-    free = problem(chain, curvature=0.3, **{**LOSSES, "loss_penalty": 0.0})
-    ref = solve(free, via="conic", solver_options=CLARABEL)
-    assert ref.leak_mass == pytest.approx(0.05, rel=1e-4)
-    with pytest.raises(InputError, match="leak_budget=0.05 binds"):
-        solve(free, via="policy_iteration")
+def test_a_fixed_loss_budget_below_the_smallest_gamma_points_loss_is_refused(chain):
+    """The smallest gamma charges lost mass (it does not search the leak row's multiplier):
+    where its charged point loses more than a fixed budget it refuses by name."""
     tight = {**LOSSES, "leak_budget": 0.01}  # the smallest-gamma point loses 1.7 % here
     with pytest.raises(InputError, match="the smallest gamma: .*leak_budget=0.01 binds"):
         minimum_gamma(problem(chain, curvature=0.3, **tight), via="policy_iteration")
@@ -254,11 +242,11 @@ def test_row_polygon_minimiser_against_a_brute_force_search():
 @pytest.mark.parametrize("variant", ["forward_only", "turning_radius"])
 def test_the_smallest_gamma_under_the_collision_search_still_charges_the_leak(chain, variant):
     """minimum_gamma(via="policy_iteration") with a positive collision budget searches the
-    collision row's multiplier (pfnav.program.mdp_noise); the leak budget is not that
+    collision row's multiplier (pfnav.program.mdp_losses); the leak budget is not that
     search's, so the smallest gamma still charges leaked mass. Without that charge the
     point loses most of the mass through the faces (the forward-only car of Example 2 lost
     90 % at 18 x 18 x 8) and the leak budget is refused as binding."""
-    from pfnav.program.mdp_noise import minimum_gamma_collision
+    from pfnav.program.mdp_losses import minimum_gamma_collision
 
     pr = problem(chain, **VARIANTS[variant])
     res = minimum_gamma_collision(pr)  # raises where a loss budget binds

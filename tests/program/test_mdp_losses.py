@@ -1,6 +1,7 @@
-"""The noise-aware program (issue 22): the chain plus a diffusion generator, obstacles
-absorbing, the collision-probability budget as a row (conic path) and as a multiplier
-(policy iteration, pfnav.program.mdp_noise), and the policy feedback."""
+"""Loss budgets: the noise-aware program (issue 22; the chain plus a diffusion generator,
+obstacles absorbing), the collision-probability and exit budgets as rows (conic path) and as
+multipliers (policy iteration, pfnav.program.mdp_losses), the forward-only car's binding
+loss budgets, and the policy feedback."""
 
 import dataclasses
 
@@ -18,6 +19,7 @@ from pfnav.program.solve import solve
 from pfnav.world.dynamics import SingleIntegrator, generate_snapshots
 from pfnav.world.sets import Box, Disc, initial_density
 from pfnav.world.terrain import GaussianHills, ZeroOnTarget
+from tests.program.car_scene import car_chain, car_problem
 
 DOMAIN = Box([-3, -3], [3, 3])
 TARGET = Disc((2.0, 0.0), 0.8)
@@ -217,3 +219,56 @@ def test_the_smallest_gamma_under_the_collision_budget_is_the_lps(chain, eps):
     lp = minimum_gamma(pr, via="conic", solver_options=CLARABEL)
     pi = minimum_gamma(pr, via="policy_iteration")
     assert pi == pytest.approx(lp, rel=1e-5)
+
+
+@pytest.mark.parametrize(
+    ("collision", "leak", "gamma"),
+    [(1.0, 0.007, None), (1.0, 0.0075, 0.8), (0.05, 0.0075, None), (0.03, 0.009, 0.8)],
+)
+def test_policy_iteration_meets_binding_exit_budgets_as_clarabel_does(
+    chain, collision, leak, gamma
+):
+    """The exit (leak) row by its multiplier, alone and inside the collision row's search
+    (both binding), against Clarabel's rows: the same optimum, each binding budget met with
+    equality, a certificate whose gap closes."""
+    pr = problem(chain, collision_budget=collision, leak_budget=leak, gamma=gamma)
+    free = solve(dataclasses.replace(pr, leak_budget=1.0), via="conic", solver_options=CLARABEL)
+    assert free.leak_mass > leak  # the exit budget binds
+    ref = solve(pr, via="conic", solver_options=CLARABEL)
+    pi = solve(pr, via="policy_iteration")
+    assert ref.status == pi.status == "optimal"
+    assert pi.objective == pytest.approx(ref.objective, rel=1e-7)
+    assert pi.leak_mass == pytest.approx(leak, rel=1e-9)
+    assert pi.collision_mass <= collision * (1 + 1e-9)
+    assert pi.collision_mass == pytest.approx(ref.collision_mass, abs=1e-6)
+    cert = pi.certificate
+    assert cert["leak_multiplier"] > 0
+    assert (cert["collision_multiplier"] > 0) == (ref.collision_mass >= collision * (1 - 1e-6))
+    assert cert["dual_bound"] <= ref.objective * (1 + 1e-7)
+    assert cert["gap"] <= 1e-8 * pi.objective
+    if gamma is not None and cert["multiplier"] > 0:
+        assert pi.traversability == pytest.approx(gamma, rel=1e-6)
+
+
+@pytest.fixture(scope="module")
+def car():
+    return car_chain()
+
+
+@pytest.mark.parametrize(("budget", "curvature"), [(0.05, 0.3), (0.02, 0.3), (0.05, 1e-6)])
+def test_the_forward_only_cars_binding_loss_budgets_match_clarabel(car, budget, curvature):
+    """Without a charge on lost mass the forward-only car's optimum fills both budgets (the
+    cheapest trip loses the mass at once): policy iteration, which refused that program by
+    name before the loss rows had multipliers, now meets Clarabel's optimum."""
+    pr = car_problem(
+        car, curvature=curvature, collision_budget=budget, leak_budget=budget, loss_penalty=0.0
+    )
+    ref = solve(pr, via="conic", solver_options=CLARABEL)
+    assert ref.leak_mass == pytest.approx(budget, rel=1e-4)  # binds
+    pi = solve(pr, via="policy_iteration")
+    assert pi.status == "optimal" and ref.status.startswith("optimal")
+    assert pi.objective == pytest.approx(ref.objective, rel=1e-5)
+    assert pi.leak_mass == pytest.approx(budget, rel=1e-9)
+    assert pi.collision_mass <= budget * (1 + 1e-9)
+    assert pi.certificate["dual_bound"] <= ref.objective * (1 + 1e-5)
+    assert pi.certificate["gap"] <= 1e-8 * pi.objective

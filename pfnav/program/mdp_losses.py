@@ -1,0 +1,284 @@
+"""Loss budgets in policy iteration: the multipliers of the collision and the leak rows.
+
+On the chain the obstacles' centres are absorbing, and mass moved out through a face
+leaves: both are counted (:mod:`pfnav.program.problem`, ``collision`` and the outflows).
+With process noise in the program (``noise`` / ``diffusion`` of
+:func:`pfnav.program.problem.build_problem`) the absorbed mass *is* the probability that a
+vehicle started from h0 enters an (inflated) obstacle before the target, and the mass out
+through the faces the exit probability; for the forward-only car it is the mass whose
+spread the car cannot take back. A budget on either is the linear row
+
+    lost_i(v, w) = c_i0 . v + sum_b c_ib . w_b  <=  epsilon_i * mass            (1)
+
+(``c_i0``, ``c_ib``: the mass lost that way per unit of ``v`` and of each flux; ``i`` =
+collision, leak). The row couples the centres, so policy iteration cannot state it per
+centre; a multiplier ``mu_i >= 0`` turns it into a charge ``mu_i / mass`` per unit of lost
+mass, a running cost linear in the rates (the same as ``loss_penalty``), which *is* an MDP:
+:func:`pfnav.program.mdp.solve_policy_iteration` solves it, with its own search for the gamma
+row's multiplier inside.
+
+:func:`solve_loss_budgets` searches ``mu_i`` for every row that can bind (``0 < epsilon_i <
+1``; a zero budget removes the moves, a budget of 1 never binds): ``lost_i(mu_i)`` does not
+increase with ``mu_i`` (it is minus a supergradient of the concave dual function), so a
+bracket ``mu_lo < mu_hi`` with ``lost_i > epsilon_i`` at the low end and ``<=`` at the high
+end is narrowed by alternating secant and bisection steps. Where the best policy switches,
+``lost_i`` jumps and the optimum mixes the bracket's two points (both meet the other rows,
+and the program is linear in ``v, w`` with a jointly convex cost), which is returned. With
+both rows the leak row's search is inside the collision row's: each charged solve of the
+outer search is an inner search, whose point meets the inner row, so the outer mixture
+meets both. Weak duality gives the certificate: for every ``mu_i`` the charged solve's
+bound less ``mu_i epsilon_i`` is a lower bound of the budgeted optimum, and the search stops
+when the mixture's objective is within ``gap_rtol`` of the best such bound. Each charged
+solve starts from the last one's policy and gamma multiplier
+(:class:`pfnav.program.mdp_warm.WarmStart`).
+
+The smallest gamma (:func:`minimum_gamma_collision`) searches the collision row alone; a leak
+budget below 1 keeps :func:`pfnav.program.mdp.minimum_gamma_pi`'s charge there.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from pfnav.program.chain_mdp import ChainMDP, chain_mdp
+from pfnav.program.mdp import (
+    PolicyIterationResult,
+    ProgramPoint,
+    check_options,
+    minimum_gamma_pi,
+    solve_policy_iteration,
+)
+from pfnav.program.mdp_car import BUDGET_RTOL, LOSS_KINDS
+from pfnav.program.mdp_warm import WarmStart
+
+#: factor by which the high end of the multiplier's bracket grows until the budget holds
+GROWTH = 10.0
+#: growth steps before the budget is declared out of reach
+MAX_GROWTH = 40
+#: the result's field holding each row's multiplier (rows in the order of ``LOSS_KINDS``)
+MULTIPLIER_FIELDS = ("collision_multiplier", "leak_multiplier")
+COLLISION, LEAK = 0, 1
+
+
+def loss_rates(mdp: ChainMDP, row: int) -> tuple[np.ndarray, np.ndarray]:
+    """Mass lost by row ``row`` (0: into the blocked centres, 1: out through the faces) per
+    unit of ``v`` ``(n,)`` and of each block's flux ``(n_blocks, n)`` on the MDP's centres."""
+    return mdp.losses[row, 0], mdp.losses[row, 1:]
+
+
+def charged(mdp: ChainMDP, multiplier: float, row: int = COLLISION) -> ChainMDP:
+    """``mdp`` with the mass lost by ``row`` charged ``multiplier / mass`` per unit more, and
+    that row's budget left to the caller (``budgets[row] = 0``: not checked again)."""
+    mass = float(mdp.m.sum())
+    drift, blocks = loss_rates(mdp, row)
+    loss_rate = np.zeros_like(blocks) if mdp.loss_rate is None else mdp.loss_rate
+    budgets = list(mdp.budgets)
+    budgets[row] = 0.0
+    return mdp.costed(
+        base=mdp.base + multiplier / mass * drift,
+        loss_rate=loss_rate + multiplier / mass * blocks,
+        budgets=tuple(budgets),
+    )
+
+
+def lost(mdp: ChainMDP, point: ProgramPoint, row: int = COLLISION) -> float:
+    """The fraction of the mass that ``point`` loses by ``row``: (1) / mass."""
+    drift, blocks = loss_rates(mdp, row)
+    out = drift @ point.v + np.einsum("bk,bk->", blocks, point.fluxes)
+    return float(out / mdp.m.sum())
+
+
+@dataclass(frozen=True)
+class _Charged:
+    """One charged solve: its result, its point on the MDP's centres, the fraction it
+    loses by the searched row and the lower bound it gives on the budgeted optimum."""
+
+    multiplier: float
+    result: PolicyIterationResult
+    point: ProgramPoint | None
+    lost: float
+    bound: float
+
+
+def binding_rows(mdp: ChainMDP) -> list[int]:
+    """The loss rows (1) that can bind: budget strictly between 0 and 1, the collision row
+    first (the outer search)."""
+    if mdp.losses is None:
+        return []
+    return [i for i in (COLLISION, LEAK) if 0 < mdp.budgets[i] < 1]
+
+
+def solve_loss_budgets(
+    problem, gamma_bound: float | None, options: dict | None = None
+) -> PolicyIterationResult:
+    """The chain's program with its loss rows (1) by policy iteration (module docstring);
+    ``gamma_bound`` and ``options`` as for :func:`pfnav.program.mdp.solve_policy_iteration`.
+
+    Where no row can bind (zero budgets, which remove the moves, or budgets of 1) or none
+    binds at ``mu = 0`` the result is :func:`pfnav.program.mdp.solve_policy_iteration`'s,
+    unchanged. Otherwise the point returned meets every binding row with equality (a
+    mixture of the bracket's two points), its ``value`` and ``rates`` are the policy of the
+    bracket's feasible end (the one :class:`pfnav.control.feedback.ValueFeedback` follows),
+    and ``collision_multiplier`` / ``leak_multiplier`` are that end's ``mu``. Status
+    ``infeasible`` when no charge brings the lost mass within a budget (h0 lies where the
+    noise alone carries more than ``epsilon`` into an obstacle).
+    """
+    base = chain_mdp(problem)
+
+    def solve_rows(mdp: ChainMDP, rows: list[int], warm: WarmStart | None):
+        if not rows:
+            return solve_policy_iteration(problem, gamma_bound, options, warm=warm, mdp=mdp)
+        row, inner = rows[0], rows[1:]
+
+        def solve_charged(multiplier, previous):
+            start = warm if previous is None else warm_start(previous)
+            return solve_rows(charged(mdp, multiplier, row), inner, start)
+
+        # the objective of this level's MDP: an inner search's point is priced with the
+        # outer rows' charges, which its bound includes
+        return search_multiplier(
+            base, mdp.budgets[row], solve_charged, base_cost(mdp), options, row=row
+        )
+
+    return solve_rows(base, binding_rows(base), None)
+
+
+def warm_start(res: PolicyIterationResult) -> WarmStart | None:
+    """An earlier charged solve as the next one's start (its policy and gamma multiplier)."""
+    if res.rates is None or res.status != "optimal":
+        return None
+    return WarmStart(res.rates, res.multiplier)
+
+
+def minimum_gamma_collision(problem, options: dict | None = None) -> PolicyIterationResult:
+    """The smallest ``d2 v`` under the collision row (1): :func:`pfnav.program.mdp.minimum_gamma_pi`
+    (the linear MDP) with the search of :func:`solve_loss_budgets` for the row's
+    multiplier (``objective`` of the result is the smallest gamma)."""
+    if problem.collision_budget == 0:
+        return minimum_gamma_pi(problem, options)
+    base = replace(chain_mdp(problem), loss_rate=None)
+    mass = float(base.m.sum())
+    drift, blocks = loss_rates(base, COLLISION)
+
+    def solve_charged(multiplier, previous):
+        charge = (multiplier / mass * drift, multiplier / mass * blocks)
+        start = None if previous is None or previous.rates is None else previous.rates
+        return minimum_gamma_pi(problem, options, start=start, charge=charge)
+
+    def traversability(point: ProgramPoint) -> float:
+        return base.gamma_of(point.v, point.fluxes)
+
+    return search_multiplier(base, problem.collision_budget, solve_charged, traversability, options)
+
+
+def base_cost(mdp: ChainMDP):
+    """The program's objective of a point (:meth:`pfnav.program.mdp.ProgramPoint.cost`)."""
+    return lambda point: point.cost(mdp)
+
+
+def search_multiplier(
+    base: ChainMDP, eps: float, solve_charged, objective, options: dict | None, row: int = COLLISION
+) -> PolicyIterationResult:
+    """The search of :func:`solve_loss_budgets` for the multiplier of loss row ``row``.
+
+    ``solve_charged(mu, previous)`` solves the MDP with the mass lost by ``row`` charged
+    ``mu`` per unit fraction (a :class:`pfnav.program.mdp.PolicyIterationResult` on
+    ``base``'s problem, whose ``dual_bound`` bounds ``objective + mu lost`` from below),
+    starting from ``previous`` (the last charged solve's result, None for the first);
+    ``objective(point)`` is the objective of a :class:`pfnav.program.mdp.ProgramPoint` on
+    ``base``'s centres.
+    """
+    opts = check_options(options)
+    t0 = time.perf_counter()
+    its = 0
+    last: PolicyIterationResult | None = None
+
+    def at(multiplier: float) -> _Charged:
+        nonlocal its, last
+        res = solve_charged(multiplier, last)
+        its += res.iterations
+        if res.v is None:
+            return _Charged(multiplier, res, None, np.inf, -np.inf)
+        last = res
+        fluxes = np.stack([f[base.keep] for f in res.fluxes])
+        point = ProgramPoint(res.v[base.keep], fluxes)
+        bound = res.dual_bound - multiplier * eps if res.status == "optimal" else -np.inf
+        return _Charged(multiplier, res, point, lost(base, point, row), bound)
+
+    def finish(status, point, hi: _Charged, best: float, steps: int):
+        cost = objective(point)
+        res = hi.result
+        timings = {**res.timings, "solve": time.perf_counter() - t0}
+        timings[f"{LOSS_KINDS[row]}_steps"] = steps
+        return replace(
+            res,
+            status=status,
+            objective=cost,
+            v=_full(base, point.v),
+            fluxes=[_full(base, f) for f in point.fluxes],
+            dual_bound=float(best),
+            gap=cost - float(best),
+            iterations=its,
+            timings=timings,
+            **{MULTIPLIER_FIELDS[row]: float(hi.multiplier)},
+        )
+
+    lo = at(0.0)
+    if lo.point is None or lo.result.status != "optimal":
+        return replace(lo.result, iterations=its)
+    if lo.lost <= eps * (1 + BUDGET_RTOL):
+        return lo.result
+    best, steps = lo.bound, 1
+    # the charge per unit of lost fraction that outweighs the whole trip's cost
+    mu = max(abs(lo.result.objective), 1e-12)
+    while True:
+        hi = at(mu)
+        steps += 1
+        if hi.point is not None and hi.result.status != "optimal":
+            return replace(hi.result, iterations=its)
+        best = max(best, hi.bound)
+        if hi.point is not None and hi.lost <= eps:
+            break
+        if steps > MAX_GROWTH:
+            res = lo.result
+            return replace(
+                res, status="infeasible", objective=np.inf, v=None, fluxes=None, iterations=its
+            )
+        lo, mu = hi, mu * GROWTH
+    use_secant = True
+    while True:
+        theta = (eps - hi.lost) / (lo.lost - hi.lost)  # weight of the low end
+        point = lo.point.mix(hi.point, theta)
+        cost = objective(point)
+        if cost - best <= opts["gap_rtol"] * abs(cost):
+            return finish("optimal", point, hi, best, steps)
+        if steps >= opts["max_multiplier_steps"]:
+            return finish("user_limit", point, hi, best, steps)
+        trial = 0.5 * (lo.multiplier + hi.multiplier)
+        if use_secant and lo.lost != hi.lost:
+            secant = lo.multiplier + (lo.lost - eps) * (hi.multiplier - lo.multiplier) / (
+                lo.lost - hi.lost
+            )
+            if lo.multiplier < secant < hi.multiplier:
+                trial = secant
+        use_secant = not use_secant
+        if not (lo.multiplier < trial < hi.multiplier):
+            return finish("optimal_inaccurate", point, hi, best, steps)
+        mid = at(trial)
+        steps += 1
+        if mid.point is None or mid.result.status != "optimal":
+            return finish("user_limit", point, hi, best, steps)
+        best = max(best, mid.bound)
+        if mid.lost <= eps:
+            hi = mid
+        else:
+            lo = mid
+
+
+def _full(mdp: ChainMDP, x: np.ndarray) -> np.ndarray:
+    out = np.zeros(mdp.n_active)
+    out[mdp.keep] = x
+    return out
