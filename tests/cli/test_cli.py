@@ -16,14 +16,6 @@ EXTENT = ["0", "6", "0", "6"]
 FAST = ["--rbf", "10", "--samples-per-rbf", "40"]
 
 
-@pytest.fixture
-def terrain_csv(tmp_path):
-    # file layout "lower": rows along x2, so write the transpose of the (x1, x2) grid
-    path = tmp_path / "terrain.csv"
-    np.savetxt(path, diagonal_hill().T, delimiter=",")
-    return path
-
-
 def _run(argv, capsys):
     code = main([str(a) for a in argv])
     captured = capsys.readouterr()
