@@ -100,12 +100,31 @@ class PlanMethod:
                 "(b x seconds): under noise the chain loses mass across the faces, and the "
                 "smallest E[int b dt] of a program that may lose it is that of losing it at once"
             )
+        self._check_gamma_row()
         self.via = solve_path(settings, self.galerkin)
         #: a grid too fine for the budget can be solved in a corridor (the point on the MDP
         #: path: the corridor's walls need a zero collision budget and no obstacle rows)
         self.refinable = (
             vehicle.name == "point" and self.via == "policy_iteration" and not self.noisy
         )
+
+    def _check_gamma_row(self) -> None:
+        """Refuse ``--gamma-per distance`` where the row is not linear in the program's
+        fluxes or does not predict the closed loop."""
+        if self.s.gamma_per != "distance":
+            return
+        if self.vehicle.name != "dubins":
+            raise InputError(
+                f"--gamma-per distance with --vehicle {self.vehicle.name}; expected --vehicle "
+                "dubins or --gamma-per time (the point's path length |u|_2 dt is not linear "
+                "in its rates; at full speed its time row is ∫ b ds / --speed already)"
+            )
+        if self.noisy:
+            raise InputError(
+                "--gamma-per distance with --noise / --collision-probability; expected "
+                "--gamma-per time (the row charges the distance of the speed control only, "
+                "not the noise's, and a noisy path's length grows without bound as dt shrinks)"
+            )
 
     def label(self) -> str:
         return LABELS.get(self.method, self.method)
@@ -123,7 +142,7 @@ class PlanMethod:
         s, fwd = self.s, self.forward_only
         if self.noisy:
             return self._noisy_keys()
-        return dict(
+        keys = dict(
             collision_budget=s.loss_budget if fwd else 0.0,
             leak_budget=s.loss_budget if fwd else 0.0,
             loss_penalty=s.loss_penalty if fwd else 0.0,
@@ -139,6 +158,18 @@ class PlanMethod:
             speed_bound=None if self.galerkin else self.vehicle.speed_bound(),
             initial_fit="projection" if self.galerkin else None,
         )
+        return {**keys, **self.gamma_row_keys()}
+
+    def gamma_row_keys(self) -> dict:
+        """The gamma row's keys of :func:`pfnav.program.problem.build_problem`
+        (``--gamma-per``, ``--time-weight``): none for ``time``, the program's default row,
+        so that a plan and the pipeline's configs (:func:`pipeline_defaults`) stay as they
+        were. Per distance no ``reference_speed``: the program's default, the speed's
+        control bound, is the car's top speed, 1 in the planning frame (``--speed`` in file
+        units per second), so that the row stays in b x seconds through ``time_factor``."""
+        if self.s.gamma_per == "time":
+            return {}
+        return {"traversability_per": self.s.gamma_per, "time_weight": float(self.s.time_weight)}
 
     def _noisy_keys(self) -> dict:
         """The noise-aware program (:mod:`pfnav.program.mdp_noise`): the diffusion of ``--noise`` in
@@ -261,7 +292,9 @@ def pipeline_defaults(kind: str, curvature=None) -> dict:
         ``{"program": {gamma, gamma_over_min, solver_options, boundary_layers,
         obstacle_layers, collision_budget, leak_budget, loss_penalty}, "simulation":
         {"feedback"}}``: the vehicle's budget factor (:mod:`pfnav.planning.vehicles`), the
-        solve path and layers of :class:`PlanMethod`, and the feedback ``auto`` resolves to.
+        solve path and layers of :class:`PlanMethod`, and the feedback ``auto`` resolves to;
+        the gamma row's keys of :meth:`PlanMethod.gamma_row_keys` (none: the core's default
+        row, ``--gamma-per time``, is the program's).
     """
     if kind not in PIPELINE_VEHICLES:
         raise InputError(f"vehicle kind {kind!r}; expected one of {sorted(PIPELINE_VEHICLES)}")
@@ -289,5 +322,6 @@ def pipeline_defaults(kind: str, curvature=None) -> dict:
             )
         }
     )
+    program.update(method.gamma_row_keys())  # none: the core's default row is the program's
     feedback = "value" if method.via == "policy_iteration" else "ratio"
     return {"program": program, "simulation": {"feedback": feedback}}

@@ -12,6 +12,7 @@ import numpy as np
 from pfnav.baselines.grid_planners import PlannedPath
 from pfnav.baselines.path_metrics import line_integral, path_length
 from pfnav.learning.basis import GaussianRBFGrid
+from pfnav.program.gamma_row import simulated_row
 from pfnav.program.problem import NavigationSolution
 from pfnav.world.terrain import GridTraversability
 
@@ -54,7 +55,9 @@ class TerrainPlan:
     time, length, traversability : float
         travel time, arc length and ``∫ b ds`` of the path
     traversability_dt : float      ``∫ b dt`` along the path (b x seconds)
-    predicted_traversability : float or None  ``d2 v`` (b x seconds; pfnav only)
+    predicted_traversability : float or None  the gamma row's left-hand side ``d2 v``
+                                   (b x seconds; pfnav only): E[∫ b dt], or per distance
+                                   E[∫ b ds] / v_ref + time_weight E[∫ b dt] (:attr:`gamma_row`)
     gamma, min_gamma : float or None  budget used and smallest feasible (b x seconds)
     solver_status : str
     goal_radius, start_radius : float
@@ -141,6 +144,25 @@ class TerrainPlan:
         return None if not ref else float(self.traversability / ref)
 
     @property
+    def gamma_row(self) -> dict:
+        """What the gamma row charges (:func:`pfnav.program.gamma_row.row_settings`), in
+        file units: ``traversability_per`` and, per distance, ``reference_speed`` (file
+        units per second: the frame's speed control bound times the frame's speed) and
+        ``time_weight``."""
+        row = dict(self.solution.gamma_row)
+        if row.get("reference_speed") is not None:
+            row["reference_speed"] = float(row["reference_speed"]) * self.frame.speed
+        return row
+
+    @property
+    def traversability_row(self) -> float:
+        """The gamma row's quantity along the path (b x seconds), the closed loop's
+        counterpart of ``predicted_traversability``: ``∫ b dt`` (time), or ``∫ b ds /
+        v_ref + time_weight ∫ b dt`` (distance)."""
+        row = simulated_row(self.gamma_row, [self.traversability_dt], [self.traversability])
+        return float(row[0])
+
+    @property
     def certificate(self) -> dict:
         """The solver's optimality certificate (policy iteration: multiplier, dual bound,
         gap, Bellman residual; empty for Clarabel)."""
@@ -164,6 +186,10 @@ class TerrainPlan:
             "time": self.time,
             "traversability_dt": self.traversability_dt,
             "predicted_traversability": self.predicted_traversability,
+            # which row gamma, min_gamma and predicted_traversability are, and its value
+            # along the path
+            "gamma_row": self.gamma_row,
+            "traversability_row": self.traversability_row,
             "gamma": self.gamma,
             "min_gamma": self.min_gamma,
             "solver_status": self.solver_status,

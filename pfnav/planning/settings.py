@@ -18,6 +18,7 @@ import numpy as np
 from pfnav.baselines.fast_marching import POOLED_MAX_SIDE
 from pfnav.errors import InputError
 from pfnav.planning.baselines import BASELINES
+from pfnav.program.gamma_row import TIME_WEIGHT, TRAVERSABILITY_PER
 
 
 def setting(default, help: str, flag: str | None = None, **cli):
@@ -122,6 +123,32 @@ def parse_probability(text):
     return value
 
 
+def parse_gamma_per(text):
+    """``"time"`` or ``"distance"`` (the ``--gamma-per`` option: what the gamma row charges,
+    :mod:`pfnav.program.gamma_row`)."""
+    if text not in TRAVERSABILITY_PER:
+        raise InputError(
+            f"--gamma-per {text!r}; expected one of {list(TRAVERSABILITY_PER)} (what the gamma "
+            "row charges: E[∫ b dt], or E[∫ b ds] / --speed + --time-weight E[∫ b dt])"
+        )
+    return text
+
+
+def parse_time_weight(text):
+    """A finite number >= 0 (the ``--time-weight`` option)."""
+    message = (
+        f"--time-weight {text!r}; expected a number >= 0 (the charge per unit time beside "
+        "the charge per distance of --gamma-per distance)"
+    )
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        raise InputError(message) from None
+    if not (np.isfinite(value) and value >= 0):
+        raise InputError(message)
+    return value
+
+
 def parse_baseline(text):
     """A name of :data:`BASELINES` (the ``--baseline`` option)."""
     if text not in BASELINES:
@@ -183,6 +210,25 @@ class PlanSettings:
         metavar="F",
         type=float,
         default_text="1.01 (the point's: the suite's and the scale sweep's; the car's: the car suite's)",
+    )
+    gamma_per: str = setting(
+        "time",
+        "what the gamma row (--gamma, summary.json's gamma, min_gamma, "
+        "predicted_traversability and gamma_row) charges: 'time', the paper's E[∫ b dt], or "
+        "'distance', E[∫ b ds] / --speed + --time-weight x E[∫ b dt] (--vehicle dubins "
+        "without --noise; the reference speed is the car's top speed --speed, so both rows "
+        "are in b x seconds and agree at full speed up to the time term)",
+        "--gamma-per",
+        metavar="{time,distance}",
+        parse=parse_gamma_per,
+    )
+    time_weight: float = setting(
+        TIME_WEIGHT,
+        "--gamma-per distance: the charge per unit time beside the charge per distance, so "
+        "that turning on the spot, which moves no distance, is not free",
+        "--time-weight",
+        metavar="W",
+        parse=parse_time_weight,
     )
     speed: float = setting(
         1.0,
@@ -394,6 +440,13 @@ class PlanSettings:
             raise InputError(f"samples per RBF {self.samples_per_rbf!r}; expected an integer >= 1")
         parse_noise(self.noise)
         parse_probability(self.collision_probability)
+        parse_gamma_per(self.gamma_per)
+        parse_time_weight(self.time_weight)
+        if self.gamma_per == "time" and self.time_weight != TIME_WEIGHT:
+            raise InputError(
+                f"--time-weight {self.time_weight:g} with --gamma-per time; expected "
+                "--gamma-per distance (the time row charges E[∫ b dt] alone)"
+            )
         parse_baseline(self.baseline)
         parse_baseline_cells(self.baseline_cells)
         for name, allowed in (
