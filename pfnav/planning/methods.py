@@ -209,8 +209,10 @@ class PlanMethod:
             return {"via": "policy_iteration"}
         return None if self.galerkin else dict(CHAIN_CONIC_OPTIONS)
 
-    def solve(self, problem, gamma_frame, time_factor: float, profile):
-        """Solve under ``--gamma`` (``gamma_frame``: frame units, or None for ``auto``).
+    def solve(self, problem, gamma_frame, time_factor: float, profile, warm=None, min_start=None):
+        """Solve under ``--gamma`` (``gamma_frame``: frame units, or None for ``auto``);
+        ``warm`` / ``min_start``: an earlier solve's policies to start from
+        (:func:`pfnav.program.budget.solve_budgeted`, the policy-iteration path).
 
         Returns a :class:`pfnav.program.budget.BudgetedSolution` (frame units); raises
         :class:`InfeasibleProblemError` with status ``"infeasible"`` when no gamma is
@@ -237,6 +239,8 @@ class PlanMethod:
             profile,
             with_minimum=True,
             units=(time_factor, ", b x seconds"),
+            warm=warm,
+            min_start=min_start,
         )
 
 

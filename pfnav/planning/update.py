@@ -40,11 +40,7 @@ from pfnav.errors import InputError
 from pfnav.planning.methods import PlanMethod
 from pfnav.planning.task import PlanTask
 from pfnav.profiling import StageProfile
-from pfnav.program.budget import BudgetedSolution, infeasible_at_any_gamma, relative_loss_budgets
-from pfnav.program.mdp import minimum_gamma_pi, solve_policy_iteration
 from pfnav.program.mdp_warm import WarmStart
-from pfnav.program.problem import GAMMA_SLACK, smallest_gamma_value
-from pfnav.program.solve import POLICY_ITERATION, policy_iteration_solution
 
 
 @dataclass(frozen=True)
@@ -77,12 +73,6 @@ class WarmMethod(PlanMethod):
                 f"an update of a plan solved by {self.via}; expected a plan solved by policy "
                 "iteration (the point robot's default)"
             )
-        if self.noisy:
-            raise InputError(
-                "an update of a noise-aware plan (--noise / --collision-probability); expected "
-                "a plan without them (its collision budget's multiplier search has no warm "
-                "start: plan again from the model instead)"
-            )
         self.policy, self.multiplier, self.min_policy = policy, float(multiplier), min_policy
         #: the budgeted solve is warm-started (None policy: it starts cold, as a plan's)
         self.warm = policy is not None
@@ -93,36 +83,19 @@ class WarmMethod(PlanMethod):
         return None if rates is None else rates[:, problem.active]
 
     def solve(self, problem, gamma_frame, time_factor: float, profile):
-        """:meth:`PlanMethod.solve`, warm-started; returns a :class:`BudgetedSolution` with
-        the smallest-gamma policy kept."""
-        factor = self.s.gamma_factor or self.vehicle.default_gamma_factor
-        losses, start = None, self._on(self.min_policy, problem)
-        with profile.stage("min_gamma"):
-            if self.forward_only:  # the loss budgets and the smallest gamma as a plan's
-                problem, g_min, losses, least = relative_loss_budgets(
-                    problem, self.s.loss_budget, start
-                )
-            else:
-                least = minimum_gamma_pi(dataclasses.replace(problem, gamma=None), None, start)
-                g_min = smallest_gamma_value(least.status, least.objective, POLICY_ITERATION)
-                if g_min is None:
-                    raise infeasible_at_any_gamma()
-        gamma = factor * g_min if gamma_frame is None else float(gamma_frame)
-        if gamma_frame is not None and gamma < g_min * (1 + 1e-6):
-            raise InputError(
-                f"gamma={gamma * time_factor:g} is infeasible after the update: the smallest "
-                f"feasible gamma is about {g_min * time_factor:.4g} b x seconds; expected a "
-                "larger gamma or 'auto'"
-            )
-        with profile.stage("solve"):
-            budgeted = dataclasses.replace(problem, gamma=gamma)
-            warm = None
-            if self.policy is not None:
-                warm = WarmStart(self._on(self.policy, problem), self.multiplier)
-            res = solve_policy_iteration(budgeted, gamma * (1 - GAMMA_SLACK), None, warm)
-            sol = policy_iteration_solution(budgeted, res)
-        self.iterations = {"min_gamma": least.iterations, "solve": res.iterations}
-        return BudgetedSolution(sol, gamma, g_min, _full(least.rates, problem), losses)
+        """:meth:`PlanMethod.solve` (the plan's budget rule, loss budgets and solve, one
+        code path) started from the earlier policies; records the sparse LUs."""
+        warm = None
+        if self.policy is not None:
+            warm = WarmStart(self._on(self.policy, problem), self.multiplier)
+        solved = super().solve(
+            problem, gamma_frame, time_factor, profile, warm, self._on(self.min_policy, problem)
+        )
+        self.iterations = {
+            "min_gamma": solved.min_gamma_iterations,
+            "solve": int(solved.solution.timings["iterations"]),
+        }
+        return solved
 
 
 def _window(window, shape) -> tuple[int, int, int, int]:

@@ -15,7 +15,7 @@ module              holds
 ``chain_mdp``       the chain's program as an MDP: actions, rates, best action per centre
 ``mdp``             policy iteration and the search for the gamma row's multiplier
 ``mdp_car``         the Dubins car's MDP: curvature cone, no-approach rows, lost mass
-``mdp_losses``       a collision-probability budget by the search for its multiplier
+``mdp_losses``      loss budgets (collision, exit) by the search for their multipliers
 ``mdp_graph``       the MDP's move graph: reachability of the sink, spilled moves
 ``mdp_warm``        warm starts of policy iteration from an earlier solve
 ``soundness``       the lower bound ``T(x0) / v_max`` every solve is checked against

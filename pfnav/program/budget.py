@@ -23,9 +23,11 @@ from pfnav.program.mdp import minimum_gamma_pi
 from pfnav.program.problem import NavigationProblem, NavigationSolution, smallest_gamma_value
 from pfnav.program.solve import (
     POLICY_ITERATION,
+    SOLVE_PATHS,
     minimum_gamma,
     policy_iteration_solution,
     solve,
+    solve_via,
 )
 
 
@@ -87,13 +89,15 @@ class BudgetedSolution:
     solution: NavigationSolution
     gamma: float | None
     min_gamma: float | None
-    #: the smallest-gamma MDP's policy ``(n_blocks, P)`` where the solve kept it (a warm
-    #: start of a later one, :mod:`pfnav.planning.update`); None otherwise
+    #: the smallest-gamma MDP's policy ``(n_blocks, P)`` on the policy-iteration path (a
+    #: warm start of a later solve, :mod:`pfnav.planning.update`); None otherwise
     min_policy: np.ndarray | None = dataclasses.field(default=None, repr=False)
     #: the loss budgets solved with where they were set relative to the smallest-gamma point's
     #: (:func:`relative_loss_budgets`): ``collision_at_min_gamma``,
     #: ``leak_at_min_gamma``, ``collision_budget``, ``leak_budget`` (fractions of the mass)
     losses: dict | None = None
+    #: the sparse LUs of the smallest gamma where its policy was kept
+    min_gamma_iterations: int | None = None
 
 
 def solve_budgeted(
@@ -105,6 +109,8 @@ def solve_budgeted(
     with_minimum: bool = False,
     units: tuple[float, str] = (1.0, ""),
     min_gamma: float | None = None,
+    warm=None,
+    min_start: np.ndarray | None = None,
 ) -> BudgetedSolution:
     """Solve ``problem`` (its own ``gamma`` ignored) under ``budget``.
 
@@ -119,21 +125,38 @@ def solve_budgeted(
     :class:`pfnav.errors.InfeasibleProblemError` (status ``"infeasible"``) when no gamma is
     feasible, and :class:`InputError` for a given gamma below the smallest feasible one
     (where that was computed).
+
+    On the policy-iteration path the smallest gamma's policy is kept (``min_policy`` of the
+    result) and both solves may start from an earlier one's (an update of a plan,
+    :mod:`pfnav.planning.update`): ``warm`` the budgeted solve (a
+    :class:`pfnav.program.mdp_warm.WarmStart`), ``min_start`` the smallest gamma's (rates
+    ``(n_blocks, n_active)``). Neither changes the optimum.
     """
+    path = SOLVE_PATHS[solve_via(solver, (solver_options or {}).get("via"))]
+    options = {k: v for k, v in (solver_options or {}).items() if k != "via"}
+    if min_start is not None and path.minimum_policy is None:
+        raise InputError(
+            f"a smallest-gamma start on the {path.name!r} path; expected via='policy_iteration'"
+        )
     g_min = min_gamma
     gamma = budget.gamma
-    losses = None
+    losses = least = None
     if budget.loss_over_min is not None:
         # the budgets and the smallest gamma are the smallest-gamma MDP's (policy iteration)
         # whichever path solves the budgeted program
         with optional_stage(profile, "min_gamma"):
-            problem, g_min, losses, _ = relative_loss_budgets(problem, budget.loss_over_min)
+            problem, g_min, losses, least = relative_loss_budgets(
+                problem, budget.loss_over_min, min_start
+            )
     if budget.needs_minimum or with_minimum:
         if g_min is None:
             with optional_stage(profile, "min_gamma"):
-                g_min = minimum_gamma(
-                    dataclasses.replace(problem, gamma=None), solver, solver_options
-                )
+                if path.minimum_policy is None:
+                    g_min = minimum_gamma(
+                        dataclasses.replace(problem, gamma=None), solver, solver_options
+                    )
+                else:
+                    g_min, least = path.minimum_policy(problem, options, min_start)
         if g_min is None:
             raise infeasible_at_any_gamma()
         if budget.needs_minimum:
@@ -147,9 +170,17 @@ def solve_budgeted(
             )
     with optional_stage(profile, "solve"):
         sol = solve(
-            dataclasses.replace(problem, gamma=gamma), solver, solver_options=solver_options
+            dataclasses.replace(problem, gamma=gamma),
+            solver,
+            solver_options=solver_options,
+            warm=warm,
         )
-    return BudgetedSolution(sol, gamma, g_min, losses=losses)
+    min_policy = min_iterations = None
+    if least is not None and least.rates is not None:
+        min_policy = np.zeros((least.rates.shape[0], problem.n_basis))
+        min_policy[:, problem.active] = least.rates
+        min_iterations = int(least.iterations)
+    return BudgetedSolution(sol, gamma, g_min, min_policy, losses, min_iterations)
 
 
 #: the smallest gamma's charge on lost mass for a plan (policy iteration's ``loss_charge``,

@@ -112,10 +112,12 @@ def binding_rows(mdp: ChainMDP) -> list[int]:
 
 
 def solve_loss_budgets(
-    problem, gamma_bound: float | None, options: dict | None = None
+    problem, gamma_bound: float | None, options: dict | None = None, warm=None
 ) -> PolicyIterationResult:
     """The chain's program with its loss rows (1) by policy iteration (module docstring);
-    ``gamma_bound`` and ``options`` as for :func:`pfnav.program.mdp.solve_policy_iteration`.
+    ``gamma_bound``, ``options`` and ``warm`` (the first charged solve's start, a
+    :class:`pfnav.program.mdp_warm.WarmStart`) as for
+    :func:`pfnav.program.mdp.solve_policy_iteration`.
 
     Where no row can bind (zero budgets, which remove the moves, or budgets of 1) or none
     binds at ``mu = 0`` the result is :func:`pfnav.program.mdp.solve_policy_iteration`'s,
@@ -138,35 +140,41 @@ def solve_loss_budgets(
             return solve_rows(charged(mdp, multiplier, row), inner, start)
 
         # the objective of this level's MDP: an inner search's point is priced with the
-        # outer rows' charges, which its bound includes
+        # outer rows' charges, which its bound includes. An inner search starts round the
+        # multiplier of the outer search's last step
+        mu0 = 0.0 if warm is None else float(warm.loss_multipliers[row])
         return search_multiplier(
-            base, mdp.budgets[row], solve_charged, base_cost(mdp), options, row=row
+            base, mdp.budgets[row], solve_charged, base_cost(mdp), options, row, mu0
         )
 
-    return solve_rows(base, binding_rows(base), None)
+    return solve_rows(base, binding_rows(base), warm)
 
 
 def warm_start(res: PolicyIterationResult) -> WarmStart | None:
     """An earlier charged solve as the next one's start (its policy and gamma multiplier)."""
     if res.rates is None or res.status != "optimal":
         return None
-    return WarmStart(res.rates, res.multiplier)
+    return WarmStart(res.rates, res.multiplier, (res.collision_multiplier, res.leak_multiplier))
 
 
-def minimum_gamma_collision(problem, options: dict | None = None) -> PolicyIterationResult:
+def minimum_gamma_collision(
+    problem, options: dict | None = None, start=None
+) -> PolicyIterationResult:
     """The smallest ``d2 v`` under the collision row (1): :func:`pfnav.program.mdp.minimum_gamma_pi`
     (the linear MDP) with the search of :func:`solve_loss_budgets` for the row's
-    multiplier (``objective`` of the result is the smallest gamma)."""
+    multiplier (``objective`` of the result is the smallest gamma). ``start``: rates
+    ``(n_blocks, n_active)`` the first iteration starts from (the optimum does not depend
+    on it)."""
     if problem.collision_budget == 0:
-        return minimum_gamma_pi(problem, options)
+        return minimum_gamma_pi(problem, options, start)
     base = replace(chain_mdp(problem), loss_rate=None)
     mass = float(base.m.sum())
     drift, blocks = loss_rates(base, COLLISION)
 
     def solve_charged(multiplier, previous):
         charge = (multiplier / mass * drift, multiplier / mass * blocks)
-        start = None if previous is None or previous.rates is None else previous.rates
-        return minimum_gamma_pi(problem, options, start=start, charge=charge)
+        first = start if previous is None or previous.rates is None else previous.rates
+        return minimum_gamma_pi(problem, options, start=first, charge=charge)
 
     def traversability(point: ProgramPoint) -> float:
         return base.gamma_of(point.v, point.fluxes)
@@ -180,7 +188,13 @@ def base_cost(mdp: ChainMDP):
 
 
 def search_multiplier(
-    base: ChainMDP, eps: float, solve_charged, objective, options: dict | None, row: int = COLLISION
+    base: ChainMDP,
+    eps: float,
+    solve_charged,
+    objective,
+    options: dict | None,
+    row: int = COLLISION,
+    start: float = 0.0,
 ) -> PolicyIterationResult:
     """The search of :func:`solve_loss_budgets` for the multiplier of loss row ``row``.
 
@@ -189,7 +203,14 @@ def search_multiplier(
     ``base``'s problem, whose ``dual_bound`` bounds ``objective + mu lost`` from below),
     starting from ``previous`` (the last charged solve's result, None for the first);
     ``objective(point)`` is the objective of a :class:`pfnav.program.mdp.ProgramPoint` on
-    ``base``'s centres.
+    ``base``'s centres. ``start``: an earlier search's multiplier (> 0: the bracket is
+    looked for round it, :data:`WARM_STEP`, instead of from ``mu = 0``).
+
+    The dual ``g(mu) = bound(mu) - mu eps`` is concave with supergradient ``lost(mu) -
+    eps``; inside the bracket a step goes to where the tangents at its two ends meet (the
+    maximiser of the bracket's two-piece model of ``g``; the dual is piecewise linear where
+    the policy switches, so that point is the kink once the bracket holds the two pieces
+    next to it), every other step to the bracket's middle.
     """
     opts = check_options(options)
     t0 = time.perf_counter()
@@ -226,29 +247,16 @@ def search_multiplier(
             **{MULTIPLIER_FIELDS[row]: float(hi.multiplier)},
         )
 
-    lo = at(0.0)
-    if lo.point is None or lo.result.status != "optimal":
-        return replace(lo.result, iterations=its)
-    if lo.lost <= eps * (1 + BUDGET_RTOL):
-        return lo.result
-    best, steps = lo.bound, 1
-    # the charge per unit of lost fraction that outweighs the whole trip's cost
-    mu = max(abs(lo.result.objective), 1e-12)
-    while True:
-        hi = at(mu)
-        steps += 1
-        if hi.point is not None and hi.result.status != "optimal":
-            return replace(hi.result, iterations=its)
-        best = max(best, hi.bound)
-        if hi.point is not None and hi.lost <= eps:
-            break
-        if steps > MAX_GROWTH:
-            res = lo.result
-            return replace(
-                res, status="infeasible", objective=np.inf, v=None, fluxes=None, iterations=its
-            )
-        lo, mu = hi, mu * GROWTH
-    use_secant = True
+    def failed(trial: _Charged) -> bool:
+        return trial.point is not None and trial.result.status != "optimal"
+
+    found = _bracket(at, eps, float(start))
+    if isinstance(found, PolicyIterationResult):
+        return replace(found, iterations=its)
+    lo, hi, best, steps = found
+    if lo is None:  # the budget does not bind
+        return hi.result
+    use_tangents = True
     while True:
         theta = (eps - hi.lost) / (lo.lost - hi.lost)  # weight of the low end
         point = lo.point.mix(hi.point, theta)
@@ -258,24 +266,89 @@ def search_multiplier(
         if steps >= opts["max_multiplier_steps"]:
             return finish("user_limit", point, hi, best, steps)
         trial = 0.5 * (lo.multiplier + hi.multiplier)
-        if use_secant and lo.lost != hi.lost:
-            secant = lo.multiplier + (lo.lost - eps) * (hi.multiplier - lo.multiplier) / (
-                lo.lost - hi.lost
+        if use_tangents:
+            slope_lo, slope_hi = lo.lost - eps, hi.lost - eps  # > 0, <= 0
+            meet = (hi.bound - lo.bound + slope_lo * lo.multiplier - slope_hi * hi.multiplier) / (
+                slope_lo - slope_hi
             )
-            if lo.multiplier < secant < hi.multiplier:
-                trial = secant
-        use_secant = not use_secant
+            if lo.multiplier < meet < hi.multiplier:
+                trial = meet
+        use_tangents = not use_tangents
         if not (lo.multiplier < trial < hi.multiplier):
             return finish("optimal_inaccurate", point, hi, best, steps)
         mid = at(trial)
         steps += 1
-        if mid.point is None or mid.result.status != "optimal":
+        if mid.point is None or failed(mid):
             return finish("user_limit", point, hi, best, steps)
         best = max(best, mid.bound)
         if mid.lost <= eps:
             hi = mid
         else:
             lo = mid
+
+
+#: the first bracket round an earlier multiplier: ``mu (1 +- WARM_STEP)``, each further
+#: step GROWTH x as far in log (as :mod:`pfnav.program.mdp_warm` does for the gamma row)
+WARM_STEP = 1e-2
+
+
+def _bracket(at, eps: float, start: float):
+    """``(lo, hi, best bound, steps)``: charged solves with ``lost > eps`` at ``lo`` and
+    ``<= eps`` at ``hi`` (``lo`` None: ``mu = 0`` meets the budget, ``hi`` its solve), or a
+    :class:`pfnav.program.mdp.PolicyIterationResult` to return as it is (a failed solve,
+    or ``infeasible`` when no charge meets the budget)."""
+
+    def failed(trial) -> bool:
+        return trial.point is None or trial.result.status != "optimal"
+
+    def infeasible(trial):
+        return replace(trial.result, status="infeasible", objective=np.inf, v=None, fluxes=None)
+
+    steps, best = 0, -np.inf
+    if start > 0:  # round an earlier multiplier: widen on the side the first solve falls
+        first = at(start)
+        steps += 1
+        if failed(first):
+            return first.result
+        best = first.bound
+        meets = first.lost <= eps
+        step, last = np.log1p(WARM_STEP), first
+        while steps <= MAX_GROWTH:
+            mu = start * (np.exp(-step) if meets else np.exp(step))
+            trial = at(mu)
+            steps += 1
+            if trial.point is not None and trial.result.status != "optimal":
+                return trial.result
+            best = max(best, trial.bound)
+            if meets and trial.point is not None and trial.lost > eps:
+                return trial, last, best, steps
+            if not meets and trial.point is not None and trial.lost <= eps:
+                return last, trial, best, steps
+            last, step = trial, step * GROWTH
+            if meets and mu < start * 1e-6:
+                break  # fall back to mu = 0 below
+        if not meets:
+            return infeasible(last)
+    lo = at(0.0)
+    steps += 1
+    if failed(lo):
+        return lo.result
+    best = max(best, lo.bound)
+    if lo.lost <= eps * (1 + BUDGET_RTOL):
+        return None, lo, best, steps
+    # the charge per unit of lost fraction that outweighs the whole trip's cost
+    mu = max(abs(lo.result.objective), 1e-12)
+    while True:
+        hi = at(mu)
+        steps += 1
+        if hi.point is not None and hi.result.status != "optimal":
+            return hi.result
+        best = max(best, hi.bound)
+        if hi.point is not None and hi.lost <= eps:
+            return lo, hi, best, steps
+        if steps > MAX_GROWTH:
+            return infeasible(lo)
+        lo, mu = hi, mu * GROWTH
 
 
 def _full(mdp: ChainMDP, x: np.ndarray) -> np.ndarray:

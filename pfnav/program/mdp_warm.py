@@ -45,10 +45,14 @@ class WarmStart:
         had none); None: start from :func:`pfnav.program.chain_mdp.initial_policy` (the multiplier only).
     multiplier : float
         Its gamma row's multiplier (>= 0; 0: the row did not bind).
+    loss_multipliers : tuple of float
+        Its collision and leak rows' multipliers (:mod:`pfnav.program.mdp_losses`; 0: the
+        row did not bind), where the searches of those rows start.
     """
 
     rates: np.ndarray
     multiplier: float
+    loss_multipliers: tuple = (0.0, 0.0)
 
 
 @dataclass(frozen=True)

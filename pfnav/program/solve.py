@@ -10,6 +10,7 @@ also gives the program's smallest feasible gamma (:func:`minimum_gamma`).
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -59,6 +60,14 @@ def _solve_policy_iteration(problem, solver, verbose, options, gamma_bound) -> N
     return policy_iteration_solution(problem, solve_loss_budgets(problem, gamma_bound, options))
 
 
+def _warm_policy_iteration(problem, options, gamma_bound, warm) -> NavigationSolution:
+    """:func:`_solve_policy_iteration` from an earlier solve's policy and multiplier (a
+    :class:`pfnav.program.mdp_warm.WarmStart`)."""
+    return policy_iteration_solution(
+        problem, solve_loss_budgets(problem, gamma_bound, options, warm)
+    )
+
+
 def policy_iteration_solution(problem, res) -> NavigationSolution:
     """The frozen result of :func:`pfnav.program.mdp.solve_policy_iteration`'s ``res`` on ``problem``
     (its certificate, value function and policy on the full basis)."""
@@ -99,6 +108,14 @@ def _minimum_gamma_policy_iteration(problem, solver, options):
     return smallest_gamma_value(res.status, res.objective, POLICY_ITERATION)
 
 
+def minimum_gamma_policy(problem, options: dict | None = None, start=None):
+    """The smallest gamma on the policy-iteration path with its policy: ``(gamma or None,
+    the :class:`pfnav.program.mdp.PolicyIterationResult`)``; ``start``: rates ``(n_blocks,
+    n_active)`` to start the iteration from (an earlier smallest-gamma policy)."""
+    res = minimum_gamma_collision(dataclasses.replace(problem, gamma=None), options, start)
+    return smallest_gamma_value(res.status, res.objective, POLICY_ITERATION), res
+
+
 #: the solver name a policy-iteration solution reports
 POLICY_ITERATION = "POLICY_ITERATION"
 
@@ -112,6 +129,12 @@ class SolvePath:
     minimum_gamma: Callable
     #: the path works with this cvxpy solver name only (None: any)
     only_solver: str | None = None
+    #: ``(problem, options, gamma_bound, warm)`` -> solution from an earlier solve's
+    #: policy (:class:`pfnav.program.mdp_warm.WarmStart`; None: the path has no warm start)
+    warm_solve: Callable | None = None
+    #: ``(problem, options, start)`` -> ``(smallest gamma, result with its policy)``
+    #: (:func:`minimum_gamma_policy`; None: the path's smallest gamma has no policy)
+    minimum_policy: Callable | None = None
 
 
 #: how :func:`solve` solves the program: its conic form directly with Clarabel, through
@@ -121,7 +144,13 @@ SOLVE_PATHS = {
     for p in (
         SolvePath("conic", _solve_conic, _minimum_gamma_conic, "CLARABEL"),
         SolvePath("cvxpy", solve_cvxpy, minimum_gamma_cvxpy),
-        SolvePath("policy_iteration", _solve_policy_iteration, _minimum_gamma_policy_iteration),
+        SolvePath(
+            "policy_iteration",
+            _solve_policy_iteration,
+            _minimum_gamma_policy_iteration,
+            warm_solve=_warm_policy_iteration,
+            minimum_policy=minimum_gamma_policy,
+        ),
     )
 }
 VIAS = tuple(SOLVE_PATHS)
@@ -154,6 +183,7 @@ def solve(
     verbose: bool = False,
     solver_options: dict | None = None,
     via: str | None = None,
+    warm=None,
 ) -> NavigationSolution:
     """Solve the program with sparse generators and one vectorised cone for the cost.
 
@@ -170,11 +200,20 @@ def solve(
     status kept) where pfnav's own residuals of it are within
     :data:`pfnav.program.conic.ACCEPT_INACCURATE` (:func:`pfnav.program.conic.kkt_residuals`:
     every row and cone recomputed from ``x``, the dual's rows, the duality gap); they are
-    the solution's ``certificate["conic_residuals"]``.
+    the solution's ``certificate["conic_residuals"]``. ``warm``: an earlier solve's policy
+    and multiplier to start from (:class:`pfnav.program.mdp_warm.WarmStart`; the
+    policy-iteration path only, the optimum does not depend on it).
     """
     path, options = _split_via(solver, via, solver_options)
     gamma_bound = None if problem.gamma is None else problem.gamma * (1 - GAMMA_SLACK)
-    return path.solve(problem, solver, verbose, options, gamma_bound)
+    if warm is None:
+        return path.solve(problem, solver, verbose, options, gamma_bound)
+    if path.warm_solve is None:
+        raise InputError(
+            f"a warm start on the {path.name!r} path; expected via='policy_iteration' (the "
+            "only path that starts from an earlier policy)"
+        )
+    return path.warm_solve(problem, options, gamma_bound, warm)
 
 
 def minimum_gamma(

@@ -139,14 +139,25 @@ def test_updates_refuse_bad_changes_and_plans_without_state(planned):
         planner.replan(conic, goal=(6.0, 6.0))
 
 
-def test_an_update_of_a_noise_aware_plan_is_refused(planned):
-    """The warm solve has no collision-budget search (pfnav.program.mdp_losses): a noise-aware
-    plan is not updated as if it were noise-free."""
+def test_an_update_of_a_noise_aware_plan_equals_a_plan_from_nothing(planned):
+    """A noise-aware plan's update runs the same solve as a plan (the collision row's
+    multiplier search, pfnav.program.mdp_losses, warm-started) and ends at its optimum."""
     _, b, _ = planned
-    noisy = Planner(n_rbf=12, baseline="none", noise=0.05, collision_probability=0.05, gamma=20)
-    plan = noisy.plan(b, EXTENT, START, GOAL, goal_radius=1.2)
-    with pytest.raises(InputError, match="noise-aware plan"):
-        noisy.replan(plan, goal=(6.0, 6.0))
+    a = np.linspace(EXTENT[0], EXTENT[1], b.shape[0])
+    x1, x2 = np.meshgrid(a, a, indexing="ij")
+    mask = (x1 - 4) ** 2 + (x2 - 4) ** 2 < 1.0  # a disc on the way: the budget binds
+    noisy = Planner(n_rbf=12, baseline="none", noise=0.2, collision_probability=0.002, gamma=20)
+    noisy.fit(EXTENT)
+    plan = noisy.plan(b, EXTENT, START, GOAL, goal_radius=1.2, obstacle_mask=mask)
+    update = noisy.replan(plan, goal=(6.0, 6.5))
+    fresh = (
+        Planner(noisy.settings)
+        ._share(noisy)
+        .plan(b, EXTENT, START, (6.0, 6.5), goal_radius=1.2, obstacle_mask=mask)
+    )
+    _assert_same(update, fresh)
+    assert update.certificate["collision_multiplier"] > 0
+    assert update.solution.collision_mass == pytest.approx(0.002, rel=1e-9)
 
 
 def test_a_warm_start_finds_the_cold_optimum_and_checks_its_policy():
