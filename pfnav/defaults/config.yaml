@@ -768,26 +768,15 @@ dubins_planners:              # issue 12: Example 2's car against OMPL (target `
     budget: 5                 # the OMPL budget drawn
   binding:                    # pfnav with the planning objective that binds (issue 21;
     # pfnav.experiments.dubins_binding): each run's own config (map, sets, starts, margin,
-    # curvature) with these program and simulation keys merged in, then runs.<run>'s: the
-    # chain's program by policy iteration at gamma = 1.01 x its smallest feasible gamma
-    # and the value feedback, the forward-only car's default of pfnav plan
+    # curvature) solved as pfnav plan solves its car, with the planning core's program keys
+    # and feedback (pfnav.planning.methods.pipeline_defaults: the chain's program by policy
+    # iteration at gamma_over_min x its smallest feasible gamma, the core's layers and, for
+    # the forward-only car, loss budgets relative to the smallest-gamma point's; the value
+    # feedback), then these keys and runs.<run>'s (the core's defaults are not restated)
     program:
-      gamma: null
-      gamma_over_min: 1.01
       compare_unconstrained: false
-      solver_options: {via: policy_iteration}
-    simulation: {feedback: value}
-    runs:                     # run -> {program: {...}, simulation: {...}}, merged last
-      # the forward-only car's loss budgets as pfnav plan sets them: 5 % of the mass above
-      # what the smallest-gamma point loses (a fixed 5 % binds at 36 x 36 x 16: 5.4 % lost)
-      dubins_curvature: {program: {loss_budget_over_min: 0.05}}
-      # the reversing car, which may turn on the spot, charged per distance as the metric
-      # (and OMPL's objective) is: E[int b ds] / 3 m/s + 0.05 E[int b dt]; per time a turn
-      # on the spot costs as much as 3 m of driving and the car arcs round the hill instead
-      # (1.52 x BIT* at every resolution). One layer of no-approach rows by obstacles, the
-      # suite's setting (suite.backends.upwind): Example 2's two close the passage by Xu5
-      dubins:
-        program: {traversability_per: distance, time_weight: 0.05, obstacle_layers: 1}
+    simulation: {}
+    runs: {}                  # run -> {program: {...}, simulation: {...}}, merged last
     samples_per_rbf: 39       # snapshots per centre (Example 2: 100000 / 2592)
     table_shape: [36, 36, 16] # the pfnav_binding rows of figures/table_dubins_planners.csv
     convergence_shapes:       # figures/fig_dubins_convergence.png (x, y, heading centres)

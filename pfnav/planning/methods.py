@@ -20,6 +20,7 @@ from pfnav.learning import backends
 from pfnav.planning.settings import PlanSettings
 from pfnav.planning.vehicles import VEHICLES
 from pfnav.program.budget import Budget, solve_budgeted
+from pfnav.program.gamma_row import TIME_WEIGHT
 from pfnav.program.problem import NavigationProblem, build_problem, initial_coefficients
 
 #: estimator option of pfnav.learning.backends -> the PlanSettings field that holds it
@@ -109,9 +110,18 @@ class PlanMethod:
         )
 
     def _check_gamma_row(self) -> None:
-        """Refuse ``--gamma-per distance`` where the row is not linear in the program's
-        fluxes or does not predict the closed loop."""
-        if self.s.gamma_per != "distance":
+        """Resolve ``--gamma-per auto`` (the vehicle's row, :attr:`gamma_per`) and refuse
+        ``--gamma-per distance`` where the row is not linear in the program's fluxes or
+        does not predict the closed loop."""
+        per = self.s.gamma_per
+        #: what the gamma row charges ('time' or 'distance')
+        self.gamma_per = self.vehicle.default_gamma_per if per == "auto" else per
+        if self.gamma_per == "time" and self.s.time_weight != TIME_WEIGHT:
+            raise InputError(
+                f"--time-weight {self.s.time_weight:g} with the time row; expected "
+                "--gamma-per distance (the time row charges E[∫ b dt] alone)"
+            )
+        if self.gamma_per != "distance":
             return
         if self.vehicle.name != "dubins":
             raise InputError(
@@ -167,9 +177,9 @@ class PlanMethod:
         were. Per distance no ``reference_speed``: the program's default, the speed's
         control bound, is the car's top speed, 1 in the planning frame (``--speed`` in file
         units per second), so that the row stays in b x seconds through ``time_factor``."""
-        if self.s.gamma_per == "time":
+        if self.gamma_per == "time":
             return {}
-        return {"traversability_per": self.s.gamma_per, "time_weight": float(self.s.time_weight)}
+        return {"traversability_per": self.gamma_per, "time_weight": float(self.s.time_weight)}
 
     def _noisy_keys(self) -> dict:
         """The noise-aware program (:mod:`pfnav.program.mdp_losses`): the diffusion of ``--noise`` in
@@ -285,10 +295,11 @@ def pipeline_defaults(kind: str, curvature=None) -> dict:
     ----------
     kind : {"single_integrator", "dubins"}
         The pipeline's ``dynamics.kind``.
-    curvature : None
-        The pipeline's ``program.curvature``; the Dubins car without one backs up (``pfnav
-        plan --vehicle dubins --reverse``). A curvature cone needs the core's planning frame
-        (its turning radius is in map units), which a pipeline config does not have.
+    curvature : float or None
+        The pipeline's ``program.curvature`` (``C`` of ``C |u2| <= u1``, in the pipeline's
+        own units, which the pipeline config keeps): the forward-only car (``pfnav plan
+        --vehicle dubins --turning-radius R``; its keys do not depend on ``R``). None: the
+        Dubins car backs up (``--reverse``).
 
     Returns
     -------
@@ -298,18 +309,22 @@ def pipeline_defaults(kind: str, curvature=None) -> dict:
         {"feedback"}}``: the vehicle's budget factor (:mod:`pfnav.planning.vehicles`), the
         solve path and layers of :class:`PlanMethod`, and the feedback ``auto`` resolves to;
         the gamma row's keys of :meth:`PlanMethod.gamma_row_keys` (none: the core's default
-        row, ``--gamma-per time``, is the program's).
+        row, ``--gamma-per time``, is the program's); the forward-only car's relative loss
+        budgets (``loss_budget_over_min``, :class:`pfnav.program.budget.Budget`).
     """
     if kind not in PIPELINE_VEHICLES:
         raise InputError(f"vehicle kind {kind!r}; expected one of {sorted(PIPELINE_VEHICLES)}")
-    if curvature is not None:
-        raise InputError(
-            f"curvature {curvature!r} for the planning core's defaults; expected none (the "
-            "forward-only car's turning radius is in the core's map units)"
-        )
     name = PIPELINE_VEHICLES[kind]
-    settings = PlanSettings(vehicle=name, reverse=name == "dubins")
-    vehicle = VEHICLES[name](settings, None)  # the frame is needed only by a curvature cone
+    forward = curvature is not None
+    if forward and name != "dubins":
+        raise InputError(
+            f"curvature {curvature!r} for vehicle kind {kind!r}; expected none (a curvature "
+            "limit is the Dubins car's)"
+        )
+    # forward only without a turning radius: the program keys are the same for any radius,
+    # and the frame (which turns a radius into the core's units) is not needed
+    settings = PlanSettings(vehicle=name, reverse=name == "dubins" and not forward)
+    vehicle = VEHICLES[name](settings, None)
     method = PlanMethod("upwind", settings, vehicle)
     keys = method.program_keys()
     program = {"gamma": None, "gamma_over_min": float(vehicle.default_gamma_factor)}
@@ -326,6 +341,8 @@ def pipeline_defaults(kind: str, curvature=None) -> dict:
             )
         }
     )
+    if method.forward_only:  # as PlanMethod.solve: budgets relative to the smallest gamma's
+        program["loss_budget_over_min"] = float(settings.loss_budget)
     program.update(method.gamma_row_keys())  # none: the core's default row is the program's
     feedback = "value" if method.via == "policy_iteration" else "ratio"
     return {"program": program, "simulation": {"feedback": feedback}}

@@ -124,12 +124,12 @@ def parse_probability(text):
 
 
 def parse_gamma_per(text):
-    """``"time"`` or ``"distance"`` (the ``--gamma-per`` option: what the gamma row charges,
-    :mod:`pfnav.program.gamma_row`)."""
-    if text not in TRAVERSABILITY_PER:
+    """``"auto"`` (the vehicle's default), ``"time"`` or ``"distance"`` (the ``--gamma-per``
+    option: what the gamma row charges, :mod:`pfnav.program.gamma_row`)."""
+    if text not in ("auto", *TRAVERSABILITY_PER):
         raise InputError(
-            f"--gamma-per {text!r}; expected one of {list(TRAVERSABILITY_PER)} (what the gamma "
-            "row charges: E[∫ b dt], or E[∫ b ds] / --speed + --time-weight E[∫ b dt])"
+            f"--gamma-per {text!r}; expected one of {['auto', *TRAVERSABILITY_PER]} (what the "
+            "gamma row charges: E[∫ b dt], or E[∫ b ds] / --speed + --time-weight E[∫ b dt])"
         )
     return text
 
@@ -212,15 +212,16 @@ class PlanSettings:
         default_text="1.01 (the point's: the suite's and the scale sweep's; the car's: the car suite's)",
     )
     gamma_per: str = setting(
-        "time",
+        "auto",
         "what the gamma row (--gamma, summary.json's gamma, min_gamma, "
         "predicted_traversability and gamma_row) charges: 'time', the paper's E[∫ b dt], or "
         "'distance', E[∫ b ds] / --speed + --time-weight x E[∫ b dt] (--vehicle dubins "
         "without --noise; the reference speed is the car's top speed --speed, so both rows "
         "are in b x seconds and agree at full speed up to the time term)",
         "--gamma-per",
-        metavar="{time,distance}",
+        metavar="{auto,time,distance}",
         parse=parse_gamma_per,
+        default_text="auto: distance for the car that backs up (the car suite's), time otherwise",
     )
     time_weight: float = setting(
         TIME_WEIGHT,
@@ -442,11 +443,6 @@ class PlanSettings:
         parse_probability(self.collision_probability)
         parse_gamma_per(self.gamma_per)
         parse_time_weight(self.time_weight)
-        if self.gamma_per == "time" and self.time_weight != TIME_WEIGHT:
-            raise InputError(
-                f"--time-weight {self.time_weight:g} with --gamma-per time; expected "
-                "--gamma-per distance (the time row charges E[∫ b dt] alone)"
-            )
         parse_baseline(self.baseline)
         parse_baseline_cells(self.baseline_cells)
         for name, allowed in (

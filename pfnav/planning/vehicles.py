@@ -64,6 +64,8 @@ class PointVehicle:
     #: --gamma auto: 1.01 x the smallest feasible gamma (the scale sweep's measurement: 1.05
     #: left the closed loop 5.1 % above fast marching, 1.01 1.6 %)
     default_gamma_factor = 1.01
+    #: --gamma-per auto: the paper's E[∫ b dt] (at full speed ∫ b ds / --speed already)
+    default_gamma_per = "time"
 
     def __init__(self, settings: PlanSettings, frame: PlanningFrame):
         self.s, self.frame = settings, frame
@@ -124,15 +126,27 @@ class DubinsVehicle(PointVehicle):
     name = "dubins"
     default_operators = "upwind"
 
+    #: --gamma auto's factor over the smallest feasible gamma, 1.01 as the point's. The
+    #: forward-only car: measured on the suite's car scenarios at 25 x 25 x 8, median 1.07 x
+    #: fast marching on the dev seeds with 1.01, 1.11 with Clarabel and 1.2. The car that
+    #: backs up, with the gamma row per distance (:attr:`default_gamma_per`), on the pipeline
+    #: suite's car (15 x 15 x 8, 50 starts per world; dev 0-19 / held-out 1000-1009): 997 /
+    #: 1000 and 498 / 500 reached, 0 collided, median 1.091 / 1.067 x fast marching; with 1.2
+    #: 999 / 1000 and 500 / 500, 1.134 / 1.153. Per time: 1.01 962 / 1000 (seed 5 12 / 50)
+    #: and 500 / 500, 1.098 / 1.097; 1.2 (the default until 2026-12-24) 1000 / 1000 and 500 /
+    #: 500, 1.132 / 1.146
+    default_gamma_factor = 1.01
+
     @property
-    def default_gamma_factor(self) -> float:
-        """--gamma auto's factor over the smallest feasible gamma. The forward-only car:
-        1.01, as the point's (measured on the suite's car scenarios at 25 x 25 x 8: median
-        1.07 x fast marching on the dev seeds with 1.01, 1.11 with Clarabel and 1.2). A car
-        that backs up: 1.2 (with 1.01 and the value feedback the pipeline suite's reversing
-        car reached 892 of 1000 dev starts against 925, and the replanning drive of suite
-        world 12 at 15 x 15 x 8 stalled for 60 s where 1.2 reaches)."""
-        return 1.2 if self.s.reverse and self.s.turning_radius is None else 1.01
+    def default_gamma_per(self) -> str:
+        """--gamma-per auto: per distance for the car that backs up (the suite's measurement
+        at :attr:`default_gamma_factor`; per time a turn on the spot, which moves no
+        distance, costs as much b as a second of driving), per time for the forward-only car
+        (not measured per distance) and under noise (the distance row is refused there)."""
+        s = self.s
+        backs_up = s.reverse and s.turning_radius is None
+        noisy = s.noise > 0 or s.collision_probability is not None
+        return "distance" if backs_up and not noisy else "time"
 
     def speed_bound(self) -> float | None:
         return None  # u1 is the speed already

@@ -67,14 +67,20 @@ def dubins_binding_case_dir(shape) -> str:
 
 
 def dubins_binding_config(config: Mapping, run: str, shape) -> dict:
-    """``config[run]`` with the binding setting of ``config["dubins_planners"]["binding"]``
-    (its ``program`` and ``simulation`` keys merged in, then ``runs.<run>``'s), the basis
-    ``shape`` (x, y, heading centres) and ``samples_per_rbf`` snapshots per centre."""
+    """``config[run]`` solved as ``pfnav plan`` solves its car: the planning core's program
+    keys and feedback (:func:`pfnav.planning.methods.pipeline_defaults`: the reversing car,
+    or with the run's ``program.curvature`` the forward-only one), then the keys of
+    ``config["dubins_planners"]["binding"]`` (its ``program`` and ``simulation``, then
+    ``runs.<run>``'s), the basis ``shape`` (x, y, heading centres) and ``samples_per_rbf``
+    snapshots per centre."""
+    from pfnav.planning.methods import pipeline_defaults  # the planning core, not the names'
+
     if run not in DUBINS_RUNS:
         raise InputError(f"run {run!r}; expected one of {list(DUBINS_RUNS)}")
     binding = config["dubins_planners"]["binding"]
     cfg = copy.deepcopy(dict(config[run]))
-    for part in (binding, binding.get("runs", {}).get(run, {})):
+    core = pipeline_defaults(cfg["dynamics"]["kind"], cfg["program"].get("curvature"))
+    for part in (core, binding, binding.get("runs", {}).get(run, {})):
         for section in ("program", "simulation"):
             cfg[section] = {**cfg[section], **copy.deepcopy(part.get(section, {}))}
     shape = [int(n) for n in shape]

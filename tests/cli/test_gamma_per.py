@@ -22,10 +22,13 @@ def _planned(record):
 @pytest.mark.parametrize(
     "extra, pattern",
     [
-        (("--gamma-per", "hours"), r"--gamma-per 'hours'; expected one of \['time', 'distance'\]"),
+        (
+            ("--gamma-per", "hours"),
+            r"--gamma-per 'hours'; expected one of \['auto', 'time', 'distance'\]",
+        ),
         (("--time-weight", "-1"), r"--time-weight '-1'; expected a number >= 0"),
         (("--time-weight", "lots"), r"--time-weight 'lots'; expected a number >= 0"),
-        (("--time-weight", "0.2"), r"--time-weight 0.2 with --gamma-per time; expected"),
+        (("--time-weight", "0.2"), r"--time-weight 0.2 with the time row; expected"),
         (("--gamma-per", "distance"), r"--gamma-per distance with --vehicle point; expected"),
         (
             (*CAR, "--gamma-per", "distance", "--noise", "0.1", "--gamma", "4"),
@@ -63,8 +66,8 @@ def test_a_car_plan_per_distance_reports_its_row(terrain_csv, tmp_path, capsys):
 
 
 def test_the_default_row_leaves_the_plan_as_it_was(terrain_csv, tmp_path, capsys):
-    """Without --gamma-per the plan is the time row's: the same summary and path as with
-    --gamma-per time given."""
+    """Without --gamma-per the point's plan is the time row's: the same summary and path as
+    with --gamma-per time given."""
     runs = {}
     for name, extra in (("default", ()), ("time", ("--gamma-per", "time"))):
         out = tmp_path / name

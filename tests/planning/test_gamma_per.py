@@ -27,20 +27,36 @@ def _method(vehicle_cls, **settings):
     return PlanMethod("upwind", s, vehicle)
 
 
-def test_the_default_row_is_the_programs_and_adds_no_key():
-    """The defaults are build_problem's (read, not restated), and the time row passes no
-    gamma-row key: the program, and the pipeline's configs, are what they were."""
+def test_the_default_row_is_the_vehicles_and_read_not_restated():
+    """``--gamma-per auto`` resolves to the vehicle's row: the time row (the program's
+    default, no gamma-row key) for the point and the forward-only car, the row per distance
+    for the car that backs up; the time weight is build_problem's default (read, not
+    restated), and pipeline_defaults passes the same keys as PlanMethod."""
     defaults = inspect.signature(build_problem).parameters
     assert PlanSettings().time_weight == defaults["time_weight"].default
-    assert PlanSettings().gamma_per == defaults["traversability_per"].default == "time"
+    assert PlanSettings().gamma_per == "auto" and defaults["traversability_per"].default == "time"
     for cls, extra in ((PointVehicle, {}), (DubinsVehicle, {"vehicle": "dubins"})):
         implicit = _method(cls, **extra)
         explicit = _method(cls, gamma_per="time", **extra)
+        assert implicit.gamma_per == "time"
         assert implicit.gamma_row_keys() == {} == explicit.gamma_row_keys()
         assert implicit.program_keys() == explicit.program_keys()
         assert not set(ROW_KEYS) & set(implicit.program_keys())
-    for kind in ("single_integrator", "dubins"):
-        assert not set(ROW_KEYS) & set(pipeline_defaults(kind)["program"])
+    reversing = _method(DubinsVehicle, vehicle="dubins", reverse=True)
+    assert reversing.gamma_per == "distance"
+    expected = {"traversability_per": "distance", "time_weight": defaults["time_weight"].default}
+    assert reversing.gamma_row_keys() == expected
+    assert (
+        reversing.program_keys()
+        == _method(
+            DubinsVehicle, vehicle="dubins", reverse=True, gamma_per="distance"
+        ).program_keys()
+    )
+    noisy = _method(DubinsVehicle, vehicle="dubins", reverse=True, noise=0.1, gamma=4.0)
+    assert noisy.gamma_per == "time"  # the distance row is refused under noise
+    assert not set(ROW_KEYS) & set(pipeline_defaults("single_integrator")["program"])
+    core = pipeline_defaults("dubins")["program"]
+    assert {k: core[k] for k in ROW_KEYS if k in core} == expected
     car = _method(DubinsVehicle, vehicle="dubins", gamma_per="distance", time_weight=0.2)
     keys = car.program_keys()
     # no reference_speed: the program's default, the speed's control bound (1 in the frame)
@@ -53,16 +69,25 @@ def test_the_default_row_is_the_programs_and_adds_no_key():
 @pytest.mark.parametrize(
     "settings, pattern",
     [
-        ({"gamma_per": "hours"}, r"--gamma-per 'hours'; expected one of \['time', 'distance'\]"),
+        (
+            {"gamma_per": "hours"},
+            r"--gamma-per 'hours'; expected one of \['auto', 'time', 'distance'\]",
+        ),
         ({"time_weight": -0.1}, r"--time-weight -0.1; expected a number >= 0"),
         ({"time_weight": float("nan")}, r"--time-weight nan; expected a number >= 0"),
         ({"time_weight": "some"}, r"--time-weight 'some'; expected a number >= 0"),
-        ({"time_weight": 0.2}, r"--time-weight 0.2 with --gamma-per time; expected --gamma-per"),
     ],
 )
 def test_bad_gamma_row_settings(settings, pattern):
     with pytest.raises(InputError, match=pattern):
         PlanSettings(**settings).check()
+
+
+def test_a_time_weight_with_the_time_row_is_refused():
+    for cls, extra in ((PointVehicle, {}), (DubinsVehicle, {"vehicle": "dubins"})):
+        for per in ("auto", "time"):
+            with pytest.raises(InputError, match="--time-weight 0.2 with the time row"):
+                _method(cls, gamma_per=per, time_weight=0.2, **extra)
 
 
 def test_the_row_per_distance_is_refused_where_it_does_not_hold():

@@ -199,8 +199,21 @@ def test_pipeline_defaults_are_the_core_s_solve_of_each_vehicle():
         keys = method.program_keys()
         assert all(d["program"][k] == keys[k] for k in ("boundary_layers", "obstacle_layers"))
         assert d["simulation"] == {"feedback": "value"}
-    assert pipeline_defaults("dubins")["program"]["gamma_over_min"] == 1.2  # a car that backs up
+    reversing = pipeline_defaults("dubins")["program"]  # a car that backs up: per distance
+    assert reversing["gamma_over_min"] == 1.01 and reversing["traversability_per"] == "distance"
+    # a curvature: the forward-only car, its loss budgets relative as PlanMethod.solve's
+    forward = DubinsVehicle(PlanSettings(vehicle="dubins"), None)
+    method = PlanMethod("upwind", forward.s, forward)
+    d = pipeline_defaults("dubins", 0.5)["program"]
+    keys = method.program_keys()
+    assert method.forward_only and d["gamma_over_min"] == forward.default_gamma_factor == 1.01
+    for k in ("boundary_layers", "obstacle_layers", "collision_budget", "leak_budget"):
+        assert d[k] == keys[k]
+    assert d["loss_penalty"] == forward.s.loss_penalty > 0
+    assert d["loss_budget_over_min"] == forward.s.loss_budget
+    assert "curvature" not in d  # the pipeline keeps its own, in its own units
+    assert "loss_budget_over_min" not in pipeline_defaults("dubins")["program"]
     with pytest.raises(InputError, match="vehicle kind 'tank'"):
         pipeline_defaults("tank")
-    with pytest.raises(InputError, match="curvature 0.5"):
-        pipeline_defaults("dubins", 0.5)
+    with pytest.raises(InputError, match="curvature 0.5 for vehicle kind 'single_integrator'"):
+        pipeline_defaults("single_integrator", 0.5)
