@@ -3,9 +3,11 @@
 The paper's setting (``program.gamma: 0.7``, Clarabel, the ratio law; the config's
 ``dubins`` and ``dubins_curvature``) gives a budget that a fast car meets on a costly
 route. A *binding* case runs the same run (its map, sets, 200 seeded starts, obstacle
-margin, curvature) with the car's planning defaults of ``pfnav plan``: the chain's program
-by policy iteration, ``gamma`` = ``gamma_over_min`` x its smallest feasible gamma, and the
-value feedback (config ``dubins_planners.binding``), at one basis shape (``x, y, heading``
+margin, curvature) as ``pfnav plan`` plans its car: every program key and the feedback are
+the planning core's (:func:`pfnav.planning.methods.pipeline_defaults`: the chain's program
+by policy iteration, ``gamma`` = ``gamma_over_min`` x its smallest feasible gamma, the
+core's layers, row and loss budgets, the value feedback;
+:func:`pfnav.workflow.names.dubins_binding_config`), at one basis shape (``x, y, heading``
 centres), with ``samples_per_rbf`` snapshots per centre.
 
 Stages (Snakemake rules in ``workflow/rules/dubins_planners.smk``):
@@ -101,8 +103,8 @@ def run_case(sections: Mapping, case_dir, progress=print) -> dict:
     docstring. Returns the ``case.json`` record (per run: reached, collided, median ∫ b ds,
     smallest gamma, seconds and peak memory per stage).
 
-    A run the program refuses by name (:class:`InputError`: policy iteration finds a loss
-    budget binding) is recorded as ``refused`` with the message and no artefacts; any
+    A run the program refuses by name (:class:`InputError`, e.g. a fixed loss budget below
+    what the smallest-gamma point loses) is recorded as ``refused`` with the message and no artefacts; any
     other error fails the case. The runs execute in a temporary folder; the kept artefacts
     are moved into ``case_dir`` only when the case is done (a failed case leaves nothing
     behind).
@@ -119,7 +121,7 @@ def run_case(sections: Mapping, case_dir, progress=print) -> dict:
             progress(f"[dubins_binding] {case_dir.name} {run}: basis {cfg['basis']['shape']}")
             try:
                 summary = run_experiment(cfg, out, run, scene_dir=scene)
-            except InputError as e:  # refused by name (a loss budget that binds): recorded
+            except InputError as e:  # refused by name: recorded, not a failed case
                 progress(f"[dubins_binding] {case_dir.name} {run}: refused: {e}")
                 record[run] = refused_record(cfg, str(e))
                 continue

@@ -30,6 +30,11 @@ from pfnav.program.mdp_graph import (
     spills,
 )
 
+#: the grid's own order is kept for the LU of ``G(a)`` where every move's pattern is a band
+#: of at most this many ``sqrt(n)`` (:attr:`ChainMDP.ordering`): a 2-D stencil's is ~1,
+#: the car's 3-D grid's (heading fastest) ``headings x side / sqrt(n)``, 2.8 at 18 x 18 x 8
+BAND_WIDTHS = 2.0
+
 
 @dataclass(frozen=True)
 class ChainMDP:
@@ -154,22 +159,30 @@ class ChainMDP:
     @cached_property
     def ordering(self) -> tuple[np.ndarray, np.ndarray]:
         """A fill-reducing order of the centres for the LU of ``G(a)`` and its inverse
-        (``order[i]`` is the centre in place ``i``).
+        (``order[i]`` is the centre in place ``i``), one per MDP: the pattern of the
+        generator with every allowed move holds that of ``G(a)`` under every policy.
 
-        SuperLU's minimum degree on ``A^T + A`` of the generator with every allowed move
-        (rate 1, less the identity: strictly diagonally dominant), whose pattern holds that
-        of ``G(a)`` under every policy, so one order, computed once per MDP, serves the
-        whole iteration. ``-G(a)`` is column diagonally dominant (a column's off-diagonal
-        entries are the mass its centre sends on, its diagonal all it sends), so the LU in
-        this order needs no pivoting and keeps it. Measured on Example 2's curvature car at
-        36 x 36 x 16 centres (ms per LU, the grid's own order -> this one, idle): its first
-        policy 92 -> 36, a late one 615 -> 219 (fill 6.3e6 -> 2.2e6); the grid's order
-        runs the heading fastest, so a move in position spans 16 x 36 places and the band
-        fills. The order costs one LU of the union (0.8 s there).
+        Where that pattern is a band of width at most :data:`BAND_WIDTHS` x ``sqrt(n)`` in
+        the grid's own order (a stencil on a 2-D grid: width ~ its side) the grid's order is
+        kept: SuperLU factors a band fastest in it (measured on the 100 x 100 point model
+        of ``benchmarks/bench_replan.py``, certified update of a tile 0.31 s median in the
+        grid's order, 0.47 s in minimum degree). Otherwise (the car's 3-D grid runs the
+        heading fastest, so a move in position spans ``headings x side`` places) it is
+        SuperLU's minimum degree on ``A^T + A`` of that generator (rate 1 on every move,
+        less the identity: strictly diagonally dominant). ``-G(a)`` is column diagonally
+        dominant (a column's off-diagonal entries are the mass its centre sends on, its
+        diagonal all it sends), so the LU needs no pivoting and keeps the order. Measured
+        on Example 2's curvature car at 36 x 36 x 16 centres (ms per LU, grid order ->
+        minimum degree, idle): its first policy 92 -> 36, a late one 615 -> 219 (fill 6.3e6
+        -> 2.2e6), at the cost of one LU of the all-moves generator (0.8 s there).
         """
-        union = self.generator(np.ones((len(self.blocks), self.n))) - sp.identity(
-            self.n, format="csc"
-        )
+        n = self.n
+        rows, cols, _ = self._entries
+        width = int(np.max(np.abs(rows - cols), initial=0))
+        if width <= BAND_WIDTHS * np.sqrt(n):
+            identity = np.arange(n)
+            return identity, identity
+        union = self.generator(np.ones((len(self.blocks), n))) - sp.identity(n, format="csc")
         lu = spla.splu(
             union.tocsc(),
             permc_spec="MMD_AT_PLUS_A",

@@ -191,3 +191,11 @@ def test_what_is_not_an_mdp_is_refused(chain, scene_data):
         check_options({"max_iter": 0})
     with pytest.raises(InputError, match="gap_rtol='tight'"):
         check_options({"gap_rtol": "tight"})
+
+
+def test_a_2d_stencil_keeps_the_grids_order(chain):
+    """A 2-D stencil is a band of width ~sqrt(n) in the grid's order, the order SuperLU
+    factors fastest: the MDP keeps it (ChainMDP.ordering)."""
+    mdp = chain_mdp(problem(chain))
+    order, inverse = mdp.ordering
+    assert np.array_equal(order, np.arange(mdp.n)) and np.array_equal(inverse, order)

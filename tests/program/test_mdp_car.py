@@ -257,3 +257,32 @@ def test_the_smallest_gamma_under_the_collision_search_still_charges_the_leak(ch
     assert res.dual_bound <= res.objective * (1 + 1e-9)
     pi = solve(dataclasses.replace(pr, gamma=1.01 * res.objective), via="policy_iteration")
     assert pi.status == "optimal" and pi.traversability <= 1.01 * res.objective * (1 + 1e-9)
+
+
+def test_the_lu_order_is_a_permutation_and_evaluation_matches_a_direct_solve(chain):
+    """The car's 3-D grid is no band in its own order, so its MDP takes the minimum-degree
+    order (ChainMDP.ordering); a policy's value and cell times in that order equal a direct
+    sparse solve of G(a) in the grid's order. costed() shares the order and refuses a
+    change of the moves."""
+    import scipy.sparse.linalg as spla
+
+    from pfnav.program.chain_mdp import BAND_WIDTHS, initial_policy
+
+    mdp = chain_mdp(problem(chain, curvature=0.3, **LOSSES))
+    order, inverse = mdp.ordering
+    rows, cols, _ = mdp._entries
+    assert np.max(np.abs(rows - cols)) > BAND_WIDTHS * np.sqrt(mdp.n)
+    assert not np.array_equal(order, np.arange(mdp.n))
+    assert np.array_equal(np.sort(order), np.arange(mdp.n))
+    assert np.array_equal(order[inverse], np.arange(mdp.n))
+    rates = initial_policy(mdp)
+    G = mdp.generator(rates)
+    assert abs(mdp.generator(rates, ordered=True) - G[order][:, order]).max() == 0
+    pv = evaluate(mdp, rates, mdp.base + mdp.d2, mdp.quadratic)
+    np.testing.assert_allclose(pv.v, spla.spsolve(G.tocsc(), -mdp.m), rtol=1e-10, atol=1e-14)
+    value = spla.spsolve(G.T.tocsc(), -pv.running)
+    np.testing.assert_allclose(pv.value, value, rtol=1e-10, atol=1e-14)
+    cheaper = mdp.costed(base=0.5 * mdp.base)
+    assert cheaper.ordering is mdp.ordering
+    with pytest.raises(InputError, match=r"costed\(\) changes \['blocks'\]"):
+        mdp.costed(blocks=mdp.blocks)
