@@ -112,7 +112,7 @@ def test_a_plan_per_distance_reports_the_row_it_was_solved_under():
     first = pfnav.Planner(**CAR, **slow)
     plans = {}
     for name, extra in (
-        ("time", {}),
+        ("time", {"gamma_per": "time"}),  # the reversing car's default is per distance
         ("distance", {"gamma_per": "distance"}),
         ("heavy", {"gamma_per": "distance", "time_weight": 0.2}),
         ("fast", {"gamma_per": "distance", "speed": 1.0, "yaw_rate": 1.0, "gamma": 25.0}),
