@@ -226,7 +226,9 @@ def coupling(mdp: ChainMDP, value: np.ndarray, rates: np.ndarray) -> np.ndarray:
     return out
 
 
-def _full(mdp: ChainMDP, x: np.ndarray) -> np.ndarray:
+def on_active(mdp: ChainMDP, x: np.ndarray) -> np.ndarray:
+    """``x`` on the MDP's centres ``(n,)`` as a vector on the program's active centres
+    ``(n_active,)``, 0 on the centres the MDP dropped."""
     out = np.zeros(mdp.n_active)
     out[mdp.keep] = x
     return out
@@ -265,8 +267,8 @@ def _result(mdp, status, point, objective, dual, multiplier, residual, iteration
     return PolicyIterationResult(
         status=status,
         objective=objective,
-        v=_full(mdp, point.v),
-        fluxes=[_full(mdp, f) for f in point.fluxes],
+        v=on_active(mdp, point.v),
+        fluxes=[on_active(mdp, f) for f in point.fluxes],
         multiplier=float(multiplier),
         dual_bound=float(dual),
         gap=objective - float(dual),
@@ -274,7 +276,7 @@ def _result(mdp, status, point, objective, dual, multiplier, residual, iteration
         iterations=iterations,
         timings=timings,
         value=value,
-        rates=np.stack([_full(mdp, r) for r in pv.rates]),
+        rates=np.stack([on_active(mdp, r) for r in pv.rates]),
     )
 
 

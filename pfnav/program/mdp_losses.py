@@ -49,6 +49,7 @@ from pfnav.program.mdp import (
     ProgramPoint,
     check_options,
     minimum_gamma_pi,
+    on_active,
     solve_policy_iteration,
 )
 from pfnav.program.mdp_car import BUDGET_RTOL, LOSS_KINDS
@@ -101,6 +102,17 @@ class _Charged:
     point: ProgramPoint | None
     lost: float
     bound: float
+
+    @property
+    def solved(self) -> bool:
+        """The charged solve converged to a point."""
+        return self.point is not None and self.result.status == "optimal"
+
+    @property
+    def broke(self) -> bool:
+        """The charged solve gave a point but did not converge (its result is returned as
+        it is; a solve without a point, an infeasible charge, is not that)."""
+        return self.point is not None and not self.solved
 
 
 def binding_rows(mdp: ChainMDP) -> list[int]:
@@ -238,17 +250,14 @@ def search_multiplier(
             res,
             status=status,
             objective=cost,
-            v=_full(base, point.v),
-            fluxes=[_full(base, f) for f in point.fluxes],
+            v=on_active(base, point.v),
+            fluxes=[on_active(base, f) for f in point.fluxes],
             dual_bound=float(best),
             gap=cost - float(best),
             iterations=its,
             timings=timings,
             **{MULTIPLIER_FIELDS[row]: float(hi.multiplier)},
         )
-
-    def failed(trial: _Charged) -> bool:
-        return trial.point is not None and trial.result.status != "optimal"
 
     found = _bracket(at, eps, float(start))
     if isinstance(found, PolicyIterationResult):
@@ -278,7 +287,7 @@ def search_multiplier(
             return finish("optimal_inaccurate", point, hi, best, steps)
         mid = at(trial)
         steps += 1
-        if mid.point is None or failed(mid):
+        if not mid.solved:
             return finish("user_limit", point, hi, best, steps)
         best = max(best, mid.bound)
         if mid.lost <= eps:
@@ -298,9 +307,6 @@ def _bracket(at, eps: float, start: float):
     :class:`pfnav.program.mdp.PolicyIterationResult` to return as it is (a failed solve,
     or ``infeasible`` when no charge meets the budget)."""
 
-    def failed(trial) -> bool:
-        return trial.point is None or trial.result.status != "optimal"
-
     def infeasible(trial):
         return replace(trial.result, status="infeasible", objective=np.inf, v=None, fluxes=None)
 
@@ -308,7 +314,7 @@ def _bracket(at, eps: float, start: float):
     if start > 0:  # round an earlier multiplier: widen on the side the first solve falls
         first = at(start)
         steps += 1
-        if failed(first):
+        if not first.solved:
             return first.result
         best = first.bound
         meets = first.lost <= eps
@@ -317,7 +323,7 @@ def _bracket(at, eps: float, start: float):
             mu = start * (np.exp(-step) if meets else np.exp(step))
             trial = at(mu)
             steps += 1
-            if trial.point is not None and trial.result.status != "optimal":
+            if trial.broke:
                 return trial.result
             best = max(best, trial.bound)
             if meets and trial.point is not None and trial.lost > eps:
@@ -331,7 +337,7 @@ def _bracket(at, eps: float, start: float):
             return infeasible(last)
     lo = at(0.0)
     steps += 1
-    if failed(lo):
+    if not lo.solved:
         return lo.result
     best = max(best, lo.bound)
     if lo.lost <= eps * (1 + BUDGET_RTOL):
@@ -341,7 +347,7 @@ def _bracket(at, eps: float, start: float):
     while True:
         hi = at(mu)
         steps += 1
-        if hi.point is not None and hi.result.status != "optimal":
+        if hi.broke:
             return hi.result
         best = max(best, hi.bound)
         if hi.point is not None and hi.lost <= eps:
@@ -349,9 +355,3 @@ def _bracket(at, eps: float, start: float):
         if steps > MAX_GROWTH:
             return infeasible(lo)
         lo, mu = hi, mu * GROWTH
-
-
-def _full(mdp: ChainMDP, x: np.ndarray) -> np.ndarray:
-    out = np.zeros(mdp.n_active)
-    out[mdp.keep] = x
-    return out
