@@ -11,7 +11,7 @@ centres, against 0.6-0.8 s of a cold solve: rebuilding only the rows a tile touc
 save little of the update's time and is not done).
 
 The solve is what is warm-started: the smallest-gamma MDP from the earlier smallest-gamma
-policy (or, after a plan of :meth:`Planner.plan`, from its solve's policy), and the budgeted
+policy (every plan on the policy-iteration path keeps it), and the budgeted
 program from the earlier policy with a bracket of the multiplier round the earlier one
 (:mod:`pfnav.program.mdp_warm`). Where the multiplier moves far, a warm bracket is no better than
 the cold search: a new goal moves the sink, and there every warm start tried was worse than
@@ -47,17 +47,12 @@ from pfnav.program.mdp_warm import WarmStart
 class PlanState:
     """What :func:`replan` starts from, beside the plan's solution (its policy and
     multiplier): the checked task, the resolution and the smallest-gamma policy
-    ``(n_blocks, P)`` (None after a plan of :meth:`Planner.plan`, which does not keep it)."""
+    ``(n_blocks, P)`` (:attr:`pfnav.program.budget.BudgetedSolution.min_policy`; None where
+    the solve kept none: the update then starts that MDP from the plan's policy)."""
 
     task: PlanTask
     n_rbf: int
     min_policy: np.ndarray | None = None
-
-
-def _full(rates: np.ndarray, problem) -> np.ndarray:
-    out = np.zeros((rates.shape[0], problem.n_basis))
-    out[:, problem.active] = rates
-    return out
 
 
 class WarmMethod(PlanMethod):

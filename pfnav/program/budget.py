@@ -26,6 +26,7 @@ from pfnav.program.solve import (
     SOLVE_PATHS,
     minimum_gamma,
     policy_iteration_solution,
+    policy_on_basis,
     solve,
     solve_via,
 )
@@ -177,9 +178,7 @@ def solve_budgeted(
         )
     min_policy = min_iterations = None
     if least is not None and least.rates is not None:
-        min_policy = np.zeros((least.rates.shape[0], problem.n_basis))
-        min_policy[:, problem.active] = least.rates
-        min_iterations = int(least.iterations)
+        min_policy, min_iterations = policy_on_basis(problem, least.rates), int(least.iterations)
     return BudgetedSolution(sol, gamma, g_min, min_policy, losses, min_iterations)
 
 

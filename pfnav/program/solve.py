@@ -54,18 +54,18 @@ def _solve_conic(problem, solver, verbose, options, gamma_bound) -> NavigationSo
     return replace(sol, success=sol.success or res.verified, certificate=certificate)
 
 
-def _solve_policy_iteration(problem, solver, verbose, options, gamma_bound) -> NavigationSolution:
-    """The chain's program as an MDP, solved by policy iteration (:mod:`pfnav.program.mdp`; loss
-    budgets that can bind by the search for their multipliers, :mod:`pfnav.program.mdp_losses`)."""
-    return policy_iteration_solution(problem, solve_loss_budgets(problem, gamma_bound, options))
-
-
 def _warm_policy_iteration(problem, options, gamma_bound, warm) -> NavigationSolution:
-    """:func:`_solve_policy_iteration` from an earlier solve's policy and multiplier (a
-    :class:`pfnav.program.mdp_warm.WarmStart`)."""
+    """The chain's program as an MDP, solved by policy iteration (:mod:`pfnav.program.mdp`; loss
+    budgets that can bind by the search for their multipliers, :mod:`pfnav.program.mdp_losses`),
+    from an earlier solve's policy and multiplier (a :class:`pfnav.program.mdp_warm.WarmStart`,
+    or None)."""
     return policy_iteration_solution(
         problem, solve_loss_budgets(problem, gamma_bound, options, warm)
     )
+
+
+def _solve_policy_iteration(problem, solver, verbose, options, gamma_bound) -> NavigationSolution:
+    return _warm_policy_iteration(problem, options, gamma_bound, None)
 
 
 def policy_iteration_solution(problem, res) -> NavigationSolution:
@@ -89,11 +89,16 @@ def policy_iteration_solution(problem, res) -> NavigationSolution:
         value = np.zeros(problem.n_basis)  # the sink: nothing left to pay
         value[problem.free] = np.nan
         value[problem.active] = res.value
-    policy = None
-    if res.rates is not None:
-        policy = np.zeros((res.rates.shape[0], problem.n_basis))
-        policy[:, problem.active] = res.rates
+    policy = None if res.rates is None else policy_on_basis(problem, res.rates)
     return replace(sol, certificate=certificate, value=value, policy=policy)
+
+
+def policy_on_basis(problem, rates: np.ndarray) -> np.ndarray:
+    """A policy's rates on the program's active centres ``(n_blocks, n_active)`` on the
+    whole basis ``(n_blocks, P)`` (0 elsewhere)."""
+    out = np.zeros((rates.shape[0], problem.n_basis))
+    out[:, problem.active] = rates
+    return out
 
 
 def _minimum_gamma_conic(problem, solver, options):
@@ -104,8 +109,7 @@ def _minimum_gamma_conic(problem, solver, options):
 
 
 def _minimum_gamma_policy_iteration(problem, solver, options):
-    res = minimum_gamma_collision(problem, options)
-    return smallest_gamma_value(res.status, res.objective, POLICY_ITERATION)
+    return minimum_gamma_policy(problem, options)[0]
 
 
 def minimum_gamma_policy(problem, options: dict | None = None, start=None):
