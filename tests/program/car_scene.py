@@ -1,6 +1,8 @@
 """The small Dubins-car scene of the car's program tests (test_mdp_car, test_gamma_row):
-a 6 x 6 m box, 7 x 7 x 8 centres of the upwind chain, two hills, one obstacle disc; and
-the exact smallest gamma of its LP by HiGHS's simplex."""
+a 6 x 6 m box, 7 x 7 x 8 centres of the upwind chain, two hills, one obstacle disc; the
+exact smallest gamma of its LP by HiGHS's simplex; and a program solved on both paths."""
+
+import dataclasses
 
 import numpy as np
 from scipy.optimize import linprog
@@ -9,6 +11,7 @@ from pfnav.learning.backends import make_estimator
 from pfnav.learning.basis import GaussianRBFGrid
 from pfnav.program.conic import conic_program
 from pfnav.program.problem import build_problem
+from pfnav.program.solve import solve
 from pfnav.world.dynamics import DubinsCar, generate_snapshots
 from pfnav.world.sets import Box, Disc, initial_density
 from pfnav.world.terrain import GaussianHills, ZeroOnTarget
@@ -62,3 +65,12 @@ def lp_minimum_gamma(pr) -> float:
     )
     assert res.status == 0
     return float(res.fun)
+
+
+def both_paths(free, tightness):
+    """``(problem, Clarabel's solution, policy iteration's)`` of ``free`` with gamma =
+    ``tightness`` x its LP's smallest gamma (None: no gamma row)."""
+    pr = free
+    if tightness is not None:
+        pr = dataclasses.replace(free, gamma=tightness * lp_minimum_gamma(free))
+    return pr, solve(pr, via="conic", solver_options=CLARABEL), solve(pr, via="policy_iteration")

@@ -23,6 +23,7 @@ from tests.program.car_scene import (
     CLARABEL,
     DOMAIN,
     TARGET,
+    both_paths,
     car_chain,
     car_problem,
     lp_minimum_gamma,
@@ -80,11 +81,7 @@ CURVED = {"curvature": 0.3, "collision_budget": 0.05, "leak_budget": 0.05, "loss
 @pytest.mark.parametrize("tightness", [None, 1.01, 1.3])
 def test_policy_iteration_per_distance_matches_the_conic_path(chain, tightness, variant):
     free = problem(chain, **DISTANCE, **(CURVED if variant == "turning_radius" else {}))
-    pr = free
-    if tightness is not None:
-        pr = dataclasses.replace(free, gamma=tightness * lp_minimum_gamma(free))
-    ref = solve(pr, via="conic", solver_options=CLARABEL)
-    pi = solve(pr, via="policy_iteration")
+    pr, ref, pi = both_paths(free, tightness)
     assert pi.status == "optimal" and ref.status.startswith("optimal")
     cert = pi.certificate
     assert -1e-12 * pi.objective <= cert["gap"] <= 1e-8 * pi.objective

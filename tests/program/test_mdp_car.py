@@ -16,6 +16,7 @@ from pfnav.program.problem import GAMMA_SLACK, NoApproachRows
 from pfnav.program.solve import minimum_gamma, solve
 from tests.program.car_scene import (
     CLARABEL,
+    both_paths,
     car_chain,
     car_problem,
     lp_minimum_gamma,
@@ -66,13 +67,8 @@ def assert_feasible(pi, pr):
 @pytest.mark.parametrize("variant", VARIANTS)
 @pytest.mark.parametrize("tightness", [None, 1.01, 1.3, 3.0])
 def test_policy_iteration_matches_the_conic_path_on_the_car(chain, variant, tightness):
-    free = problem(chain, **VARIANTS[variant])
-    pr = free
-    if tightness is not None:
-        pr = dataclasses.replace(free, gamma=tightness * lp_minimum_gamma(free))
-    ref = solve(pr, via="conic", solver_options=CLARABEL)
     # a binding loss budget is solved by its multiplier (pfnav.program.mdp_losses)
-    pi = solve(pr, via="policy_iteration")
+    pr, ref, pi = both_paths(problem(chain, **VARIANTS[variant]), tightness)
     assert pi.status == "optimal" and ref.status.startswith("optimal")
     assert_feasible(pi, pr)
     cert = pi.certificate
