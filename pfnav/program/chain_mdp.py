@@ -203,18 +203,27 @@ class ChainMDP:
         if moved:
             raise InputError(f"costed() changes {moved}; expected costs or budgets only")
         out = replace(self, **changes)
-        for key in ("_entries", "magnitudes", "ordering"):
+        for key in ("_entries", "magnitudes", "ordering", "_ordered_places"):
             if key in self.__dict__:
                 out.__dict__[key] = self.__dict__[key]
         return out
+
+    @cached_property
+    def _ordered_places(self) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`generator`'s entries' rows and columns in :attr:`ordering`'s places,
+        mapped once per MDP rather than at every policy evaluation."""
+        rows, cols, _ = self._entries
+        order, inverse = self.ordering
+        if np.array_equal(order, np.arange(self.n)):  # the grid's own order
+            return rows, cols
+        return inverse[rows], inverse[cols]
 
     def generator(self, rates: np.ndarray, ordered: bool = False) -> sp.csc_matrix:
         """``G(a) = M0 + sum_b M_b diag(a_b)``, shape ``(n, n)``; ``ordered``: its rows and
         columns in :attr:`ordering`'s order (``G[order][:, order]``)."""
         rows, cols, parts = self._entries
         if ordered:
-            inverse = self.ordering[1]
-            rows, cols = inverse[rows], inverse[cols]
+            rows, cols = self._ordered_places
         scales = [None, *rates]
         vals = np.concatenate(
             [
