@@ -101,7 +101,7 @@ class PlanMethod:
                 "(b x seconds): under noise the chain loses mass across the faces, and the "
                 "smallest E[int b dt] of a program that may lose it is that of losing it at once"
             )
-        self._check_gamma_row()
+        self._resolve_gamma_row()
         self.via = solve_path(settings, self.galerkin)
         #: a grid too fine for the budget can be solved in a corridor (the point on the MDP
         #: path: the corridor's walls need a zero collision budget and no obstacle rows)
@@ -109,7 +109,7 @@ class PlanMethod:
             vehicle.name == "point" and self.via == "policy_iteration" and not self.noisy
         )
 
-    def _check_gamma_row(self) -> None:
+    def _resolve_gamma_row(self) -> None:
         """Resolve ``--gamma-per auto`` (the vehicle's row, :attr:`gamma_per`) and refuse
         ``--gamma-per distance`` where the row is not linear in the program's fluxes or
         does not predict the closed loop."""
