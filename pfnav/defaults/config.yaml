@@ -509,10 +509,11 @@ suite:                        # seeded random scenarios (issue 9): pfnav.workflo
           program: {speed_bound: 1.0}
         dubins:               # the planning core's reversing car (pfnav plan --vehicle dubins
           # --reverse; pfnav.planning.methods.pipeline_defaults): policy iteration with a budget
-          # of 1.2 x its smallest feasible gamma, one face layer and no obstacle layers, the
-          # value feedback. Measured (50 starts per world): dev 0-19 1000/1000 reached, 0
-          # collided, median 1.132 x fast marching; held-out 1000-1009 500/500, 0, 1.146.
-          # Before, Clarabel with the ratio feedback: dev 925/1000 (seed 18 infeasible, 12
+          # of 1.01 x the smallest value of the gamma row per distance, one face layer and no
+          # obstacle layers, the value feedback. Measured (50 starts per world): dev 0-19
+          # 997/1000 reached, 0 collided, median 1.091 x fast marching; held-out 1000-1009
+          # 498/500, 0, 1.067 (1.2 x per time, the default until 2026-12-24: 1000/1000,
+          # 1.132; 500/500, 1.146; docs/cli.md). Before, Clarabel with the ratio feedback: dev 925/1000 (seed 18 infeasible, 12
           # 29/50), 1.381; held-out 500/500, 3 collided, 1.205. Without the value feedback's
           # longer holds where no candidate descends: dev 973/1000 (seeds 5, 12, 18 stalled,
           # turning in place); at 1.5 x: 974/1000
@@ -778,7 +779,10 @@ dubins_planners:              # issue 12: Example 2's car against OMPL (target `
     simulation: {}
     runs: {}                  # run -> {program: {...}, simulation: {...}}, merged last
     samples_per_rbf: 39       # snapshots per centre (Example 2: 100000 / 2592)
-    table_shape: [36, 36, 16] # the pfnav_binding rows of figures/table_dubins_planners.csv
+    # the pfnav_binding rows of figures/table_dubins_planners.csv: pfnav plan's 8 headings
+    # (--headings); both runs meet issue 21's targets there (figures/table_dubins_convergence.csv:
+    # at 36 x 36 x 16 the reversing car is 1.18 x BIT* 5 s, the forward-only one 0.97 x)
+    table_shape: [36, 36, 8]
     convergence_shapes:       # figures/fig_dubins_convergence.png (x, y, heading centres)
       - [18, 18, 8]
       - [24, 24, 8]

@@ -31,6 +31,16 @@ ESTIMATOR_SETTINGS = {
     "stencil": "chain_stencil",
 }
 LABELS = {"ansdmd": "A-NSDMD", "edmd": "EDMD", "nsdmd": "NSDMD", "upwind": "upwind Markov chain"}
+#: the objective's charge per unit of lost mass where ``settings.loss_penalty`` is None.
+#: The forward-only car: on the pipeline suite's worlds as a forward-only car (25 x 25 x 8,
+#: turning radius 0.5 m, 50 starts per world; dev 0-19 / held-out 1000-1009, one run per
+#: value) 300 reached 994 / 1000 and 491 / 500, median 1.135 / 1.148 x fast marching; 3000
+#: 996 / 1000 and 494 / 500, 1.139 / 1.138; 10 000 996 / 1000 and 494 / 500, 1.145 /
+#: 1.138; 0 collided in each. On Example 2's curvature car (36 x 36 x 16, 200 starts) 3000
+#: reached 200 (300: 198): with 300 its plan lost 4.8 % of the mass through a face to save
+#: control effort, 0.3 % with 3000. Under noise (losses the plan cannot avoid) the charge
+#: of the noise sweep, 300.
+LOSS_PENALTIES = {"forward_only": 3000.0, "noise": 300.0}
 #: Clarabel's feasibility tolerance on the chain's program (its default 1e-8 stalls there)
 CHAIN_CONIC_OPTIONS = {"tol_feas": 1e-7}
 
@@ -155,7 +165,7 @@ class PlanMethod:
         keys = dict(
             collision_budget=s.loss_budget if fwd else 0.0,
             leak_budget=s.loss_budget if fwd else 0.0,
-            loss_penalty=s.loss_penalty if fwd else 0.0,
+            loss_penalty=self.loss_penalty() if fwd else 0.0,
             # on the MDP path one layer: its rows are implied by the removed fluxes
             boundary_layers=0 if fwd else min(int(s.boundary_layers), self._layer_cap()),
             # obstacle rows are a setting of the chain; the paper's program has none
@@ -169,6 +179,12 @@ class PlanMethod:
             initial_fit="projection" if self.galerkin else None,
         )
         return {**keys, **self.gamma_row_keys()}
+
+    def loss_penalty(self) -> float:
+        """``settings.loss_penalty``, or where None :data:`LOSS_PENALTIES`' (noise first)."""
+        if self.s.loss_penalty is not None:
+            return float(self.s.loss_penalty)
+        return LOSS_PENALTIES["noise" if self.noisy else "forward_only"]
 
     def gamma_row_keys(self) -> dict:
         """The gamma row's keys of :func:`pfnav.program.problem.build_problem`
@@ -191,7 +207,7 @@ class PlanMethod:
             noise=self.frame_noise(),
             collision_budget=1.0 if eps is None else float(eps),
             leak_budget=1.0,
-            loss_penalty=s.loss_penalty,
+            loss_penalty=self.loss_penalty(),
             boundary_layers=0,
             obstacle_layers=0,
             speed_bound=self.vehicle.speed_bound(),

@@ -348,16 +348,20 @@ class PlanSettings:
     loss_budget: float = setting(
         0.05, "upwind chain, forward-only car: fraction of mass allowed into obstacles / out"
     )
-    loss_penalty: float = setting(
-        300.0,
+    loss_penalty: float | None = setting(
+        None,
         "upwind chain, forward-only car, --noise or --collision-probability: objective charge "
-        "per unit of lost mass",
+        "per unit of lost mass (default: 3000 for the forward-only car, 300 under noise; "
+        "pfnav.planning.methods.LOSS_PENALTIES)",
+        type=float,
+        default_text="3000 (forward-only car) / 300 (noise)",
     )
     noise: float = setting(
         0.0,
         "process noise s the plan knows, dx = (f + g u) dt + s dW (file units per sqrt(second) "
         "on the position; dubins: rad per sqrt(second) on the heading too): the upwind chain "
-        "gets its diffusion, obstacles absorb, lost mass is charged --loss-penalty, and the "
+        "gets its diffusion, obstacles absorb, lost mass is charged the loss penalty (300 a "
+        "unit), and the "
         "closed loop runs with the same noise (seeded by --seed)",
         "--noise",
         metavar="S",
@@ -372,7 +376,7 @@ class PlanSettings:
         "--collision-probability",
         metavar="EPS",
         parse=parse_probability,
-        default_text="none (with --noise: no bound, collisions charged --loss-penalty)",
+        default_text="none (with --noise: no bound, collisions charged the loss penalty)",
     )
     solver: str = setting("CLARABEL", "cvxpy solver")
     map_quadrature: str = setting(
@@ -440,6 +444,13 @@ class PlanSettings:
         if int(self.samples_per_rbf) < 1:
             raise InputError(f"samples per RBF {self.samples_per_rbf!r}; expected an integer >= 1")
         parse_noise(self.noise)
+        if self.loss_penalty is not None and not (
+            np.isfinite(self.loss_penalty) and self.loss_penalty >= 0
+        ):
+            raise InputError(
+                f"loss penalty {self.loss_penalty!r}; expected a number >= 0 (objective units "
+                "per unit of lost mass) or None (the plan's default)"
+            )
         parse_probability(self.collision_probability)
         parse_gamma_per(self.gamma_per)
         parse_time_weight(self.time_weight)

@@ -444,6 +444,16 @@ class ConicResult:
         return self.status == "optimal_inaccurate" and bool((self.residuals or {}).get("accepted"))
 
 
+#: Clarabel's stopping rules are relative to the data's scale: an objective whose largest
+#: coefficient is above this (the chain's loss charge: 3000 a unit of lost mass, |q| up to
+#: 8e3) is divided down to it for the solve and the objective and duals scaled back. Measured
+#: on the forward-only car of tests/planning/test_car_obstacle_ahead.py: unscaled 'almost
+#: solved', primal residual 3.9e-7 and the objective 5e-5 below policy iteration's; scaled
+#: to 10 optimal, 3e-9 and 1.2e-5; to 100 optimal, 7e-9 and 3.5e-6. Programs at or below it
+#: (the point's: 1.5-8) are solved as they are.
+OBJECTIVE_SCALE_MAX = 100.0
+
+
 def solve_conic(program: ConicProgram, settings: dict | None = None) -> ConicResult:
     """Solve ``program`` with ``clarabel.DefaultSolver``; ``settings`` are Clarabel's
     (``clarabel.DefaultSettings`` attribute names: ``tol_feas``, ``max_iter``,
@@ -472,9 +482,11 @@ def solve_conic(program: ConicProgram, settings: dict | None = None) -> ConicRes
     for count, dim in program.socs:
         cones += [clarabel.SecondOrderConeT(dim)] * count
     n = program.q.size
+    top = float(np.max(np.abs(program.q))) if n else 0.0
+    scale = max(1.0, top / OBJECTIVE_SCALE_MAX)
     t0 = time.perf_counter()
     solver = clarabel.DefaultSolver(
-        sp.csc_matrix((n, n)), program.q, program.A, program.b, cones, st
+        sp.csc_matrix((n, n)), program.q / scale, program.A, program.b, cones, st
     )
     t1 = time.perf_counter()
     sol = solver.solve()
@@ -482,11 +494,13 @@ def solve_conic(program: ConicProgram, settings: dict | None = None) -> ConicRes
     status = STATUS.get(str(sol.status), "solver_error")
     has_x = status in WITH_SOLUTION
     objective = (
-        float(sol.obj_val) if has_x else float(OBJECTIVE_WITHOUT_SOLUTION.get(status, np.nan))
+        scale * float(sol.obj_val)
+        if has_x
+        else float(OBJECTIVE_WITHOUT_SOLUTION.get(status, np.nan))
     )
     residuals = None
     if status in ("optimal", "optimal_inaccurate"):
-        residuals = kkt_residuals(program, sol.x, sol.z)
+        residuals = kkt_residuals(program, sol.x, scale * np.asarray(sol.z))
         residuals["accepted"] = status == "optimal_inaccurate" and all(
             residuals[k] <= ACCEPT_INACCURATE for k in ("primal", "dual", "gap")
         )

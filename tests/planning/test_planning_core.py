@@ -202,6 +202,8 @@ def test_pipeline_defaults_are_the_core_s_solve_of_each_vehicle():
     reversing = pipeline_defaults("dubins")["program"]  # a car that backs up: per distance
     assert reversing["gamma_over_min"] == 1.01 and reversing["traversability_per"] == "distance"
     # a curvature: the forward-only car, its loss budgets relative as PlanMethod.solve's
+    from pfnav.planning.methods import LOSS_PENALTIES
+
     forward = DubinsVehicle(PlanSettings(vehicle="dubins"), None)
     method = PlanMethod("upwind", forward.s, forward)
     d = pipeline_defaults("dubins", 0.5)["program"]
@@ -209,7 +211,7 @@ def test_pipeline_defaults_are_the_core_s_solve_of_each_vehicle():
     assert method.forward_only and d["gamma_over_min"] == forward.default_gamma_factor == 1.01
     for k in ("boundary_layers", "obstacle_layers", "collision_budget", "leak_budget"):
         assert d[k] == keys[k]
-    assert d["loss_penalty"] == forward.s.loss_penalty > 0
+    assert d["loss_penalty"] == method.loss_penalty() == LOSS_PENALTIES["forward_only"]
     assert d["loss_budget_over_min"] == forward.s.loss_budget
     assert "curvature" not in d  # the pipeline keeps its own, in its own units
     assert "loss_budget_over_min" not in pipeline_defaults("dubins")["program"]
@@ -217,3 +219,21 @@ def test_pipeline_defaults_are_the_core_s_solve_of_each_vehicle():
         pipeline_defaults("tank")
     with pytest.raises(InputError, match="curvature 0.5 for vehicle kind 'single_integrator'"):
         pipeline_defaults("single_integrator", 0.5)
+
+
+def test_loss_penalty_defaults_by_what_the_plan_loses_and_is_refused_below_zero():
+    from pfnav.planning.methods import LOSS_PENALTIES, PlanMethod
+    from pfnav.planning.vehicles import DubinsVehicle
+
+    def method(**kw):
+        s = PlanSettings(vehicle="dubins", **kw)
+        return PlanMethod("upwind", s, DubinsVehicle(s, None))
+
+    forward = method()  # forward-only: lost mass is a car that does not arrive
+    assert forward.program_keys()["loss_penalty"] == LOSS_PENALTIES["forward_only"] == 3000.0
+    noisy = method(noise=0.05, gamma=2.0)  # under noise the sweep's charge
+    assert noisy.loss_penalty() == LOSS_PENALTIES["noise"] == 300.0
+    assert method(loss_penalty=42.0).program_keys()["loss_penalty"] == 42.0
+    assert method(reverse=True).program_keys()["loss_penalty"] == 0.0  # nothing to lose
+    with pytest.raises(InputError, match=r"^loss penalty -1\.0; expected a number >= 0"):
+        PlanSettings(vehicle="dubins", loss_penalty=-1.0).check()

@@ -307,6 +307,36 @@ def test_solve_conic_on_an_lp_with_every_linear_cone():
 
 
 @pytest.mark.mutation_kill
+def test_a_large_objective_is_scaled_for_the_solve_and_back(monkeypatch):
+    """The LP above with its objective x 1e6 (largest coefficient 2e6, above
+    OBJECTIVE_SCALE_MAX): the same point, the objective x 1e6, and the residuals of the
+    unscaled program (its duals scaled back: A^T z + q = 0 to the tolerance)."""
+    from pfnav.program.conic import OBJECTIVE_SCALE_MAX, solve_conic
+
+    big = _conic([1e6, 2e6], [[1, 1], [1, 0], [0, -1]], [2, 1.5, 0], n_zero=1, n_nonneg=2)
+    assert np.abs(big.q).max() > OBJECTIVE_SCALE_MAX
+    calls = []
+    import clarabel
+
+    original = clarabel.DefaultSolver
+
+    def spy(P, q, A, b, cones, settings):
+        calls.append(np.abs(q).max())
+        return original(P, q, A, b, cones, settings)
+
+    monkeypatch.setattr(clarabel, "DefaultSolver", spy)
+    res = solve_conic(big)
+    assert calls == [pytest.approx(OBJECTIVE_SCALE_MAX)]
+    assert res.status == "optimal"
+    np.testing.assert_allclose(res.x, [1.5, 0.5], atol=1e-7)
+    assert res.objective == pytest.approx(2.5e6, rel=1e-7)
+    assert res.residuals["dual"] <= 1e-8 and res.residuals["gap"] <= 1e-8
+    assert res.residuals["dual_objective"] == pytest.approx(2.5e6, rel=1e-8)
+    small = solve_conic(_conic([1, 2], [[1, 1], [1, 0], [0, -1]], [2, 1.5, 0], 1, 2))
+    assert calls[-1] == 2.0 and small.objective == pytest.approx(2.5, abs=1e-7)  # as it is
+
+
+@pytest.mark.mutation_kill
 def test_solve_conic_with_several_second_order_cones_and_no_linear_rows():
     """min t1 + 2 t2  s.t.  (t1, 3, 4), (t2, 5, 12) in SOC(3) (given as two cones of one
     (count, dim) entry; the zero rows fix the legs): t = (5, 13), value 31."""
