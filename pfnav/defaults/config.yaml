@@ -513,8 +513,8 @@ suite:                        # seeded random scenarios (issue 9): pfnav.workflo
           # obstacle layers, the value feedback. Measured (50 starts per world): dev 0-19
           # 997/1000 reached, 0 collided, median 1.091 x fast marching; held-out 1000-1009
           # 498/500, 0, 1.067 (1.2 x per time, the default until 2026-12-24: 1000/1000,
-          # 1.132; 500/500, 1.146; docs/cli.md). Before, Clarabel with the ratio feedback: dev 925/1000 (seed 18 infeasible, 12
-          # 29/50), 1.381; held-out 500/500, 3 collided, 1.205. Without the value feedback's
+          # 1.132; 500/500, 1.146; docs/cli.md). Before, Clarabel with the ratio feedback: dev
+          # 925/1000 (seed 18 infeasible, 12 29/50), 1.381; held-out 500/500, 3 collided, 1.205. Without the value feedback's
           # longer holds where no candidate descends: dev 973/1000 (seeds 5, 12, 18 stalled,
           # turning in place); at 1.5 x: 974/1000
           planning_core: true

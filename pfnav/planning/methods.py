@@ -17,7 +17,7 @@ import numpy as np
 
 from pfnav.errors import InputError
 from pfnav.learning import backends
-from pfnav.planning.settings import PlanSettings
+from pfnav.planning.settings import LOSS_PENALTIES, PlanSettings
 from pfnav.planning.vehicles import VEHICLES
 from pfnav.program.budget import Budget, solve_budgeted
 from pfnav.program.gamma_row import TIME_WEIGHT
@@ -31,16 +31,6 @@ ESTIMATOR_SETTINGS = {
     "stencil": "chain_stencil",
 }
 LABELS = {"ansdmd": "A-NSDMD", "edmd": "EDMD", "nsdmd": "NSDMD", "upwind": "upwind Markov chain"}
-#: the objective's charge per unit of lost mass where ``settings.loss_penalty`` is None.
-#: The forward-only car: on the pipeline suite's worlds as a forward-only car (25 x 25 x 8,
-#: turning radius 0.5 m, 50 starts per world; dev 0-19 / held-out 1000-1009, one run per
-#: value) 300 reached 994 / 1000 and 491 / 500, median 1.135 / 1.148 x fast marching; 3000
-#: 996 / 1000 and 494 / 500, 1.139 / 1.138; 10 000 996 / 1000 and 494 / 500, 1.145 /
-#: 1.138; 0 collided in each. On Example 2's curvature car (36 x 36 x 16, 200 starts) 3000
-#: reached 200 (300: 198): with 300 its plan lost 4.8 % of the mass through a face to save
-#: control effort, 0.3 % with 3000. Under noise (losses the plan cannot avoid) the charge
-#: of the noise sweep, 300.
-LOSS_PENALTIES = {"forward_only": 3000.0, "noise": 300.0}
 #: Clarabel's feasibility tolerance on the chain's program (its default 1e-8 stalls there)
 CHAIN_CONIC_OPTIONS = {"tol_feas": 1e-7}
 

@@ -20,6 +20,18 @@ from pfnav.errors import InputError
 from pfnav.planning.baselines import BASELINES
 from pfnav.program.gamma_row import TIME_WEIGHT, TRAVERSABILITY_PER
 
+#: the objective's charge per unit of lost mass where ``PlanSettings.loss_penalty`` is None
+#: (:meth:`pfnav.planning.methods.PlanMethod.loss_penalty`).
+#: The forward-only car: on the pipeline suite's worlds as a forward-only car (25 x 25 x 8,
+#: turning radius 0.5 m, 50 starts per world; dev 0-19 / held-out 1000-1009, one run per
+#: value) 300 reached 994 / 1000 and 491 / 500, median 1.135 / 1.148 x fast marching; 3000
+#: 996 / 1000 and 494 / 500, 1.139 / 1.138; 10 000 996 / 1000 and 494 / 500, 1.145 /
+#: 1.138; 0 collided in each. On Example 2's curvature car (36 x 36 x 16, 200 starts) 3000
+#: reached 200 (300: 198): with 300 its plan lost 4.8 % of the mass through a face to save
+#: control effort, 0.3 % with 3000. Under noise (losses the plan cannot avoid) the charge
+#: of the noise sweep, 300.
+LOSS_PENALTIES = {"forward_only": 3000.0, "noise": 300.0}
+
 
 def setting(default, help: str, flag: str | None = None, **cli):
     """A settings field whose ``metadata`` holds its help text and command-line option.
@@ -351,18 +363,21 @@ class PlanSettings:
     loss_penalty: float | None = setting(
         None,
         "upwind chain, forward-only car, --noise or --collision-probability: objective charge "
-        "per unit of lost mass (default: 3000 for the forward-only car, 300 under noise; "
-        "pfnav.planning.methods.LOSS_PENALTIES)",
+        f"per unit of lost mass (default: {LOSS_PENALTIES['forward_only']:g} for the "
+        f"forward-only car, {LOSS_PENALTIES['noise']:g} under noise; LOSS_PENALTIES)",
         type=float,
-        default_text="3000 (forward-only car) / 300 (noise)",
+        default_text=(
+            f"{LOSS_PENALTIES['forward_only']:g} (forward-only car) / "
+            f"{LOSS_PENALTIES['noise']:g} (noise)"
+        ),
     )
     noise: float = setting(
         0.0,
         "process noise s the plan knows, dx = (f + g u) dt + s dW (file units per sqrt(second) "
         "on the position; dubins: rad per sqrt(second) on the heading too): the upwind chain "
-        "gets its diffusion, obstacles absorb, lost mass is charged the loss penalty (300 a "
-        "unit), and the "
-        "closed loop runs with the same noise (seeded by --seed)",
+        "gets its diffusion, obstacles absorb, lost mass is charged the loss penalty "
+        f"({LOSS_PENALTIES['noise']:g} a unit), and the closed loop runs with the same noise "
+        "(seeded by --seed)",
         "--noise",
         metavar="S",
         parse=parse_noise,

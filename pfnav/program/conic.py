@@ -482,8 +482,7 @@ def solve_conic(program: ConicProgram, settings: dict | None = None) -> ConicRes
     for count, dim in program.socs:
         cones += [clarabel.SecondOrderConeT(dim)] * count
     n = program.q.size
-    top = float(np.max(np.abs(program.q))) if n else 0.0
-    scale = max(1.0, top / OBJECTIVE_SCALE_MAX)
+    scale = max(1.0, float(np.abs(program.q).max(initial=0.0)) / OBJECTIVE_SCALE_MAX)
     t0 = time.perf_counter()
     solver = clarabel.DefaultSolver(
         sp.csc_matrix((n, n)), program.q / scale, program.A, program.b, cones, st

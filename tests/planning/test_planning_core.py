@@ -202,7 +202,7 @@ def test_pipeline_defaults_are_the_core_s_solve_of_each_vehicle():
     reversing = pipeline_defaults("dubins")["program"]  # a car that backs up: per distance
     assert reversing["gamma_over_min"] == 1.01 and reversing["traversability_per"] == "distance"
     # a curvature: the forward-only car, its loss budgets relative as PlanMethod.solve's
-    from pfnav.planning.methods import LOSS_PENALTIES
+    from pfnav.planning.settings import LOSS_PENALTIES
 
     forward = DubinsVehicle(PlanSettings(vehicle="dubins"), None)
     method = PlanMethod("upwind", forward.s, forward)
@@ -222,7 +222,8 @@ def test_pipeline_defaults_are_the_core_s_solve_of_each_vehicle():
 
 
 def test_loss_penalty_defaults_by_what_the_plan_loses_and_is_refused_below_zero():
-    from pfnav.planning.methods import LOSS_PENALTIES, PlanMethod
+    from pfnav.planning.methods import PlanMethod
+    from pfnav.planning.settings import LOSS_PENALTIES
     from pfnav.planning.vehicles import DubinsVehicle
 
     def method(**kw):
